@@ -1,0 +1,234 @@
+//! Particle beliefs and their Bayesian update, kept apart from the solvers (a belief updater is
+//! its own component, as in POMDPs.jl): the mission runtime uses it to follow the real
+//! observations, and solvers use it to rebuild a root that the search never reached.
+
+use crate::error::ModelError;
+use crate::pomdp::{ActionId, Pomdp};
+use crate::rng::{self, Rng};
+
+/// An unweighted set of state samples.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParticleBelief<S> {
+    particles: Vec<S>,
+}
+
+/// How a belief update went: how many candidate successors were simulated for how many kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct UpdateStats {
+    pub attempts: usize,
+    pub accepted: usize,
+}
+
+impl<S: Clone> ParticleBelief<S> {
+    pub fn new(particles: Vec<S>) -> Self {
+        Self { particles }
+    }
+
+    /// `n` samples of the model's initial belief b₀.
+    pub fn initial<M: Pomdp<State = S>>(model: &M, n: usize, rng: &mut Rng) -> Result<Self, ModelError> {
+        let particles = (0..n).map(|_| model.sample_initial_state(rng)).collect::<Result<_, _>>()?;
+        Ok(Self { particles })
+    }
+
+    pub fn particles(&self) -> &[S] {
+        &self.particles
+    }
+
+    pub fn into_particles(self) -> Vec<S> {
+        self.particles
+    }
+
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+
+    /// A particle drawn uniformly, or `None` for an empty belief.
+    pub fn sample(&self, rng: &mut Rng) -> Option<&S> {
+        (!self.particles.is_empty()).then(|| &self.particles[rng::index(rng, self.particles.len())])
+    }
+
+    /// The exact rejection-sampling update `b' ∝ Σ_s T(s'|s,a) Z(o|s',a) b(s)`: simulate `a` from
+    /// particles drawn from `self` and keep the successors whose sampled observation equals `o`,
+    /// until `target` are kept or `max_attempts` simulations were spent. Works with any
+    /// generative model; an empty result is an error, never a silent empty belief.
+    pub fn update_by_rejection<M: Pomdp<State = S>>(
+        &self,
+        model: &M,
+        action: ActionId,
+        observation: &M::Observation,
+        target: usize,
+        max_attempts: usize,
+        rng: &mut Rng,
+    ) -> Result<(Self, UpdateStats), ModelError> {
+        model.check_action(action)?;
+        let mut kept = Vec::with_capacity(target);
+        let mut attempts = 0;
+        while kept.len() < target && attempts < max_attempts {
+            let Some(state) = self.sample(rng) else { break };
+            attempts += 1;
+            let step = model.step(state, action, rng)?;
+            if step.observation == *observation {
+                kept.push(step.state);
+            }
+        }
+        let stats = UpdateStats { attempts, accepted: kept.len() };
+        if kept.is_empty() {
+            return Err(ModelError::EmptyBelief(format!(
+                "no successor of {} particles matched the observation in {attempts} simulations",
+                self.len()
+            )));
+        }
+        Ok((Self { particles: kept }, stats))
+    }
+
+    /// The sequential-importance-resampling update with the model's likelihood `p(o | s', a)`:
+    /// every particle is propagated once, weighted, and `target` particles are drawn by
+    /// systematic resampling. Needs `Pomdp::observation_probability`.
+    pub fn update_by_importance<M: Pomdp<State = S>>(
+        &self,
+        model: &M,
+        action: ActionId,
+        observation: &M::Observation,
+        target: usize,
+        rng: &mut Rng,
+    ) -> Result<(Self, UpdateStats), ModelError> {
+        model.check_action(action)?;
+        let mut successors = Vec::with_capacity(self.len());
+        let mut weights = Vec::with_capacity(self.len());
+        for state in &self.particles {
+            let next = model.step(state, action, rng)?.state;
+            let w = model
+                .observation_probability(&next, action, observation)?
+                .ok_or(ModelError::NoObservationLikelihood)?;
+            successors.push(next);
+            weights.push(w);
+        }
+        let accepted = weights.iter().filter(|w| **w > 0.0).count();
+        let stats = UpdateStats { attempts: self.len(), accepted };
+        if accepted == 0 {
+            return Err(ModelError::EmptyBelief(format!(
+                "all {} propagated particles have zero likelihood for the observation",
+                self.len()
+            )));
+        }
+        let particles = systematic_resample(&successors, &weights, target, rng);
+        Ok((Self { particles }, stats))
+    }
+}
+
+/// Systematic resampling: `n` draws with one uniform offset, low variance, O(len + n).
+fn systematic_resample<S: Clone>(items: &[S], weights: &[f64], n: usize, rng: &mut Rng) -> Vec<S> {
+    let total: f64 = weights.iter().sum();
+    let step = total / n as f64;
+    let mut position = rng::uniform(rng) * step;
+    let mut cumulative = 0.0;
+    let mut out = Vec::with_capacity(n);
+    let mut i = 0;
+    for (item, &w) in items.iter().zip(weights) {
+        cumulative += w;
+        while i < n && position < cumulative {
+            out.push(item.clone());
+            position += step;
+            i += 1;
+        }
+    }
+    // Rounding can leave the last draw short of the total: it belongs to the last positive weight.
+    if let Some(last) = weights.iter().rposition(|w| *w > 0.0) {
+        out.resize(n, items[last].clone());
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pomdp::Step;
+
+    /// Tiger (Kaelbling et al. 1998) in its smallest form, enough to check Bayes' rule.
+    struct Tiger;
+
+    const LISTEN: ActionId = 0;
+
+    impl Pomdp for Tiger {
+        type State = bool; // tiger behind the left door
+        type Observation = bool; // heard it on the left
+        fn num_actions(&self) -> usize {
+            3
+        }
+        fn discount(&self) -> f64 {
+            0.95
+        }
+        fn reward_range(&self) -> (f64, f64) {
+            (-100.0, 10.0)
+        }
+        fn sample_initial_state(&self, rng: &mut Rng) -> Result<bool, ModelError> {
+            Ok(rng::uniform(rng) < 0.5)
+        }
+        fn step(&self, s: &bool, _a: ActionId, rng: &mut Rng) -> Result<Step<bool, bool>, ModelError> {
+            let heard_left = if rng::uniform(rng) < 0.85 { *s } else { !*s };
+            Ok(Step { state: *s, observation: heard_left, reward: -1.0, terminal: false })
+        }
+        fn observation_probability(&self, s: &bool, _a: ActionId, o: &bool) -> Result<Option<f64>, ModelError> {
+            Ok(Some(if s == o { 0.85 } else { 0.15 }))
+        }
+    }
+
+    fn fraction_left(b: &ParticleBelief<bool>) -> f64 {
+        b.particles().iter().filter(|s| **s).count() as f64 / b.len() as f64
+    }
+
+    #[test]
+    fn rejection_update_follows_bayes_rule() {
+        let mut rng = rng::seeded(3);
+        let b0 = ParticleBelief::initial(&Tiger, 20_000, &mut rng).unwrap();
+        let (b1, stats) = b0.update_by_rejection(&Tiger, LISTEN, &true, 20_000, 1_000_000, &mut rng).unwrap();
+        assert_eq!(stats.accepted, 20_000);
+        // P(left | heard left) = 0.85·0.5 / (0.85·0.5 + 0.15·0.5) = 0.85; acceptance rate 1/2.
+        assert!((fraction_left(&b1) - 0.85).abs() < 0.01);
+        assert!((stats.attempts as f64 / 40_000.0 - 1.0).abs() < 0.03);
+        let (b2, _) = b1.update_by_rejection(&Tiger, LISTEN, &true, 20_000, 1_000_000, &mut rng).unwrap();
+        // Two consistent hearings: 0.85² / (0.85² + 0.15²) = 0.9698.
+        assert!((fraction_left(&b2) - 0.9698).abs() < 0.01);
+    }
+
+    #[test]
+    fn importance_update_follows_bayes_rule() {
+        let mut rng = rng::seeded(4);
+        let b0 = ParticleBelief::initial(&Tiger, 50_000, &mut rng).unwrap();
+        let (b1, _) = b0.update_by_importance(&Tiger, LISTEN, &false, 50_000, &mut rng).unwrap();
+        assert_eq!(b1.len(), 50_000);
+        assert!((fraction_left(&b1) - 0.15).abs() < 0.01);
+    }
+
+    #[test]
+    fn impossible_observation_is_an_error_not_an_empty_belief() {
+        let mut rng = rng::seeded(5);
+        let only_right = ParticleBelief::new(vec![false; 10]);
+        // With zero attempts allowed nothing can match.
+        let err = only_right.update_by_rejection(&Tiger, LISTEN, &true, 10, 0, &mut rng).unwrap_err();
+        assert!(matches!(err, ModelError::EmptyBelief(_)));
+        let err = ParticleBelief::<bool>::new(vec![]).update_by_rejection(&Tiger, LISTEN, &true, 10, 100, &mut rng);
+        assert!(matches!(err, Err(ModelError::EmptyBelief(_))));
+    }
+
+    #[test]
+    fn invalid_action_is_rejected() {
+        let mut rng = rng::seeded(6);
+        let b = ParticleBelief::new(vec![true]);
+        let err = b.update_by_rejection(&Tiger, 7, &true, 1, 10, &mut rng).unwrap_err();
+        assert_eq!(err, ModelError::InvalidAction { action: 7, num_actions: 3 });
+    }
+
+    #[test]
+    fn systematic_resampling_preserves_proportions() {
+        let mut rng = rng::seeded(8);
+        let out = systematic_resample(&['a', 'b', 'c'], &[1.0, 0.0, 3.0], 1000, &mut rng);
+        assert_eq!(out.len(), 1000);
+        assert_eq!(out.iter().filter(|c| **c == 'b').count(), 0);
+        assert_eq!(out.iter().filter(|c| **c == 'a').count(), 250);
+    }
+}

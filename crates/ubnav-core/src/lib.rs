@@ -1,0 +1,18 @@
+//! ubnav-core: UAV navigation under uncertainty.
+//!
+//! The crate is organised like the system it implements (Vanegas & Gonzalez 2016, Figure 1):
+//! a generic generative POMDP interface ([`pomdp`]), particle beliefs ([`belief`]), the models
+//! that implement the interface ([`models`]: the UAV navigation and target-finding problem), and
+//! the declarative scenario files those models are built from ([`scenario`]).
+
+pub mod belief;
+pub mod error;
+pub mod geometry;
+pub mod models;
+pub mod pomdp;
+pub mod rng;
+pub mod scenario;
+
+pub use error::{ModelError, ScenarioError};
+pub use pomdp::{ActionId, Pomdp, Step};
+pub use rng::Rng;

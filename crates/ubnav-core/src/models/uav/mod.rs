@@ -1,0 +1,1 @@
+//! The UAV navigation and target-finding POMDP (paper Section 4).

@@ -1,0 +1,91 @@
+//! The generative POMDP interface every solver works against.
+//!
+//! A model is a black-box simulator in the sense of Silver & Veness (2010): it samples start
+//! states from the initial belief and, given a state and an action, samples the next state, the
+//! observation, the reward and whether the episode ended. Actions are indices `0..num_actions()`
+//! so that search trees can store them compactly. Every random draw comes from the `Rng` passed
+//! in, so the same seed gives the same trajectory.
+
+use std::hash::Hash;
+
+use crate::error::ModelError;
+use crate::rng::Rng;
+
+/// Index of an action in `0..Pomdp::num_actions()`.
+pub type ActionId = usize;
+
+/// The outcome of one generative step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step<S, O> {
+    pub state: S,
+    pub observation: O,
+    pub reward: f64,
+    pub terminal: bool,
+}
+
+/// A generative POMDP `(S, A, O, T, Z, R, γ)`.
+///
+/// Only the sampling functions are required; the hooks have defaults that say "no extra
+/// knowledge". Every function returns a `Result` because models written outside Rust (Python)
+/// can fail; the core's own models never do.
+pub trait Pomdp {
+    /// Cheap to copy: solvers hold thousands of particles.
+    type State: Clone;
+    /// Hashable and comparable: search trees branch on observations.
+    type Observation: Clone + Eq + Hash;
+
+    fn num_actions(&self) -> usize;
+
+    /// A human-readable action name for reports.
+    fn action_name(&self, action: ActionId) -> String {
+        format!("a{action}")
+    }
+
+    /// The discount factor γ in (0, 1].
+    fn discount(&self) -> f64;
+
+    /// The smallest and largest immediate reward (for exploration constants and value bounds).
+    fn reward_range(&self) -> (f64, f64);
+
+    /// A state drawn from the initial belief b₀.
+    fn sample_initial_state(&self, rng: &mut Rng) -> Result<Self::State, ModelError>;
+
+    /// `(s', o, r, terminal) ~ G(s, a)`.
+    fn step(
+        &self,
+        state: &Self::State,
+        action: ActionId,
+        rng: &mut Rng,
+    ) -> Result<Step<Self::State, Self::Observation>, ModelError>;
+
+    /// The actions allowed in `state`, written into `out` (cleared first). Default: all.
+    fn legal_actions(&self, _state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        out.clear();
+        out.extend(0..self.num_actions());
+        Ok(())
+    }
+
+    /// Domain knowledge for rollouts and tree priors: the actions worth trying first in
+    /// `state`, written into `out` (cleared first). Empty means no preference.
+    fn preferred_actions(&self, _state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        out.clear();
+        Ok(())
+    }
+
+    /// The observation likelihood `p(o | s', a)`, for weighted particle filters and solvers that
+    /// need it. `None` when the model does not provide one.
+    fn observation_probability(
+        &self,
+        _next_state: &Self::State,
+        _action: ActionId,
+        _observation: &Self::Observation,
+    ) -> Result<Option<f64>, ModelError> {
+        Ok(None)
+    }
+
+    /// Checks an action index coming from outside the solver.
+    fn check_action(&self, action: ActionId) -> Result<(), ModelError> {
+        let num_actions = self.num_actions();
+        if action < num_actions { Ok(()) } else { Err(ModelError::InvalidAction { action, num_actions }) }
+    }
+}

@@ -1,0 +1,81 @@
+//! The one random-number generator every random process in ubnav takes.
+//!
+//! A concrete type (not a trait object) keeps model steps inlinable in the solvers' hot loops;
+//! Xoshiro256++ is fast, statistically strong and, unlike `rand::rngs::SmallRng`, guaranteed to
+//! produce the same stream across crate versions, which seeded reproducibility needs.
+
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
+
+pub type Rng = rand_xoshiro::Xoshiro256PlusPlus;
+
+/// A generator seeded from a 64-bit seed.
+pub fn seeded(seed: u64) -> Rng {
+    Rng::seed_from_u64(seed)
+}
+
+/// A standard normal deviate.
+#[inline]
+pub fn standard_normal(rng: &mut Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+/// A uniform deviate in `[0, 1)`.
+#[inline]
+pub fn uniform(rng: &mut Rng) -> f64 {
+    rng.random::<f64>()
+}
+
+/// A uniform index in `0..n` (`n > 0`).
+#[inline]
+pub fn index(rng: &mut Rng, n: usize) -> usize {
+    rng.random_range(0..n)
+}
+
+/// A normal deviate with mean 0 and standard deviation `sd`, restricted to `(-limit, limit)` by
+/// rejection. `limit` must be positive; a zero `sd` gives 0.
+#[inline]
+pub fn truncated_normal(rng: &mut Rng, sd: f64, limit: f64) -> f64 {
+    if sd == 0.0 {
+        return 0.0;
+    }
+    // Rejection is exact; when the limit is tight against sd (acceptance below ~10%),
+    // fall back to uniform sampling inside the bound so the draw always terminates quickly.
+    if limit / sd < 0.125 {
+        return (2.0 * uniform(rng) - 1.0) * limit;
+    }
+    loop {
+        let x = sd * standard_normal(rng);
+        if x.abs() < limit {
+            return x;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn same_seed_same_stream() {
+        let mut a = seeded(7);
+        let mut b = seeded(7);
+        for _ in 0..100 {
+            assert_eq!(uniform(&mut a).to_bits(), uniform(&mut b).to_bits());
+        }
+    }
+
+    #[test]
+    fn truncated_normal_respects_bounds_and_spread() {
+        let mut rng = seeded(1);
+        let n = 200_000;
+        let (sd, limit) = (1.0, 2.0);
+        let draws: Vec<f64> = (0..n).map(|_| truncated_normal(&mut rng, sd, limit)).collect();
+        assert!(draws.iter().all(|x| x.abs() < limit));
+        let mean = draws.iter().sum::<f64>() / n as f64;
+        let var = draws.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+        // Variance of N(0,1) truncated to (-2, 2): 1 - 2·2·φ(2)/(2Φ(2)-1) = 0.7737.
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((var - 0.7737).abs() < 0.01, "variance {var}");
+    }
+}
