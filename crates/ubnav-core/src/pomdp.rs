@@ -72,6 +72,26 @@ pub trait Pomdp {
         Ok(())
     }
 
+    /// An estimate of the optimal value from `state` (for example the value of the fully
+    /// observed MDP), used by solvers at new leaves instead of a random rollout. `None`: no
+    /// estimate, roll out.
+    fn heuristic_value(&self, _state: &Self::State) -> Result<Option<f64>, ModelError> {
+        Ok(None)
+    }
+
+    /// Particle reinvigoration: a state near `state` that is still consistent with the last
+    /// `action` and `observation` (a "local transform" in Silver & Veness 2010). `None` when the
+    /// model has no such move, or the move produced an inconsistent state.
+    fn local_transform(
+        &self,
+        _state: &Self::State,
+        _action: ActionId,
+        _observation: &Self::Observation,
+        _rng: &mut Rng,
+    ) -> Result<Option<Self::State>, ModelError> {
+        Ok(None)
+    }
+
     /// The observation likelihood `p(o | s', a)`, for weighted particle filters and solvers that
     /// need it. `None` when the model does not provide one.
     fn observation_probability(
