@@ -6,6 +6,7 @@ pub type Vec3 = [f64; 3];
 
 /// An axis-aligned box `[min, max]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Aabb {
     pub min: Vec3,
     pub max: Vec3,

@@ -1,0 +1,213 @@
+//! The scenario file's schema. Field names are the file's keys; docs/scenarios.md documents
+//! each with its unit and default.
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::{Aabb, Vec3};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub scenario: Meta,
+    pub region: Aabb,
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+    pub uav: Uav,
+    pub target: Target,
+    pub actions: Actions,
+    pub motion: Motion,
+    pub step_response: StepResponse,
+    pub observation: Observation,
+    pub rewards: Rewards,
+    pub terminal: Terminal,
+    pub planner: Planner,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    pub name: String,
+    pub description: String,
+    /// What was reconstructed and why, or any other remark.
+    pub notes: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    pub name: String,
+    pub min: Vec3,
+    pub max: Vec3,
+    #[serde(default)]
+    pub tags: Vec<Tag>,
+}
+
+impl Obstacle {
+    pub fn aabb(&self) -> Aabb {
+        Aabb::new(self.min, self.max)
+    }
+}
+
+/// A vertical face of a box, named by its outward normal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Face {
+    #[serde(rename = "+x")]
+    PosX,
+    #[serde(rename = "-x")]
+    NegX,
+    #[serde(rename = "+y")]
+    PosY,
+    #[serde(rename = "-y")]
+    NegY,
+}
+
+impl Face {
+    pub fn normal(self) -> Vec3 {
+        match self {
+            Face::PosX => [1.0, 0.0, 0.0],
+            Face::NegX => [-1.0, 0.0, 0.0],
+            Face::PosY => [0.0, 1.0, 0.0],
+            Face::NegY => [0.0, -1.0, 0.0],
+        }
+    }
+
+    /// The axis the face is perpendicular to and whether it is the box's max side on it.
+    pub fn axis(self) -> (usize, bool) {
+        match self {
+            Face::PosX => (0, true),
+            Face::NegX => (0, false),
+            Face::PosY => (1, true),
+            Face::NegY => (1, false),
+        }
+    }
+}
+
+/// An AR tag printed on an obstacle face.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tag {
+    pub id: u32,
+    pub face: Face,
+    /// The tag's centre, on the face; the face's centre when omitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<Vec3>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Uav {
+    /// The take-off point the initial belief is centred on (m).
+    pub start: Vec3,
+    /// Standard deviation of the initial position, per axis (m), Eq. (1).
+    pub start_sd: Vec3,
+    pub heading_deg: f64,
+    pub heading_sd_deg: f64,
+    /// Radius of the sphere that must stay clear of obstacles (m).
+    pub collision_radius: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    /// The believed target positions (means of the target prior) this scenario is flown with.
+    pub locations: Vec<Vec3>,
+    /// Standard deviation of the target prior, per axis (m).
+    pub sd: Vec3,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Actions {
+    /// Action duration T_a (s).
+    pub duration: f64,
+    pub list: Vec<ActionSpec>,
+}
+
+/// One motion command: the references of the four controllers (Table 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionSpec {
+    pub name: String,
+    /// Forward velocity reference V_f* (m/s, body frame).
+    pub forward: f64,
+    /// Lateral velocity reference V_l* (m/s, body frame, positive to the left).
+    pub lateral: f64,
+    /// Altitude change Δz_a* (m).
+    pub climb: f64,
+    /// Heading reference Ψ_a* (degrees from +x towards +y).
+    pub heading_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Motion {
+    pub heading_deviation_sd_deg: f64,
+    pub heading_deviation_limit_deg: f64,
+}
+
+/// Normalised closed-loop step responses sampled every `dt` over one action (Figure 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepResponse {
+    pub dt: f64,
+    pub velocity: Vec<f64>,
+    pub heading: Vec<f64>,
+    pub altitude: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Observation {
+    pub cell_size: Vec3,
+    pub odometry_sd: Vec3,
+    pub tag_sd: Vec3,
+    pub front_camera: FrontCamera,
+    pub down_camera: DownCamera,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrontCamera {
+    /// Largest distance at which a tag is read (m).
+    pub range: f64,
+    pub horizontal_fov_deg: f64,
+    pub vertical_fov_deg: f64,
+    /// Largest angle between the tag's normal and the line of sight.
+    pub max_incidence_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DownCamera {
+    pub alpha_w: f64,
+    pub alpha_h: f64,
+    pub alpha_s: f64,
+    /// Columns (across the width) and rows (along the height) of the image grid.
+    pub image_cells: [u32; 2],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rewards {
+    pub detection: f64,
+    pub collision: f64,
+    pub out_of_region: f64,
+    #[serde(rename = "move")]
+    pub move_cost: f64,
+    pub discount: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Terminal {
+    pub detection: bool,
+    pub collision: bool,
+    pub out_of_region: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Planner {
+    /// Planning time per step T_P (s).
+    pub planning_time: f64,
+}

@@ -1,0 +1,165 @@
+use super::*;
+
+const MINIMAL: &str = r#"
+[scenario]
+name = "t"
+[region]
+min = [0.0, 0.0, 0.0]
+max = [6.0, 6.0, 2.0]
+[[obstacles]]
+name = "box"
+min = [2.0, 2.0, 0.0]
+max = [3.0, 3.0, 1.0]
+[uav]
+start = [1.0, 1.0, 0.7]
+[target]
+locations = [[5.0, 5.0, 0.15]]
+"#;
+
+fn error_of(text: &str) -> ScenarioError {
+    Scenario::from_toml(text, "test.toml").unwrap_err()
+}
+
+fn with(extra: &str) -> String {
+    format!("{MINIMAL}\n{extra}")
+}
+
+#[test]
+fn builtin_scenarios_load_with_paper_defaults() {
+    for (name, text) in BUILTIN {
+        let s = Scenario::from_toml(text, name).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(s.scenario.name, *name);
+        assert_eq!(s.uav.start, [3.0, 0.55, 0.7]);
+        assert_eq!(s.actions.list.len(), 7);
+        assert_eq!((s.rewards.detection, s.rewards.collision, s.rewards.out_of_region, s.rewards.move_cost), (300.0, -70.0, -70.0, -2.0));
+        assert_eq!(s.rewards.discount, 0.97);
+        assert_eq!((s.observation.down_camera.alpha_w, s.observation.down_camera.alpha_h), (0.96, 0.56));
+        assert_eq!(s.observation.down_camera.alpha_s, 0.2256);
+        assert_eq!(s.planner.planning_time, s.actions.duration);
+    }
+    let five = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+    assert_eq!(five.obstacles.len(), 5);
+    assert!(five.obstacles.iter().any(|o| o.max[2] < 1.0), "some obstacles are low enough to fly over");
+    let four = Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap();
+    assert_eq!(four.obstacles.len(), 4);
+    assert!(four.obstacles.iter().all(|o| !o.tags.is_empty()));
+    assert_eq!(four.target.locations, vec![[2.65, -2.33, 0.15]]);
+}
+
+#[test]
+fn table_1_actions_are_the_defaults() {
+    let s = Scenario::from_toml(MINIMAL, "t").unwrap();
+    let table: Vec<(&str, f64, f64, f64, f64)> =
+        s.actions.list.iter().map(|a| (a.name.as_str(), a.forward, a.lateral, a.climb, a.heading_deg)).collect();
+    assert_eq!(
+        table,
+        vec![
+            ("forward", 0.6, 0.0, 0.0, 90.0),
+            ("backward", -0.6, 0.0, 0.0, 90.0),
+            ("roll_left", 0.0, 0.6, 0.0, 90.0),
+            ("roll_right", 0.0, -0.6, 0.0, 90.0),
+            ("up", 0.0, 0.0, 0.3, 90.0),
+            ("down", 0.0, 0.0, -0.3, 90.0),
+            ("hover", 0.0, 0.0, 0.0, 90.0),
+        ]
+    );
+}
+
+#[test]
+fn user_values_override_defaults_and_round_trip() {
+    let s = Scenario::from_toml(&with("[rewards]\ndetection = 500.0"), "t").unwrap();
+    assert_eq!(s.rewards.detection, 500.0);
+    assert_eq!(s.rewards.collision, -70.0, "other keys of the table keep their defaults");
+    let again = Scenario::from_toml(&s.to_toml(), "round trip").unwrap();
+    assert_eq!(again, s);
+}
+
+#[test]
+fn missing_field_is_named() {
+    let e = error_of("[scenario]\nname = \"t\"\n[region]\nmin = [0.0, 0.0, 0.0]\nmax = [1.0, 1.0, 1.0]\n[target]\nlocations = [[0.5, 0.5, 0.1]]");
+    assert_eq!(e.field, "uav");
+    assert!(e.problem.contains("missing field `start`"), "{e}");
+    assert_eq!(e.source_name, "test.toml");
+}
+
+#[test]
+fn wrong_type_is_named() {
+    let e = error_of(&MINIMAL.replace("start = [1.0, 1.0, 0.7]", "start = \"home\""));
+    assert_eq!(e.field, "uav.start");
+    assert!(e.problem.contains("invalid type"), "{e}");
+}
+
+#[test]
+fn nan_is_rejected() {
+    let e = error_of(&with("[rewards]\nmove = nan"));
+    assert_eq!(e.field, "rewards.move");
+    assert!(e.problem.contains("finite"), "{e}");
+}
+
+#[test]
+fn negative_size_is_rejected() {
+    let e = error_of(&MINIMAL.replace("max = [3.0, 3.0, 1.0]", "max = [1.5, 3.0, 1.0]"));
+    assert_eq!(e.field, "obstacles[0].max");
+    assert!(e.problem.contains("negative or zero size along x"), "{e}");
+}
+
+#[test]
+fn obstacle_outside_region_is_rejected() {
+    let e = error_of(&MINIMAL.replace("max = [3.0, 3.0, 1.0]", "max = [3.0, 7.0, 1.0]"));
+    assert_eq!(e.field, "obstacles[0]");
+    assert!(e.problem.contains("not inside the flying region"), "{e}");
+}
+
+#[test]
+fn start_inside_obstacle_is_rejected() {
+    let e = error_of(&MINIMAL.replace("start = [1.0, 1.0, 0.7]", "start = [2.5, 2.5, 0.7]"));
+    assert_eq!(e.field, "uav.start");
+    assert!(e.problem.contains("inside obstacle `box`"), "{e}");
+    // Within the collision radius counts as inside.
+    let e = error_of(&MINIMAL.replace("start = [1.0, 1.0, 0.7]", "start = [1.9, 2.5, 0.7]"));
+    assert_eq!(e.field, "uav.start");
+}
+
+#[test]
+fn unknown_key_is_rejected() {
+    let e = error_of(&MINIMAL.replace("collision_radius", "colision_radius").replace("[uav]", "[uav]\ncolision_radius = 0.2"));
+    assert_eq!(e.field, "uav.colision_radius");
+    assert!(e.problem.contains("unknown field `colision_radius`"), "{e}");
+    let e = error_of(&with("[wind]\nspeed = 3.0"));
+    assert!(e.problem.contains("unknown field `wind`"), "{e}");
+}
+
+#[test]
+fn syntax_error_reports_line() {
+    let e = error_of("[scenario\nname = 1");
+    assert_eq!(e.field, "(syntax)");
+    assert!(e.problem.contains("line 1"), "{e}");
+}
+
+#[test]
+fn step_response_tables_must_fit_the_action() {
+    let e = error_of(&with("[step_response]\nvelocity = [0.0, 1.0]"));
+    assert_eq!(e.field, "step_response.velocity");
+    assert!(e.problem.contains("must have 11 values"), "{e}");
+    let e = error_of(&with("[step_response]\ndt = 0.3"));
+    assert_eq!(e.field, "step_response.dt");
+    let e = error_of(&with("[step_response]\naltitude = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.9]"));
+    assert_eq!(e.field, "step_response.altitude[10]");
+}
+
+#[test]
+fn tag_must_lie_on_its_face() {
+    let e = error_of(&MINIMAL.replace("max = [3.0, 3.0, 1.0]", "max = [3.0, 3.0, 1.0]\ntags = [{ id = 1, face = \"-y\", center = [2.5, 2.1, 0.5] }]"));
+    assert_eq!(e.field, "obstacles[0].tags[0].center");
+    let e = error_of(&MINIMAL.replace("max = [3.0, 3.0, 1.0]", "max = [3.0, 3.0, 1.0]\ntags = [{ id = 1, face = \"up\" }]"));
+    assert_eq!(e.field, "obstacles[0].tags[0].face");
+}
+
+#[test]
+fn other_ranges() {
+    assert_eq!(error_of(&with("[rewards]\ndiscount = 1.5")).field, "rewards.discount");
+    assert_eq!(error_of(&MINIMAL.replace("[uav]", "[uav]\ncollision_radius = -0.1")).field, "uav.collision_radius");
+    assert_eq!(error_of(&with("[observation]\ncell_size = [0.3, 0.0, 0.3]")).field, "observation.cell_size[y]");
+    assert_eq!(error_of(&MINIMAL.replace("[[5.0, 5.0, 0.15]]", "[]")).field, "target.locations");
+    assert_eq!(error_of(&MINIMAL.replace("[[5.0, 5.0, 0.15]]", "[[9.0, 5.0, 0.15]]")).field, "target.locations[0]");
+}

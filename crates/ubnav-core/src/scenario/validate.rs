@@ -1,0 +1,223 @@
+//! The checks a deserialised scenario must pass before a model is built from it. Each failure
+//! is `(field, problem)`; the caller adds the source name.
+
+use std::collections::HashSet;
+
+use super::format::*;
+use crate::geometry::{Aabb, Vec3};
+
+type Check = Result<(), (String, String)>;
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+fn fail<T>(field: impl Into<String>, problem: impl Into<String>) -> Result<T, (String, String)> {
+    Err((field.into(), problem.into()))
+}
+
+fn finite(field: &str, v: f64) -> Check {
+    if v.is_finite() { Ok(()) } else { fail(field, format!("must be a finite number, got {v}")) }
+}
+
+fn positive(field: &str, v: f64) -> Check {
+    finite(field, v)?;
+    if v > 0.0 { Ok(()) } else { fail(field, format!("must be positive, got {v}")) }
+}
+
+fn non_negative(field: &str, v: f64) -> Check {
+    finite(field, v)?;
+    if v >= 0.0 { Ok(()) } else { fail(field, format!("must not be negative, got {v}")) }
+}
+
+fn within(field: &str, v: f64, lo: f64, hi: f64) -> Check {
+    finite(field, v)?;
+    if v > lo && v <= hi { Ok(()) } else { fail(field, format!("must be in ({lo}, {hi}], got {v}")) }
+}
+
+fn each(field: &str, v: &Vec3, rule: fn(&str, f64) -> Check) -> Check {
+    for (axis, x) in AXES.iter().zip(v) {
+        rule(&format!("{field}[{axis}]"), *x)?;
+    }
+    Ok(())
+}
+
+fn finite3(field: &str, v: &Vec3) -> Check {
+    each(field, v, finite)
+}
+
+fn boxed(field: &str, b: &Aabb) -> Check {
+    finite3(&format!("{field}.min"), &b.min)?;
+    finite3(&format!("{field}.max"), &b.max)?;
+    for i in 0..3 {
+        if b.max[i] <= b.min[i] {
+            return fail(
+                format!("{field}.max"),
+                format!("the box has a negative or zero size along {}: max {} <= min {}", AXES[i], b.max[i], b.min[i]),
+            );
+        }
+    }
+    Ok(())
+}
+
+fn inside_region(field: &str, p: &Vec3, region: &Aabb) -> Check {
+    if region.contains(*p) { Ok(()) } else { fail(field, format!("{p:?} lies outside the flying region {:?}..{:?}", region.min, region.max)) }
+}
+
+pub(super) fn check(s: &Scenario) -> Check {
+    if s.scenario.name.trim().is_empty() {
+        return fail("scenario.name", "must not be empty");
+    }
+    boxed("region", &s.region)?;
+    obstacles(s)?;
+    uav(s)?;
+    target(s)?;
+    actions(s)?;
+    step_response(s)?;
+    observation(&s.observation)?;
+    non_negative("motion.heading_deviation_sd_deg", s.motion.heading_deviation_sd_deg)?;
+    within("motion.heading_deviation_limit_deg", s.motion.heading_deviation_limit_deg, 0.0, 180.0)?;
+    let r = &s.rewards;
+    for (field, v) in [("detection", r.detection), ("collision", r.collision), ("out_of_region", r.out_of_region), ("move", r.move_cost)] {
+        finite(&format!("rewards.{field}"), v)?;
+    }
+    within("rewards.discount", r.discount, 0.0, 1.0)?;
+    positive("planner.planning_time", s.planner.planning_time)
+}
+
+fn obstacles(s: &Scenario) -> Check {
+    let mut names = HashSet::new();
+    let mut tag_ids = HashSet::new();
+    for (i, o) in s.obstacles.iter().enumerate() {
+        let field = format!("obstacles[{i}]");
+        if !names.insert(o.name.as_str()) {
+            return fail(format!("{field}.name"), format!("`{}` names two obstacles", o.name));
+        }
+        let b = o.aabb();
+        boxed(&field, &b)?;
+        if !s.region.encloses(&b) {
+            return fail(&field, format!("obstacle `{}` {:?}..{:?} is not inside the flying region", o.name, b.min, b.max));
+        }
+        for (j, tag) in o.tags.iter().enumerate() {
+            let tfield = format!("{field}.tags[{j}]");
+            if !tag_ids.insert(tag.id) {
+                return fail(format!("{tfield}.id"), format!("tag id {} is used twice", tag.id));
+            }
+            if let Some(c) = tag.center {
+                finite3(&format!("{tfield}.center"), &c)?;
+                if !on_face(&b, tag.face, c) {
+                    return fail(format!("{tfield}.center"), format!("{c:?} is not on the {:?} face of obstacle `{}`", tag.face, o.name));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn on_face(b: &Aabb, face: Face, p: Vec3) -> bool {
+    const TOL: f64 = 1e-6;
+    let (axis, at_max) = face.axis();
+    let plane = if at_max { b.max[axis] } else { b.min[axis] };
+    (p[axis] - plane).abs() <= TOL && b.inflated(TOL).contains(p)
+}
+
+fn uav(s: &Scenario) -> Check {
+    let u = &s.uav;
+    finite3("uav.start", &u.start)?;
+    each("uav.start_sd", &u.start_sd, non_negative)?;
+    finite("uav.heading_deg", u.heading_deg)?;
+    non_negative("uav.heading_sd_deg", u.heading_sd_deg)?;
+    positive("uav.collision_radius", u.collision_radius)?;
+    inside_region("uav.start", &u.start, &s.region)?;
+    let r2 = u.collision_radius * u.collision_radius;
+    if let Some(o) = s.obstacles.iter().find(|o| o.aabb().distance_squared(u.start) < r2) {
+        return fail("uav.start", format!("{:?} is inside obstacle `{}` or within the collision radius {} m of it", u.start, o.name, u.collision_radius));
+    }
+    Ok(())
+}
+
+fn target(s: &Scenario) -> Check {
+    if s.target.locations.is_empty() {
+        return fail("target.locations", "must list at least one target location");
+    }
+    for (i, p) in s.target.locations.iter().enumerate() {
+        let field = format!("target.locations[{i}]");
+        finite3(&field, p)?;
+        inside_region(&field, p, &s.region)?;
+        if let Some(o) = s.obstacles.iter().find(|o| o.aabb().inflated(-1e-9).contains(*p)) {
+            return fail(field, format!("{p:?} is inside obstacle `{}`", o.name));
+        }
+    }
+    each("target.sd", &s.target.sd, non_negative)
+}
+
+fn actions(s: &Scenario) -> Check {
+    positive("actions.duration", s.actions.duration)?;
+    if s.actions.list.is_empty() {
+        return fail("actions.list", "must define at least one action");
+    }
+    let mut names = HashSet::new();
+    for (i, a) in s.actions.list.iter().enumerate() {
+        let field = format!("actions.list[{i}]");
+        if a.name.trim().is_empty() {
+            return fail(format!("{field}.name"), "must not be empty");
+        }
+        if !names.insert(a.name.as_str()) {
+            return fail(format!("{field}.name"), format!("`{}` names two actions", a.name));
+        }
+        for (key, v) in [("forward", a.forward), ("lateral", a.lateral), ("climb", a.climb), ("heading_deg", a.heading_deg)] {
+            finite(&format!("{field}.{key}"), v)?;
+        }
+    }
+    Ok(())
+}
+
+/// The tables sample one action from the command change to its end: `duration / dt` intervals.
+pub(crate) fn step_intervals(duration: f64, dt: f64) -> Option<usize> {
+    let n = (duration / dt).round();
+    ((n * dt - duration).abs() <= 1e-9 * duration.max(1.0) && n >= 1.0).then_some(n as usize)
+}
+
+fn step_response(s: &Scenario) -> Check {
+    let sr = &s.step_response;
+    positive("step_response.dt", sr.dt)?;
+    let Some(n) = step_intervals(s.actions.duration, sr.dt) else {
+        return fail("step_response.dt", format!("must divide the action duration {} s into whole steps, got {}", s.actions.duration, sr.dt));
+    };
+    for (key, table) in [("velocity", &sr.velocity), ("heading", &sr.heading), ("altitude", &sr.altitude)] {
+        let field = format!("step_response.{key}");
+        if table.len() != n + 1 {
+            return fail(field, format!("must have {} values (one every dt = {} s from 0 to the action duration {} s), got {}", n + 1, sr.dt, s.actions.duration, table.len()));
+        }
+        for (k, v) in table.iter().enumerate() {
+            finite(&format!("{field}[{k}]"), *v)?;
+        }
+        if table[0] != 0.0 {
+            return fail(format!("{field}[0]"), format!("a normalised step response starts at 0, got {}", table[0]));
+        }
+        let last = table[n];
+        if (last - 1.0).abs() > 0.02 {
+            return fail(format!("{field}[{n}]"), format!("the response must settle (within 2% of 1) by the end of the action, got {last}"));
+        }
+    }
+    Ok(())
+}
+
+fn observation(o: &Observation) -> Check {
+    each("observation.cell_size", &o.cell_size, positive)?;
+    each("observation.odometry_sd", &o.odometry_sd, non_negative)?;
+    each("observation.tag_sd", &o.tag_sd, non_negative)?;
+    let f = &o.front_camera;
+    positive("observation.front_camera.range", f.range)?;
+    within("observation.front_camera.horizontal_fov_deg", f.horizontal_fov_deg, 0.0, 180.0)?;
+    within("observation.front_camera.vertical_fov_deg", f.vertical_fov_deg, 0.0, 180.0)?;
+    within("observation.front_camera.max_incidence_deg", f.max_incidence_deg, 0.0, 90.0)?;
+    let d = &o.down_camera;
+    positive("observation.down_camera.alpha_w", d.alpha_w)?;
+    positive("observation.down_camera.alpha_h", d.alpha_h)?;
+    finite("observation.down_camera.alpha_s", d.alpha_s)?;
+    for (k, c) in d.image_cells.iter().enumerate() {
+        if *c == 0 || *c > 1000 {
+            return fail(format!("observation.down_camera.image_cells[{k}]"), format!("must be between 1 and 1000, got {c}"));
+        }
+    }
+    Ok(())
+}
