@@ -32,4 +32,6 @@ pub enum ModelError {
     EmptyBelief(String),
     #[error("the model does not provide an observation likelihood p(o | s', a)")]
     NoObservationLikelihood,
+    #[error("cannot sample {what}: {reason}")]
+    Sampling { what: &'static str, reason: String },
 }

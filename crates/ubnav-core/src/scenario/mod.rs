@@ -10,6 +10,7 @@ mod format;
 mod validate;
 
 pub use format::*;
+pub(crate) use validate::validate_step_intervals;
 
 use crate::error::ScenarioError;
 

@@ -171,7 +171,7 @@ fn actions(s: &Scenario) -> Check {
 }
 
 /// The tables sample one action from the command change to its end: `duration / dt` intervals.
-pub(crate) fn step_intervals(duration: f64, dt: f64) -> Option<usize> {
+pub(crate) fn validate_step_intervals(duration: f64, dt: f64) -> Option<usize> {
     let n = (duration / dt).round();
     ((n * dt - duration).abs() <= 1e-9 * duration.max(1.0) && n >= 1.0).then_some(n as usize)
 }
@@ -179,7 +179,7 @@ pub(crate) fn step_intervals(duration: f64, dt: f64) -> Option<usize> {
 fn step_response(s: &Scenario) -> Check {
     let sr = &s.step_response;
     positive("step_response.dt", sr.dt)?;
-    let Some(n) = step_intervals(s.actions.duration, sr.dt) else {
+    let Some(n) = validate_step_intervals(s.actions.duration, sr.dt) else {
         return fail("step_response.dt", format!("must divide the action duration {} s into whole steps, got {}", s.actions.duration, sr.dt));
     };
     for (key, table) in [("velocity", &sr.velocity), ("heading", &sr.heading), ("altitude", &sr.altitude)] {

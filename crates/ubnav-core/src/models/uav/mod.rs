@@ -1,1 +1,248 @@
 //! The UAV navigation and target-finding POMDP (paper Section 4).
+//!
+//! - [`state`]: the state variables of Section 4.2.
+//! - [`dynamics`]: the transition of Section 4.4 — Equations (2)–(3) integrated over the
+//!   controllers' characteristic step responses (Figure 2), with the heading deviation σ_a.
+//! - [`sensing`]: the observation model of Section 4.5 — odometry and AR-tag position fixes,
+//!   and the downward camera's footprint.
+//! - this module: the model itself (rewards of Table 2, the initial belief of Equation (1)).
+
+pub mod dynamics;
+pub mod sensing;
+pub mod state;
+
+use serde::Serialize;
+
+pub use dynamics::{Command, Event};
+pub use sensing::{Footprint, UavObservation};
+pub use state::UavState;
+
+use crate::error::{ModelError, ScenarioError};
+use crate::geometry::{Aabb, Vec3};
+use crate::pomdp::{ActionId, Pomdp, Step};
+use crate::rng::{self, Rng};
+use crate::scenario::{Rewards, Scenario, Terminal};
+
+/// The paper's navigation and target-finding problem for one scenario and one believed target
+/// location. Built once from a validated [`Scenario`]; all angles inside are radians.
+#[derive(Debug, Clone)]
+pub struct UavModel {
+    name: String,
+    region: Aabb,
+    obstacles: Vec<Aabb>,
+    collision_radius: f64,
+    action_names: Vec<String>,
+    dynamics: dynamics::Dynamics,
+    sensing: sensing::Sensing,
+    start: Vec3,
+    start_sd: Vec3,
+    heading: f64,
+    heading_sd: f64,
+    target_mean: Vec3,
+    target_sd: Vec3,
+    rewards: Rewards,
+    terminal: Terminal,
+}
+
+/// Tries before the initial-belief sampler gives up on finding a collision-free state.
+const MAX_INITIAL_TRIES: usize = 1000;
+
+impl UavModel {
+    /// The model for the scenario's target location number `target` (index into
+    /// `target.locations`).
+    pub fn new(scenario: &Scenario, target: usize) -> Result<Self, ScenarioError> {
+        let locations = &scenario.target.locations;
+        let mean = *locations.get(target).ok_or_else(|| {
+            ScenarioError::new(&scenario.scenario.name, "target.locations", format!("has {} locations; there is no number {target}", locations.len()))
+        })?;
+        Self::with_target(scenario, mean)
+    }
+
+    /// The model with the target prior centred on `target_mean`, which must lie in the region.
+    pub fn with_target(scenario: &Scenario, target_mean: Vec3) -> Result<Self, ScenarioError> {
+        if !target_mean.iter().all(|v| v.is_finite()) || !scenario.region.contains(target_mean) {
+            return Err(ScenarioError::new(&scenario.scenario.name, "target", format!("{target_mean:?} is not a finite point inside the flying region")));
+        }
+        let obstacles: Vec<Aabb> = scenario.obstacles.iter().map(|o| o.aabb()).collect();
+        Ok(Self {
+            name: scenario.scenario.name.clone(),
+            region: scenario.region,
+            collision_radius: scenario.uav.collision_radius,
+            action_names: scenario.actions.list.iter().map(|a| a.name.clone()).collect(),
+            dynamics: dynamics::Dynamics::new(scenario),
+            sensing: sensing::Sensing::new(scenario, &obstacles),
+            obstacles,
+            start: scenario.uav.start,
+            start_sd: scenario.uav.start_sd,
+            heading: scenario.uav.heading_deg.to_radians(),
+            heading_sd: scenario.uav.heading_sd_deg.to_radians(),
+            target_mean,
+            target_sd: scenario.target.sd,
+            rewards: scenario.rewards.clone(),
+            terminal: scenario.terminal.clone(),
+        })
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn region(&self) -> &Aabb {
+        &self.region
+    }
+
+    pub fn target_mean(&self) -> Vec3 {
+        self.target_mean
+    }
+
+    /// The motion command of an action, angles in radians.
+    pub fn command(&self, action: ActionId) -> &Command {
+        self.dynamics.command(action)
+    }
+
+    /// Whether a UAV centred at `p` touches an obstacle (its collision sphere overlaps a box).
+    pub fn collides(&self, p: Vec3) -> bool {
+        let r2 = self.collision_radius * self.collision_radius;
+        self.obstacles.iter().any(|o| o.distance_squared(p) < r2)
+    }
+
+    pub fn in_region(&self, p: Vec3) -> bool {
+        self.region.contains(p)
+    }
+
+    /// The noiseless part of the transition: fly `action` from `state` with heading deviation
+    /// `deviation` (radians), stopping at the first collision or exit.
+    pub fn fly(&self, state: &UavState, action: ActionId, deviation: f64) -> (UavState, Event) {
+        self.dynamics.fly(state, action, deviation, &self.obstacles, self.collision_radius, &self.region)
+    }
+
+    /// The downward camera's footprint on the floor.
+    pub fn footprint(&self, state: &UavState) -> Footprint {
+        self.sensing.footprint(state)
+    }
+
+    /// The target's cell `[column, row]` in the downward image, when it is in view.
+    pub fn target_image_cell(&self, state: &UavState) -> Option<[u16; 2]> {
+        self.sensing.target_image_cell(state)
+    }
+
+    /// The id of the nearest AR tag the front camera reads from `state`.
+    pub fn visible_tag(&self, state: &UavState) -> Option<u32> {
+        self.sensing.visible_tag(state, &self.obstacles).map(|i| self.sensing.tag_id(i))
+    }
+
+    /// The reward and whether the episode ends, for reaching `next` with `event` on the way.
+    pub fn outcome(&self, next: &UavState, event: Event) -> (f64, bool) {
+        match event {
+            Event::Collision => (self.rewards.collision, self.terminal.collision),
+            Event::OutOfRegion => (self.rewards.out_of_region, self.terminal.out_of_region),
+            Event::None if self.target_image_cell(next).is_some() => (self.rewards.detection, self.terminal.detection),
+            Event::None => (self.rewards.move_cost, false),
+        }
+    }
+
+    /// A noisy observation of `state` (Section 4.5).
+    pub fn observe(&self, state: &UavState, rng: &mut Rng) -> UavObservation {
+        self.sensing.observe(state, &self.obstacles, rng)
+    }
+
+    fn sample_free<F: FnMut(&mut Rng) -> Vec3>(&self, what: &'static str, rng: &mut Rng, mut draw: F, ok: impl Fn(Vec3) -> bool) -> Result<Vec3, ModelError> {
+        for _ in 0..MAX_INITIAL_TRIES {
+            let p = draw(rng);
+            if ok(p) {
+                return Ok(p);
+            }
+        }
+        Err(ModelError::Sampling { what, reason: format!("{MAX_INITIAL_TRIES} draws all fell outside the region or inside obstacles") })
+    }
+
+    pub fn summary(&self) -> ModelSummary {
+        let start = UavState::at_rest(self.start, self.heading, self.target_mean);
+        let fp = self.footprint(&start);
+        ModelSummary {
+            scenario: self.name.clone(),
+            region_min: self.region.min,
+            region_max: self.region.max,
+            obstacles: self.obstacles.len(),
+            tags: self.sensing.tag_count(),
+            actions: self.action_names.clone(),
+            action_duration: self.dynamics.duration(),
+            discount: self.rewards.discount,
+            reward_range: self.reward_range(),
+            start: self.start,
+            target_mean: self.target_mean,
+            footprint_at_start: [2.0 * fp.half_width, 2.0 * fp.half_height],
+            image_cells: self.sensing.image_cells(),
+        }
+    }
+}
+
+/// What `ubnav scenario check` prints about a model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelSummary {
+    pub scenario: String,
+    pub region_min: Vec3,
+    pub region_max: Vec3,
+    pub obstacles: usize,
+    pub tags: usize,
+    pub actions: Vec<String>,
+    pub action_duration: f64,
+    pub discount: f64,
+    pub reward_range: (f64, f64),
+    pub start: Vec3,
+    pub target_mean: Vec3,
+    /// Width and height (m) of the downward camera's footprint at the start altitude.
+    pub footprint_at_start: [f64; 2],
+    pub image_cells: [u32; 2],
+}
+
+impl Pomdp for UavModel {
+    type State = UavState;
+    type Observation = UavObservation;
+
+    fn num_actions(&self) -> usize {
+        self.action_names.len()
+    }
+
+    fn action_name(&self, action: ActionId) -> String {
+        self.action_names.get(action).cloned().unwrap_or_else(|| format!("a{action}"))
+    }
+
+    fn discount(&self) -> f64 {
+        self.rewards.discount
+    }
+
+    fn reward_range(&self) -> (f64, f64) {
+        let r = &self.rewards;
+        let all = [r.detection, r.collision, r.out_of_region, r.move_cost];
+        (all.iter().copied().fold(f64::INFINITY, f64::min), all.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+    }
+
+    /// Equation (1): the UAV Gaussian around the take-off point, the target Gaussian around its
+    /// believed location; draws inside obstacles or outside the region are redrawn.
+    fn sample_initial_state(&self, rng: &mut Rng) -> Result<UavState, ModelError> {
+        let gaussian = |mean: Vec3, sd: Vec3| move |rng: &mut Rng| std::array::from_fn(|i| mean[i] + sd[i] * rng::standard_normal(rng));
+        let position = self.sample_free("the UAV's start", rng, gaussian(self.start, self.start_sd), |p| self.in_region(p) && !self.collides(p))?;
+        let inside_obstacle = |p: Vec3| self.obstacles.iter().any(|o| o.contains(p));
+        let target = self.sample_free("the target", rng, gaussian(self.target_mean, self.target_sd), |p| self.in_region(p) && !inside_obstacle(p))?;
+        let heading = self.heading + self.heading_sd * rng::standard_normal(rng);
+        Ok(UavState::at_rest(position, heading, target))
+    }
+
+    fn step(&self, state: &UavState, action: ActionId, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
+        self.check_action(action)?;
+        let deviation = self.dynamics.sample_deviation(rng);
+        let (next, event) = self.fly(state, action, deviation);
+        let (reward, terminal) = self.outcome(&next, event);
+        let observation = self.observe(&next, rng);
+        Ok(Step { state: next, observation, reward, terminal })
+    }
+
+    fn observation_probability(&self, next: &UavState, action: ActionId, observation: &UavObservation) -> Result<Option<f64>, ModelError> {
+        self.check_action(action)?;
+        Ok(Some(self.sensing.likelihood(next, &self.obstacles, observation)))
+    }
+}
+
+#[cfg(test)]
+mod tests;

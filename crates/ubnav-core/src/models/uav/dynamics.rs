@@ -1,0 +1,236 @@
+//! The transition function of Section 4.4.
+//!
+//! Within one action the four controlled states follow their characteristic step responses
+//! (Figure 2, tables in the scenario): `v(t) = v₀ + (v* − v₀)·r_v(t)`, `Ψ(t) = Ψ₀ + (Ψ* − Ψ₀)·r_Ψ(t)`,
+//! `z(t) = z₀ + Δz*·r_z(t)`. The position follows Equations (2)–(3) applied at each table
+//! interval with the interval's mean velocity (trapezoidal rule) and the heading plus the
+//! deviation σ_a, drawn once per action from N(0, sd) restricted to (−limit, limit). When the
+//! command does not change, the responses act on a zero difference and Equation (2) is recovered
+//! exactly. The flight stops at the first interval end that collides or leaves the region.
+
+use crate::geometry::Aabb;
+use crate::pomdp::ActionId;
+use crate::rng::{self, Rng};
+use crate::scenario::{Scenario, validate_step_intervals};
+
+use super::state::UavState;
+
+/// One action's references for the four controllers (radians for the heading).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    pub forward: f64,
+    pub lateral: f64,
+    pub climb: f64,
+    pub heading: f64,
+}
+
+/// What ended a flight early.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    None,
+    Collision,
+    OutOfRegion,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Dynamics {
+    commands: Vec<Command>,
+    duration: f64,
+    dt: f64,
+    /// Interval means of the velocity and heading responses, `(r[k] + r[k+1]) / 2`.
+    velocity_mid: Vec<f64>,
+    heading_mid: Vec<f64>,
+    /// Altitude response at the end of each interval, `r_z[k+1]`.
+    altitude_end: Vec<f64>,
+    velocity_final: f64,
+    heading_final: f64,
+    /// Bounds of the responses, for the swept volume of an action.
+    velocity_peak: f64,
+    altitude_low: f64,
+    altitude_high: f64,
+    deviation_sd: f64,
+    deviation_limit: f64,
+}
+
+/// Heading changes below this (radians) use the polynomial rotation of the fast path.
+const SMALL_TURN: f64 = 0.25;
+
+/// At most this many obstacles are pre-selected per action; beyond it every obstacle is checked.
+const NEARBY_CAPACITY: usize = 8;
+
+impl Dynamics {
+    pub(crate) fn new(s: &Scenario) -> Self {
+        let sr = &s.step_response;
+        let n = validate_step_intervals(s.actions.duration, sr.dt).expect("validated scenario");
+        let mids = |t: &[f64]| (0..n).map(|k| 0.5 * (t[k] + t[k + 1])).collect::<Vec<f64>>();
+        let fold = |t: &[f64], f: fn(f64, f64) -> f64, init: f64| t.iter().copied().fold(init, f);
+        Self {
+            commands: s
+                .actions
+                .list
+                .iter()
+                .map(|a| Command { forward: a.forward, lateral: a.lateral, climb: a.climb, heading: a.heading_deg.to_radians() })
+                .collect(),
+            duration: s.actions.duration,
+            dt: sr.dt,
+            velocity_mid: mids(&sr.velocity),
+            heading_mid: mids(&sr.heading),
+            altitude_end: sr.altitude[1..].to_vec(),
+            velocity_final: sr.velocity[n],
+            heading_final: sr.heading[n],
+            velocity_peak: fold(&sr.velocity, |a, b| a.max(b.abs()), 0.0),
+            altitude_low: fold(&sr.altitude, f64::min, 0.0),
+            altitude_high: fold(&sr.altitude, f64::max, 0.0),
+            deviation_sd: s.motion.heading_deviation_sd_deg.to_radians(),
+            deviation_limit: s.motion.heading_deviation_limit_deg.to_radians(),
+        }
+    }
+
+    pub(crate) fn command(&self, action: ActionId) -> &Command {
+        &self.commands[action]
+    }
+
+    pub(crate) fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// σ_a of Section 4.4.
+    #[inline]
+    pub(crate) fn sample_deviation(&self, rng: &mut Rng) -> f64 {
+        rng::truncated_normal(rng, self.deviation_sd, self.deviation_limit)
+    }
+
+    /// A box holding every position the action can reach (for obstacle pre-selection).
+    fn swept_bounds(&self, s: &UavState, c: &Command) -> Aabb {
+        let reach_f = s.forward_velocity.abs() + (c.forward - s.forward_velocity).abs() * self.velocity_peak;
+        let reach_l = s.lateral_velocity.abs() + (c.lateral - s.lateral_velocity).abs() * self.velocity_peak;
+        let reach = (reach_f + reach_l) * self.duration;
+        let [x, y, z] = s.position;
+        let (z_a, z_b) = (z + c.climb * self.altitude_low, z + c.climb * self.altitude_high);
+        Aabb::new([x - reach, y - reach, z_a.min(z_b).min(z)], [x + reach, y + reach, z_a.max(z_b).max(z)])
+    }
+
+    #[inline]
+    pub(crate) fn fly(&self, s: &UavState, action: ActionId, deviation: f64, obstacles: &[Aabb], radius: f64, region: &Aabb) -> (UavState, Event) {
+        let c = &self.commands[action];
+        let sweep = self.swept_bounds(s, c);
+        let nearby = Nearby::select(obstacles, &sweep, radius);
+        let check_region = !region.encloses(&sweep);
+        let r2 = radius * radius;
+
+        let turn = wrap_angle(c.heading - s.heading);
+        let base = s.heading + deviation;
+        let (sin0, cos0) = base.sin_cos();
+        let (dvf, dvl) = (c.forward - s.forward_velocity, c.lateral - s.lateral_velocity);
+        let z0 = s.position[2];
+        let mut p = s.position;
+        for k in 0..self.velocity_mid.len() {
+            let vf = s.forward_velocity + dvf * self.velocity_mid[k];
+            let vl = s.lateral_velocity + dvl * self.velocity_mid[k];
+            let (sin, cos) = rotated(sin0, cos0, base, turn * self.heading_mid[k]);
+            let next = [p[0] + (cos * vf - sin * vl) * self.dt, p[1] + (sin * vf + cos * vl) * self.dt, z0 + c.climb * self.altitude_end[k]];
+            let event = if nearby.any(obstacles, |o| o.distance_squared(next) < r2) {
+                Event::Collision
+            } else if check_region && !region.contains(next) {
+                Event::OutOfRegion
+            } else {
+                Event::None
+            };
+            if event != Event::None {
+                let heading = base + turn * self.heading_mid[k];
+                return (UavState { position: p, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target: s.target }, event);
+            }
+            p = next;
+        }
+        let end = UavState {
+            position: p,
+            heading: base + turn * self.heading_final,
+            forward_velocity: s.forward_velocity + dvf * self.velocity_final,
+            lateral_velocity: s.lateral_velocity + dvl * self.velocity_final,
+            target: s.target,
+        };
+        (end, Event::None)
+    }
+}
+
+/// `sin, cos` of `base + delta` given those of `base`: for small `delta` by the angle-addition
+/// formula with Taylor series (error below 1e-10 for |delta| < 0.27), otherwise directly.
+#[inline]
+fn rotated(sin0: f64, cos0: f64, base: f64, delta: f64) -> (f64, f64) {
+    if delta.abs() < SMALL_TURN * 1.1 {
+        let d2 = delta * delta;
+        let sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+        let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+        (sin0 * cd + cos0 * sd, cos0 * cd - sin0 * sd)
+    } else {
+        (base + delta).sin_cos()
+    }
+}
+
+/// The angle in (−π, π] equal to `a` modulo 2π.
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let w = (a + PI).rem_euclid(TAU) - PI;
+    if w == -PI { PI } else { w }
+}
+
+/// The obstacles an action's swept volume can touch, chosen once per action so that the
+/// per-interval collision test skips the rest. Allocation-free; falls back to all obstacles when
+/// more than `NEARBY_CAPACITY` are close.
+struct Nearby {
+    indices: [u32; NEARBY_CAPACITY],
+    count: usize,
+    all: bool,
+}
+
+impl Nearby {
+    #[inline]
+    fn select(obstacles: &[Aabb], sweep: &Aabb, radius: f64) -> Self {
+        let mut n = Nearby { indices: [0; NEARBY_CAPACITY], count: 0, all: false };
+        for (i, o) in obstacles.iter().enumerate() {
+            if o.inflated(radius).intersects(sweep) {
+                if n.count == NEARBY_CAPACITY {
+                    n.all = true;
+                    break;
+                }
+                n.indices[n.count] = i as u32;
+                n.count += 1;
+            }
+        }
+        n
+    }
+
+    #[inline]
+    fn any(&self, obstacles: &[Aabb], hit: impl Fn(&Aabb) -> bool) -> bool {
+        if self.all {
+            obstacles.iter().any(hit)
+        } else {
+            self.indices[..self.count].iter().any(|&i| hit(&obstacles[i as usize]))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_angle_rotation_matches_sin_cos() {
+        for &base in &[0.0, 1.0, std::f64::consts::FRAC_PI_2, -2.5] {
+            for i in -30..=30 {
+                let delta = i as f64 * 0.009;
+                let (s, c) = rotated(base.sin(), base.cos(), base, delta);
+                let (es, ec) = (base + delta).sin_cos();
+                assert!((s - es).abs() < 1e-10 && (c - ec).abs() < 1e-10, "base {base} delta {delta}");
+            }
+        }
+    }
+
+    #[test]
+    fn angles_wrap_into_half_open_interval() {
+        use std::f64::consts::PI;
+        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(0.1) - 0.1).abs() < 1e-12);
+    }
+}

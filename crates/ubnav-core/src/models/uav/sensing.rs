@@ -1,0 +1,224 @@
+//! The observation model of Section 4.5.
+//!
+//! An observation is (1) the UAV position observed with Gaussian odometry error, discretised to
+//! cells; (2) the same with the much smaller error of an AR-tag fix when a tag is inside the
+//! front camera's field of view and range, together with the tag's id; and (3) whether the
+//! target is inside the downward camera's footprint and, when it is, its cell in the image.
+//!
+//! Downward camera (Figure 4): at altitude `z_a` the footprint is `w_c = z_a·α_w` wide (across
+//! the UAV, along its body y axis) and `h_c = z_a·α_h` high (along the heading), centred
+//! `z_a·α_s` ahead of the UAV. Image column 0 is the footprint's left edge, row 0 its front edge.
+
+use crate::geometry::{Aabb, Vec3};
+use crate::rng::{self, Rng};
+use crate::scenario::{Face, Scenario};
+
+use super::state::UavState;
+
+/// A discrete observation. Hashable and cheap to compare, for tree branching.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct UavObservation {
+    /// The observed position's cell: `floor(p / cell_size)` per axis.
+    pub cell: [i32; 3],
+    /// The AR tag read by the front camera, if any.
+    pub tag: Option<u32>,
+    /// The target's `[column, row]` in the downward image, if in view.
+    pub target: Option<[u16; 2]>,
+}
+
+/// The downward camera's footprint on the floor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    pub center: [f64; 2],
+    /// Unit vector along the heading (the footprint's height direction).
+    pub forward: [f64; 2],
+    pub half_width: f64,
+    pub half_height: f64,
+}
+
+impl Footprint {
+    /// The four corners, front-left first, counter-clockwise seen from above.
+    pub fn corners(&self) -> [[f64; 2]; 4] {
+        let [fx, fy] = self.forward;
+        let (lx, ly) = (-fy, fx);
+        let corner = |a: f64, b: f64| [self.center[0] + a * fx + b * lx, self.center[1] + a * fy + b * ly];
+        let (h, w) = (self.half_height, self.half_width);
+        [corner(h, w), corner(-h, w), corner(-h, -w), corner(h, -w)]
+    }
+}
+
+#[derive(Debug, Clone)]
+struct TagGeometry {
+    id: u32,
+    center: Vec3,
+    normal: Vec3,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Sensing {
+    cell_size: Vec3,
+    odometry_sd: Vec3,
+    tag_sd: Vec3,
+    tags: Vec<TagGeometry>,
+    range: f64,
+    tan_half_hfov: f64,
+    tan_half_vfov: f64,
+    cos_max_incidence: f64,
+    alpha_w: f64,
+    alpha_h: f64,
+    alpha_s: f64,
+    image_cells: [u32; 2],
+}
+
+impl Sensing {
+    pub(crate) fn new(s: &Scenario, obstacles: &[Aabb]) -> Self {
+        let o = &s.observation;
+        let tags = s
+            .obstacles
+            .iter()
+            .zip(obstacles)
+            .flat_map(|(obstacle, b)| obstacle.tags.iter().map(move |t| TagGeometry { id: t.id, center: t.center.unwrap_or_else(|| face_center(b, t.face)), normal: t.face.normal() }))
+            .collect();
+        let f = &o.front_camera;
+        let d = &o.down_camera;
+        Self {
+            cell_size: o.cell_size,
+            odometry_sd: o.odometry_sd,
+            tag_sd: o.tag_sd,
+            tags,
+            range: f.range,
+            tan_half_hfov: (f.horizontal_fov_deg.to_radians() / 2.0).tan(),
+            tan_half_vfov: (f.vertical_fov_deg.to_radians() / 2.0).tan(),
+            cos_max_incidence: f.max_incidence_deg.to_radians().cos(),
+            alpha_w: d.alpha_w,
+            alpha_h: d.alpha_h,
+            alpha_s: d.alpha_s,
+            image_cells: d.image_cells,
+        }
+    }
+
+    pub(crate) fn tag_count(&self) -> usize {
+        self.tags.len()
+    }
+
+    pub(crate) fn tag_id(&self, index: usize) -> u32 {
+        self.tags[index].id
+    }
+
+    pub(crate) fn image_cells(&self) -> [u32; 2] {
+        self.image_cells
+    }
+
+    pub(crate) fn footprint(&self, s: &UavState) -> Footprint {
+        let z = s.position[2];
+        let (sin, cos) = s.heading.sin_cos();
+        let shift = z * self.alpha_s;
+        Footprint {
+            center: [s.position[0] + shift * cos, s.position[1] + shift * sin],
+            forward: [cos, sin],
+            half_width: 0.5 * z * self.alpha_w,
+            half_height: 0.5 * z * self.alpha_h,
+        }
+    }
+
+    pub(crate) fn target_image_cell(&self, s: &UavState) -> Option<[u16; 2]> {
+        if s.position[2] <= 0.0 || s.target[2] >= s.position[2] {
+            return None;
+        }
+        let fp = self.footprint(s);
+        let (dx, dy) = (s.target[0] - fp.center[0], s.target[1] - fp.center[1]);
+        let along = dx * fp.forward[0] + dy * fp.forward[1];
+        let across = -dx * fp.forward[1] + dy * fp.forward[0];
+        if along.abs() > fp.half_height || across.abs() > fp.half_width {
+            return None;
+        }
+        let cell = |offset: f64, half: f64, n: u32| ((0.5 - 0.5 * offset / half) * n as f64).floor().clamp(0.0, (n - 1) as f64) as u16;
+        Some([cell(across, fp.half_width, self.image_cells[0]), cell(along, fp.half_height, self.image_cells[1])])
+    }
+
+    /// The index of the nearest tag the front camera reads: within range, inside both fields of
+    /// view, facing the camera closely enough, and with no obstacle in the line of sight.
+    pub(crate) fn visible_tag(&self, s: &UavState, obstacles: &[Aabb]) -> Option<usize> {
+        let p = s.position;
+        let (sin, cos) = s.heading.sin_cos();
+        let mut best: Option<(usize, f64)> = None;
+        for (i, t) in self.tags.iter().enumerate() {
+            let v = [t.center[0] - p[0], t.center[1] - p[1], t.center[2] - p[2]];
+            let d2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+            if d2 > self.range * self.range || best.is_some_and(|(_, b)| b <= d2) {
+                continue;
+            }
+            let ahead = v[0] * cos + v[1] * sin;
+            let left = -v[0] * sin + v[1] * cos;
+            let facing = -(v[0] * t.normal[0] + v[1] * t.normal[1] + v[2] * t.normal[2]);
+            let visible = ahead > 0.0
+                && left.abs() <= ahead * self.tan_half_hfov
+                && v[2].abs() <= ahead.hypot(left) * self.tan_half_vfov
+                && facing >= d2.sqrt() * self.cos_max_incidence
+                && !obstacles.iter().any(|o| o.segment_crosses_interior(p, t.center));
+            if visible {
+                best = Some((i, d2));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    pub(crate) fn observe(&self, s: &UavState, obstacles: &[Aabb], rng: &mut Rng) -> UavObservation {
+        let tag = self.visible_tag(s, obstacles);
+        let sd = if tag.is_some() { &self.tag_sd } else { &self.odometry_sd };
+        let cell = std::array::from_fn(|i| ((s.position[i] + sd[i] * rng::standard_normal(rng)) / self.cell_size[i]).floor() as i32);
+        UavObservation { cell, tag: tag.map(|i| self.tags[i].id), target: self.target_image_cell(s) }
+    }
+
+    /// `p(o | s')`: the tag and image parts are deterministic given `s'`; the position part is
+    /// the Gaussian mass of the observed cell, per axis.
+    pub(crate) fn likelihood(&self, s: &UavState, obstacles: &[Aabb], o: &UavObservation) -> f64 {
+        let tag = self.visible_tag(s, obstacles);
+        if o.tag != tag.map(|i| self.tags[i].id) || o.target != self.target_image_cell(s) {
+            return 0.0;
+        }
+        let sd = if tag.is_some() { &self.tag_sd } else { &self.odometry_sd };
+        (0..3).map(|i| cell_mass(s.position[i], sd[i], o.cell[i], self.cell_size[i])).product()
+    }
+}
+
+/// The probability that `x + N(0, sd²)` falls in cell `cell` of width `size`.
+fn cell_mass(x: f64, sd: f64, cell: i32, size: f64) -> f64 {
+    let (lo, hi) = (cell as f64 * size, (cell as f64 + 1.0) * size);
+    if sd == 0.0 {
+        return if x >= lo && x < hi { 1.0 } else { 0.0 };
+    }
+    let phi = |v: f64| 0.5 * libm::erfc(-(v - x) / (sd * std::f64::consts::SQRT_2));
+    phi(hi) - phi(lo)
+}
+
+fn face_center(b: &Aabb, face: Face) -> Vec3 {
+    let mut c = std::array::from_fn(|i| 0.5 * (b.min[i] + b.max[i]));
+    let (axis, at_max) = face.axis();
+    c[axis] = if at_max { b.max[axis] } else { b.min[axis] };
+    c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_mass_is_gaussian_mass() {
+        // Centred in a 0.3 m cell with sd 0.15: P(|N(0,1)| < 1) = 0.682689.
+        assert!((cell_mass(0.15, 0.15, 0, 0.3) - 0.682_689_5).abs() < 1e-6);
+        // The cell one to the right: P(1 < N < 3) = 0.157305.
+        assert!((cell_mass(0.15, 0.15, 1, 0.3) - 0.157_305_4).abs() < 1e-6);
+        let total: f64 = (-20..20).map(|c| cell_mass(0.37, 0.2, c, 0.3)).sum();
+        assert!((total - 1.0).abs() < 1e-12);
+        assert_eq!(cell_mass(0.1, 0.0, 0, 0.3), 1.0);
+        assert_eq!(cell_mass(0.1, 0.0, 1, 0.3), 0.0);
+    }
+
+    #[test]
+    fn face_centres() {
+        let b = Aabb::new([0.0, 0.0, 0.0], [2.0, 4.0, 1.0]);
+        assert_eq!(face_center(&b, Face::NegY), [1.0, 0.0, 0.5]);
+        assert_eq!(face_center(&b, Face::PosX), [2.0, 2.0, 0.5]);
+    }
+}

@@ -1,0 +1,27 @@
+//! The state variables of Section 4.2.
+
+use crate::geometry::Vec3;
+
+/// `(x_a, y_a, z_a, Ψ_a)`, the target position `(x_t, y_t, z_t)`, and the body velocities
+/// `V_f, V_l`. The velocities are what the step responses start from when the command changes,
+/// so no other memory of the previous action is needed; the heading and altitude responses start
+/// from the current heading and altitude.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UavState {
+    /// UAV position in the world frame (m).
+    pub position: Vec3,
+    /// Heading Ψ_a (radians, from +x towards +y).
+    pub heading: f64,
+    /// Forward velocity V_f (m/s, body frame).
+    pub forward_velocity: f64,
+    /// Lateral velocity V_l (m/s, body frame, positive to the left).
+    pub lateral_velocity: f64,
+    /// Target position in the world frame (m).
+    pub target: Vec3,
+}
+
+impl UavState {
+    pub fn at_rest(position: Vec3, heading: f64, target: Vec3) -> Self {
+        Self { position, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target }
+    }
+}

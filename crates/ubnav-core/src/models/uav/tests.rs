@@ -1,0 +1,303 @@
+//! The model's equations and rules against hand-computed values.
+
+use super::*;
+use crate::rng::seeded;
+use crate::scenario::builtin;
+
+const FORWARD: ActionId = 0;
+const BACKWARD: ActionId = 1;
+const ROLL_LEFT: ActionId = 2;
+const UP: ActionId = 4;
+const HOVER: ActionId = 6;
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::from_toml(builtin(name).unwrap(), name).unwrap()
+}
+
+fn five() -> UavModel {
+    UavModel::new(&scenario("paper-five-obstacles"), 3).unwrap()
+}
+
+fn four() -> UavModel {
+    UavModel::new(&scenario("paper-four-obstacles-tags"), 0).unwrap()
+}
+
+fn at(position: Vec3) -> UavState {
+    UavState::at_rest(position, 90.0 * DEG, [5.0, 6.0, 0.15])
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() < tol
+}
+
+// Sum of the interval means of the default velocity table: total 8.88 minus (0 + 1) / 2.
+const VELOCITY_AREA: f64 = 8.38;
+
+#[test]
+fn forward_from_rest_follows_the_step_response() {
+    let m = five();
+    let (s, event) = m.fly(&at([3.0, 0.55, 0.7]), FORWARD, 0.0);
+    assert_eq!(event, Event::None);
+    // Heading 90°: forward is +y. Δy = V_f*·dt·Σ mean response = 0.6·0.1·8.38 = 0.5028.
+    assert!(close(s.position[1] - 0.55, 0.6 * 0.1 * VELOCITY_AREA, 1e-12), "{:?}", s.position);
+    assert!(close(s.position[0], 3.0, 1e-12));
+    assert!(close(s.position[2], 0.7, 1e-12));
+    assert!(close(s.forward_velocity, 0.6, 1e-12));
+    // Steady state: Equation (2) with V·Δt exactly.
+    let (s2, _) = m.fly(&s, FORWARD, 0.0);
+    assert!(close(s2.position[1] - s.position[1], 0.6, 1e-12));
+}
+
+#[test]
+fn command_change_applies_the_transient() {
+    let m = five();
+    let mut s = at([3.0, 0.0, 0.7]);
+    s.forward_velocity = 0.6;
+    let (s2, _) = m.fly(&s, BACKWARD, 0.0);
+    // Δy = 0.6·1.0 + (−0.6 − 0.6)·0.1·8.38 = −0.4056.
+    assert!(close(s2.position[1], -0.4056, 1e-12), "{:?}", s2.position);
+    assert!(close(s2.forward_velocity, -0.6, 1e-12));
+}
+
+#[test]
+fn lateral_and_vertical_actions() {
+    let m = five();
+    let (s, _) = m.fly(&at([3.0, 0.55, 0.7]), ROLL_LEFT, 0.0);
+    // Roll left at heading 90°: the body's left is −x.
+    assert!(close(s.position[0], 3.0 - 0.5028, 1e-12) && close(s.position[1], 0.55, 1e-12), "{:?}", s.position);
+    let (s, _) = m.fly(&at([3.0, 0.55, 0.7]), UP, 0.0);
+    assert!(close(s.position[2], 1.0, 1e-12));
+    assert_eq!(s.position[..2], [3.0, 0.55]);
+    let (s, _) = m.fly(&at([3.0, 0.55, 0.7]), HOVER, 0.0);
+    assert_eq!(s.position, [3.0, 0.55, 0.7]);
+}
+
+#[test]
+fn heading_deviation_rotates_the_displacement() {
+    let m = five();
+    let mut s = at([3.0, 0.0, 0.7]);
+    s.forward_velocity = 0.6;
+    let (s2, _) = m.fly(&s, FORWARD, 2.0 * DEG);
+    // Equation (2) with Ψ + σ = 92°: Δx = 0.6·cos 92° = −0.020940, Δy = 0.6·sin 92° = 0.599635.
+    assert!(close(s2.position[0] - 3.0, -0.020_940, 1e-6), "{:?}", s2.position);
+    assert!(close(s2.position[1], 0.599_635, 1e-6));
+    assert!(close(s2.heading, 92.0 * DEG, 1e-12));
+    // The heading loop pulls back to the reference over the next action.
+    let (s3, _) = m.fly(&s2, FORWARD, 0.0);
+    assert!(close(s3.heading, 90.0 * DEG, 1e-12));
+}
+
+#[test]
+fn large_heading_change_uses_the_heading_response() {
+    let mut sc = scenario("paper-five-obstacles");
+    sc.actions.list[HOVER].heading_deg = 0.0;
+    let m = UavModel::new(&sc, 0).unwrap();
+    let (s, _) = m.fly(&at([3.0, 0.55, 0.7]), HOVER, 0.0);
+    assert!(close(s.heading, 0.0, 1e-12));
+    // Moving forward while turning from 90° to 0°: with the velocity at steady state, the path
+    // integrates cos/sin of the heading response; check against a fine numerical quadrature.
+    let mut start = at([3.0, 0.55, 0.7]);
+    start.forward_velocity = 0.6;
+    sc.actions.list[FORWARD].heading_deg = 0.0;
+    let m = UavModel::new(&sc, 0).unwrap();
+    let (s, _) = m.fly(&start, FORWARD, 0.0);
+    let table = &sc.step_response.heading;
+    let expected: (f64, f64) = (0..10).fold((0.0, 0.0), |acc, k| {
+        let h = 90.0 * DEG - 90.0 * DEG * 0.5 * (table[k] + table[k + 1]);
+        (acc.0 + 0.06 * h.cos(), acc.1 + 0.06 * h.sin())
+    });
+    assert!(close(s.position[0] - 3.0, expected.0, 1e-12) && close(s.position[1] - 0.55, expected.1, 1e-12));
+}
+
+#[test]
+fn camera_footprint_at_several_altitudes() {
+    let m = five();
+    for (z, w, h, shift) in [(0.7, 0.672, 0.392, 0.15792), (1.0, 0.96, 0.56, 0.2256), (1.6, 1.536, 0.896, 0.36096)] {
+        let fp = m.footprint(&at([3.0, 1.0, z]));
+        assert!(close(2.0 * fp.half_width, w, 1e-12) && close(2.0 * fp.half_height, h, 1e-12), "z = {z}");
+        // Heading 90°: the shift is along +y.
+        assert!(close(fp.center[0], 3.0, 1e-12) && close(fp.center[1], 1.0 + shift, 1e-12), "z = {z}");
+    }
+    let corners = m.footprint(&at([0.0, 0.0, 1.0])).corners();
+    // Front-left corner: ahead by shift + h/2 = 0.5056, left (−x) by w/2 = 0.48.
+    assert!(close(corners[0][0], -0.48, 1e-12) && close(corners[0][1], 0.5056, 1e-12));
+}
+
+#[test]
+fn target_in_view_and_its_image_cell() {
+    let m = five();
+    let mut s = at([3.0, 1.0, 1.0]);
+    // Footprint centre (3.0, 1.2256), 0.96 wide (x), 0.56 high (y).
+    s.target = [3.0, 1.2256, 0.15];
+    assert_eq!(m.target_image_cell(&s), Some([1, 1]));
+    s.target = [2.6, 1.45, 0.15]; // left (−x) and front (+y) of centre
+    assert_eq!(m.target_image_cell(&s), Some([0, 0]));
+    s.target = [3.4, 1.0, 0.15]; // right and rear
+    assert_eq!(m.target_image_cell(&s), Some([2, 2]));
+    s.target = [3.0, 1.6, 0.15]; // beyond the front edge (1.5056)
+    assert_eq!(m.target_image_cell(&s), None);
+    s.target = [3.5, 1.2256, 0.15]; // beyond the right edge (3.48)
+    assert_eq!(m.target_image_cell(&s), None);
+}
+
+#[test]
+fn tag_visibility() {
+    let m = four();
+    // T1's tag at (3.0, 1.9, 0.8) on the −y face.
+    assert_eq!(m.visible_tag(&at([3.0, 0.55, 0.7])), None, "1.35 m away: out of range");
+    assert_eq!(m.visible_tag(&at([3.0, 1.15, 0.7])), Some(1));
+    let mut away = at([3.0, 1.15, 0.7]);
+    away.heading = -90.0 * DEG;
+    assert_eq!(m.visible_tag(&away), None, "camera facing away");
+    assert_eq!(m.visible_tag(&at([2.4, 1.5, 0.7])), None, "outside the horizontal field of view");
+    assert_eq!(m.visible_tag(&at([3.0, 1.3, 1.6])), None, "outside the vertical field of view");
+    // T2's tag at (1.5, −1.5, 0.8) is seen from below it in y.
+    assert_eq!(m.visible_tag(&at([1.5, -2.2, 0.8])), Some(2));
+}
+
+#[test]
+fn tag_hidden_behind_another_obstacle() {
+    let mut sc = scenario("paper-four-obstacles-tags");
+    sc.obstacles.push(crate::scenario::Obstacle { name: "screen".into(), min: [2.5, 1.45, 0.0], max: [3.5, 1.55, 2.2], tags: vec![] });
+    let m = UavModel::new(&sc, 0).unwrap();
+    assert_eq!(m.visible_tag(&at([3.0, 1.0, 0.7])), None);
+}
+
+#[test]
+fn collision_stops_the_flight() {
+    let m = four();
+    let (s, event) = m.fly(&at([3.0, 1.15, 0.7]), FORWARD, 0.0);
+    assert_eq!(event, Event::Collision);
+    // T1's face is at y = 1.9; the collision sphere (0.3 m) stops the UAV short of y = 1.6.
+    assert!(s.position[1] < 1.6 && s.position[1] > 1.15, "{:?}", s.position);
+    assert_eq!((s.forward_velocity, s.lateral_velocity), (0.0, 0.0));
+    assert_eq!(m.outcome(&s, event), (-70.0, true));
+    assert!(m.collides([3.0, 1.65, 0.7]) && !m.collides([3.0, 1.55, 0.7]));
+    // Low obstacles can be flown over: A-low is 0.8 m high, so 1.3 m clears it by 0.5 m.
+    let five = five();
+    assert!(five.collides([1.0, 2.3, 1.0]) && !five.collides([1.0, 2.3, 1.3]));
+}
+
+#[test]
+fn leaving_the_region() {
+    let m = four();
+    let (s, event) = m.fly(&at([3.0, -2.6, 0.7]), BACKWARD, 0.0);
+    assert_eq!(event, Event::OutOfRegion);
+    assert!(m.in_region(s.position));
+    assert_eq!(m.outcome(&s, event), (-70.0, true));
+}
+
+#[test]
+fn rewards_of_table_2() {
+    let m = five();
+    let mut rng = seeded(1);
+    let step = m.step(&at([3.0, 0.55, 0.7]), HOVER, &mut rng).unwrap();
+    assert_eq!((step.reward, step.terminal), (-2.0, false));
+    let mut s = at([3.0, 0.55, 0.7]);
+    s.target = [3.0, 0.72, 0.15];
+    let step = m.step(&s, HOVER, &mut rng).unwrap();
+    assert_eq!((step.reward, step.terminal), (300.0, true));
+    assert_eq!(step.observation.target, Some([1, 1]));
+    assert_eq!(m.reward_range(), (-70.0, 300.0));
+    assert_eq!(m.discount(), 0.97);
+}
+
+#[test]
+fn terminal_outcomes_are_a_scenario_setting() {
+    let mut sc = scenario("paper-five-obstacles");
+    sc.terminal.detection = false;
+    let m = UavModel::new(&sc, 0).unwrap();
+    let mut s = at([3.0, 0.55, 0.7]);
+    s.target = [3.0, 0.72, 0.15];
+    assert_eq!(m.outcome(&s, Event::None), (300.0, false));
+}
+
+#[test]
+fn odometry_noise_matches_its_cell_probabilities() {
+    let m = five();
+    let s = at([3.15, 0.55, 0.7]);
+    let mut rng = seeded(2);
+    let n = 100_000;
+    let mut counts = std::collections::HashMap::new();
+    for _ in 0..n {
+        *counts.entry(m.observe(&s, &mut rng)).or_insert(0usize) += 1;
+    }
+    let mut total_p = 0.0;
+    for (o, c) in &counts {
+        let p = m.observation_probability(&s, HOVER, o).unwrap().unwrap();
+        total_p += p;
+        let sd = (p * (1.0 - p) / n as f64).sqrt();
+        assert!((*c as f64 / n as f64 - p).abs() < 5.0 * sd + 1e-4, "{o:?}: {c} vs p = {p}");
+    }
+    assert!(total_p > 0.999, "the observed cells carry almost all the mass: {total_p}");
+    // x = 3.15 is the centre of cell 10 (3.0..3.3): P(|N(0, 0.15²)| < 0.15) = 0.6827.
+    let x_cells: usize = counts.iter().filter(|(o, _)| o.cell[0] == 10).map(|(_, c)| c).sum();
+    assert!(close(x_cells as f64 / n as f64, 0.6827, 0.005));
+}
+
+#[test]
+fn tag_fix_shrinks_the_error() {
+    let m = four();
+    let s = at([3.15, 1.15, 0.7]);
+    let mut rng = seeded(3);
+    for _ in 0..1000 {
+        let o = m.observe(&s, &mut rng);
+        assert_eq!(o.tag, Some(1));
+        assert_eq!(o.cell[0], 10, "sd 0.03 m keeps x = 3.15 inside 3.0..3.3 (5 sd) with overwhelming probability");
+    }
+    // The likelihood knows which mode applies: a tag-less observation of this state is impossible.
+    let o = UavObservation { cell: [10, 3, 2], tag: None, target: None };
+    assert_eq!(m.observation_probability(&s, HOVER, &o).unwrap(), Some(0.0));
+}
+
+#[test]
+fn initial_belief_is_equation_1() {
+    let m = five();
+    let mut rng = seeded(4);
+    let n = 20_000;
+    let states: Vec<UavState> = (0..n).map(|_| m.sample_initial_state(&mut rng).unwrap()).collect();
+    let mean = |f: &dyn Fn(&UavState) -> f64| states.iter().map(f).sum::<f64>() / n as f64;
+    let sd = |f: &dyn Fn(&UavState) -> f64, mu: f64| (states.iter().map(|s| (f(s) - mu).powi(2)).sum::<f64>() / n as f64).sqrt();
+    let x = |s: &UavState| s.position[0];
+    let y = |s: &UavState| s.position[1];
+    let tx = |s: &UavState| s.target[0];
+    let (mx, my, mt) = (mean(&x), mean(&y), mean(&tx));
+    assert!(close(mx, 3.0, 0.01) && close(my, 0.55, 0.01), "{mx} {my}");
+    assert!(close(sd(&x, mx), 0.25, 0.01) && close(sd(&y, my), 0.25, 0.01));
+    assert!(close(mt, 5.0, 0.01) && close(sd(&tx, mt), 0.25, 0.01));
+    assert!(states.iter().all(|s| s.target[2] == 0.15 && s.forward_velocity == 0.0));
+}
+
+#[test]
+fn same_seed_same_trajectory() {
+    let m = four();
+    let run = |seed| {
+        let mut rng = seeded(seed);
+        let mut s = m.sample_initial_state(&mut rng).unwrap();
+        let mut out = vec![];
+        for a in [FORWARD, FORWARD, BACKWARD, BACKWARD, ROLL_LEFT, HOVER] {
+            let step = m.step(&s, a, &mut rng).unwrap();
+            out.push((step.state.position, step.observation, step.reward));
+            s = step.state;
+        }
+        out
+    };
+    assert_eq!(run(9), run(9));
+    assert_ne!(run(9), run(10));
+}
+
+#[test]
+fn invalid_action_is_an_error() {
+    let m = five();
+    let mut rng = seeded(1);
+    assert_eq!(m.step(&at([3.0, 0.55, 0.7]), 7, &mut rng).unwrap_err(), ModelError::InvalidAction { action: 7, num_actions: 7 });
+}
+
+#[test]
+fn target_choice_is_checked() {
+    let sc = scenario("paper-five-obstacles");
+    assert!(UavModel::new(&sc, 4).unwrap_err().problem.contains("no number 4"));
+    assert!(UavModel::with_target(&sc, [f64::NAN, 0.0, 0.0]).is_err());
+    assert_eq!(UavModel::new(&sc, 1).unwrap().target_mean(), [1.0, 6.5, 0.15]);
+}
