@@ -44,8 +44,13 @@ pub(crate) struct Dynamics {
     altitude_end: Vec<f64>,
     velocity_final: f64,
     heading_final: f64,
+    /// Moments `Σ_k h_k^n` and `Σ_k m_k h_k^n` (h: heading means, m: velocity means) for the
+    /// closed-form displacement of [`Dynamics::displacement`].
+    heading_moments: [f64; MOMENTS],
+    weighted_moments: [f64; MOMENTS],
     /// Bounds of the responses, for the swept volume of an action.
-    velocity_peak: f64,
+    velocity_mid_low: f64,
+    velocity_mid_high: f64,
     altitude_low: f64,
     altitude_high: f64,
     deviation_sd: f64,
@@ -54,6 +59,9 @@ pub(crate) struct Dynamics {
 
 /// Heading changes below this (radians) use the polynomial rotation of the fast path.
 const SMALL_TURN: f64 = 0.25;
+
+/// Taylor terms of the closed-form displacement (exact to ~1e-11 m below `SMALL_TURN`).
+const MOMENTS: usize = 10;
 
 /// At most this many obstacles are pre-selected per action; beyond it every obstacle is checked.
 const NEARBY_CAPACITY: usize = 8;
@@ -64,7 +72,13 @@ impl Dynamics {
         let n = validate_step_intervals(s.actions.duration, sr.dt).expect("validated scenario");
         let mids = |t: &[f64]| (0..n).map(|k| 0.5 * (t[k] + t[k + 1])).collect::<Vec<f64>>();
         let fold = |t: &[f64], f: fn(f64, f64) -> f64, init: f64| t.iter().copied().fold(init, f);
+        let (velocity_mid, heading_mid) = (mids(&sr.velocity), mids(&sr.heading));
+        let moments = |weight: &dyn Fn(usize) -> f64| -> [f64; MOMENTS] {
+            std::array::from_fn(|j| (0..n).map(|k| weight(k) * heading_mid[k].powi(j as i32)).sum())
+        };
         Self {
+            heading_moments: moments(&|_| 1.0),
+            weighted_moments: moments(&|k| velocity_mid[k]),
             commands: s
                 .actions
                 .list
@@ -73,12 +87,13 @@ impl Dynamics {
                 .collect(),
             duration: s.actions.duration,
             dt: sr.dt,
-            velocity_mid: mids(&sr.velocity),
-            heading_mid: mids(&sr.heading),
+            velocity_mid: velocity_mid.clone(),
+            heading_mid,
             altitude_end: sr.altitude[1..].to_vec(),
             velocity_final: sr.velocity[n],
             heading_final: sr.heading[n],
-            velocity_peak: fold(&sr.velocity, |a, b| a.max(b.abs()), 0.0),
+            velocity_mid_low: fold(&velocity_mid, f64::min, f64::INFINITY),
+            velocity_mid_high: fold(&velocity_mid, f64::max, f64::NEG_INFINITY),
             altitude_low: fold(&sr.altitude, f64::min, 0.0),
             altitude_high: fold(&sr.altitude, f64::max, 0.0),
             deviation_sd: s.motion.heading_deviation_sd_deg.to_radians(),
@@ -102,9 +117,12 @@ impl Dynamics {
 
     /// A box holding every position the action can reach (for obstacle pre-selection).
     fn swept_bounds(&self, s: &UavState, c: &Command) -> Aabb {
-        let reach_f = s.forward_velocity.abs() + (c.forward - s.forward_velocity).abs() * self.velocity_peak;
-        let reach_l = s.lateral_velocity.abs() + (c.lateral - s.lateral_velocity).abs() * self.velocity_peak;
-        let reach = (reach_f + reach_l) * self.duration;
+        // |v| over an interval is largest at an end of the range of the interval means.
+        let peak = |v0: f64, v: f64| {
+            let dv = v - v0;
+            (v0 + dv * self.velocity_mid_low).abs().max((v0 + dv * self.velocity_mid_high).abs())
+        };
+        let reach = (peak(s.forward_velocity, c.forward) + peak(s.lateral_velocity, c.lateral)) * self.duration;
         let [x, y, z] = s.position;
         let (z_a, z_b) = (z + c.climb * self.altitude_low, z + c.climb * self.altitude_high);
         Aabb::new([x - reach, y - reach, z_a.min(z_b).min(z)], [x + reach, y + reach, z_a.max(z_b).max(z)])
@@ -123,6 +141,19 @@ impl Dynamics {
         let (sin0, cos0) = base.sin_cos();
         let (dvf, dvl) = (c.forward - s.forward_velocity, c.lateral - s.lateral_velocity);
         let z0 = s.position[2];
+        let end = |position| UavState {
+            position,
+            heading: base + turn * self.heading_final,
+            forward_velocity: s.forward_velocity + dvf * self.velocity_final,
+            lateral_velocity: s.lateral_velocity + dvl * self.velocity_final,
+            target: s.target,
+        };
+        if nearby.is_empty() && !check_region && turn.abs() < SMALL_TURN {
+            // Nothing to hit on the way: only the end point matters.
+            let [bx, by] = self.displacement(turn, s.forward_velocity, dvf, s.lateral_velocity, dvl);
+            let z = z0 + c.climb * self.altitude_end[self.altitude_end.len() - 1];
+            return (end([s.position[0] + cos0 * bx - sin0 * by, s.position[1] + sin0 * bx + cos0 * by, z]), Event::None);
+        }
         let mut p = s.position;
         for k in 0..self.velocity_mid.len() {
             let vf = s.forward_velocity + dvf * self.velocity_mid[k];
@@ -142,14 +173,30 @@ impl Dynamics {
             }
             p = next;
         }
-        let end = UavState {
-            position: p,
-            heading: base + turn * self.heading_final,
-            forward_velocity: s.forward_velocity + dvf * self.velocity_final,
-            lateral_velocity: s.lateral_velocity + dvl * self.velocity_final,
-            target: s.target,
-        };
-        (end, Event::None)
+        (end(p), Event::None)
+    }
+
+    /// The action's displacement in the frame of the heading `Ψ₀ + σ_a`, in closed form:
+    /// `Σ_k R(turn·h_k)·(v₀ + Δv·m_k)·dt`, with `cos(turn·h_k)` and `sin(turn·h_k)` expanded in
+    /// Taylor series so that the sums over k become the precomputed moments.
+    #[inline]
+    fn displacement(&self, turn: f64, vf0: f64, dvf: f64, vl0: f64, dvl: f64) -> [f64; 2] {
+        let (mut c0, mut c1, mut s0, mut s1) = (0.0, 0.0, 0.0, 0.0);
+        let mut term = 1.0; // turn^j / j!
+        for j in 0..MOMENTS {
+            let sign = if j % 4 < 2 { 1.0 } else { -1.0 };
+            if j % 2 == 0 {
+                c0 += sign * term * self.heading_moments[j];
+                c1 += sign * term * self.weighted_moments[j];
+            } else {
+                s0 += sign * term * self.heading_moments[j];
+                s1 += sign * term * self.weighted_moments[j];
+            }
+            term *= turn / (j + 1) as f64;
+        }
+        let forward = vf0 * c0 + dvf * c1 - vl0 * s0 - dvl * s1;
+        let lateral = vf0 * s0 + dvf * s1 + vl0 * c0 + dvl * c1;
+        [forward * self.dt, lateral * self.dt]
     }
 }
 
@@ -198,6 +245,10 @@ impl Nearby {
             }
         }
         n
+    }
+
+    fn is_empty(&self) -> bool {
+        self.count == 0 && !self.all
     }
 
     #[inline]

@@ -67,6 +67,8 @@ pub(crate) struct Sensing {
     alpha_w: f64,
     alpha_h: f64,
     alpha_s: f64,
+    /// Distance per metre of altitude from the UAV to the footprint's farthest corner.
+    footprint_reach: f64,
     image_cells: [u32; 2],
 }
 
@@ -93,6 +95,7 @@ impl Sensing {
             alpha_w: d.alpha_w,
             alpha_h: d.alpha_h,
             alpha_s: d.alpha_s,
+            footprint_reach: d.alpha_s.abs() + 0.5 * d.alpha_w.hypot(d.alpha_h),
             image_cells: d.image_cells,
         }
     }
@@ -122,7 +125,14 @@ impl Sensing {
     }
 
     pub(crate) fn target_image_cell(&self, s: &UavState) -> Option<[u16; 2]> {
-        if s.position[2] <= 0.0 || s.target[2] >= s.position[2] {
+        let z = s.position[2];
+        if z <= 0.0 || s.target[2] >= z {
+            return None;
+        }
+        // Cheap rejection before any trigonometry: the footprint lies within this radius.
+        let reach = z * self.footprint_reach;
+        let (dx, dy) = (s.target[0] - s.position[0], s.target[1] - s.position[1]);
+        if dx * dx + dy * dy > reach * reach {
             return None;
         }
         let fp = self.footprint(s);
@@ -140,7 +150,7 @@ impl Sensing {
     /// view, facing the camera closely enough, and with no obstacle in the line of sight.
     pub(crate) fn visible_tag(&self, s: &UavState, obstacles: &[Aabb]) -> Option<usize> {
         let p = s.position;
-        let (sin, cos) = s.heading.sin_cos();
+        let mut trig = None;
         let mut best: Option<(usize, f64)> = None;
         for (i, t) in self.tags.iter().enumerate() {
             let v = [t.center[0] - p[0], t.center[1] - p[1], t.center[2] - p[2]];
@@ -148,6 +158,7 @@ impl Sensing {
             if d2 > self.range * self.range || best.is_some_and(|(_, b)| b <= d2) {
                 continue;
             }
+            let (sin, cos) = *trig.get_or_insert_with(|| s.heading.sin_cos());
             let ahead = v[0] * cos + v[1] * sin;
             let left = -v[0] * sin + v[1] * cos;
             let facing = -(v[0] * t.normal[0] + v[1] * t.normal[1] + v[2] * t.normal[2]);

@@ -301,3 +301,31 @@ fn target_choice_is_checked() {
     assert!(UavModel::with_target(&sc, [f64::NAN, 0.0, 0.0]).is_err());
     assert_eq!(UavModel::new(&sc, 1).unwrap().target_mean(), [1.0, 6.5, 0.15]);
 }
+
+#[test]
+fn closed_form_flight_equals_the_interval_by_interval_flight() {
+    // The five-obstacle hall has room around (3, -1.5); a region of exactly that hall forces the
+    // interval loop when the swept box reaches a wall, so compare the two paths on one start.
+    let open = five();
+    let mut tight = scenario("paper-five-obstacles");
+    tight.region.min[1] = -1.7;
+    let tight = UavModel::new(&tight, 0).unwrap();
+    let mut rng = seeded(11);
+    for _ in 0..200 {
+        let mut s = at([3.0, -0.9, 0.7]);
+        s.heading = (90.0 + 6.0 * (rng::uniform(&mut rng) - 0.5)) * DEG;
+        s.forward_velocity = 1.2 * (rng::uniform(&mut rng) - 0.5);
+        s.lateral_velocity = 1.2 * (rng::uniform(&mut rng) - 0.5);
+        let action = rng::index(&mut rng, 7);
+        let deviation = 4.0 * (rng::uniform(&mut rng) - 0.5) * DEG;
+        let (a, ea) = open.fly(&s, action, deviation);
+        let (b, eb) = tight.fly(&s, action, deviation);
+        if eb == Event::None {
+            assert_eq!(ea, eb);
+            for i in 0..3 {
+                assert!(close(a.position[i], b.position[i], 1e-10), "{:?} vs {:?}", a.position, b.position);
+            }
+            assert_eq!((a.heading, a.forward_velocity), (b.heading, b.forward_velocity));
+        }
+    }
+}
