@@ -26,6 +26,12 @@ pub fn uniform(rng: &mut Rng) -> f64 {
     rng.random::<f64>()
 }
 
+/// A uniform 64-bit word, e.g. a seed for a derived generator.
+#[inline]
+pub fn next_u64(rng: &mut Rng) -> u64 {
+    rand::Rng::next_u64(rng)
+}
+
 /// A uniform index in `0..n` (`n > 0`).
 #[inline]
 pub fn index(rng: &mut Rng, n: usize) -> usize {

@@ -1,6 +1,28 @@
+//! The Python binding of ubnav-core: wrappers only. Logic lives in the core; errors are mapped
+//! in `errors.rs`; models of every kind (core or Python-defined) meet the generic core
+//! components through the one dispatch in `models.rs`.
+
+mod belief;
+mod errors;
+mod models;
+mod pymodel;
+mod rng;
+mod scenario;
+mod uav;
+
 use pyo3::prelude::*;
 
 #[pymodule]
-fn _core(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    m.add_class::<rng::PyRng>()?;
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_function(wrap_pyfunction!(scenario::builtin_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::defaults_toml, m)?)?;
+    m.add_class::<uav::PyUavModel>()?;
+    m.add_class::<uav::PyUavState>()?;
+    m.add_class::<uav::PyUavObservation>()?;
+    m.add_class::<belief::PyParticleBelief>()?;
     Ok(())
 }

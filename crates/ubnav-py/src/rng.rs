@@ -1,0 +1,56 @@
+//! The core's seeded generator, for Python-defined models and seeded calls from Python.
+
+use std::sync::Mutex;
+
+use pyo3::prelude::*;
+use ubnav_core::rng::{self, Rng};
+
+/// A seeded random-number generator (Xoshiro256++). The same seed gives the same stream.
+#[pyclass(name = "Rng", module = "ubnav._core", frozen)]
+pub struct PyRng {
+    inner: Mutex<Rng>,
+}
+
+impl PyRng {
+    pub fn from_seed(seed: u64) -> Self {
+        Self { inner: Mutex::new(rng::seeded(seed)) }
+    }
+
+    /// Runs `f` with exclusive access to the generator.
+    pub fn with<T>(&self, f: impl FnOnce(&mut Rng) -> T) -> T {
+        let mut guard = self.inner.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        f(&mut guard)
+    }
+}
+
+#[pymethods]
+impl PyRng {
+    #[new]
+    fn new(seed: u64) -> Self {
+        Self::from_seed(seed)
+    }
+
+    /// A uniform deviate in [0, 1).
+    fn uniform(&self) -> f64 {
+        self.with(rng::uniform)
+    }
+
+    /// A normal deviate N(mean, sd²).
+    #[pyo3(signature = (mean = 0.0, sd = 1.0))]
+    fn normal(&self, mean: f64, sd: f64) -> f64 {
+        mean + sd * self.with(rng::standard_normal)
+    }
+
+    /// A uniform integer in 0..n (n > 0).
+    fn integer(&self, n: usize) -> PyResult<usize> {
+        if n == 0 {
+            return Err(pyo3::exceptions::PyValueError::new_err("integer(n) needs n > 0"));
+        }
+        Ok(self.with(|r| rng::index(r, n)))
+    }
+
+    /// A 64-bit seed for a derived generator.
+    fn seed(&self) -> u64 {
+        self.with(rng::next_u64)
+    }
+}

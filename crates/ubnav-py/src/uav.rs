@@ -1,0 +1,229 @@
+//! The UAV navigation model from Python. Angles are radians, as in the core.
+
+use std::sync::Arc;
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use ubnav_core::models::uav::{Event, UavModel, UavObservation, UavState};
+use ubnav_core::{Pomdp, geometry::Vec3};
+
+use crate::errors::{model_error, scenario_error};
+use crate::rng::PyRng;
+use crate::scenario::PyScenario;
+
+type Triple = (f64, f64, f64);
+
+fn triple(v: Vec3) -> Triple {
+    (v[0], v[1], v[2])
+}
+
+fn vec3(t: Triple) -> Vec3 {
+    [t.0, t.1, t.2]
+}
+
+/// The paper's navigation and target-finding POMDP for one scenario and target belief.
+#[pyclass(name = "UavModel", module = "ubnav._core", frozen)]
+pub struct PyUavModel {
+    pub inner: Arc<UavModel>,
+}
+
+/// A state: UAV position (m), heading (rad), body velocities (m/s) and target position (m).
+#[pyclass(name = "UavState", module = "ubnav._core", get_all, set_all)]
+#[derive(Clone)]
+pub struct PyUavState {
+    pub position: Triple,
+    pub heading: f64,
+    pub forward_velocity: f64,
+    pub lateral_velocity: f64,
+    pub target: Triple,
+}
+
+impl From<UavState> for PyUavState {
+    fn from(s: UavState) -> Self {
+        Self { position: triple(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: triple(s.target) }
+    }
+}
+
+impl From<&PyUavState> for UavState {
+    fn from(s: &PyUavState) -> Self {
+        UavState { position: vec3(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: vec3(s.target) }
+    }
+}
+
+#[pymethods]
+impl PyUavState {
+    #[new]
+    #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0))]
+    fn new(position: Triple, heading: f64, target: Triple, forward_velocity: f64, lateral_velocity: f64) -> Self {
+        Self { position, heading, forward_velocity, lateral_velocity, target }
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "UavState(position={:?}, heading={}, forward_velocity={}, lateral_velocity={}, target={:?})",
+            self.position, self.heading, self.forward_velocity, self.lateral_velocity, self.target
+        )
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        UavState::from(self) == UavState::from(other)
+    }
+}
+
+/// A discrete observation: the observed position's cell, the AR tag read (if any) and the
+/// target's [column, row] in the downward image (if in view).
+#[pyclass(name = "UavObservation", module = "ubnav._core", frozen, get_all)]
+#[derive(Clone)]
+pub struct PyUavObservation {
+    pub cell: (i32, i32, i32),
+    pub tag: Option<u32>,
+    pub target: Option<(u16, u16)>,
+}
+
+impl From<UavObservation> for PyUavObservation {
+    fn from(o: UavObservation) -> Self {
+        Self { cell: (o.cell[0], o.cell[1], o.cell[2]), tag: o.tag, target: o.target.map(|t| (t[0], t[1])) }
+    }
+}
+
+impl From<&PyUavObservation> for UavObservation {
+    fn from(o: &PyUavObservation) -> Self {
+        UavObservation { cell: [o.cell.0, o.cell.1, o.cell.2], tag: o.tag, target: o.target.map(|t| [t.0, t.1]) }
+    }
+}
+
+#[pymethods]
+impl PyUavObservation {
+    #[new]
+    #[pyo3(signature = (cell, tag = None, target = None))]
+    fn new(cell: (i32, i32, i32), tag: Option<u32>, target: Option<(u16, u16)>) -> Self {
+        Self { cell, tag, target }
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        UavObservation::from(self) == UavObservation::from(other)
+    }
+
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        UavObservation::from(self).hash(&mut h);
+        h.finish()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("UavObservation(cell={:?}, tag={:?}, target={:?})", self.cell, self.tag, self.target)
+    }
+}
+
+#[pymethods]
+impl PyUavModel {
+    /// The model for `scenario` with the target prior centred on location number `target` of
+    /// the scenario, or on the given (x, y, z).
+    #[new]
+    #[pyo3(signature = (scenario, target = None))]
+    fn new(scenario: &PyScenario, target: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let model = match target {
+            None => UavModel::new(&scenario.inner, 0),
+            Some(t) => match t.extract::<usize>() {
+                Ok(index) => UavModel::new(&scenario.inner, index),
+                Err(_) => UavModel::with_target(&scenario.inner, vec3(t.extract::<Triple>()?)),
+            },
+        }
+        .map_err(scenario_error)?;
+        Ok(Self { inner: Arc::new(model) })
+    }
+
+    #[getter]
+    fn num_actions(&self) -> usize {
+        self.inner.num_actions()
+    }
+
+    #[getter]
+    fn action_names(&self) -> Vec<String> {
+        (0..self.inner.num_actions()).map(|a| self.inner.action_name(a)).collect()
+    }
+
+    #[getter]
+    fn discount(&self) -> f64 {
+        self.inner.discount()
+    }
+
+    #[getter]
+    fn reward_range(&self) -> (f64, f64) {
+        self.inner.reward_range()
+    }
+
+    #[getter]
+    fn target_mean(&self) -> Triple {
+        triple(self.inner.target_mean())
+    }
+
+    /// The model's summary as a dict.
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let json = serde_json::to_string(&self.inner.summary()).expect("summaries serialise");
+        py.import("json")?.call_method1("loads", (json,))
+    }
+
+    /// A state drawn from the initial belief (Equation (1)).
+    fn sample_initial_state(&self, rng: &PyRng) -> PyResult<PyUavState> {
+        rng.with(|r| self.inner.sample_initial_state(r)).map(Into::into).map_err(model_error)
+    }
+
+    /// One generative step: (next_state, observation, reward, terminal).
+    fn step(&self, state: PyRef<'_, PyUavState>, action: usize, rng: &PyRng) -> PyResult<(PyUavState, PyUavObservation, f64, bool)> {
+        let step = rng.with(|r| self.inner.step(&UavState::from(&*state), action, r)).map_err(model_error)?;
+        Ok((step.state.into(), step.observation.into(), step.reward, step.terminal))
+    }
+
+    /// The noiseless transition with heading deviation `deviation` (rad): (next_state, event)
+    /// with event one of "none", "collision", "out_of_region".
+    #[pyo3(signature = (state, action, deviation = 0.0))]
+    fn fly(&self, state: PyRef<'_, PyUavState>, action: usize, deviation: f64) -> PyResult<(PyUavState, &'static str)> {
+        self.inner.check_action(action).map_err(model_error)?;
+        let (next, event) = self.inner.fly(&UavState::from(&*state), action, deviation);
+        let name = match event {
+            Event::None => "none",
+            Event::Collision => "collision",
+            Event::OutOfRegion => "out_of_region",
+        };
+        Ok((next.into(), name))
+    }
+
+    /// p(o | s', a).
+    fn observation_probability(&self, next_state: PyRef<'_, PyUavState>, action: usize, observation: PyRef<'_, PyUavObservation>) -> PyResult<f64> {
+        let p = self.inner.observation_probability(&UavState::from(&*next_state), action, &UavObservation::from(&*observation)).map_err(model_error)?;
+        Ok(p.expect("the UAV model has a likelihood"))
+    }
+
+    /// The downward camera footprint: dict with center, forward, width, height and corners.
+    fn footprint<'py>(&self, py: Python<'py>, state: PyRef<'_, PyUavState>) -> PyResult<Bound<'py, PyDict>> {
+        let fp = self.inner.footprint(&UavState::from(&*state));
+        let d = PyDict::new(py);
+        d.set_item("center", (fp.center[0], fp.center[1]))?;
+        d.set_item("forward", (fp.forward[0], fp.forward[1]))?;
+        d.set_item("width", 2.0 * fp.half_width)?;
+        d.set_item("height", 2.0 * fp.half_height)?;
+        d.set_item("corners", fp.corners().map(|c| (c[0], c[1])).to_vec())?;
+        Ok(d)
+    }
+
+    /// The target's (column, row) in the downward image, or None when out of view.
+    fn target_image_cell(&self, state: PyRef<'_, PyUavState>) -> Option<(u16, u16)> {
+        self.inner.target_image_cell(&UavState::from(&*state)).map(|c| (c[0], c[1]))
+    }
+
+    /// The id of the AR tag the front camera reads, or None.
+    fn visible_tag(&self, state: PyRef<'_, PyUavState>) -> Option<u32> {
+        self.inner.visible_tag(&UavState::from(&*state))
+    }
+
+    /// Whether a UAV centred at `position` touches an obstacle.
+    fn collides(&self, position: Triple) -> bool {
+        self.inner.collides(vec3(position))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("UavModel({:?}, target={:?})", self.inner.name(), self.inner.target_mean())
+    }
+}

@@ -1,0 +1,5 @@
+import sys
+
+from ubnav.cli import main
+
+sys.exit(main())

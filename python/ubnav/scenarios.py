@@ -1,0 +1,29 @@
+"""Finding scenarios: a file path, or the name of a scenario shipped with ubnav."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ubnav._core import Scenario, builtin_scenarios
+
+
+def builtin_names() -> list[str]:
+    return [name for name, _ in builtin_scenarios()]
+
+
+def load_scenario(spec: str | Path) -> Scenario:
+    """Loads ``spec``: an existing file, or a built-in scenario name (with or without ``.toml``).
+
+    Raises ``ScenarioError`` for an invalid file and ``FileNotFoundError`` when ``spec`` is
+    neither a file nor a built-in name.
+    """
+    path = Path(spec)
+    if path.is_file():
+        return Scenario.load(path)
+    name = path.name.removesuffix(".toml")
+    if len(path.parts) == 1 and name in builtin_names():
+        return Scenario.builtin(name)
+    raise FileNotFoundError(
+        f"{spec}: no such scenario file, and not a built-in scenario "
+        f"(built-in: {', '.join(builtin_names())})"
+    )

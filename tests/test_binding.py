@@ -1,0 +1,192 @@
+"""The Python binding: round trips, errors as exceptions, determinism, Python-defined models."""
+
+import math
+
+import pytest
+
+import ubnav
+from ubnav import ModelError, ParticleBelief, Rng, Scenario, ScenarioError, UavModel, UavObservation, UavState
+
+FORWARD, BACKWARD, ROLL_LEFT, ROLL_RIGHT, UP, DOWN, HOVER = range(7)
+
+
+@pytest.fixture(scope="module")
+def five() -> UavModel:
+    return UavModel(ubnav.load_scenario("paper-five-obstacles"), target=3)
+
+
+@pytest.fixture(scope="module")
+def four() -> UavModel:
+    return UavModel(Scenario.builtin("paper-four-obstacles-tags"))
+
+
+def at(x, y, z, target=(5.0, 6.0, 0.15)) -> UavState:
+    return UavState((x, y, z), math.radians(90.0), target)
+
+
+def test_model_constants(five):
+    assert five.num_actions == 7
+    assert five.action_names == ["forward", "backward", "roll_left", "roll_right", "up", "down", "hover"]
+    assert five.discount == 0.97
+    assert five.reward_range == (-70.0, 300.0)
+    assert five.target_mean == (5.0, 6.0, 0.15)
+
+
+def test_noiseless_transition_by_hand(five):
+    nxt, event = five.fly(at(3.0, 0.55, 0.7), FORWARD)
+    assert event == "none"
+    # 0.6 m/s · 0.1 s · Σ interval means of the velocity response (8.38) = 0.5028 m along +y.
+    assert nxt.position == pytest.approx((3.0, 0.55 + 0.5028, 0.7), abs=1e-12)
+    assert nxt.forward_velocity == pytest.approx(0.6)
+    up, _ = five.fly(at(3.0, 0.55, 0.7), UP)
+    assert up.position[2] == pytest.approx(1.0)
+
+
+def test_collision_and_region_events(four):
+    _, event = four.fly(at(3.0, 1.15, 0.7), FORWARD)
+    assert event == "collision"
+    _, event = four.fly(at(3.0, -2.6, 0.7), BACKWARD)
+    assert event == "out_of_region"
+    assert four.collides((3.0, 1.7, 0.7)) and not four.collides((3.0, 1.0, 0.7))
+
+
+def test_cameras(five, four):
+    fp = five.footprint(at(3.0, 1.0, 1.0))
+    assert fp["width"] == pytest.approx(0.96) and fp["height"] == pytest.approx(0.56)
+    assert fp["center"] == pytest.approx((3.0, 1.2256))
+    assert five.target_image_cell(at(3.0, 1.0, 1.0, target=(3.0, 1.2256, 0.15))) == (1, 1)
+    assert five.target_image_cell(at(3.0, 1.0, 1.0, target=(3.0, 2.0, 0.15))) is None
+    assert four.visible_tag(at(3.0, 1.15, 0.7)) == 1
+    assert four.visible_tag(at(3.0, 0.55, 0.7)) is None
+
+
+def test_step_round_trip_and_determinism(five):
+    def run(seed):
+        rng = Rng(seed)
+        s = five.sample_initial_state(rng)
+        out = []
+        for a in [FORWARD, FORWARD, UP, ROLL_RIGHT, HOVER]:
+            s, o, r, t = five.step(s, a, rng)
+            out.append((s.position, o, r, t))
+        return out
+
+    first = run(5)
+    assert first == run(5)
+    assert first != run(6)
+    _, obs, reward, terminal = first[0]
+    assert isinstance(obs, UavObservation) and reward == -2.0 and terminal is False
+    assert hash(obs) == hash(UavObservation(obs.cell, obs.tag, obs.target))
+
+
+def test_observation_probability_sums_over_cells(five):
+    s = at(3.15, 0.45, 0.75)
+    total = sum(
+        five.observation_probability(s, HOVER, UavObservation((cx, cy, cz)))
+        for cx in range(5, 16)
+        for cy in range(-4, 7)
+        for cz in range(0, 6)
+    )
+    assert total == pytest.approx(1.0, abs=1e-9)
+
+
+def test_core_errors_arrive_as_exceptions(five):
+    with pytest.raises(ModelError, match="action 9 is out of range: the model has 7 actions"):
+        five.step(at(3.0, 0.55, 0.7), 9, Rng(1))
+    with pytest.raises(ScenarioError, match="no number 7"):
+        UavModel(Scenario.builtin("paper-five-obstacles"), 7)
+    with pytest.raises(ScenarioError, match=r"<string>: rewards.discount: must be in \(0, 1\]"):
+        Scenario.from_toml(Scenario.builtin("paper-five-obstacles").to_toml().replace("discount = 0.97", "discount = 2.0"))
+    with pytest.raises(KeyError, match="no built-in scenario"):
+        Scenario.builtin("nope")
+
+
+def test_target_as_coordinates():
+    m = UavModel(Scenario.builtin("paper-five-obstacles"), (2.0, 6.0, 0.15))
+    assert m.target_mean == (2.0, 6.0, 0.15)
+    with pytest.raises(ScenarioError, match="not a finite point inside the flying region"):
+        UavModel(Scenario.builtin("paper-five-obstacles"), (20.0, 6.0, 0.15))
+
+
+def test_uav_belief_update_keeps_consistent_particles(four):
+    rng = Rng(3)
+    b0 = ParticleBelief.initial(four, 2000, rng)
+    assert len(b0) == 2000
+    # Fly forward from a known state; the observation carries the tag fix.
+    truth, obs, _, _ = four.step(at(3.0, 0.55, 0.7), FORWARD, Rng(4))
+    b1, stats = b0.update(FORWARD, obs, rng, n=500)
+    assert stats["accepted"] == 500 and len(b1) == 500
+    for p in b1.particles():
+        assert four.observation_probability(p, FORWARD, obs) > 0.0
+    b2, _ = b0.update(FORWARD, obs, rng, n=500, method="importance")
+    assert len(b2) == 500
+
+
+class PythonTiger:
+    """Tiger in Python: state 0 = tiger left, 1 = right; actions listen, open-left, open-right."""
+
+    num_actions = 3
+    discount = 0.95
+    reward_range = (-100.0, 10.0)
+
+    def initial_state(self, rng):
+        return rng.integer(2)
+
+    def step(self, state, action, rng):
+        if action == 0:
+            heard = state if rng.uniform() < 0.85 else 1 - state
+            return state, ("heard", heard), -1.0, False
+        opened_tiger = (action == 1) == (state == 0)
+        return rng.integer(2), ("reset", None), -100.0 if opened_tiger else 10.0, False
+
+    def observation_probability(self, next_state, action, observation):
+        if action != 0:
+            return 1.0 if observation == ("reset", None) else 0.0
+        return 0.85 if observation == ("heard", next_state) else 0.15
+
+
+def tiger_left(belief) -> float:
+    ps = belief.particles()
+    return sum(1 for s in ps if s == 0) / len(ps)
+
+
+@pytest.mark.parametrize("method", ["rejection", "importance"])
+def test_python_model_belief_follows_bayes(method):
+    rng = Rng(11)
+    model = PythonTiger()
+    b = ParticleBelief.initial(model, 4000, rng)
+    b, _ = b.update(0, ("heard", 0), rng, method=method)
+    assert tiger_left(b) == pytest.approx(0.85, abs=0.03)
+    b, _ = b.update(0, ("heard", 0), rng, method=method)
+    assert tiger_left(b) == pytest.approx(0.85**2 / (0.85**2 + 0.15**2), abs=0.02)
+
+
+def test_python_model_same_seed_same_belief():
+    def run():
+        rng = Rng(2)
+        b = ParticleBelief.initial(PythonTiger(), 300, rng)
+        b, _ = b.update(0, ("heard", 1), rng)
+        return b.particles()
+
+    assert run() == run()
+
+
+def test_python_model_errors_are_named():
+    class Broken(PythonTiger):
+        def step(self, state, action, rng):
+            raise ZeroDivisionError("boom")
+
+    b = ParticleBelief.initial(Broken(), 10, Rng(1))
+    with pytest.raises(ModelError, match="`step` failed: ZeroDivisionError: boom"):
+        b.update(0, ("heard", 0), Rng(1))
+
+    class NoDiscount:
+        num_actions = 2
+        reward_range = (0.0, 1.0)
+
+    with pytest.raises(TypeError, match="`discount` must be a float attribute"):
+        ParticleBelief.initial(NoDiscount(), 10, Rng(1))
+
+
+def test_impossible_observation_is_an_error_not_a_crash():
+    with pytest.raises(ModelError, match="the belief has no particles"):
+        ParticleBelief.initial(PythonTiger(), 50, Rng(1)).update(0, ("never", 7), Rng(1), max_attempts=200)

@@ -1,0 +1,106 @@
+"""`ubnav scenario ...` on good and broken files, as a user runs it."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PAPER = ["paper-five-obstacles", "paper-four-obstacles-tags"]
+
+GOOD = """
+[scenario]
+name = "mine"
+[region]
+min = [0.0, 0.0, 0.0]
+max = [6.0, 6.0, 2.0]
+[[obstacles]]
+name = "box"
+min = [2.0, 2.0, 0.0]
+max = [3.0, 3.0, 1.0]
+[uav]
+start = [1.0, 1.0, 0.7]
+[target]
+locations = [[5.0, 5.0, 0.15]]
+"""
+
+
+def ubnav(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ubnav", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_help_lists_subcommands():
+    out = ubnav("--help")
+    assert out.returncode == 0
+    assert "scenario" in out.stdout and "demo" in out.stdout
+
+
+@pytest.mark.parametrize("name", PAPER)
+def test_shipped_files_check(name, scenarios_dir):
+    out = ubnav("scenario", "check", str(scenarios_dir / f"{name}.toml"))
+    assert out.returncode == 0, out.stderr
+    assert f"valid scenario {name}" in " ".join(out.stdout.split())
+
+
+def test_check_json_summary(scenarios_dir):
+    out = ubnav("scenario", "check", "--json", str(scenarios_dir / "paper-five-obstacles.toml"))
+    data = json.loads(out.stdout)
+    assert data["valid"] and len(data["models"]) == 4
+    first = data["models"][0]
+    assert first["target_mean"] == [1.0, 3.0, 0.15]
+    # Footprint at the 0.7 m start altitude: 0.7·0.96 by 0.7·0.56.
+    assert first["footprint_at_start"] == pytest.approx([0.672, 0.392])
+    assert first["reward_range"] == [-70.0, 300.0]
+
+
+def test_builtin_names_and_show():
+    out = ubnav("scenario", "list")
+    assert out.stdout.split() == PAPER
+    shown = ubnav("scenario", "show", "paper-four-obstacles-tags")
+    assert shown.returncode == 0
+    assert "alpha_s = 0.2256" in shown.stdout and 'face = "-y"' in shown.stdout
+
+
+def test_user_file(tmp_path: Path):
+    f = tmp_path / "mine.toml"
+    f.write_text(GOOD)
+    out = ubnav("scenario", "check", str(f))
+    assert out.returncode == 0, out.stderr
+
+
+BROKEN = [
+    ("missing field", GOOD.replace("start = [1.0, 1.0, 0.7]", ""), "uav", "missing field `start`"),
+    ("wrong type", GOOD.replace("[1.0, 1.0, 0.7]", '"home"'), "uav.start", "invalid type"),
+    ("NaN", GOOD.replace("[uav]", "[uav]\ncollision_radius = nan"), "uav.collision_radius", "finite"),
+    ("negative size", GOOD.replace("max = [3.0, 3.0, 1.0]", "max = [3.0, 3.0, -1.0]"), "obstacles[0].max", "negative or zero size along z"),
+    ("obstacle outside", GOOD.replace("max = [3.0, 3.0, 1.0]", "max = [3.0, 3.0, 2.5]"), "obstacles[0]", "not inside the flying region"),
+    ("start in obstacle", GOOD.replace("[1.0, 1.0, 0.7]", "[2.5, 2.5, 0.5]"), "uav.start", "inside obstacle `box`"),
+    ("unknown key", GOOD.replace("[uav]", "[uav]\nspeed = 3.0"), "uav.speed", "unknown field `speed`"),
+    ("syntax", GOOD.replace("[uav]", "[uav"), "(syntax)", "line"),
+]
+
+
+@pytest.mark.parametrize("label,text,field,problem", BROKEN, ids=[b[0] for b in BROKEN])
+def test_broken_files_get_one_clear_line(tmp_path: Path, label, text, field, problem):
+    f = tmp_path / "broken.toml"
+    f.write_text(text)
+    out = ubnav("scenario", "check", str(f))
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr and "panicked" not in out.stderr
+    message = " ".join(out.stderr.split())
+    assert f"{f}: {field}: " in message, message
+    assert problem in message, message
+
+
+def test_missing_file_is_a_clear_error(tmp_path: Path):
+    out = ubnav("scenario", "check", str(tmp_path / "nope.toml"))
+    assert out.returncode == 2
+    assert "no such scenario file" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_demo_summarises_the_paper_scenarios():
+    out = ubnav("demo")
+    assert out.returncode == 0, out.stderr
+    for name in PAPER:
+        assert name in out.stdout
