@@ -2,5 +2,6 @@
 //! the paper, and the benchmark problems every POMDP paper reports.
 
 pub mod rocksample;
+pub mod tag;
 pub mod tiger;
 pub mod uav;
