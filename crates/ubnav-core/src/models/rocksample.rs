@@ -34,7 +34,9 @@
 //! that summary: `step` updates the checked rock's byte, which costs one byte write on check
 //! actions and nothing on moves and samples. Because all particles of a belief share the real
 //! history and rejection-based belief updates keep only successors whose observation equals the
-//! real one, the evidence of every particle equals the real history's.
+//! real one, the evidence of every particle equals the real history's. An importance-weighted
+//! update (`ParticleBelief::update_by_importance`) does not give that guarantee: a successor keeps
+//! the evidence of the observation it simulated, which may differ from the real one.
 
 use std::sync::OnceLock;
 
@@ -139,7 +141,8 @@ const ROCKS_11_11: [(u8, u8); 11] =
 /// the rocks with `srand(0)` and `COORD(rand() % 15, rand() % 15)` (redrawing occupied cells),
 /// start (0, 7). These are the cells that code produces with glibc's `rand` and GCC, which
 /// evaluates the two constructor arguments right to left (so the first draw is y); regenerated
-/// here with a 10-line C++ program on glibc, and the layout the POMCP paper's (15, 15) runs saw.
+/// here with a 10-line C++ program on glibc; presumably the layout of the POMCP paper's (15, 15)
+/// runs, if they were built with GCC on glibc (the paper does not print it).
 /// DESPOT's (15, 15) is also generated (by its own RNG); other codes hard-code different layouts
 /// (for example an old DESPOT-derived Julia port reuses the 11×11 cells plus four), so results on
 /// (15, 15) are only comparable when the layout is stated.
