@@ -24,13 +24,17 @@ def _fmt(v: Sequence[float]) -> str:
     return "(" + ", ".join(f"{x:g}" for x in v) + ")"
 
 
-def _summary_table(summary: dict) -> Table:
-    t = Table(title=Text(f"{summary['scenario']} — target at {_fmt(summary['target_mean'])}"), show_header=False)
+def _summary_table(summary: dict, targets: Sequence[Sequence[float]] | None = None) -> Table:
+    """The model's summary; with ``targets``, one table for all of the scenario's targets."""
+    title = summary["scenario"] if targets else f"{summary['scenario']} — target at {_fmt(summary['target_mean'])}"
+    t = Table(title=Text(title), show_header=False)
     t.add_column("item", style="bold")
     t.add_column("value")
     t.add_row("flying region (m)", f"{_fmt(summary['region_min'])} .. {_fmt(summary['region_max'])}")
     t.add_row("obstacles / AR tags", f"{summary['obstacles']} / {summary['tags']}")
     t.add_row("start (m)", _fmt(summary["start"]))
+    if targets:
+        t.add_row("target locations (m)", ", ".join(_fmt(p) for p in targets))
     t.add_row("actions", ", ".join(summary["actions"]))
     t.add_row("action duration T_a (s)", f"{summary['action_duration']:g}")
     t.add_row("discount γ", f"{summary['discount']:g}")
@@ -68,8 +72,7 @@ def cmd_demo(_args: argparse.Namespace) -> int:
     console.rule("ubnav demo: the paper's scenarios")
     for name in PAPER_SCENARIOS:
         scenario = load_scenario(name)
-        for i in range(len(scenario.target_locations)):
-            console.print(_summary_table(UavModel(scenario, i).summary()))
+        console.print(_summary_table(UavModel(scenario, 0).summary(), scenario.target_locations))
     return 0
 
 
