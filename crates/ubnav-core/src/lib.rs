@@ -12,6 +12,7 @@ pub mod models;
 pub mod pomdp;
 pub mod rng;
 pub mod scenario;
+pub mod solvers;
 
 pub use error::{ModelError, ScenarioError};
 pub use pomdp::{ActionId, Pomdp, Step};

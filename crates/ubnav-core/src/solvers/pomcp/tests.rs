@@ -1,0 +1,378 @@
+use std::time::Duration;
+
+use super::*;
+use crate::pomdp::Step;
+
+/// Tiger (Kaelbling et al. 1998), episodic: opening a door ends the episode. (In the repeating
+/// version uniform random rollouts after the reset are so poor that POMCP prefers to listen
+/// forever at practical budgets.)
+#[derive(Debug, Clone, Copy, Default)]
+struct Tiger {
+    /// Offer local transforms (the identity, which is always consistent).
+    transforms: bool,
+    /// Prefer listening (for the prior test).
+    prefer_listen: bool,
+}
+
+const LISTEN: ActionId = 0;
+const OPEN_LEFT: ActionId = 1;
+const OPEN_RIGHT: ActionId = 2;
+
+impl Pomdp for Tiger {
+    type State = bool; // tiger behind the left door
+    type Observation = bool; // heard it on the left
+    fn num_actions(&self) -> usize {
+        3
+    }
+    fn discount(&self) -> f64 {
+        0.95
+    }
+    fn reward_range(&self) -> (f64, f64) {
+        (-100.0, 10.0)
+    }
+    fn sample_initial_state(&self, rng: &mut Rng) -> Result<bool, ModelError> {
+        Ok(rng::uniform(rng) < 0.5)
+    }
+    fn step(&self, s: &bool, a: ActionId, rng: &mut Rng) -> Result<Step<bool, bool>, ModelError> {
+        Ok(match a {
+            LISTEN => {
+                let heard_left = if rng::uniform(rng) < 0.85 { *s } else { !*s };
+                Step { state: *s, observation: heard_left, reward: -1.0, terminal: false }
+            }
+            OPEN_LEFT | OPEN_RIGHT => {
+                let correct = (a == OPEN_RIGHT) == *s;
+                Step {
+                    state: rng::uniform(rng) < 0.5,
+                    observation: rng::uniform(rng) < 0.5,
+                    reward: if correct { 10.0 } else { -100.0 },
+                    terminal: true,
+                }
+            }
+            _ => return Err(ModelError::InvalidAction { action: a, num_actions: 3 }),
+        })
+    }
+    fn preferred_actions(&self, _s: &bool, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        out.clear();
+        if self.prefer_listen {
+            out.push(LISTEN);
+        }
+        Ok(())
+    }
+    fn local_transform(&self, s: &bool, _a: ActionId, _o: &bool, _rng: &mut Rng) -> Result<Option<bool>, ModelError> {
+        Ok(self.transforms.then_some(*s))
+    }
+    fn observation_probability(&self, s: &bool, a: ActionId, o: &bool) -> Result<Option<f64>, ModelError> {
+        Ok(Some(if a == LISTEN { if s == o { 0.85 } else { 0.15 } } else { 0.5 }))
+    }
+}
+
+/// A deterministic chain: every action gives reward 1 and observation 0; γ = 0.5; optional
+/// heuristic value 42 at every state.
+#[derive(Debug, Clone, Copy)]
+struct Chain {
+    actions: usize,
+    heuristic: bool,
+}
+
+impl Pomdp for Chain {
+    type State = u32;
+    type Observation = u8;
+    fn num_actions(&self) -> usize {
+        self.actions
+    }
+    fn discount(&self) -> f64 {
+        0.5
+    }
+    fn reward_range(&self) -> (f64, f64) {
+        (0.0, 1.0)
+    }
+    fn sample_initial_state(&self, _rng: &mut Rng) -> Result<u32, ModelError> {
+        Ok(0)
+    }
+    fn step(&self, s: &u32, _a: ActionId, _rng: &mut Rng) -> Result<Step<u32, u8>, ModelError> {
+        Ok(Step { state: s + 1, observation: 0, reward: 1.0, terminal: false })
+    }
+    fn heuristic_value(&self, _s: &u32) -> Result<Option<f64>, ModelError> {
+        Ok(self.heuristic.then_some(42.0))
+    }
+}
+
+fn config(simulations: u64, seed: u64) -> PomcpConfig {
+    PomcpConfig { budget: Budget::simulations(simulations), seed, ..PomcpConfig::default() }
+}
+
+fn q(value: f64, visits: u32, action: u32) -> QNode {
+    QNode { value, visits, action, first_edge: NONE }
+}
+
+fn fraction_left(b: &ParticleBelief<bool>) -> f64 {
+    b.particles().iter().filter(|s| **s).count() as f64 / b.len() as f64
+}
+
+#[test]
+fn ucb1_selection_on_a_hand_built_tree() {
+    let mut tree: Tree<bool, bool> = Tree::new(rng::seeded(0), 3);
+    tree.vnodes[0] = VNode { visits: 10, first_child: 0, num_children: 3, particles: NONE };
+    tree.qnodes = vec![q(1.0, 5, 0), q(0.0, 1, 1), q(2.0, 4, 2)];
+    // ln 10 = 2.302585. c = 1: 1 + sqrt(2.3026/5) = 1.679, 0 + sqrt(2.3026) = 1.517,
+    // 2 + sqrt(2.3026/4) = 2.759 → action 2. c = 3: 3.036, 4.552, 4.276 → action 1.
+    assert_eq!(tree.select(0, 1.0), 2);
+    assert_eq!(tree.select(0, 3.0), 1);
+    // An unvisited action goes first, whatever the others' values.
+    tree.qnodes[0].visits = 0;
+    assert_eq!(tree.select(0, 0.0), 0);
+}
+
+#[test]
+fn backup_on_a_hand_built_path() {
+    let mut tree: Tree<bool, bool> = Tree::new(rng::seeded(0), 2);
+    // root —q0(a0)→ n1 —q2(a1)→ n2 (the leaf).
+    tree.vnodes = vec![
+        VNode { visits: 1, first_child: 0, num_children: 2, particles: NONE },
+        VNode { visits: 0, first_child: 2, num_children: 1, particles: NONE },
+        VNode::FRESH,
+    ];
+    tree.qnodes = vec![q(1.0, 1, 0), q(0.0, 0, 1), q(0.0, 0, 1)];
+    tree.path = vec![(0, 0, 1.0), (1, 2, 2.0)];
+    tree.backup(2, 3.0, 0.5);
+    // G(q2) = 2 + 0.5·3 = 3.5; G(q0) = 1 + 0.5·3.5 = 2.75; mean of q0: (1 + 2.75)/2 = 1.875.
+    assert_eq!(tree.qnodes[2], QNode { value: 3.5, visits: 1, action: 1, first_edge: NONE });
+    assert_eq!((tree.qnodes[0].value, tree.qnodes[0].visits), (1.875, 2));
+    assert_eq!(tree.qnodes[1].visits, 0);
+    assert_eq!(tree.vnodes.iter().map(|v| v.visits).collect::<Vec<_>>(), vec![2, 1, 1]);
+    // A terminal step: no leaf, the return is the reward.
+    tree.path = vec![(0, 1, -4.0)];
+    tree.backup(NONE, 0.0, 0.5);
+    assert_eq!((tree.qnodes[1].value, tree.qnodes[1].visits), (-4.0, 1));
+    assert_eq!(tree.vnodes[0].visits, 3);
+}
+
+#[test]
+fn simulations_grow_the_tree_and_back_up_exact_returns() {
+    // One action, reward 1 per step, γ = 0.5, horizon 3.
+    let model = Chain { actions: 1, heuristic: false };
+    let cfg = PomcpConfig { depth: DepthRule { epsilon: None, max_depth: Some(3) }, ..config(1, 0) };
+    let mut solver = Pomcp::new(model, cfg).unwrap();
+    let plan = solver.plan().unwrap();
+    // Root step (1) + rollout from depth 1 to 3 (1 + 0.5): 1 + 0.5·1.5 = 1.75.
+    assert_eq!(plan.stats.actions, vec![ActionStats { action: 0, visits: 1, value: 1.75 }]);
+    assert_eq!((plan.stats.belief_nodes, plan.stats.action_nodes), (2, 1));
+    assert_eq!((plan.stats.model_steps, plan.stats.max_tree_depth, plan.stats.max_depth), (3, 1, 3));
+    // Second simulation expands the child (second visit) and rolls out below it.
+    let plan = solver.plan().unwrap();
+    assert_eq!(plan.stats.actions, vec![ActionStats { action: 0, visits: 2, value: 1.75 }]);
+    assert_eq!((plan.stats.belief_nodes, plan.stats.action_nodes), (3, 2));
+    assert_eq!((plan.stats.max_tree_depth, plan.stats.max_depth), (2, 3));
+    let tree = &solver.trees[0];
+    assert_eq!((tree.qnodes[1].value, tree.qnodes[1].visits), (1.5, 1));
+    assert_eq!(tree.vnodes.iter().map(|v| v.visits).collect::<Vec<_>>(), vec![2, 2, 1]);
+}
+
+#[test]
+fn heuristic_value_replaces_the_rollout_when_enabled() {
+    let model = Chain { actions: 2, heuristic: true };
+    let cfg = PomcpConfig { use_heuristic: true, ..config(1, 0) };
+    let plan = Pomcp::new(model, cfg).unwrap().plan().unwrap();
+    assert_eq!(plan.stats.actions[0], ActionStats { action: 0, visits: 1, value: 1.0 + 0.5 * 42.0 });
+    assert_eq!(plan.stats.model_steps, 1);
+    // Disabled: the heuristic is ignored.
+    let plan = Pomcp::new(model, config(1, 0)).unwrap().plan().unwrap();
+    assert!(plan.stats.actions[0].value < 2.0);
+}
+
+#[test]
+fn preferred_actions_get_the_prior() {
+    let model = Tiger { prefer_listen: true, ..Tiger::default() };
+    let cfg = PomcpConfig { preferred_prior: Some(Prior { visits: 10, value: 5.0 }), ..config(1, 3) };
+    let plan = Pomcp::new(model, cfg).unwrap().plan().unwrap();
+    // The one simulation goes to the first unvisited action (open left); listen keeps its prior.
+    assert_eq!(plan.stats.action(LISTEN).unwrap(), &ActionStats { action: LISTEN, visits: 10, value: 5.0 });
+    assert_eq!(plan.stats.action(OPEN_LEFT).unwrap().visits, 1);
+    assert_eq!(plan.stats.action(OPEN_RIGHT).unwrap().visits, 0);
+}
+
+#[test]
+fn default_exploration_and_depth_come_from_the_model() {
+    let solver = Pomcp::new(Tiger::default(), config(1, 0)).unwrap();
+    assert_eq!(solver.exploration(), 110.0);
+    assert_eq!(solver.horizon(), 90);
+    assert_eq!(solver.belief().len(), 1000);
+}
+
+#[test]
+fn invalid_configurations_are_rejected() {
+    let bad = |cfg: PomcpConfig| matches!(Pomcp::new(Tiger::default(), cfg), Err(SolverError::InvalidConfig(_)));
+    assert!(bad(PomcpConfig { threads: 0, ..config(1, 0) }));
+    assert!(bad(PomcpConfig { expand_count: 0, ..config(1, 0) }));
+    assert!(bad(PomcpConfig { exploration: Some(f64::NAN), ..config(1, 0) }));
+    assert!(bad(PomcpConfig { budget: Budget { time: None, simulations: None }, ..config(1, 0) }));
+    assert!(bad(PomcpConfig { initial_particles: 0, ..config(1, 0) }));
+    let mut two = Pomcp::new(Tiger::default(), PomcpConfig { threads: 2, ..config(1, 0) }).unwrap();
+    assert!(matches!(two.plan_single_threaded(), Err(SolverError::InvalidConfig(_))));
+}
+
+#[test]
+fn the_new_root_keeps_its_subtree_and_visits() {
+    let mut solver = Pomcp::new(Tiger::default(), config(3000, 11)).unwrap();
+    solver.plan().unwrap();
+    let tree = &solver.trees[0];
+    let child = tree.find_root_child(LISTEN, &true).expect("listening was simulated");
+    let visits = tree.vnodes[child as usize].visits;
+    let grandchildren: Vec<(u32, u32, f64)> =
+        tree.children(child).iter().map(|q| (q.action, q.visits, q.value)).collect();
+    assert!(visits > 100 && !grandchildren.is_empty());
+    let report = solver.update(LISTEN, &true).unwrap();
+    assert!(report.node_in_tree);
+    assert_eq!(report.reused as u32, visits, "every visit left a particle");
+    assert_eq!(solver.root_visits(), u64::from(visits));
+    let tree = &solver.trees[0];
+    let kept: Vec<(u32, u32, f64)> = tree.root_children().iter().map(|q| (q.action, q.visits, q.value)).collect();
+    assert_eq!(kept, grandchildren);
+    // The compacted tree is consistent: every edge points at a node, every node is reached once.
+    let mut reached = vec![0; tree.vnodes.len()];
+    reached[0] = 1;
+    for q in &tree.qnodes {
+        let mut e = q.first_edge;
+        while e != NONE {
+            reached[tree.edges[e as usize].child as usize] += 1;
+            e = tree.edges[e as usize].next;
+        }
+    }
+    assert!(reached.iter().all(|&n| n == 1));
+    // Planning again adds to the kept statistics.
+    let plan = solver.plan().unwrap();
+    assert_eq!(plan.stats.actions.iter().map(|a| a.visits).sum::<u64>(), u64::from(visits) - 1 + 3000);
+}
+
+#[test]
+fn reinvigoration_restores_the_belief_size() {
+    let mut solver = Pomcp::new(Tiger::default(), config(40, 5)).unwrap();
+    solver.plan().unwrap();
+    let report = solver.update(LISTEN, &true).unwrap();
+    assert!(report.node_in_tree && report.reused > 0 && report.reused < 40);
+    assert_eq!(report.transformed, 0);
+    assert_eq!(report.rejection, 1000 - report.reused);
+    assert_eq!(report.particles, 1000);
+    assert_eq!(solver.belief().len(), 1000);
+    // P(left | heard left) = 0.85.
+    assert!((fraction_left(solver.belief()) - 0.85).abs() < 0.05, "{}", fraction_left(solver.belief()));
+
+    // Extra particles are added even when the tree gave enough.
+    let cfg = PomcpConfig {
+        reinvigoration: Reinvigoration { min_particles: 10, extra_particles: 7, ..Reinvigoration::default() },
+        ..config(200, 5)
+    };
+    let mut solver = Pomcp::new(Tiger::default(), cfg).unwrap();
+    solver.plan().unwrap();
+    let report = solver.update(LISTEN, &false).unwrap();
+    assert!(report.reused > 10);
+    assert_eq!(report.particles, report.reused + 7);
+}
+
+#[test]
+fn local_transforms_are_used_when_the_model_has_them() {
+    let mut solver = Pomcp::new(Tiger { transforms: true, ..Tiger::default() }, config(40, 5)).unwrap();
+    solver.plan().unwrap();
+    let report = solver.update(LISTEN, &true).unwrap();
+    assert_eq!((report.transformed, report.rejection), (1000 - report.reused, 0));
+    assert_eq!(solver.belief().len(), 1000);
+}
+
+#[test]
+fn an_unseen_observation_rebuilds_the_belief() {
+    let mut solver = Pomcp::new(Tiger::default(), config(1, 9)).unwrap();
+    solver.plan().unwrap();
+    // One simulation produced one observation of listening; follow the other.
+    let unseen = !(0..2).map(|o| o == 1).find(|o| solver.trees[0].find_root_child(LISTEN, o).is_some()).unwrap();
+    let report = solver.update(LISTEN, &unseen).unwrap();
+    assert!(!report.node_in_tree);
+    assert_eq!((report.reused, report.rejection, report.particles), (0, 1000, 1000));
+    assert_eq!(solver.root_visits(), 0);
+    solver.plan().unwrap();
+
+    // Without rejection attempts, importance resampling with the likelihood rebuilds it.
+    let cfg = PomcpConfig {
+        reinvigoration: Reinvigoration { max_attempts_per_particle: 0, ..Reinvigoration::default() },
+        ..config(1, 9)
+    };
+    let mut solver = Pomcp::new(Tiger::default(), cfg).unwrap();
+    solver.update(LISTEN, &true).unwrap(); // before any plan: nothing in the tree
+    let report = solver.update(LISTEN, &true).unwrap();
+    assert_eq!((report.importance, report.particles), (1000, 1000));
+    // Two consistent hearings: 0.85² / (0.85² + 0.15²) = 0.9698.
+    assert!((fraction_left(solver.belief()) - 0.97).abs() < 0.03);
+}
+
+#[test]
+fn an_impossible_observation_is_a_typed_error_and_leaves_the_solver_usable() {
+    let model = Chain { actions: 2, heuristic: false };
+    let mut solver = Pomcp::new(model, config(50, 1)).unwrap();
+    solver.plan().unwrap();
+    let visits = solver.root_visits();
+    let err = solver.update(0, &7).unwrap_err();
+    assert!(matches!(err, SolverError::BeliefDepleted { action: 0, .. }), "{err}");
+    assert_eq!(solver.root_visits(), visits);
+    assert_eq!(solver.belief().len(), 1000);
+    solver.plan().unwrap();
+    assert!(matches!(solver.update(5, &0), Err(SolverError::Model(ModelError::InvalidAction { .. }))));
+}
+
+#[test]
+fn the_deadline_is_honoured() {
+    for threads in [1, 2] {
+        let cfg = PomcpConfig { budget: Budget::time(Duration::from_millis(50)), threads, ..config(1, 2) };
+        let mut solver = Pomcp::new(Tiger::default(), cfg).unwrap();
+        let start = Instant::now();
+        let plan = solver.plan().unwrap();
+        let elapsed = start.elapsed();
+        assert!(elapsed >= Duration::from_millis(50), "{elapsed:?}");
+        assert!(elapsed < Duration::from_millis(70), "{threads} threads: {elapsed:?}");
+        assert!(plan.stats.simulations > 10);
+    }
+}
+
+fn comparable(plan: &Plan) -> (ActionId, Vec<ActionStats>, u64, u64, usize, usize, usize, usize) {
+    let s = &plan.stats;
+    (
+        plan.action,
+        s.actions.clone(),
+        s.simulations,
+        s.model_steps,
+        s.belief_nodes,
+        s.action_nodes,
+        s.max_tree_depth,
+        s.max_depth,
+    )
+}
+
+#[test]
+fn same_seed_same_plans() {
+    for threads in [1, 3] {
+        let run = |seed| {
+            let mut solver = Pomcp::new(Tiger::default(), PomcpConfig { threads, ..config(1500, seed) }).unwrap();
+            let first = solver.plan().unwrap();
+            solver.update(LISTEN, &true).unwrap();
+            let second = solver.plan().unwrap();
+            (comparable(&first), comparable(&second), solver.belief().clone())
+        };
+        let a = run(4);
+        assert_eq!(a, run(4), "{threads} threads");
+        assert_ne!(a, run(5), "{threads} threads");
+        assert_eq!(a.0.2, 1500);
+        assert_eq!(a.0.1.iter().map(|s| s.visits).sum::<u64>(), 1500);
+    }
+}
+
+#[test]
+fn tiger_listens_until_two_consistent_hearings_then_opens_the_safe_door() {
+    // The tiger is behind the left door and is heard there twice.
+    let mut solver = Pomcp::new(Tiger::default(), config(20_000, 1)).unwrap();
+    let plan = solver.plan().unwrap();
+    assert_eq!(plan.action, LISTEN, "{:?}", plan.stats.actions);
+    solver.update(LISTEN, &true).unwrap();
+    let plan = solver.plan().unwrap();
+    assert_eq!(plan.action, LISTEN, "after one hearing: {:?}", plan.stats.actions);
+    solver.update(LISTEN, &true).unwrap();
+    let plan = solver.plan().unwrap();
+    assert_eq!(plan.action, OPEN_RIGHT, "after two hearings: {:?}", plan.stats.actions);
+}

@@ -1,0 +1,415 @@
+//! Pieces every Monte-Carlo tree solver shares (POMCP now, ABT later): the UCB1 rule, the
+//! rollout policy, the search-depth rule, the planning budget and its cheap deadline check, the
+//! statistics a plan reports, and per-thread seed derivation.
+
+use std::time::{Duration, Instant};
+
+use crate::error::ModelError;
+use crate::pomdp::{ActionId, Pomdp};
+use crate::rng::{self, Rng};
+
+use super::SolverError;
+
+/// How much a call to `plan` may spend. At least one limit must be set; the search stops at
+/// whichever is reached first. A plan always runs at least one simulation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    /// Wall-clock planning time.
+    pub time: Option<Duration>,
+    /// Number of simulations (over all threads: each thread runs its share).
+    pub simulations: Option<u64>,
+}
+
+impl Budget {
+    pub fn time(time: Duration) -> Self {
+        Self { time: Some(time), simulations: None }
+    }
+
+    pub fn simulations(n: u64) -> Self {
+        Self { time: None, simulations: Some(n) }
+    }
+
+    pub fn validate(&self) -> Result<(), SolverError> {
+        match (self.time, self.simulations) {
+            (None, None) => Err(SolverError::InvalidConfig("the budget needs a time or a simulation count".into())),
+            (_, Some(0)) => Err(SolverError::InvalidConfig("a simulation budget must be positive".into())),
+            _ => Ok(()),
+        }
+    }
+
+    /// The simulation budget of thread `t` out of `threads`: the count split as evenly as possible.
+    pub fn simulations_for_thread(&self, t: usize, threads: usize) -> Option<u64> {
+        self.simulations.map(|n| {
+            let (threads, t) = (threads as u64, t as u64);
+            n / threads + u64::from(t < n % threads)
+        })
+    }
+}
+
+/// How often the clock is read during a timed search (the adaptive check interval aims at this).
+const CHECK_PERIOD: Duration = Duration::from_micros(200);
+const MAX_CHECK_INTERVAL: u64 = 1 << 14;
+
+/// Decides when a search stops, reading the clock only every `interval` simulations, with
+/// `interval` adapted to the measured simulation rate so that the clock is read about every
+/// [`CHECK_PERIOD`] and the search ends within about that much of its deadline.
+#[derive(Debug, Clone)]
+pub struct BudgetClock {
+    start: Instant,
+    deadline: Option<Instant>,
+    max_simulations: u64,
+    next_check: u64,
+}
+
+impl BudgetClock {
+    /// `simulations`: this thread's share of the simulation budget.
+    pub fn new(start: Instant, time: Option<Duration>, simulations: Option<u64>) -> Self {
+        Self {
+            start,
+            deadline: time.map(|t| start + t),
+            max_simulations: simulations.unwrap_or(u64::MAX),
+            next_check: 1,
+        }
+    }
+
+    /// Whether the search must stop after `done` simulations.
+    #[inline]
+    pub fn should_stop(&mut self, done: u64) -> bool {
+        if done >= self.max_simulations {
+            return true;
+        }
+        if done < self.next_check {
+            return false;
+        }
+        self.check_clock(done)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn check_clock(&mut self, done: u64) -> bool {
+        let Some(deadline) = self.deadline else {
+            self.next_check = u64::MAX;
+            return false;
+        };
+        let now = Instant::now();
+        if now >= deadline {
+            return true;
+        }
+        let elapsed = now.duration_since(self.start).as_secs_f64();
+        let per_simulation = elapsed / done as f64;
+        // Never plan to overshoot: at most half the remaining time until the next look.
+        let period = CHECK_PERIOD.as_secs_f64().min(0.5 * deadline.duration_since(now).as_secs_f64());
+        let interval = if per_simulation > 0.0 { (period / per_simulation) as u64 } else { MAX_CHECK_INTERVAL };
+        self.next_check = done + interval.clamp(1, MAX_CHECK_INTERVAL);
+        false
+    }
+
+    pub fn elapsed(&self) -> Duration {
+        self.start.elapsed()
+    }
+}
+
+/// How deep simulations go below the root: until `γ^d < ε` (the POMCP rule) and/or a fixed
+/// maximum number of steps, whichever is shallower.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthRule {
+    pub epsilon: Option<f64>,
+    pub max_depth: Option<usize>,
+}
+
+impl Default for DepthRule {
+    fn default() -> Self {
+        Self { epsilon: Some(0.01), max_depth: None }
+    }
+}
+
+impl DepthRule {
+    /// The number of steps a simulation may take from the root: the smallest `d` with
+    /// `γ^d < ε`, capped by `max_depth`.
+    pub fn horizon(&self, discount: f64) -> Result<usize, SolverError> {
+        if !(discount > 0.0 && discount <= 1.0) {
+            return Err(SolverError::InvalidConfig(format!("the discount {discount} is not in (0, 1]")));
+        }
+        let by_accuracy = match self.epsilon {
+            Some(eps) if !(eps > 0.0 && eps < 1.0) => {
+                return Err(SolverError::InvalidConfig(format!("the accuracy ε = {eps} is not in (0, 1)")));
+            }
+            Some(eps) if discount < 1.0 => {
+                let mut d = (eps.ln() / discount.ln()).floor().max(0.0) as usize;
+                // Correct the floating-point estimate to the exact smallest d with γ^d < ε.
+                while d > 0 && discount.powi((d - 1) as i32) < eps {
+                    d -= 1;
+                }
+                while discount.powi(d as i32) >= eps {
+                    d += 1;
+                }
+                Some(d)
+            }
+            _ => None,
+        };
+        match (by_accuracy, self.max_depth) {
+            (Some(a), Some(m)) => Ok(a.min(m)),
+            (Some(a), None) => Ok(a),
+            (None, Some(m)) => Ok(m),
+            (None, None) => {
+                Err(SolverError::InvalidConfig("with γ = 1 (or no ε) the search needs a maximum depth".into()))
+            }
+        }
+    }
+}
+
+/// The UCB1 score `Q + c·sqrt(ln N / n)`; an unvisited child scores +∞.
+#[inline]
+pub fn ucb1(value: f64, visits: u32, ln_parent_visits: f64, c: f64) -> f64 {
+    if visits == 0 { f64::INFINITY } else { value + c * (ln_parent_visits / f64::from(visits)).sqrt() }
+}
+
+/// The index of the child UCB1 picks among `children` (each read as `(value, visits)` by
+/// `stats`): the first unvisited child if there is one, else the highest score (first on ties).
+/// `None` for no children.
+#[inline]
+pub fn select_ucb1<T>(children: &[T], parent_visits: u32, c: f64, stats: impl Fn(&T) -> (f64, u32)) -> Option<usize> {
+    if let Some(i) = children.iter().position(|ch| stats(ch).1 == 0) {
+        return Some(i);
+    }
+    let ln_n = f64::from(parent_visits.max(1)).ln();
+    let mut best = None;
+    let mut best_score = f64::NEG_INFINITY;
+    for (i, ch) in children.iter().enumerate() {
+        let (value, visits) = stats(ch);
+        let score = value + c * (ln_n / f64::from(visits)).sqrt();
+        if score > best_score || best.is_none() {
+            best = Some(i);
+            best_score = score;
+        }
+    }
+    best
+}
+
+/// Virtual statistics given to a model's preferred actions when a node is expanded (POMCP's
+/// "preferred actions" knowledge): they start with `visits` visits of mean `value`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prior {
+    pub visits: u32,
+    pub value: f64,
+}
+
+/// The policy that estimates the value of a new leaf.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RolloutPolicy {
+    /// Uniformly random legal actions.
+    #[default]
+    Uniform,
+    /// Uniformly random among the model's preferred actions, or among the legal actions when
+    /// the model prefers none.
+    Preferred,
+}
+
+/// Reusable buffers so that the hot loop never allocates.
+#[derive(Debug, Default, Clone)]
+pub struct Scratch {
+    pub legal: Vec<ActionId>,
+    pub preferred: Vec<ActionId>,
+}
+
+impl Scratch {
+    pub fn new(num_actions: usize) -> Self {
+        Self { legal: Vec::with_capacity(num_actions), preferred: Vec::with_capacity(num_actions) }
+    }
+}
+
+/// The outcome of a rollout: its discounted return (from the rollout's first state) and the
+/// number of model steps it took.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RolloutOutcome {
+    pub value: f64,
+    pub steps: usize,
+}
+
+/// Rolls out `policy` from `state`, which is `depth` steps below the root, until a terminal
+/// step, the horizon, or a state with no legal action.
+#[inline]
+pub fn rollout<M: Pomdp>(
+    model: &M,
+    policy: RolloutPolicy,
+    mut state: M::State,
+    mut depth: usize,
+    horizon: usize,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+) -> Result<RolloutOutcome, ModelError> {
+    let gamma = model.discount();
+    let mut value = 0.0;
+    let mut weight = 1.0;
+    let mut steps = 0;
+    while depth < horizon {
+        let actions = match policy {
+            RolloutPolicy::Uniform => {
+                model.legal_actions(&state, &mut scratch.legal)?;
+                &scratch.legal
+            }
+            RolloutPolicy::Preferred => {
+                model.preferred_actions(&state, &mut scratch.preferred)?;
+                if scratch.preferred.is_empty() {
+                    model.legal_actions(&state, &mut scratch.legal)?;
+                    &scratch.legal
+                } else {
+                    &scratch.preferred
+                }
+            }
+        };
+        if actions.is_empty() {
+            break;
+        }
+        let action = actions[rng::index(rng, actions.len())];
+        let step = model.step(&state, action, rng)?;
+        steps += 1;
+        value += weight * step.reward;
+        if step.terminal {
+            break;
+        }
+        weight *= gamma;
+        state = step.state;
+        depth += 1;
+    }
+    Ok(RolloutOutcome { value, steps })
+}
+
+/// Statistics of one root action after a plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActionStats {
+    pub action: ActionId,
+    /// Visits (with any prior's virtual visits), summed over threads.
+    pub visits: u64,
+    /// Mean discounted return, visit-weighted over threads.
+    pub value: f64,
+}
+
+/// What a plan did.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlanStats {
+    pub simulations: u64,
+    /// Generative-model steps (in the tree and in rollouts).
+    pub model_steps: u64,
+    /// History (belief) nodes in the tree(s) after the plan, over all threads.
+    pub belief_nodes: usize,
+    /// Action nodes in the tree(s) after the plan, over all threads.
+    pub action_nodes: usize,
+    /// Deepest tree node a simulation reached, below the root.
+    pub max_tree_depth: usize,
+    /// Deepest step a simulation reached, rollouts included.
+    pub max_depth: usize,
+    pub elapsed: Duration,
+    pub threads: usize,
+    /// The root actions in increasing order of action index.
+    pub actions: Vec<ActionStats>,
+}
+
+impl PlanStats {
+    pub fn simulations_per_second(&self) -> f64 {
+        self.simulations as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+
+    pub fn action(&self, action: ActionId) -> Option<&ActionStats> {
+        self.actions.iter().find(|a| a.action == action)
+    }
+}
+
+/// The answer of a plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    pub action: ActionId,
+    pub stats: PlanStats,
+}
+
+/// The action with the highest value among those visited (fewest-index on ties, more visits
+/// first); `None` when no action was visited.
+pub fn best_action(actions: &[ActionStats]) -> Option<ActionId> {
+    actions
+        .iter()
+        .filter(|a| a.visits > 0)
+        .fold(None::<&ActionStats>, |best, a| match best {
+            Some(b) if b.value > a.value || (b.value == a.value && b.visits >= a.visits) => Some(b),
+            _ => Some(a),
+        })
+        .map(|a| a.action)
+}
+
+/// An independent 64-bit seed for stream `stream` of a solver seeded with `seed` (SplitMix64
+/// finaliser over both).
+pub fn derive_seed(seed: u64, stream: u64) -> u64 {
+    let mut z = seed ^ stream.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn horizon_follows_the_accuracy_rule() {
+        let rule = DepthRule { epsilon: Some(0.01), max_depth: None };
+        // 0.95^89 = 0.01040 ≥ 0.01 > 0.95^90 = 0.00989.
+        assert_eq!(rule.horizon(0.95).unwrap(), 90);
+        assert_eq!(DepthRule { epsilon: Some(0.5), max_depth: None }.horizon(0.5).unwrap(), 2);
+        assert_eq!(DepthRule { epsilon: Some(0.01), max_depth: Some(20) }.horizon(0.95).unwrap(), 20);
+        assert_eq!(DepthRule { epsilon: Some(0.01), max_depth: Some(7) }.horizon(1.0).unwrap(), 7);
+        assert!(DepthRule { epsilon: Some(0.01), max_depth: None }.horizon(1.0).is_err());
+        assert!(DepthRule { epsilon: Some(0.0), max_depth: None }.horizon(0.9).is_err());
+    }
+
+    #[test]
+    fn ucb1_prefers_unvisited_then_the_highest_bound() {
+        // (value, visits); parent visits 10: ln 10 = 2.302585.
+        let children = [(1.0, 5u32), (0.0, 1u32), (2.0, 4u32)];
+        // Scores with c = 1: 1 + sqrt(2.3026/5) = 1.6786; 0 + sqrt(2.3026) = 1.5174;
+        // 2 + sqrt(2.3026/4) = 2.7587.
+        assert_eq!(select_ucb1(&children, 10, 1.0, |c| *c), Some(2));
+        // With c = 3: 1 + 3·0.67860 = 3.0358; 3·1.51743 = 4.5523; 2 + 3·0.75870 = 4.2761.
+        assert_eq!(select_ucb1(&children, 10, 3.0, |c| *c), Some(1));
+        assert_eq!(select_ucb1(&[(5.0, 3u32), (0.0, 0u32)], 3, 1.0, |c| *c), Some(1));
+        assert_eq!(select_ucb1::<(f64, u32)>(&[], 3, 1.0, |c| *c), None);
+        assert!((ucb1(2.0, 4, 10f64.ln(), 1.0) - 2.758_7).abs() < 1e-4);
+        assert_eq!(ucb1(2.0, 0, 1.0, 1.0), f64::INFINITY);
+    }
+
+    #[test]
+    fn budget_splits_simulations_over_threads() {
+        let b = Budget::simulations(10);
+        assert_eq!((0..3).map(|t| b.simulations_for_thread(t, 3).unwrap()).collect::<Vec<_>>(), vec![4, 3, 3]);
+        assert!(Budget { time: None, simulations: None }.validate().is_err());
+        assert!(Budget::simulations(0).validate().is_err());
+    }
+
+    #[test]
+    fn clock_stops_at_the_simulation_budget_and_the_deadline() {
+        let mut clock = BudgetClock::new(Instant::now(), None, Some(3));
+        assert!(!clock.should_stop(2));
+        assert!(clock.should_stop(3));
+        let start = Instant::now();
+        let mut clock = BudgetClock::new(start, Some(Duration::from_millis(5)), None);
+        let mut n = 0;
+        while !clock.should_stop(n) {
+            n += 1;
+        }
+        let elapsed = start.elapsed();
+        assert!(elapsed >= Duration::from_millis(5) && elapsed < Duration::from_millis(25), "{elapsed:?}");
+    }
+
+    #[test]
+    fn best_action_is_by_value_then_visits() {
+        let a = |action, visits, value| ActionStats { action, visits, value };
+        assert_eq!(best_action(&[a(0, 3, 1.0), a(1, 5, 2.0), a(2, 0, 9.0)]), Some(1));
+        assert_eq!(best_action(&[a(0, 3, 2.0), a(1, 5, 2.0)]), Some(1));
+        assert_eq!(best_action(&[a(0, 0, 2.0)]), None);
+    }
+
+    #[test]
+    fn derived_seeds_differ() {
+        let seeds: std::collections::HashSet<u64> = (0..100).map(|s| derive_seed(42, s)).collect();
+        assert_eq!(seeds.len(), 100);
+        assert_ne!(derive_seed(1, 0), derive_seed(2, 0));
+    }
+}
