@@ -376,3 +376,62 @@ fn tiger_listens_until_two_consistent_hearings_then_opens_the_safe_door() {
     let plan = solver.plan().unwrap();
     assert_eq!(plan.action, OPEN_RIGHT, "after two hearings: {:?}", plan.stats.actions);
 }
+
+/// Exact finite-horizon Q-values of the classic Tiger at belief `p_left` with `steps` steps to go.
+fn tiger_q(p_left: f64, steps: usize) -> [f64; 3] {
+    let gamma = 0.95;
+    let v = |p: f64, n: usize| if n == 0 { 0.0 } else { tiger_q(p, n).into_iter().fold(f64::MIN, f64::max) };
+    let heard_left = 0.85 * p_left + 0.15 * (1.0 - p_left);
+    let post_left = 0.85 * p_left / heard_left;
+    let post_right = 0.15 * p_left / (1.0 - heard_left);
+    let listen = -1.0 + gamma * (heard_left * v(post_left, steps - 1) + (1.0 - heard_left) * v(post_right, steps - 1));
+    let reset = gamma * v(0.5, steps - 1);
+    let open_left = p_left * -100.0 + (1.0 - p_left) * 10.0 + reset;
+    let open_right = p_left * 10.0 + (1.0 - p_left) * -100.0 + reset;
+    [listen, open_left, open_right]
+}
+
+#[test]
+fn classic_tiger_values_approach_the_exact_finite_horizon_values() {
+    use crate::models::tiger::{self as t, TigerObservation};
+    let cfg = PomcpConfig { depth: DepthRule { epsilon: None, max_depth: Some(2) }, ..config(20_000, 3) };
+    let mut solver = Pomcp::new(t::Tiger::default(), cfg).unwrap();
+    let plan = solver.plan().unwrap();
+    let exact = tiger_q(0.5, 2); // [-1.95, -45.95, -45.95]
+    assert_eq!(plan.action, t::LISTEN);
+    let listen = plan.stats.action(t::LISTEN).unwrap();
+    // UCB's running mean carries the cost of its exploration below the root: a little low.
+    assert!(listen.value < exact[0] && listen.value > exact[0] - 1.5, "{listen:?} vs {exact:?}");
+    // One step to go after a hearing: listening is worth exactly its reward.
+    solver.update(t::LISTEN, &TigerObservation::HeardLeft).unwrap();
+    let tree = &solver.trees[0];
+    let q = tree.root_children().iter().find(|q| q.action as usize == t::LISTEN).unwrap();
+    assert!(q.visits > 1000);
+    assert_eq!(q.value, -1.0);
+}
+
+#[test]
+fn classic_tiger_listens_until_two_consistent_hearings_then_opens_the_safe_door() {
+    // The repeating Tiger with a 4-step receding horizon, whose exact policy is: listen, listen
+    // after one hearing, open the other door after two consistent ones (`tiger_q`). (With the
+    // full γ^d < 0.01 horizon, uniform random rollouts after the reset are so poor that practical
+    // budgets keep listening.)
+    use crate::models::tiger::{self as t, TigerObservation};
+    let b2 = 0.85f64.powi(2) / (0.85f64.powi(2) + 0.15f64.powi(2));
+    let argmax = |q: [f64; 3]| (0..3).max_by(|&a, &b| q[a].total_cmp(&q[b])).unwrap();
+    assert_eq!([argmax(tiger_q(0.5, 4)), argmax(tiger_q(0.85, 4)), argmax(tiger_q(b2, 4))], [0, 0, 2]);
+    for seed in 0..3 {
+        let cfg = PomcpConfig { depth: DepthRule { epsilon: Some(0.01), max_depth: Some(4) }, ..config(5000, seed) };
+        let mut solver = Pomcp::new(t::Tiger::default(), cfg).unwrap();
+        let mut actions = vec![solver.plan().unwrap().action];
+        for _ in 0..2 {
+            solver.update(t::LISTEN, &TigerObservation::HeardLeft).unwrap();
+            actions.push(solver.plan().unwrap().action);
+        }
+        assert_eq!(actions, vec![t::LISTEN, t::LISTEN, t::OPEN_RIGHT], "seed {seed}");
+        // Opening resets the problem: the belief is uniform again.
+        solver.update(t::OPEN_RIGHT, &TigerObservation::Nothing).unwrap();
+        let left = solver.belief().particles().iter().filter(|d| **d == t::Door::Left).count();
+        assert!((left as f64 / solver.belief().len() as f64 - 0.5).abs() < 0.1);
+    }
+}
