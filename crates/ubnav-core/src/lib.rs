@@ -7,6 +7,7 @@
 
 pub mod belief;
 pub mod error;
+pub mod evaluation;
 pub mod geometry;
 pub mod models;
 pub mod pomdp;

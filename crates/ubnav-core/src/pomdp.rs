@@ -109,3 +109,34 @@ pub trait Pomdp {
         if action < num_actions { Ok(()) } else { Err(ModelError::InvalidAction { action, num_actions }) }
     }
 }
+
+/// Shared and borrowed models are models too, so solvers can own an `Arc` of a model that the
+/// mission runtime also uses, or borrow one for a single evaluation.
+macro_rules! forward_pomdp {
+    ($($wrapper:ty),*) => {$(
+        impl<M: Pomdp + ?Sized> Pomdp for $wrapper {
+            type State = M::State;
+            type Observation = M::Observation;
+            fn num_actions(&self) -> usize { (**self).num_actions() }
+            fn action_name(&self, action: ActionId) -> String { (**self).action_name(action) }
+            fn discount(&self) -> f64 { (**self).discount() }
+            fn reward_range(&self) -> (f64, f64) { (**self).reward_range() }
+            fn sample_initial_state(&self, rng: &mut Rng) -> Result<Self::State, ModelError> { (**self).sample_initial_state(rng) }
+            #[inline]
+            fn step(&self, state: &Self::State, action: ActionId, rng: &mut Rng) -> Result<Step<Self::State, Self::Observation>, ModelError> {
+                (**self).step(state, action, rng)
+            }
+            fn legal_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).legal_actions(state, out) }
+            fn preferred_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).preferred_actions(state, out) }
+            fn heuristic_value(&self, state: &Self::State) -> Result<Option<f64>, ModelError> { (**self).heuristic_value(state) }
+            fn local_transform(&self, state: &Self::State, action: ActionId, observation: &Self::Observation, rng: &mut Rng) -> Result<Option<Self::State>, ModelError> {
+                (**self).local_transform(state, action, observation, rng)
+            }
+            fn observation_probability(&self, next: &Self::State, action: ActionId, observation: &Self::Observation) -> Result<Option<f64>, ModelError> {
+                (**self).observation_probability(next, action, observation)
+            }
+        }
+    )*};
+}
+
+forward_pomdp!(&M, std::sync::Arc<M>);

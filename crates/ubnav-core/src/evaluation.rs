@@ -1,0 +1,263 @@
+//! Solvers against problems: the closed loop of planning, acting in a simulated world and
+//! following the observations (`ubnav benchmark`), and search throughput (`ubnav bench`).
+//!
+//! Problems are named as on the command line: `tiger`, `rocksample-N-K`, `tag`, and
+//! `uav:SCENARIO` (a scenario file or a built-in scenario name; `uav:SCENARIO#T` picks target
+//! location number T, default 0).
+
+use std::path::Path;
+use std::time::Duration;
+
+use crate::error::{ModelError, ScenarioError};
+use crate::models::rocksample::{RockSample, RockSampleConfig};
+use crate::models::tag::{Tag, TagConfig};
+use crate::models::tiger::{Tiger, TigerConfig};
+use crate::models::uav::UavModel;
+use crate::pomdp::Pomdp;
+use crate::rng;
+use crate::scenario::{self, Scenario};
+use crate::solvers::search::derive_seed;
+use crate::solvers::{Budget, Pomcp, PomcpConfig, Prior, RolloutPolicy, SolverError};
+
+/// A benchmark problem built from its name.
+#[derive(Debug)]
+pub enum Problem {
+    Tiger(Tiger),
+    RockSample(RockSample),
+    Tag(Tag),
+    Uav(UavModel),
+}
+
+impl Problem {
+    pub fn parse(spec: &str) -> Result<Problem, ScenarioError> {
+        let bad = |problem: String| ScenarioError::new(spec, "(problem)", problem);
+        if spec == "tiger" {
+            return Tiger::new(TigerConfig::default()).map(Problem::Tiger);
+        }
+        if spec == "tag" {
+            return Tag::new(TagConfig::default()).map(Problem::Tag);
+        }
+        if let Some(rest) = spec.strip_prefix("rocksample-") {
+            let parsed = rest.split_once('-').and_then(|(n, k)| Some((n.parse().ok()?, k.parse().ok()?)));
+            let (n, k) = parsed.ok_or_else(|| bad("expected rocksample-N-K with whole numbers N and K, e.g. rocksample-7-8".into()))?;
+            return RockSample::new(RockSampleConfig::new(n, k)).map(Problem::RockSample);
+        }
+        if let Some(rest) = spec.strip_prefix("uav:") {
+            let (source, target) = match rest.rsplit_once('#') {
+                Some((s, t)) => (s, t.parse::<usize>().map_err(|_| bad(format!("`{t}` after # is not a target number")))?),
+                None => (rest, 0),
+            };
+            let scenario = match scenario::builtin(source) {
+                Some(text) if !Path::new(source).exists() => Scenario::from_toml(text, source)?,
+                _ => Scenario::load(Path::new(source))?,
+            };
+            return UavModel::new(&scenario, target).map(Problem::Uav);
+        }
+        Err(bad("unknown problem; expected tiger, rocksample-N-K, tag or uav:SCENARIO[#TARGET]".into()))
+    }
+}
+
+/// Runs `$body` with `$m` bound to the problem's model, whatever its type.
+#[macro_export]
+macro_rules! with_problem {
+    ($problem:expr, $m:ident => $body:expr) => {
+        match $problem {
+            $crate::evaluation::Problem::Tiger($m) => $body,
+            $crate::evaluation::Problem::RockSample($m) => $body,
+            $crate::evaluation::Problem::Tag($m) => $body,
+            $crate::evaluation::Problem::Uav($m) => $body,
+        }
+    };
+}
+
+/// How much domain knowledge the solver uses (the POMCP paper's levels 1 and 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Knowledge {
+    /// Uniformly random legal actions in rollouts; no priors.
+    Legal,
+    /// The model's preferred actions in rollouts and as tree priors.
+    Smart,
+}
+
+/// The virtual visits and value a preferred action starts with under `Knowledge::Smart`
+/// (Silver & Veness's `SmartTreeCount`/`SmartTreeValue`).
+pub const SMART_PRIOR: Prior = Prior { visits: 10, value: 1.0 };
+
+impl Knowledge {
+    pub fn parse(name: &str) -> Result<Self, String> {
+        match name {
+            "legal" => Ok(Knowledge::Legal),
+            "smart" => Ok(Knowledge::Smart),
+            other => Err(format!("knowledge must be `legal` or `smart`, got `{other}`")),
+        }
+    }
+
+    pub fn apply(self, config: &mut PomcpConfig) {
+        match self {
+            Knowledge::Legal => {
+                config.rollout = RolloutPolicy::Uniform;
+                config.preferred_prior = None;
+            }
+            Knowledge::Smart => {
+                config.rollout = RolloutPolicy::Preferred;
+                config.preferred_prior = Some(SMART_PRIOR);
+            }
+        }
+    }
+}
+
+/// One episode's result.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EpisodeResult {
+    pub discounted_return: f64,
+    pub undiscounted_return: f64,
+    pub steps: usize,
+    /// Whether the episode ended in a terminal state (rather than at the step limit).
+    pub terminal: bool,
+    pub simulations: u64,
+    pub model_steps: u64,
+    pub planning_time: Duration,
+    /// Steps whose belief could not follow the observation and was rebuilt from the initial
+    /// belief (counted; the episode goes on).
+    pub belief_resets: usize,
+}
+
+/// Plans with POMCP at every step, acts in a world simulated by the same model, and follows
+/// the real observation, until a terminal state or `max_steps`. The world and the solver draw
+/// from streams derived from `seed`, so a simulation budget makes the episode reproducible.
+pub fn run_pomcp_episode<M>(model: &M, mut config: PomcpConfig, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    config.seed = derive_seed(seed, 1);
+    let mut world = rng::seeded(derive_seed(seed, 2));
+    let mut solver = Pomcp::new(model, config)?;
+    let mut state = model.sample_initial_state(&mut world)?;
+    let gamma = model.discount();
+    let mut result = EpisodeResult::default();
+    let mut weight = 1.0;
+    while result.steps < max_steps {
+        let plan = solver.plan()?;
+        result.simulations += plan.stats.simulations;
+        result.model_steps += plan.stats.model_steps;
+        result.planning_time += plan.stats.elapsed;
+        let step = model.step(&state, plan.action, &mut world)?;
+        result.steps += 1;
+        result.discounted_return += weight * step.reward;
+        result.undiscounted_return += step.reward;
+        weight *= gamma;
+        if step.terminal {
+            result.terminal = true;
+            break;
+        }
+        match solver.update(plan.action, &step.observation) {
+            Ok(_) => {}
+            Err(SolverError::BeliefDepleted { .. }) => {
+                result.belief_resets += 1;
+                let belief = crate::belief::ParticleBelief::initial(model, config.initial_particles, &mut world)?;
+                solver.reset(belief)?;
+            }
+            Err(e) => return Err(e),
+        }
+        state = step.state;
+    }
+    Ok(result)
+}
+
+/// Search throughput from the initial belief.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Throughput {
+    pub simulations_per_second: f64,
+    pub model_steps_per_second: f64,
+    pub simulations: u64,
+    pub seconds: f64,
+}
+
+/// One POMCP search of `duration` from the model's initial belief.
+pub fn measure_pomcp<M>(model: &M, mut config: PomcpConfig, duration: Duration) -> Result<Throughput, SolverError>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    config.budget = Budget::time(duration);
+    let mut solver = Pomcp::new(model, config)?;
+    let stats = solver.plan()?.stats;
+    let seconds = stats.elapsed.as_secs_f64().max(1e-9);
+    Ok(Throughput {
+        simulations_per_second: stats.simulations as f64 / seconds,
+        model_steps_per_second: stats.model_steps as f64 / seconds,
+        simulations: stats.simulations,
+        seconds,
+    })
+}
+
+/// Raw generative-model speed: `steps` uniformly random legal steps from initial states,
+/// restarting at terminal states.
+pub fn measure_model_steps<M: Pomdp>(model: &M, steps: u64, seed: u64) -> Result<Throughput, ModelError> {
+    let mut rng = rng::seeded(seed);
+    let mut legal = Vec::with_capacity(model.num_actions());
+    let start = std::time::Instant::now();
+    let mut state = model.sample_initial_state(&mut rng)?;
+    for _ in 0..steps {
+        model.legal_actions(&state, &mut legal)?;
+        let action = legal[rng::index(&mut rng, legal.len())];
+        let step = model.step(&state, action, &mut rng)?;
+        state = if step.terminal { model.sample_initial_state(&mut rng)? } else { step.state };
+    }
+    let seconds = start.elapsed().as_secs_f64().max(1e-9);
+    Ok(Throughput { simulations_per_second: 0.0, model_steps_per_second: steps as f64 / seconds, simulations: 0, seconds })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn problem_names() {
+        assert!(matches!(Problem::parse("tiger"), Ok(Problem::Tiger(_))));
+        assert!(matches!(Problem::parse("tag"), Ok(Problem::Tag(_))));
+        match Problem::parse("rocksample-7-8") {
+            Ok(Problem::RockSample(m)) => assert_eq!(m.num_rocks(), 8),
+            _ => panic!("rocksample-7-8"),
+        }
+        match Problem::parse("uav:paper-five-obstacles#3") {
+            Ok(Problem::Uav(m)) => assert_eq!(m.target_mean(), [5.0, 6.0, 0.15]),
+            _ => panic!("uav"),
+        }
+        assert!(Problem::parse("rocksample-7").unwrap_err().problem.contains("rocksample-N-K"));
+        assert!(Problem::parse("uav:paper-five-obstacles#x").unwrap_err().problem.contains("target number"));
+        assert!(Problem::parse("chess").unwrap_err().problem.contains("unknown problem"));
+        assert!(Problem::parse("uav:/no/such/file.toml").unwrap_err().problem.contains("cannot be read"));
+    }
+
+    fn tiger_config() -> PomcpConfig {
+        PomcpConfig { budget: Budget::simulations(2000), ..PomcpConfig::default() }
+    }
+
+    #[test]
+    fn episodes_are_reproducible_with_a_simulation_budget() {
+        let tiger = Tiger::new(TigerConfig::default()).unwrap();
+        let a = run_pomcp_episode(&tiger, tiger_config(), 20, 5).unwrap();
+        let b = run_pomcp_episode(&tiger, tiger_config(), 20, 5).unwrap();
+        assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
+        assert_eq!(a.steps, 20, "Tiger never ends: the episode runs to the step limit");
+        assert!(!a.terminal);
+    }
+
+    #[test]
+    fn terminal_problems_stop() {
+        let m = match Problem::parse("rocksample-7-8").unwrap() {
+            Problem::RockSample(m) => m,
+            _ => unreachable!(),
+        };
+        let config = PomcpConfig { budget: Budget::simulations(3000), ..PomcpConfig::default() };
+        let r = run_pomcp_episode(&m, config, 200, 1).unwrap();
+        // With a few thousand simulations a step POMCP samples and exits well within 200 steps.
+        assert!(r.terminal && r.steps < 100, "{r:?}");
+        assert!(r.discounted_return > 5.0, "{r:?}");
+        assert!(r.model_steps > r.simulations);
+    }
+}
