@@ -71,6 +71,16 @@ impl Face {
         }
     }
 
+    /// The face's name in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Face::PosX => "+x",
+            Face::NegX => "-x",
+            Face::PosY => "+y",
+            Face::NegY => "-y",
+        }
+    }
+
     /// The axis the face is perpendicular to and whether it is the box's max side on it.
     pub fn axis(self) -> (usize, bool) {
         match self {

@@ -104,7 +104,7 @@ fn obstacles(s: &Scenario) -> Check {
             if let Some(c) = tag.center {
                 finite3(&format!("{tfield}.center"), &c)?;
                 if !on_face(&b, tag.face, c) {
-                    return fail(format!("{tfield}.center"), format!("{c:?} is not on the {:?} face of obstacle `{}`", tag.face, o.name));
+                    return fail(format!("{tfield}.center"), format!("{c:?} is not on the {} face of obstacle `{}`", tag.face.name(), o.name));
                 }
             }
         }
