@@ -116,3 +116,28 @@ class ParticleBelief:
     ) -> tuple[ParticleBelief, dict[str, int]]: ...
     def particles(self) -> Sequence[Any]: ...
     def __len__(self) -> int: ...
+
+ModelLike = UavModel | str | PythonModel[Any, Any]
+"""A core model, a benchmark problem name (``tiger``, ``rocksample-N-K``, ``tag``,
+``uav:SCENARIO[#T]``), or a Python-defined model."""
+
+def run_episode(
+    model: ModelLike,
+    *,
+    seed: int = 0,
+    planning_time: float | None = None,
+    simulations: int | None = None,
+    threads: int = 1,
+    max_steps: int = 200,
+    knowledge: Literal["legal", "smart"] = "legal",
+    exploration: float | None = None,
+    particles: int = 1000,
+) -> dict[str, Any]:
+    """One closed-loop POMCP episode: discounted_return, undiscounted_return, steps, terminal,
+    simulations, model_steps, belief_resets, and wall-clock figures under "timing"."""
+
+def measure_pomcp(model: ModelLike, *, seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float]:
+    """simulations_per_second, model_steps_per_second, simulations and seconds of one search."""
+
+def measure_model_steps(model: ModelLike, *, steps: int = 1_000_000, seed: int = 0) -> dict[str, float]:
+    """Generative-model steps per second with uniformly random legal actions."""

@@ -11,7 +11,10 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from rich.progress import Progress
+
 from ubnav._core import ModelError, ScenarioError, UavModel
+from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.scenarios import builtin_names, load_scenario
 
 console = Console()
@@ -76,6 +79,50 @@ def cmd_demo(_args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    if args.planning_time is None and args.simulations is None:
+        raise ValueError("give --planning-time S or --simulations N")
+    with Progress(console=errors, transient=True, disable=args.json) as progress:
+        task = progress.add_task(f"{args.problem} ({args.solver})", total=args.runs)
+        summary = run_benchmark(
+            args.problem,
+            solver=args.solver,
+            runs=args.runs,
+            seed=args.seed,
+            planning_time=args.planning_time,
+            simulations=args.simulations,
+            threads=args.threads,
+            knowledge=args.knowledge,
+            max_steps=args.max_steps,
+            on_episode=lambda _e: progress.advance(task),
+        )
+    if args.json:
+        print(json.dumps(summary.as_dict()))
+    else:
+        console.print(
+            f"{summary.problem} {summary.solver} ({summary.knowledge}): discounted return "
+            f"{summary.mean:.2f} ± {summary.stderr:.2f} over {summary.runs} runs, "
+            f"{summary.mean_steps:.1f} steps, {summary.simulations_per_step:.0f} simulations/step",
+            highlight=False,
+        )
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    rows = run_bench(seconds=args.seconds)
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    t = Table(title="ubnav bench")
+    for col in ("solver", "problem", "threads", "simulations/s", "model steps/s"):
+        t.add_column(col)
+    for r in rows:
+        sims = f"{r['simulations_per_second']:,.0f}" if r["solver"] != "model" else "—"
+        t.add_row(r["solver"], r["problem"], str(r["threads"]), sims, f"{r['model_steps_per_second']:,.0f}")
+    console.print(t)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ubnav", description="UAV navigation under uncertainty with on-line POMDP planning.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -92,6 +139,25 @@ def build_parser() -> argparse.ArgumentParser:
     show.set_defaults(run=cmd_scenario_show)
 
     sub.add_parser("demo", help="the main job: the paper's scenarios").set_defaults(run=cmd_demo)
+
+    bm = sub.add_parser("benchmark", help="mean discounted return of a solver on a problem (tiger, rocksample-N-K, tag, uav:SCENARIO[#T])")
+    bm.add_argument("problem")
+    bm.add_argument("--solver", default="pomcp", choices=SOLVERS)
+    budget = bm.add_mutually_exclusive_group()
+    budget.add_argument("--planning-time", type=float, metavar="S", help="planning time per step (s)")
+    budget.add_argument("--simulations", type=int, metavar="N", help="simulations per step")
+    bm.add_argument("--runs", type=int, default=20)
+    bm.add_argument("--seed", type=int, default=0)
+    bm.add_argument("--threads", type=int, default=1)
+    bm.add_argument("--knowledge", default="legal", choices=["legal", "smart"], help="legal: uniform random legal rollouts; smart: the model's preferred actions in rollouts and as tree priors")
+    bm.add_argument("--max-steps", type=int, default=200)
+    bm.add_argument("--json", action="store_true")
+    bm.set_defaults(run=cmd_benchmark)
+
+    bn = sub.add_parser("bench", help="simulations and model steps per second on RockSample(7,8), Tag and the UAV problem")
+    bn.add_argument("--seconds", type=float, default=1.0, help="search time per measurement")
+    bn.add_argument("--json", action="store_true")
+    bn.set_defaults(run=cmd_bench)
     return parser
 
 
@@ -99,7 +165,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except (ScenarioError, FileNotFoundError, ModelError) as e:
+    except (ScenarioError, FileNotFoundError, ModelError, ValueError) as e:
         errors.print(Text.assemble(("error: ", "bold red"), str(e)))
         return 2
 

@@ -28,11 +28,15 @@ impl PyParticleBelief {
     #[staticmethod]
     fn initial(model: &Bound<'_, PyAny>, n: usize, rng: &PyRng) -> PyResult<Self> {
         let model = AnyModel::from_py(model)?;
-        let particles = rng.with(|r| match &model {
-            AnyModel::Uav(m) => ParticleBelief::initial(m.as_ref(), n, r).map(Particles::Uav),
-            AnyModel::Python(m) => ParticleBelief::initial(m.as_ref(), n, r).map(Particles::Python),
-        });
-        Ok(Self { model, particles: particles.map_err(model_error)? })
+        let particles = match &model {
+            AnyModel::Uav(m) => rng.with(|r| ParticleBelief::initial(m.as_ref(), n, r)).map(Particles::Uav),
+            AnyModel::Python(m) => rng.with(|r| ParticleBelief::initial(m.as_ref(), n, r)).map(Particles::Python),
+            AnyModel::Benchmark(_) => {
+                return Err(pyo3::exceptions::PyTypeError::new_err("ParticleBelief takes a UavModel or a Python-defined model; benchmark problems run through run_episode"));
+            }
+        }
+        .map_err(model_error)?;
+        Ok(Self { model, particles })
     }
 
     /// The belief after `action` and `observation`: method "rejection" (exact, any model) or
@@ -66,11 +70,7 @@ impl PyParticleBelief {
             _ => unreachable!("a belief's particles always match its model"),
         }
         .map_err(model_error)?;
-        let model = match &self.model {
-            AnyModel::Uav(m) => AnyModel::Uav(m.clone()),
-            AnyModel::Python(m) => AnyModel::Python(m.clone()),
-        };
-        Ok((Self { model, particles }, stats_dict(py, stats)?))
+        Ok((Self { model: self.model.clone(), particles }, stats_dict(py, stats)?))
     }
 
     /// The particles: UavState objects for the UAV model, the model's own objects otherwise.

@@ -8,6 +8,7 @@ mod models;
 mod pymodel;
 mod rng;
 mod scenario;
+mod solver;
 mod uav;
 
 use pyo3::prelude::*;
@@ -24,5 +25,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<uav::PyUavState>()?;
     m.add_class::<uav::PyUavObservation>()?;
     m.add_class::<belief::PyParticleBelief>()?;
+    m.add_function(wrap_pyfunction!(solver::run_episode, m)?)?;
+    m.add_function(wrap_pyfunction!(solver::measure_pomcp, m)?)?;
+    m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;
     Ok(())
 }

@@ -1,0 +1,94 @@
+//! Solvers from Python: episodes and throughput on any model (core, benchmark or Python).
+
+use std::time::Duration;
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, Throughput};
+use ubnav_core::solvers::{Budget, PomcpConfig, SolverError};
+
+use crate::errors::model_error;
+use crate::models::{AnyModel, with_any_model};
+
+fn solver_error(e: SolverError) -> PyErr {
+    match e {
+        SolverError::Model(m) => model_error(m),
+        SolverError::InvalidConfig(msg) => pyo3::exceptions::PyValueError::new_err(msg),
+        other => crate::errors::UbnavModelError::new_err(other.to_string()),
+    }
+}
+
+fn budget(planning_time: Option<f64>, simulations: Option<u64>) -> PyResult<Budget> {
+    if let Some(t) = planning_time
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!("planning_time must be a positive number of seconds, got {t}")));
+    }
+    let b = Budget { time: planning_time.map(Duration::from_secs_f64), simulations };
+    b.validate().map_err(solver_error)?;
+    Ok(b)
+}
+
+fn pomcp_config(budget: Budget, threads: usize, knowledge: &str, exploration: Option<f64>, particles: usize) -> PyResult<PomcpConfig> {
+    let mut config = PomcpConfig { budget, threads, exploration, initial_particles: particles, ..PomcpConfig::default() };
+    Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?.apply(&mut config);
+    Ok(config)
+}
+
+fn episode_dict(py: Python<'_>, r: &EpisodeResult) -> PyResult<Py<PyAny>> {
+    let d = PyDict::new(py);
+    d.set_item("discounted_return", r.discounted_return)?;
+    d.set_item("undiscounted_return", r.undiscounted_return)?;
+    d.set_item("steps", r.steps)?;
+    d.set_item("terminal", r.terminal)?;
+    d.set_item("simulations", r.simulations)?;
+    d.set_item("model_steps", r.model_steps)?;
+    d.set_item("belief_resets", r.belief_resets)?;
+    let timing = PyDict::new(py);
+    timing.set_item("planning_seconds", r.planning_time.as_secs_f64())?;
+    d.set_item("timing", timing)?;
+    Ok(d.into_any().unbind())
+}
+
+fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
+    let d = PyDict::new(py);
+    d.set_item("simulations_per_second", t.simulations_per_second)?;
+    d.set_item("model_steps_per_second", t.model_steps_per_second)?;
+    d.set_item("simulations", t.simulations)?;
+    d.set_item("seconds", t.seconds)?;
+    Ok(d.into_any().unbind())
+}
+
+/// One closed-loop episode with POMCP: plan, act in the simulated world, follow the
+/// observation, until terminal or `max_steps`. Give `planning_time` (s) and/or `simulations`.
+/// Returns a dict (wall-clock figures under "timing").
+#[pyfunction]
+#[pyo3(signature = (model, *, seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = "legal", exploration = None, particles = 1000))]
+#[allow(clippy::too_many_arguments)]
+pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, max_steps: usize, knowledge: &str, exploration: Option<f64>, particles: usize) -> PyResult<Py<PyAny>> {
+    let model = AnyModel::from_py(model)?;
+    let config = pomcp_config(budget(planning_time, simulations)?, threads, knowledge, exploration, particles)?;
+    let result = py.detach(|| with_any_model!(&model, m => evaluation::run_pomcp_episode(m, config, max_steps, seed))).map_err(solver_error)?;
+    episode_dict(py, &result)
+}
+
+/// Simulations and model steps per second of one POMCP search of `seconds` from the initial
+/// belief.
+#[pyfunction]
+#[pyo3(signature = (model, *, seconds = 1.0, threads = 1, knowledge = "legal", seed = 0))]
+pub fn measure_pomcp(py: Python<'_>, model: &Bound<'_, PyAny>, seconds: f64, threads: usize, knowledge: &str, seed: u64) -> PyResult<Py<PyAny>> {
+    let model = AnyModel::from_py(model)?;
+    let mut config = pomcp_config(budget(Some(seconds), None)?, threads, knowledge, None, 1000)?;
+    config.seed = seed;
+    let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_pomcp(m, config, Duration::from_secs_f64(seconds)))).map_err(solver_error)?;
+    throughput_dict(py, &t)
+}
+
+/// Generative-model steps per second with uniformly random legal actions.
+#[pyfunction]
+#[pyo3(signature = (model, *, steps = 1_000_000, seed = 0))]
+pub fn measure_model_steps(py: Python<'_>, model: &Bound<'_, PyAny>, steps: u64, seed: u64) -> PyResult<Py<PyAny>> {
+    let model = AnyModel::from_py(model)?;
+    let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_model_steps(m, steps, seed))).map_err(model_error)?;
+    throughput_dict(py, &t)
+}

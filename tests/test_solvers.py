@@ -1,0 +1,69 @@
+"""POMCP from Python: on core problems, the UAV model and a Python-defined model."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import ubnav
+from ubnav import _core
+from ubnav.benchmarking import run_benchmark
+
+from test_binding import PythonTiger
+
+
+def test_episode_on_a_benchmark_problem_is_reproducible():
+    a = _core.run_episode("rocksample-7-8", seed=3, simulations=3000)
+    b = _core.run_episode("rocksample-7-8", seed=3, simulations=3000)
+    assert {k: v for k, v in a.items() if k != "timing"} == {k: v for k, v in b.items() if k != "timing"}
+    assert a["terminal"] and a["steps"] < 100
+    assert a["simulations"] == 3000 * a["steps"]
+
+
+def test_episode_on_the_uav_model():
+    model = ubnav.UavModel(ubnav.Scenario.builtin("paper-five-obstacles"), target=2)
+    r = _core.run_episode(model, seed=1, simulations=300, max_steps=5)
+    assert 1 <= r["steps"] <= 5 and r["model_steps"] > r["simulations"]
+
+
+def test_pomcp_plans_for_a_python_model():
+    # Ten listens at the tiger: POMCP must not open a door blindly every step (−45 a step on
+    # average); with 3000 simulations it listens first and opens the likely-safe door.
+    r = _core.run_episode(PythonTiger(), seed=2, simulations=3000, max_steps=4)
+    assert r["steps"] == 4 and not r["terminal"]
+    assert r["undiscounted_return"] > -100.0
+
+
+def test_bad_budgets_and_names_are_clear_errors():
+    with pytest.raises(ValueError, match="needs a time or a simulation count"):
+        _core.run_episode("tiger")
+    with pytest.raises(ValueError, match="planning_time must be a positive"):
+        _core.run_episode("tiger", planning_time=-1.0)
+    with pytest.raises(ubnav.ScenarioError, match="unknown problem"):
+        _core.run_episode("chess", simulations=10)
+    with pytest.raises(ValueError, match="knowledge must be"):
+        _core.run_episode("tiger", simulations=10, knowledge="psychic")
+
+
+def test_benchmark_summary_statistics():
+    s = run_benchmark("rocksample-7-8", runs=3, simulations=2000, seed=10)
+    assert s.runs == 3 and s.simulations_per_step == 2000
+    assert s.stderr > 0 and s.terminal_rate == 1.0
+
+
+def test_benchmark_and_bench_commands():
+    out = subprocess.run([sys.executable, "-m", "ubnav", "benchmark", "tag", "--simulations", "500", "--runs", "2", "--json"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert {"mean", "stderr", "runs", "mean_steps", "simulations_per_step"} <= data.keys()
+    out = subprocess.run([sys.executable, "-m", "ubnav", "benchmark", "tag"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "--planning-time" in out.stderr
+    out = subprocess.run([sys.executable, "-m", "ubnav", "bench", "--json", "--seconds", "0.05"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    problems = {r["problem"] for r in rows}
+    assert problems == {"rocksample-7-8", "tag", "uav:paper-five-obstacles#3"}
+    for r in rows:
+        assert {"solver", "problem", "threads", "simulations_per_second", "model_steps_per_second"} <= r.keys()
+        assert r["model_steps_per_second"] > 0
