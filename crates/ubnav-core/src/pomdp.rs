@@ -65,6 +65,22 @@ pub trait Pomdp {
         Ok(())
     }
 
+    /// A uniformly random legal action in `state`, `None` when there is none: what uniform random
+    /// rollouts draw at every step. The default lists [`Pomdp::legal_actions`] into `scratch` and
+    /// picks one. A model that can test legality cheaply should override it, e.g. by rejection
+    /// from `0..num_actions()`, which spares materialising the list at every rollout step (the
+    /// dominant cost of a rollout on small models).
+    #[inline]
+    fn sample_legal_action(
+        &self,
+        state: &Self::State,
+        rng: &mut Rng,
+        scratch: &mut Vec<ActionId>,
+    ) -> Result<Option<ActionId>, ModelError> {
+        self.legal_actions(state, scratch)?;
+        Ok((!scratch.is_empty()).then(|| scratch[crate::rng::index(rng, scratch.len())]))
+    }
+
     /// Domain knowledge for rollouts and tree priors: the actions worth trying first in
     /// `state`, written into `out` (cleared first). Empty means no preference.
     fn preferred_actions(&self, _state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> {

@@ -363,7 +363,7 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
         belief: &[S],
         counters: &mut Counters,
     ) -> Result<(), ModelError> {
-        let mut state = belief[rng::index(&mut self.rng, belief.len())].clone();
+        let mut state = belief[search::uniform_index(&mut self.rng, belief.len())].clone();
         self.path.clear();
         let mut node = ROOT;
         let mut depth = 0;
