@@ -167,8 +167,11 @@ struct Counters {
     max_depth: usize,
 }
 
-/// One search tree with its own generator and scratch buffers.
+/// One search tree with its own generator and scratch buffers. Aligned to two cache lines so
+/// that the trees of different threads, stored side by side, never share a line (their `Vec`
+/// lengths and generator state are written at every step).
 #[derive(Debug, Clone)]
+#[repr(align(128))]
 struct Tree<S, O> {
     vnodes: Vec<VNode>,
     qnodes: Vec<QNode>,
