@@ -146,51 +146,27 @@ fn systematic_resample<S: Clone>(items: &[S], weights: &[f64], n: usize, rng: &m
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pomdp::Step;
 
-    /// Tiger (Kaelbling et al. 1998) in its smallest form, enough to check Bayes' rule.
-    struct Tiger;
+    use crate::models::tiger::{Door, LISTEN, Tiger, TigerObservation};
 
-    const LISTEN: ActionId = 0;
-
-    impl Pomdp for Tiger {
-        type State = bool; // tiger behind the left door
-        type Observation = bool; // heard it on the left
-        fn num_actions(&self) -> usize {
-            3
-        }
-        fn discount(&self) -> f64 {
-            0.95
-        }
-        fn reward_range(&self) -> (f64, f64) {
-            (-100.0, 10.0)
-        }
-        fn sample_initial_state(&self, rng: &mut Rng) -> Result<bool, ModelError> {
-            Ok(rng::uniform(rng) < 0.5)
-        }
-        fn step(&self, s: &bool, _a: ActionId, rng: &mut Rng) -> Result<Step<bool, bool>, ModelError> {
-            let heard_left = if rng::uniform(rng) < 0.85 { *s } else { !*s };
-            Ok(Step { state: *s, observation: heard_left, reward: -1.0, terminal: false })
-        }
-        fn observation_probability(&self, s: &bool, _a: ActionId, o: &bool) -> Result<Option<f64>, ModelError> {
-            Ok(Some(if s == o { 0.85 } else { 0.15 }))
-        }
+    fn fraction_left(b: &ParticleBelief<Door>) -> f64 {
+        b.particles().iter().filter(|s| **s == Door::Left).count() as f64 / b.len() as f64
     }
 
-    fn fraction_left(b: &ParticleBelief<bool>) -> f64 {
-        b.particles().iter().filter(|s| **s).count() as f64 / b.len() as f64
+    fn tiger() -> Tiger {
+        Tiger::default()
     }
 
     #[test]
     fn rejection_update_follows_bayes_rule() {
         let mut rng = rng::seeded(3);
-        let b0 = ParticleBelief::initial(&Tiger, 20_000, &mut rng).unwrap();
-        let (b1, stats) = b0.update_by_rejection(&Tiger, LISTEN, &true, 20_000, 1_000_000, &mut rng).unwrap();
+        let b0 = ParticleBelief::initial(&tiger(), 20_000, &mut rng).unwrap();
+        let (b1, stats) = b0.update_by_rejection(&tiger(), LISTEN, &TigerObservation::HeardLeft, 20_000, 1_000_000, &mut rng).unwrap();
         assert_eq!(stats.accepted, 20_000);
         // P(left | heard left) = 0.85·0.5 / (0.85·0.5 + 0.15·0.5) = 0.85; acceptance rate 1/2.
         assert!((fraction_left(&b1) - 0.85).abs() < 0.01);
         assert!((stats.attempts as f64 / 40_000.0 - 1.0).abs() < 0.03);
-        let (b2, _) = b1.update_by_rejection(&Tiger, LISTEN, &true, 20_000, 1_000_000, &mut rng).unwrap();
+        let (b2, _) = b1.update_by_rejection(&tiger(), LISTEN, &TigerObservation::HeardLeft, 20_000, 1_000_000, &mut rng).unwrap();
         // Two consistent hearings: 0.85² / (0.85² + 0.15²) = 0.9698.
         assert!((fraction_left(&b2) - 0.9698).abs() < 0.01);
     }
@@ -198,8 +174,8 @@ mod tests {
     #[test]
     fn importance_update_follows_bayes_rule() {
         let mut rng = rng::seeded(4);
-        let b0 = ParticleBelief::initial(&Tiger, 50_000, &mut rng).unwrap();
-        let (b1, _) = b0.update_by_importance(&Tiger, LISTEN, &false, 50_000, &mut rng).unwrap();
+        let b0 = ParticleBelief::initial(&tiger(), 50_000, &mut rng).unwrap();
+        let (b1, _) = b0.update_by_importance(&tiger(), LISTEN, &TigerObservation::HeardRight, 50_000, &mut rng).unwrap();
         assert_eq!(b1.len(), 50_000);
         assert!((fraction_left(&b1) - 0.15).abs() < 0.01);
     }
@@ -207,19 +183,19 @@ mod tests {
     #[test]
     fn impossible_observation_is_an_error_not_an_empty_belief() {
         let mut rng = rng::seeded(5);
-        let only_right = ParticleBelief::new(vec![false; 10]);
+        let only_right = ParticleBelief::new(vec![Door::Right; 10]);
         // With zero attempts allowed nothing can match.
-        let err = only_right.update_by_rejection(&Tiger, LISTEN, &true, 10, 0, &mut rng).unwrap_err();
+        let err = only_right.update_by_rejection(&tiger(), LISTEN, &TigerObservation::HeardLeft, 10, 0, &mut rng).unwrap_err();
         assert!(matches!(err, ModelError::EmptyBelief(_)));
-        let err = ParticleBelief::<bool>::new(vec![]).update_by_rejection(&Tiger, LISTEN, &true, 10, 100, &mut rng);
+        let err = ParticleBelief::<Door>::new(vec![]).update_by_rejection(&tiger(), LISTEN, &TigerObservation::HeardLeft, 10, 100, &mut rng);
         assert!(matches!(err, Err(ModelError::EmptyBelief(_))));
     }
 
     #[test]
     fn invalid_action_is_rejected() {
         let mut rng = rng::seeded(6);
-        let b = ParticleBelief::new(vec![true]);
-        let err = b.update_by_rejection(&Tiger, 7, &true, 1, 10, &mut rng).unwrap_err();
+        let b = ParticleBelief::new(vec![Door::Left]);
+        let err = b.update_by_rejection(&tiger(), 7, &TigerObservation::HeardLeft, 1, 10, &mut rng).unwrap_err();
         assert_eq!(err, ModelError::InvalidAction { action: 7, num_actions: 3 });
     }
 
