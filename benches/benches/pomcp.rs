@@ -2,13 +2,20 @@
 //! plan of an episode, one and two threads.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
-use ubnav_benches::{pomcp_config, rocksample_7_8};
+use ubnav_benches::{pomcp_config, rocksample_7_8, tag};
+use ubnav_core::Pomdp;
 use ubnav_core::solvers::{Budget, Pomcp};
 
 const SIMULATIONS: u64 = 20_000;
 
-fn rocksample(c: &mut Criterion) {
-    let mut group = c.benchmark_group("pomcp/rocksample_7_8");
+/// One plan of `SIMULATIONS` from a fresh solver per iteration (set-up not timed).
+fn bench_model<M>(c: &mut Criterion, name: &str, model: impl Fn() -> M)
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send,
+{
+    let mut group = c.benchmark_group(format!("pomcp/{name}"));
     group.throughput(Throughput::Elements(SIMULATIONS));
     group.sample_size(20);
     for threads in [1, 2] {
@@ -17,7 +24,7 @@ fn rocksample(c: &mut Criterion) {
             b.iter_batched(
                 || {
                     seed += 1;
-                    Pomcp::new(rocksample_7_8(), pomcp_config(Budget::simulations(SIMULATIONS), threads, seed)).unwrap()
+                    Pomcp::new(model(), pomcp_config(Budget::simulations(SIMULATIONS), threads, seed)).unwrap()
                 },
                 |mut solver| solver.plan().unwrap(),
                 BatchSize::PerIteration,
@@ -27,5 +34,13 @@ fn rocksample(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rocksample);
+fn rocksample(c: &mut Criterion) {
+    bench_model(c, "rocksample_7_8", rocksample_7_8);
+}
+
+fn tag_benchmark(c: &mut Criterion) {
+    bench_model(c, "tag", tag);
+}
+
+criterion_group!(benches, rocksample, tag_benchmark);
 criterion_main!(benches);

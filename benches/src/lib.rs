@@ -4,11 +4,17 @@
 use std::time::Duration;
 
 use ubnav_core::models::rocksample::{RockSample, RockSampleConfig};
+use ubnav_core::models::tag::Tag;
 use ubnav_core::solvers::{Budget, Pomcp, PomcpConfig, SolverError};
 
 /// RockSample(7, 8) with its standard layout.
 pub fn rocksample_7_8() -> RockSample {
     RockSample::new(RockSampleConfig::new(7, 8)).expect("standard RockSample(7, 8)")
+}
+
+/// Tag with its standard constants (robot start uniform, as in Pineau et al. 2003).
+pub fn tag() -> Tag {
+    Tag::default()
 }
 
 /// POMCP as in the paper's basic configuration: uniform random legal rollouts, c = r_max − r_min,

@@ -3,11 +3,20 @@
 
 use std::time::Duration;
 
-use ubnav_benches::{rocksample_7_8, simulations_per_second};
+use ubnav_benches::{rocksample_7_8, simulations_per_second, tag};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
+}
+
+fn report(name: &str, threads: usize, rates: Vec<f64>, seconds: f64) {
+    let n = rates.len();
+    let best = rates.iter().copied().fold(0.0, f64::max);
+    println!(
+        "{name} threads {threads}: median {:.0} best {best:.0} simulations/s ({n} plans of {seconds} s)",
+        median(rates)
+    );
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -19,11 +28,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let rates = (0..repeats)
             .map(|seed| simulations_per_second(rocksample_7_8(), threads, time, seed))
             .collect::<Result<Vec<_>, _>>()?;
-        eprintln!("{rates:.0?}");
-        println!(
-            "RockSample(7,8) threads {threads}: {:.0} simulations/s (median of {repeats} plans of {seconds} s)",
-            median(rates)
-        );
+        report("RockSample(7,8)", threads, rates, seconds);
+    }
+    for threads in [1, 2] {
+        let rates = (0..repeats)
+            .map(|seed| simulations_per_second(tag(), threads, time, seed))
+            .collect::<Result<Vec<_>, _>>()?;
+        report("Tag", threads, rates, seconds);
     }
     Ok(())
 }

@@ -70,7 +70,7 @@ pub trait Pomdp {
     /// picks one. A model that can test legality cheaply should override it, e.g. by rejection
     /// from `0..num_actions()`, which spares materialising the list at every rollout step (the
     /// dominant cost of a rollout on small models).
-    #[inline]
+    #[inline(always)]
     fn sample_legal_action(
         &self,
         state: &Self::State,
@@ -78,7 +78,7 @@ pub trait Pomdp {
         scratch: &mut Vec<ActionId>,
     ) -> Result<Option<ActionId>, ModelError> {
         self.legal_actions(state, scratch)?;
-        Ok((!scratch.is_empty()).then(|| scratch[crate::rng::index(rng, scratch.len())]))
+        Ok((!scratch.is_empty()).then(|| scratch[crate::solvers::search::uniform_index(rng, scratch.len())]))
     }
 
     /// Domain knowledge for rollouts and tree priors: the actions worth trying first in
