@@ -435,3 +435,100 @@ fn classic_tiger_listens_until_two_consistent_hearings_then_opens_the_safe_door(
         assert!((left as f64 / solver.belief().len() as f64 - 0.5).abs() < 0.1);
     }
 }
+
+/// Plays one episode against `world` from `state`, checking after every update that every particle
+/// agrees with the real state on what the agent observes (`agree`). Returns the discounted return
+/// and the number of steps.
+fn episode<M>(
+    solver: &mut Pomcp<M>,
+    world: &M,
+    mut state: M::State,
+    max_steps: usize,
+    rng: &mut Rng,
+    agree: impl Fn(&M::State, &M::State) -> bool,
+) -> (f64, usize)
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync + std::fmt::Debug,
+    M::Observation: Send,
+{
+    let (mut ret, mut weight) = (0.0, 1.0);
+    for t in 0..max_steps {
+        let plan = solver.plan().unwrap();
+        let mut legal = Vec::new();
+        world.legal_actions(&state, &mut legal).unwrap();
+        assert!(legal.contains(&plan.action), "step {t}: illegal action {}", plan.action);
+        let step = world.step(&state, plan.action, rng).unwrap();
+        ret += weight * step.reward;
+        weight *= world.discount();
+        if step.terminal {
+            return (ret, t + 1);
+        }
+        solver.update(plan.action, &step.observation).unwrap();
+        state = step.state;
+        let bad = solver.belief().particles().iter().find(|p| !agree(p, &state));
+        assert!(bad.is_none(), "step {t}: particle {bad:?} disagrees with the real state {state:?}");
+    }
+    (ret, max_steps)
+}
+
+#[test]
+fn rocksample_episode_keeps_a_consistent_belief() {
+    use crate::models::rocksample::{RockSample, RockSampleConfig};
+    let new = || RockSample::new(RockSampleConfig::new(7, 8)).unwrap();
+    let world = new();
+    let mut rng = rng::seeded(17);
+    let state = world.sample_initial_state(&mut rng).unwrap();
+    let mut solver = Pomcp::new(new(), config(300, 17)).unwrap();
+    let (ret, steps) = episode(&mut solver, &world, state, 15, &mut rng, |p, s| p.position() == s.position());
+    assert!(steps > 0 && ret.is_finite());
+}
+
+#[test]
+fn tag_episode_keeps_a_consistent_belief() {
+    use crate::models::tag::Tag;
+    let world = Tag::default();
+    let mut rng = rng::seeded(18);
+    let state = world.sample_initial_state(&mut rng).unwrap();
+    let mut solver = Pomcp::new(Tag::default(), config(500, 18)).unwrap();
+    let (ret, steps) = episode(&mut solver, &world, state, 20, &mut rng, |p, s| p.robot() == s.robot());
+    assert!(steps > 0 && ret.is_finite());
+}
+
+/// Mean discounted return over `episodes` episodes of at most `max_steps` steps.
+fn mean_return<M>(new: impl Fn() -> M, cfg: PomcpConfig, episodes: u64, max_steps: usize) -> (f64, f64)
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync + std::fmt::Debug,
+    M::Observation: Send,
+{
+    let world = new();
+    let returns: Vec<f64> = (0..episodes)
+        .map(|e| {
+            let mut rng = rng::seeded(1000 + e);
+            let state = world.sample_initial_state(&mut rng).unwrap();
+            let mut solver = Pomcp::new(new(), PomcpConfig { seed: e, ..cfg }).unwrap();
+            episode(&mut solver, &world, state, max_steps, &mut rng, |_, _| true).0
+        })
+        .collect();
+    let mean = returns.iter().sum::<f64>() / episodes as f64;
+    let sd = (returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (episodes as f64 - 1.0)).sqrt();
+    (mean, sd / (episodes as f64).sqrt())
+}
+
+/// Quality check on the benchmarks (slow in debug: run with
+/// `cargo test --release -p ubnav-core quality -- --ignored --nocapture`). For reference, the
+/// literature reports for POMCP about 16–20 on RockSample(7,8) and about −6 on Tag with larger
+/// budgets and domain knowledge; these budgets are small and the rollouts uniform.
+#[test]
+#[ignore]
+fn quality_on_rocksample_and_tag() {
+    use crate::models::rocksample::{RockSample, RockSampleConfig};
+    use crate::models::tag::Tag;
+    let (rs, rs_se) = mean_return(|| RockSample::new(RockSampleConfig::new(7, 8)).unwrap(), config(20_000, 0), 20, 100);
+    println!("RockSample(7,8), 20k simulations/step, uniform rollouts: {rs:.2} ± {rs_se:.2}");
+    let (tag, tag_se) = mean_return(Tag::default, config(20_000, 0), 20, 100);
+    println!("Tag, 20k simulations/step, uniform rollouts: {tag:.2} ± {tag_se:.2}");
+    assert!(rs > 8.0, "RockSample {rs}");
+    assert!(tag > -15.0, "Tag {tag}");
+}
