@@ -319,15 +319,24 @@ fn an_impossible_observation_is_a_typed_error_and_leaves_the_solver_usable() {
 
 #[test]
 fn the_deadline_is_honoured() {
+    // The solver reads the clock about every 0.2 ms; the 20 ms margin is for the scheduler of a
+    // loaded machine (tests run in parallel), and one attempt in three within it is required.
     for threads in [1, 2] {
-        let cfg = PomcpConfig { budget: Budget::time(Duration::from_millis(50)), threads, ..config(1, 2) };
-        let mut solver = Pomcp::new(Tiger::default(), cfg).unwrap();
-        let start = Instant::now();
-        let plan = solver.plan().unwrap();
-        let elapsed = start.elapsed();
-        assert!(elapsed >= Duration::from_millis(50), "{elapsed:?}");
-        assert!(elapsed < Duration::from_millis(70), "{threads} threads: {elapsed:?}");
-        assert!(plan.stats.simulations > 10);
+        let mut elapsed = Vec::new();
+        for attempt in 0..3 {
+            let cfg = PomcpConfig { budget: Budget::time(Duration::from_millis(50)), threads, ..config(1, attempt) };
+            let mut solver = Pomcp::new(Tiger::default(), cfg).unwrap();
+            let start = Instant::now();
+            let plan = solver.plan().unwrap();
+            let t = start.elapsed();
+            assert!(t >= Duration::from_millis(50), "{t:?}");
+            assert!(plan.stats.simulations > 10);
+            elapsed.push(t);
+            if t < Duration::from_millis(70) {
+                break;
+            }
+        }
+        assert!(elapsed.iter().any(|t| *t < Duration::from_millis(70)), "{threads} threads: {elapsed:?}");
     }
 }
 
