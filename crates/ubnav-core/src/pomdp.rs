@@ -143,6 +143,10 @@ macro_rules! forward_pomdp {
                 (**self).step(state, action, rng)
             }
             fn legal_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).legal_actions(state, out) }
+            #[inline(always)]
+            fn sample_legal_action(&self, state: &Self::State, rng: &mut Rng, scratch: &mut Vec<ActionId>) -> Result<Option<ActionId>, ModelError> {
+                (**self).sample_legal_action(state, rng, scratch)
+            }
             fn preferred_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).preferred_actions(state, out) }
             fn heuristic_value(&self, state: &Self::State) -> Result<Option<f64>, ModelError> { (**self).heuristic_value(state) }
             fn local_transform(&self, state: &Self::State, action: ActionId, observation: &Self::Observation, rng: &mut Rng) -> Result<Option<Self::State>, ModelError> {
