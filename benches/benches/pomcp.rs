@@ -8,7 +8,7 @@ use ubnav_core::solvers::{Budget, Pomcp};
 
 const SIMULATIONS: u64 = 20_000;
 
-/// One plan of `SIMULATIONS` from a fresh solver per iteration (set-up not timed).
+/// One plan of `SIMULATIONS` from a fresh solver per iteration (set-up and tear-down not timed).
 fn bench_model<M>(c: &mut Criterion, name: &str, model: impl Fn() -> M)
 where
     M: Pomdp + Sync,
@@ -26,7 +26,11 @@ where
                     seed += 1;
                     Pomcp::new(model(), pomcp_config(Budget::simulations(SIMULATIONS), threads, seed)).unwrap()
                 },
-                |mut solver| solver.plan().unwrap(),
+                // Return the solver too, so that freeing its trees is not timed.
+                |mut solver| {
+                    let plan = solver.plan().unwrap();
+                    (solver, plan)
+                },
                 BatchSize::PerIteration,
             )
         });

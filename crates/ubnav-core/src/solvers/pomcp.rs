@@ -20,6 +20,16 @@
 //! # Legal actions
 //! A node's actions are the model's legal actions in the state that expanded it, so models
 //! should make legality a function of what the agent knows (its history), as usual in POMDPs.
+//! Uniform rollouts draw through [`Pomdp::sample_legal_action`]; a model that overrides it with
+//! a cheap legality test (and marks `step` `#[inline(always)]`) saves most of a rollout's cost.
+//!
+//! # Threads and determinism
+//! With `threads = T > 1`, T trees grow independently from the shared root belief (root
+//! parallelisation), each with its own generator seeded from `(seed, t)`; the simulation budget
+//! is split between them and their root statistics are merged (visits summed, values
+//! visit-weighted). After an update every tree re-roots on its own child and the particles of
+//! all the children are pooled into the new belief. The same seed, thread count and simulation
+//! budget give the same plans, statistics and beliefs.
 
 use std::time::Instant;
 
