@@ -435,6 +435,67 @@ mod tests {
         }
     }
 
+    /// Action a gives reward a; actions 0..3 are legal, only action 2 preferred (when `prefer`).
+    struct Steps {
+        prefer: bool,
+    }
+
+    impl Pomdp for Steps {
+        type State = u8;
+        type Observation = u8;
+        fn num_actions(&self) -> usize {
+            4
+        }
+        fn discount(&self) -> f64 {
+            0.5
+        }
+        fn reward_range(&self) -> (f64, f64) {
+            (0.0, 3.0)
+        }
+        fn sample_initial_state(&self, _rng: &mut Rng) -> Result<u8, ModelError> {
+            Ok(0)
+        }
+        fn step(&self, s: &u8, a: ActionId, _rng: &mut Rng) -> Result<crate::pomdp::Step<u8, u8>, ModelError> {
+            Ok(crate::pomdp::Step { state: s + 1, observation: 0, reward: a as f64, terminal: *s == 9 })
+        }
+        fn legal_actions(&self, _s: &u8, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+            out.clear();
+            out.extend(0..3);
+            Ok(())
+        }
+        fn preferred_actions(&self, _s: &u8, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+            out.clear();
+            if self.prefer {
+                out.push(2);
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn rollouts_follow_the_policy_depth_and_terminal_steps() {
+        let mut rng = rng::seeded(1);
+        let mut scratch = Scratch::new(4);
+        let model = Steps { prefer: true };
+        // Preferred: always action 2; from depth 1 to horizon 4: 2 + 2·0.5 + 2·0.25 = 3.5.
+        let out = rollout(&model, RolloutPolicy::Preferred, 0, 1, 4, &mut rng, &mut scratch).unwrap();
+        assert_eq!(out, RolloutOutcome { value: 3.5, steps: 3 });
+        // The step from state 9 is terminal: it counts, nothing after it.
+        let out = rollout(&model, RolloutPolicy::Preferred, 8, 0, 100, &mut rng, &mut scratch).unwrap();
+        assert_eq!(out, RolloutOutcome { value: 2.0 + 2.0 * 0.5, steps: 2 });
+        // No preference: uniform over the legal actions 0..3 (never the illegal 3).
+        let model = Steps { prefer: false };
+        let mut counts = [0; 4];
+        for _ in 0..3000 {
+            let out = rollout(&model, RolloutPolicy::Preferred, 0, 0, 1, &mut rng, &mut scratch).unwrap();
+            counts[out.value as usize] += 1;
+        }
+        assert_eq!(counts[3], 0);
+        assert!(counts[..3].iter().all(|&c| c > 900), "{counts:?}");
+        let out = rollout(&model, RolloutPolicy::Uniform, 0, 5, 5, &mut rng, &mut scratch).unwrap();
+        assert_eq!(out, RolloutOutcome { value: 0.0, steps: 0 });
+    }
+
     #[test]
     fn derived_seeds_differ() {
         let seeds: std::collections::HashSet<u64> = (0..100).map(|s| derive_seed(42, s)).collect();
