@@ -22,6 +22,17 @@ pub struct Command {
     pub lateral: f64,
     pub climb: f64,
     pub heading: f64,
+    /// `(sin, cos)` of `heading`, so that headings near the reference need no trigonometry.
+    pub heading_trig: (f64, f64),
+}
+
+impl Command {
+    /// `(sin, cos)` of `angle`, cheaply when it is close to the reference heading.
+    #[inline]
+    pub fn trig_near(&self, angle: f64) -> (f64, f64) {
+        let (sin, cos) = self.heading_trig;
+        rotated(sin, cos, self.heading, wrap_angle(angle - self.heading))
+    }
 }
 
 /// What ended a flight early.
@@ -79,21 +90,24 @@ impl Dynamics {
         Self {
             heading_moments: moments(&|_| 1.0),
             weighted_moments: moments(&|k| velocity_mid[k]),
+            velocity_mid_low: fold(&velocity_mid, f64::min, f64::INFINITY),
+            velocity_mid_high: fold(&velocity_mid, f64::max, f64::NEG_INFINITY),
             commands: s
                 .actions
                 .list
                 .iter()
-                .map(|a| Command { forward: a.forward, lateral: a.lateral, climb: a.climb, heading: a.heading_deg.to_radians() })
+                .map(|a| {
+                    let heading = a.heading_deg.to_radians();
+                    Command { forward: a.forward, lateral: a.lateral, climb: a.climb, heading, heading_trig: heading.sin_cos() }
+                })
                 .collect(),
             duration: s.actions.duration,
             dt: sr.dt,
-            velocity_mid: velocity_mid.clone(),
+            velocity_mid,
             heading_mid,
             altitude_end: sr.altitude[1..].to_vec(),
             velocity_final: sr.velocity[n],
             heading_final: sr.heading[n],
-            velocity_mid_low: fold(&velocity_mid, f64::min, f64::INFINITY),
-            velocity_mid_high: fold(&velocity_mid, f64::max, f64::NEG_INFINITY),
             altitude_low: fold(&sr.altitude, f64::min, 0.0),
             altitude_high: fold(&sr.altitude, f64::max, 0.0),
             deviation_sd: s.motion.heading_deviation_sd_deg.to_radians(),
@@ -131,14 +145,13 @@ impl Dynamics {
     #[inline]
     pub(crate) fn fly(&self, s: &UavState, action: ActionId, deviation: f64, obstacles: &[Aabb], radius: f64, region: &Aabb) -> (UavState, Event) {
         let c = &self.commands[action];
+        let turn = wrap_angle(c.heading - s.heading);
+        let base = s.heading + deviation;
+        let (sin0, cos0) = c.trig_near(base);
         let sweep = self.swept_bounds(s, c);
         let nearby = Nearby::select(obstacles, &sweep, radius);
         let check_region = !region.encloses(&sweep);
         let r2 = radius * radius;
-
-        let turn = wrap_angle(c.heading - s.heading);
-        let base = s.heading + deviation;
-        let (sin0, cos0) = base.sin_cos();
         let (dvf, dvl) = (c.forward - s.forward_velocity, c.lateral - s.lateral_velocity);
         let z0 = s.position[2];
         let end = |position| UavState {
@@ -206,8 +219,8 @@ impl Dynamics {
 fn rotated(sin0: f64, cos0: f64, base: f64, delta: f64) -> (f64, f64) {
     if delta.abs() < SMALL_TURN * 1.1 {
         let d2 = delta * delta;
-        let sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-        let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+        let sd = delta * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0))));
+        let cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40320.0))));
         (sin0 * cd + cos0 * sd, cos0 * cd - sin0 * sd)
     } else {
         (base + delta).sin_cos()
@@ -217,6 +230,9 @@ fn rotated(sin0: f64, cos0: f64, base: f64, delta: f64) -> (f64, f64) {
 /// The angle in (−π, π] equal to `a` modulo 2π.
 pub fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
+    if a > -PI && a <= PI {
+        return a;
+    }
     let w = (a + PI).rem_euclid(TAU) - PI;
     if w == -PI { PI } else { w }
 }

@@ -118,32 +118,36 @@ impl UavModel {
 
     /// The downward camera's footprint on the floor.
     pub fn footprint(&self, state: &UavState) -> Footprint {
-        self.sensing.footprint(state)
+        self.sensing.footprint(state, state.heading.sin_cos())
     }
 
     /// The target's cell `[column, row]` in the downward image, when it is in view.
     pub fn target_image_cell(&self, state: &UavState) -> Option<[u16; 2]> {
-        self.sensing.target_image_cell(state)
+        self.sensing.target_image_cell(state, state.heading.sin_cos())
     }
 
     /// The id of the nearest AR tag the front camera reads from `state`.
     pub fn visible_tag(&self, state: &UavState) -> Option<u32> {
-        self.sensing.visible_tag(state, &self.obstacles).map(|i| self.sensing.tag_id(i))
+        self.sensing.visible_tag(state, state.heading.sin_cos(), &self.obstacles).map(|i| self.sensing.tag_id(i))
     }
 
     /// The reward and whether the episode ends, for reaching `next` with `event` on the way.
     pub fn outcome(&self, next: &UavState, event: Event) -> (f64, bool) {
+        self.outcome_at(next, next.heading.sin_cos(), event)
+    }
+
+    fn outcome_at(&self, next: &UavState, trig: sensing::Trig, event: Event) -> (f64, bool) {
         match event {
             Event::Collision => (self.rewards.collision, self.terminal.collision),
             Event::OutOfRegion => (self.rewards.out_of_region, self.terminal.out_of_region),
-            Event::None if self.target_image_cell(next).is_some() => (self.rewards.detection, self.terminal.detection),
+            Event::None if self.sensing.target_image_cell(next, trig).is_some() => (self.rewards.detection, self.terminal.detection),
             Event::None => (self.rewards.move_cost, false),
         }
     }
 
     /// A noisy observation of `state` (Section 4.5).
     pub fn observe(&self, state: &UavState, rng: &mut Rng) -> UavObservation {
-        self.sensing.observe(state, &self.obstacles, rng)
+        self.sensing.observe(state, state.heading.sin_cos(), &self.obstacles, rng)
     }
 
     fn sample_free<F: FnMut(&mut Rng) -> Vec3>(&self, what: &'static str, rng: &mut Rng, mut draw: F, ok: impl Fn(Vec3) -> bool) -> Result<Vec3, ModelError> {
@@ -233,14 +237,16 @@ impl Pomdp for UavModel {
         self.check_action(action)?;
         let deviation = self.dynamics.sample_deviation(rng);
         let (next, event) = self.fly(state, action, deviation);
-        let (reward, terminal) = self.outcome(&next, event);
-        let observation = self.observe(&next, rng);
+        // The end heading stays near the action's reference: its sine and cosine come cheaply.
+        let trig = self.dynamics.command(action).trig_near(next.heading);
+        let (reward, terminal) = self.outcome_at(&next, trig, event);
+        let observation = self.sensing.observe(&next, trig, &self.obstacles, rng);
         Ok(Step { state: next, observation, reward, terminal })
     }
 
     fn observation_probability(&self, next: &UavState, action: ActionId, observation: &UavObservation) -> Result<Option<f64>, ModelError> {
         self.check_action(action)?;
-        Ok(Some(self.sensing.likelihood(next, &self.obstacles, observation)))
+        Ok(Some(self.sensing.likelihood(next, next.heading.sin_cos(), &self.obstacles, observation)))
     }
 }
 

@@ -15,6 +15,10 @@ use crate::scenario::{Face, Scenario};
 
 use super::state::UavState;
 
+/// `(sin Ψ, cos Ψ)` of the heading the sensors are evaluated at, computed once per step by the
+/// caller.
+pub(crate) type Trig = (f64, f64);
+
 /// A discrete observation. Hashable and cheap to compare, for tree branching.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct UavObservation {
@@ -112,9 +116,8 @@ impl Sensing {
         self.image_cells
     }
 
-    pub(crate) fn footprint(&self, s: &UavState) -> Footprint {
+    pub(crate) fn footprint(&self, s: &UavState, (sin, cos): Trig) -> Footprint {
         let z = s.position[2];
-        let (sin, cos) = s.heading.sin_cos();
         let shift = z * self.alpha_s;
         Footprint {
             center: [s.position[0] + shift * cos, s.position[1] + shift * sin],
@@ -124,7 +127,7 @@ impl Sensing {
         }
     }
 
-    pub(crate) fn target_image_cell(&self, s: &UavState) -> Option<[u16; 2]> {
+    pub(crate) fn target_image_cell(&self, s: &UavState, trig: Trig) -> Option<[u16; 2]> {
         let z = s.position[2];
         if z <= 0.0 || s.target[2] >= z {
             return None;
@@ -135,22 +138,21 @@ impl Sensing {
         if dx * dx + dy * dy > reach * reach {
             return None;
         }
-        let fp = self.footprint(s);
+        let fp = self.footprint(s, trig);
         let (dx, dy) = (s.target[0] - fp.center[0], s.target[1] - fp.center[1]);
         let along = dx * fp.forward[0] + dy * fp.forward[1];
         let across = -dx * fp.forward[1] + dy * fp.forward[0];
         if along.abs() > fp.half_height || across.abs() > fp.half_width {
             return None;
         }
-        let cell = |offset: f64, half: f64, n: u32| ((0.5 - 0.5 * offset / half) * n as f64).floor().clamp(0.0, (n - 1) as f64) as u16;
+        let cell = |offset: f64, half: f64, n: u32| floor_i32((0.5 - 0.5 * offset / half) * n as f64).clamp(0, n as i32 - 1) as u16;
         Some([cell(across, fp.half_width, self.image_cells[0]), cell(along, fp.half_height, self.image_cells[1])])
     }
 
     /// The index of the nearest tag the front camera reads: within range, inside both fields of
     /// view, facing the camera closely enough, and with no obstacle in the line of sight.
-    pub(crate) fn visible_tag(&self, s: &UavState, obstacles: &[Aabb]) -> Option<usize> {
+    pub(crate) fn visible_tag(&self, s: &UavState, (sin, cos): Trig, obstacles: &[Aabb]) -> Option<usize> {
         let p = s.position;
-        let mut trig = None;
         let mut best: Option<(usize, f64)> = None;
         for (i, t) in self.tags.iter().enumerate() {
             let v = [t.center[0] - p[0], t.center[1] - p[1], t.center[2] - p[2]];
@@ -158,7 +160,6 @@ impl Sensing {
             if d2 > self.range * self.range || best.is_some_and(|(_, b)| b <= d2) {
                 continue;
             }
-            let (sin, cos) = *trig.get_or_insert_with(|| s.heading.sin_cos());
             let ahead = v[0] * cos + v[1] * sin;
             let left = -v[0] * sin + v[1] * cos;
             let facing = -(v[0] * t.normal[0] + v[1] * t.normal[1] + v[2] * t.normal[2]);
@@ -174,23 +175,31 @@ impl Sensing {
         best.map(|(i, _)| i)
     }
 
-    pub(crate) fn observe(&self, s: &UavState, obstacles: &[Aabb], rng: &mut Rng) -> UavObservation {
-        let tag = self.visible_tag(s, obstacles);
+    pub(crate) fn observe(&self, s: &UavState, trig: Trig, obstacles: &[Aabb], rng: &mut Rng) -> UavObservation {
+        let tag = self.visible_tag(s, trig, obstacles);
         let sd = if tag.is_some() { &self.tag_sd } else { &self.odometry_sd };
-        let cell = std::array::from_fn(|i| ((s.position[i] + sd[i] * rng::standard_normal(rng)) / self.cell_size[i]).floor() as i32);
-        UavObservation { cell, tag: tag.map(|i| self.tags[i].id), target: self.target_image_cell(s) }
+        let cell = std::array::from_fn(|i| floor_i32((s.position[i] + sd[i] * rng::standard_normal(rng)) / self.cell_size[i]));
+        UavObservation { cell, tag: tag.map(|i| self.tags[i].id), target: self.target_image_cell(s, trig) }
     }
 
     /// `p(o | s')`: the tag and image parts are deterministic given `s'`; the position part is
     /// the Gaussian mass of the observed cell, per axis.
-    pub(crate) fn likelihood(&self, s: &UavState, obstacles: &[Aabb], o: &UavObservation) -> f64 {
-        let tag = self.visible_tag(s, obstacles);
-        if o.tag != tag.map(|i| self.tags[i].id) || o.target != self.target_image_cell(s) {
+    pub(crate) fn likelihood(&self, s: &UavState, trig: Trig, obstacles: &[Aabb], o: &UavObservation) -> f64 {
+        let tag = self.visible_tag(s, trig, obstacles);
+        if o.tag != tag.map(|i| self.tags[i].id) || o.target != self.target_image_cell(s, trig) {
             return 0.0;
         }
         let sd = if tag.is_some() { &self.tag_sd } else { &self.odometry_sd };
         (0..3).map(|i| cell_mass(s.position[i], sd[i], o.cell[i], self.cell_size[i])).product()
     }
+}
+
+/// `floor(x)` as an integer without a libm call (the baseline x86-64 target has no rounding
+/// instruction); exact for |x| < 2³¹, which covers every cell index.
+#[inline]
+fn floor_i32(x: f64) -> i32 {
+    let t = x as i32;
+    t - ((x < t as f64) as i32)
 }
 
 /// The probability that `x + N(0, sd²)` falls in cell `cell` of width `size`.
@@ -224,6 +233,13 @@ mod tests {
         assert!((total - 1.0).abs() < 1e-12);
         assert_eq!(cell_mass(0.1, 0.0, 0, 0.3), 1.0);
         assert_eq!(cell_mass(0.1, 0.0, 1, 0.3), 0.0);
+    }
+
+    #[test]
+    fn integer_floor() {
+        for x in [-2.5, -2.0, -0.1, 0.0, 0.3, 1.0, 7.99, -1e-12] {
+            assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
+        }
     }
 
     #[test]
