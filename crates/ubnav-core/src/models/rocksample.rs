@@ -426,6 +426,25 @@ impl RockSample {
     }
 }
 
+impl RockSample {
+    /// Bit `a` set when action `a` is legal: moves that stay on the grid (east always: it may
+    /// exit), sampling an unsampled rock underfoot, checking unsampled rocks; after the exit
+    /// every action (the state is absorbing).
+    #[inline(always)]
+    fn legal_mask(&self, state: &RockSampleState) -> u32 {
+        if state.exited() {
+            return (1u32 << self.num_actions()) - 1;
+        }
+        let on_rock = self.rock_under(state).is_some_and(|r| !state.is_sampled(r));
+        u32::from(state.y + 1 < self.n) << NORTH
+            | u32::from(state.y > 0) << SOUTH
+            | 1 << EAST
+            | u32::from(state.x > 0) << WEST
+            | u32::from(on_rock) << SAMPLE
+            | u32::from(!state.sampled & self.all) << CHECK_0
+    }
+}
+
 impl Pomdp for RockSample {
     type State = RockSampleState;
     type Observation = RockObservation;
@@ -460,7 +479,7 @@ impl Pomdp for RockSample {
         Ok(self.state_at(x, y, bits as u16))
     }
 
-    #[inline]
+    #[inline(always)]
     fn step(
         &self,
         state: &RockSampleState,
@@ -518,30 +537,24 @@ impl Pomdp for RockSample {
 
     fn legal_actions(&self, state: &RockSampleState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         out.clear();
-        if state.exited() {
-            out.extend(0..self.num_actions());
-            return Ok(());
-        }
-        if state.y + 1 < self.n {
-            out.push(NORTH);
-        }
-        if state.y > 0 {
-            out.push(SOUTH);
-        }
-        out.push(EAST);
-        if state.x > 0 {
-            out.push(WEST);
-        }
-        if self.rock_under(state).is_some_and(|r| !state.is_sampled(r)) {
-            out.push(SAMPLE);
-        }
-        let mut unsampled = !state.sampled & self.all;
-        while unsampled != 0 {
-            let r = unsampled.trailing_zeros() as usize;
-            unsampled &= unsampled - 1;
-            out.push(check(r));
+        let mut mask = self.legal_mask(state);
+        while mask != 0 {
+            out.push(mask.trailing_zeros() as ActionId);
+            mask &= mask - 1;
         }
         Ok(())
+    }
+
+    /// Rejection from `0..num_actions()` against the legal mask: no list per rollout step.
+    #[inline(always)]
+    fn sample_legal_action(&self, state: &RockSampleState, rng: &mut Rng, _scratch: &mut Vec<ActionId>) -> Result<Option<ActionId>, ModelError> {
+        let mask = self.legal_mask(state);
+        loop {
+            let a = crate::solvers::search::uniform_index(rng, self.num_actions());
+            if mask >> a & 1 == 1 {
+                return Ok(Some(a));
+            }
+        }
     }
 
     /// Silver's "smart" knowledge for RockSample (POMCP `GeneratePreferred`), from the evidence
@@ -767,6 +780,36 @@ mod tests {
         assert_eq!(legal, vec![SOUTH, EAST, WEST, 5, 6, 7, 8, 9, 10, 11]);
         assert!(m.step(&corner, 13, &mut rng).is_err());
         assert_eq!(m.reward_range(), (-10.0, 10.0));
+    }
+
+    #[test]
+    fn sampled_legal_actions_are_uniform_over_the_legal_list() {
+        let m = RockSample::new(RockSampleConfig::new(7, 8)).unwrap();
+        let mut rng = rng::seeded(21);
+        let mut scratch = Vec::new();
+        let mut legal = Vec::new();
+        let mut state = m.sample_initial_state(&mut rng).unwrap();
+        for _ in 0..300 {
+            m.legal_actions(&state, &mut legal).unwrap();
+            let mut counts = vec![0usize; m.num_actions()];
+            let draws = 2000;
+            for _ in 0..draws {
+                counts[m.sample_legal_action(&state, &mut rng, &mut scratch).unwrap().unwrap()] += 1;
+            }
+            for (a, c) in counts.iter().enumerate() {
+                if legal.contains(&a) {
+                    // Binomial(2000, 1/|legal|): 6 standard deviations.
+                    let p = 1.0 / legal.len() as f64;
+                    let sd = (draws as f64 * p * (1.0 - p)).sqrt();
+                    assert!((*c as f64 - draws as f64 * p).abs() < 6.0 * sd, "action {a}: {c} of {draws}");
+                } else {
+                    assert_eq!(*c, 0, "illegal action {a} drawn in {state:?}");
+                }
+            }
+            let a = legal[rng::index(&mut rng, legal.len())];
+            let step = m.step(&state, a, &mut rng).unwrap();
+            state = if step.terminal { m.sample_initial_state(&mut rng).unwrap() } else { step.state };
+        }
     }
 
     #[test]
