@@ -133,25 +133,35 @@ macro_rules! forward_pomdp {
         impl<M: Pomdp + ?Sized> Pomdp for $wrapper {
             type State = M::State;
             type Observation = M::Observation;
+            #[inline(always)]
             fn num_actions(&self) -> usize { (**self).num_actions() }
+            #[inline(always)]
             fn action_name(&self, action: ActionId) -> String { (**self).action_name(action) }
+            #[inline(always)]
             fn discount(&self) -> f64 { (**self).discount() }
+            #[inline(always)]
             fn reward_range(&self) -> (f64, f64) { (**self).reward_range() }
+            #[inline(always)]
             fn sample_initial_state(&self, rng: &mut Rng) -> Result<Self::State, ModelError> { (**self).sample_initial_state(rng) }
-            #[inline]
+            #[inline(always)]
             fn step(&self, state: &Self::State, action: ActionId, rng: &mut Rng) -> Result<Step<Self::State, Self::Observation>, ModelError> {
                 (**self).step(state, action, rng)
             }
+            #[inline(always)]
             fn legal_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).legal_actions(state, out) }
             #[inline(always)]
             fn sample_legal_action(&self, state: &Self::State, rng: &mut Rng, scratch: &mut Vec<ActionId>) -> Result<Option<ActionId>, ModelError> {
                 (**self).sample_legal_action(state, rng, scratch)
             }
+            #[inline(always)]
             fn preferred_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).preferred_actions(state, out) }
+            #[inline(always)]
             fn heuristic_value(&self, state: &Self::State) -> Result<Option<f64>, ModelError> { (**self).heuristic_value(state) }
+            #[inline(always)]
             fn local_transform(&self, state: &Self::State, action: ActionId, observation: &Self::Observation, rng: &mut Rng) -> Result<Option<Self::State>, ModelError> {
                 (**self).local_transform(state, action, observation, rng)
             }
+            #[inline(always)]
             fn observation_probability(&self, next: &Self::State, action: ActionId, observation: &Self::Observation) -> Result<Option<f64>, ModelError> {
                 (**self).observation_probability(next, action, observation)
             }
