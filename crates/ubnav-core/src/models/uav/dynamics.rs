@@ -55,8 +55,8 @@ pub(crate) struct Dynamics {
     altitude_end: Vec<f64>,
     velocity_final: f64,
     heading_final: f64,
-    /// Moments `Σ_k h_k^n` and `Σ_k m_k h_k^n` (h: heading means, m: velocity means) for the
-    /// closed-form displacement of [`Dynamics::displacement`].
+    /// Taylor coefficients `(−1)^⌊n/2⌋ Σ_k w_k h_k^n / n!` (h: heading means; w: 1 or the
+    /// velocity means m) for the closed-form displacement of [`Dynamics::displacement`].
     heading_moments: [f64; MOMENTS],
     weighted_moments: [f64; MOMENTS],
     /// Bounds of the responses, for the swept volume of an action.
@@ -85,7 +85,12 @@ impl Dynamics {
         let fold = |t: &[f64], f: fn(f64, f64) -> f64, init: f64| t.iter().copied().fold(init, f);
         let (velocity_mid, heading_mid) = (mids(&sr.velocity), mids(&sr.heading));
         let moments = |weight: &dyn Fn(usize) -> f64| -> [f64; MOMENTS] {
-            std::array::from_fn(|j| (0..n).map(|k| weight(k) * heading_mid[k].powi(j as i32)).sum())
+            let mut factorial = 1.0;
+            std::array::from_fn(|j| {
+                factorial *= j.max(1) as f64;
+                let sign = if j % 4 < 2 { 1.0 } else { -1.0 };
+                sign / factorial * (0..n).map(|k| weight(k) * heading_mid[k].powi(j as i32)).sum::<f64>()
+            })
         };
         Self {
             heading_moments: moments(&|_| 1.0),
@@ -129,17 +134,30 @@ impl Dynamics {
         rng::truncated_normal(rng, self.deviation_sd, self.deviation_limit)
     }
 
-    /// A box holding every position the action can reach (for obstacle pre-selection).
-    fn swept_bounds(&self, s: &UavState, c: &Command) -> Aabb {
+    /// The altitudes the action passes through.
+    #[inline]
+    fn altitude_range(&self, z: f64, climb: f64) -> (f64, f64) {
+        let (a, b) = (z + climb * self.altitude_low, z + climb * self.altitude_high);
+        (a.min(b).min(z), a.max(b).max(z))
+    }
+
+    /// A bound on the horizontal path length over the action, `Σ_k (|V_f,k| + |V_l,k|)·dt`.
+    #[inline]
+    fn path_length_bound(&self, vf0: f64, dvf: f64, vl0: f64, dvl: f64) -> f64 {
+        self.velocity_mid.iter().map(|m| (vf0 + dvf * m).abs() + (vl0 + dvl * m).abs()).sum::<f64>() * self.dt
+    }
+
+    /// A box holding every position the action can reach whatever the heading does (for
+    /// obstacle pre-selection when the heading turns far).
+    fn swept_bounds(&self, s: &UavState, c: &Command, z_lo: f64, z_hi: f64) -> Aabb {
         // |v| over an interval is largest at an end of the range of the interval means.
         let peak = |v0: f64, v: f64| {
             let dv = v - v0;
             (v0 + dv * self.velocity_mid_low).abs().max((v0 + dv * self.velocity_mid_high).abs())
         };
         let reach = (peak(s.forward_velocity, c.forward) + peak(s.lateral_velocity, c.lateral)) * self.duration;
-        let [x, y, z] = s.position;
-        let (z_a, z_b) = (z + c.climb * self.altitude_low, z + c.climb * self.altitude_high);
-        Aabb::new([x - reach, y - reach, z_a.min(z_b).min(z)], [x + reach, y + reach, z_a.max(z_b).max(z)])
+        let [x, y, _] = s.position;
+        Aabb::new([x - reach, y - reach, z_lo], [x + reach, y + reach, z_hi])
     }
 
     #[inline]
@@ -148,9 +166,6 @@ impl Dynamics {
         let turn = wrap_angle(c.heading - s.heading);
         let base = s.heading + deviation;
         let (sin0, cos0) = c.trig_near(base);
-        let sweep = self.swept_bounds(s, c);
-        let nearby = Nearby::select(obstacles, &sweep, radius);
-        let check_region = !region.encloses(&sweep);
         let r2 = radius * radius;
         let (dvf, dvl) = (c.forward - s.forward_velocity, c.lateral - s.lateral_velocity);
         let z0 = s.position[2];
@@ -161,12 +176,28 @@ impl Dynamics {
             lateral_velocity: s.lateral_velocity + dvl * self.velocity_final,
             target: s.target,
         };
-        if nearby.is_empty() && !check_region && turn.abs() < SMALL_TURN {
-            // Nothing to hit on the way: only the end point matters.
+        let (z_lo, z_hi) = self.altitude_range(z0, c.climb);
+        let sweep = if turn.abs() < SMALL_TURN {
             let [bx, by] = self.displacement(turn, s.forward_velocity, dvf, s.lateral_velocity, dvl);
             let z = z0 + c.climb * self.altitude_end[self.altitude_end.len() - 1];
-            return (end([s.position[0] + cos0 * bx - sin0 * by, s.position[1] + sin0 * bx + cos0 * by, z]), Event::None);
-        }
+            let e = [s.position[0] + cos0 * bx - sin0 * by, s.position[1] + sin0 * bx + cos0 * by, z];
+            // The interval ends form a polyline from the start to `e` no longer than the path
+            // length L, so they lie in the ellipse with those foci and major axis L, within
+            // b = √(L² − |chord|²) / 2 of the chord.
+            let path = self.path_length_bound(s.forward_velocity, dvf, s.lateral_velocity, dvl);
+            let b = 0.5 * (path * path - (bx * bx + by * by)).max(0.0).sqrt() + 1e-9;
+            let chord = Aabb::spanning(s.position, e);
+            let sweep = Aabb::new([chord.min[0] - b, chord.min[1] - b, z_lo], [chord.max[0] + b, chord.max[1] + b, z_hi]);
+            if region.encloses(&sweep) && Nearby::select(obstacles, &sweep, radius).is_empty() {
+                // Nothing to hit on the way: only the end point matters.
+                return (end(e), Event::None);
+            }
+            sweep
+        } else {
+            self.swept_bounds(s, c, z_lo, z_hi)
+        };
+        let nearby = Nearby::select(obstacles, &sweep, radius);
+        let check_region = !region.encloses(&sweep);
         let mut p = s.position;
         for k in 0..self.velocity_mid.len() {
             let vf = s.forward_velocity + dvf * self.velocity_mid[k];
@@ -194,19 +225,13 @@ impl Dynamics {
     /// Taylor series so that the sums over k become the precomputed moments.
     #[inline]
     fn displacement(&self, turn: f64, vf0: f64, dvf: f64, vl0: f64, dvl: f64) -> [f64; 2] {
-        let (mut c0, mut c1, mut s0, mut s1) = (0.0, 0.0, 0.0, 0.0);
-        let mut term = 1.0; // turn^j / j!
-        for j in 0..MOMENTS {
-            let sign = if j % 4 < 2 { 1.0 } else { -1.0 };
-            if j % 2 == 0 {
-                c0 += sign * term * self.heading_moments[j];
-                c1 += sign * term * self.weighted_moments[j];
-            } else {
-                s0 += sign * term * self.heading_moments[j];
-                s1 += sign * term * self.weighted_moments[j];
-            }
-            term *= turn / (j + 1) as f64;
-        }
+        // Horner in turn²: the even coefficients give the cosine sums, the odd ones the sines.
+        let t2 = turn * turn;
+        // (Plain multiply-adds: `mul_add` is a library call on the baseline x86-64 target.)
+        let even = |m: &[f64; MOMENTS]| (((m[8] * t2 + m[6]) * t2 + m[4]) * t2 + m[2]) * t2 + m[0];
+        let odd = |m: &[f64; MOMENTS]| turn * ((((m[9] * t2 + m[7]) * t2 + m[5]) * t2 + m[3]) * t2 + m[1]);
+        let (c0, c1) = (even(&self.heading_moments), even(&self.weighted_moments));
+        let (s0, s1) = (odd(&self.heading_moments), odd(&self.weighted_moments));
         let forward = vf0 * c0 + dvf * c1 - vl0 * s0 - dvl * s1;
         let lateral = vf0 * s0 + dvf * s1 + vl0 * c0 + dvl * c1;
         [forward * self.dt, lateral * self.dt]
@@ -250,8 +275,10 @@ impl Nearby {
     #[inline]
     fn select(obstacles: &[Aabb], sweep: &Aabb, radius: f64) -> Self {
         let mut n = Nearby { indices: [0; NEARBY_CAPACITY], count: 0, all: false };
+        // A box within `radius` of the sweep is a box meeting the sweep grown by `radius`.
+        let reach = sweep.inflated(radius);
         for (i, o) in obstacles.iter().enumerate() {
-            if o.inflated(radius).intersects(sweep) {
+            if o.intersects(&reach) {
                 if n.count == NEARBY_CAPACITY {
                     n.all = true;
                     break;
