@@ -8,7 +8,7 @@
 //! command does not change, the responses act on a zero difference and Equation (2) is recovered
 //! exactly. The flight stops at the first interval end that collides or leaves the region.
 
-use crate::geometry::Aabb;
+use crate::geometry::{Aabb, Vec3};
 use crate::pomdp::ActionId;
 use crate::rng::{self, Rng};
 use crate::scenario::{Scenario, validate_step_intervals};
@@ -166,16 +166,8 @@ impl Dynamics {
         let turn = wrap_angle(c.heading - s.heading);
         let base = s.heading + deviation;
         let (sin0, cos0) = c.trig_near(base);
-        let r2 = radius * radius;
         let (dvf, dvl) = (c.forward - s.forward_velocity, c.lateral - s.lateral_velocity);
         let z0 = s.position[2];
-        let end = |position| UavState {
-            position,
-            heading: base + turn * self.heading_final,
-            forward_velocity: s.forward_velocity + dvf * self.velocity_final,
-            lateral_velocity: s.lateral_velocity + dvl * self.velocity_final,
-            target: s.target,
-        };
         let (z_lo, z_hi) = self.altitude_range(z0, c.climb);
         let sweep = if turn.abs() < SMALL_TURN {
             let [bx, by] = self.displacement(turn, s.forward_velocity, dvf, s.lateral_velocity, dvl);
@@ -190,14 +182,27 @@ impl Dynamics {
             let sweep = Aabb::new([chord.min[0] - b, chord.min[1] - b, z_lo], [chord.max[0] + b, chord.max[1] + b, z_hi]);
             if region.encloses(&sweep) && Nearby::select(obstacles, &sweep, radius).is_empty() {
                 // Nothing to hit on the way: only the end point matters.
-                return (end(e), Event::None);
+                return (self.settled(s, c, base, turn, e), Event::None);
             }
             sweep
         } else {
             self.swept_bounds(s, c, z_lo, z_hi)
         };
         let nearby = Nearby::select(obstacles, &sweep, radius);
-        let check_region = !region.encloses(&sweep);
+        self.fly_intervals(s, action, deviation, obstacles, radius, region, &nearby, !region.encloses(&sweep))
+    }
+
+    /// The flight interval by interval, testing `nearby` obstacles (and the region when
+    /// `check_region`) at every interval end.
+    #[allow(clippy::too_many_arguments)]
+    fn fly_intervals(&self, s: &UavState, action: ActionId, deviation: f64, obstacles: &[Aabb], radius: f64, region: &Aabb, nearby: &Nearby, check_region: bool) -> (UavState, Event) {
+        let c = &self.commands[action];
+        let turn = wrap_angle(c.heading - s.heading);
+        let base = s.heading + deviation;
+        let (sin0, cos0) = c.trig_near(base);
+        let r2 = radius * radius;
+        let (dvf, dvl) = (c.forward - s.forward_velocity, c.lateral - s.lateral_velocity);
+        let z0 = s.position[2];
         let mut p = s.position;
         for k in 0..self.velocity_mid.len() {
             let vf = s.forward_velocity + dvf * self.velocity_mid[k];
@@ -217,7 +222,19 @@ impl Dynamics {
             }
             p = next;
         }
-        (end(p), Event::None)
+        (self.settled(s, c, base, turn, p), Event::None)
+    }
+
+    /// The state at the end of an uninterrupted action.
+    #[inline]
+    fn settled(&self, s: &UavState, c: &Command, base: f64, turn: f64, position: Vec3) -> UavState {
+        UavState {
+            position,
+            heading: base + turn * self.heading_final,
+            forward_velocity: s.forward_velocity + (c.forward - s.forward_velocity) * self.velocity_final,
+            lateral_velocity: s.lateral_velocity + (c.lateral - s.lateral_velocity) * self.velocity_final,
+            target: s.target,
+        }
     }
 
     /// The action's displacement in the frame of the heading `Ψ₀ + σ_a`, in closed form:
@@ -317,6 +334,44 @@ mod tests {
                 let (es, ec) = (base + delta).sin_cos();
                 assert!((s - es).abs() < 1e-10 && (c - ec).abs() < 1e-10, "base {base} delta {delta}");
             }
+        }
+    }
+
+    /// The pre-selection and the closed form must never change a flight: compare with the
+    /// interval-by-interval flight that tests every obstacle and the region at every interval.
+    #[test]
+    fn shortcuts_agree_with_the_exhaustive_flight() {
+        use crate::scenario::builtin;
+        for name in ["paper-five-obstacles", "paper-four-obstacles-tags"] {
+            let sc = Scenario::from_toml(builtin(name).unwrap(), name).unwrap();
+            let d = Dynamics::new(&sc);
+            let obstacles: Vec<Aabb> = sc.obstacles.iter().map(|o| o.aabb()).collect();
+            let radius = sc.uav.collision_radius;
+            let everything = Nearby { indices: [0; NEARBY_CAPACITY], count: 0, all: true };
+            let mut rng = rng::seeded(17);
+            let (mut events, mut total) = (0, 0);
+            for _ in 0..20_000 {
+                let u = |rng: &mut Rng, lo: f64, hi: f64| lo + (hi - lo) * rng::uniform(rng);
+                let s = UavState {
+                    position: [u(&mut rng, -0.2, 6.2), u(&mut rng, -3.2, 7.7), u(&mut rng, 0.2, 2.0)],
+                    // Mostly near the reference (the closed form), sometimes far (turning flights).
+                    heading: if rng::uniform(&mut rng) < 0.8 { u(&mut rng, 80.0, 100.0) } else { u(&mut rng, -180.0, 180.0) }.to_radians(),
+                    forward_velocity: u(&mut rng, -0.7, 0.7),
+                    lateral_velocity: u(&mut rng, -0.7, 0.7),
+                    target: [0.0; 3],
+                };
+                let action = rng::index(&mut rng, d.commands.len());
+                let deviation = d.sample_deviation(&mut rng);
+                let fast = d.fly(&s, action, deviation, &obstacles, radius, &sc.region);
+                let exhaustive = d.fly_intervals(&s, action, deviation, &obstacles, radius, &sc.region, &everything, true);
+                assert_eq!(fast.1, exhaustive.1, "{s:?} action {action}");
+                for i in 0..3 {
+                    assert!((fast.0.position[i] - exhaustive.0.position[i]).abs() < 1e-9, "{s:?} action {action}");
+                }
+                events += usize::from(fast.1 != Event::None);
+                total += 1;
+            }
+            assert!(events > total / 20, "the sample must exercise collisions and exits: {events}");
         }
     }
 
