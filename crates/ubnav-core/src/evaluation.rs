@@ -17,7 +17,7 @@ use crate::pomdp::Pomdp;
 use crate::rng;
 use crate::scenario::{self, Scenario};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{Budget, Pomcp, PomcpConfig, Prior, RolloutPolicy, SolverError};
+use crate::solvers::{Budget, OnlineSolver, Pomcp, PomcpConfig, Prior, RolloutPolicy, SolverError};
 
 /// A benchmark problem built from its name.
 #[derive(Debug)]
@@ -132,10 +132,18 @@ where
     M::Observation: Send + Sync,
 {
     config.seed = derive_seed(seed, 1);
-    let mut world = rng::seeded(derive_seed(seed, 2));
     let mut solver = Pomcp::new(model, config)?;
-    let mut state = model.sample_initial_state(&mut world)?;
-    let gamma = model.discount();
+    run_episode(&mut solver, config.initial_particles, max_steps, seed)
+}
+
+/// The closed loop with any on-line solver: plan, act in the world simulated by the solver's
+/// model (stream `derive_seed(seed, 2)`), follow the observation. When the belief cannot follow
+/// an observation, the solver restarts from `particles` fresh samples of the initial belief
+/// (counted in `belief_resets`).
+pub fn run_episode<S: OnlineSolver>(solver: &mut S, particles: usize, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError> {
+    let mut world = rng::seeded(derive_seed(seed, 2));
+    let mut state = solver.model().sample_initial_state(&mut world)?;
+    let gamma = solver.model().discount();
     let mut result = EpisodeResult::default();
     let mut weight = 1.0;
     while result.steps < max_steps {
@@ -143,7 +151,7 @@ where
         result.simulations += plan.stats.simulations;
         result.model_steps += plan.stats.model_steps;
         result.planning_time += plan.stats.elapsed;
-        let step = model.step(&state, plan.action, &mut world)?;
+        let step = solver.model().step(&state, plan.action, &mut world)?;
         result.steps += 1;
         result.discounted_return += weight * step.reward;
         result.undiscounted_return += step.reward;
@@ -156,7 +164,7 @@ where
             Ok(_) => {}
             Err(SolverError::BeliefDepleted { .. }) => {
                 result.belief_resets += 1;
-                let belief = crate::belief::ParticleBelief::initial(model, config.initial_particles, &mut world)?;
+                let belief = crate::belief::ParticleBelief::initial(solver.model(), particles, &mut world)?;
                 solver.reset(belief)?;
             }
             Err(e) => return Err(e),

@@ -12,6 +12,65 @@ use crate::error::ModelError;
 use crate::pomdp::ActionId;
 
 pub use pomcp::{Pomcp, PomcpConfig, Reinvigoration, UpdateReport};
+
+use crate::belief::ParticleBelief;
+use crate::pomdp::Pomdp;
+
+/// What the mission runtime and the evaluations need of an on-line solver, whichever it is:
+/// plan from the current root, follow the real action and observation, restart from a belief.
+pub trait OnlineSolver {
+    type Model: Pomdp;
+
+    fn model(&self) -> &Self::Model;
+
+    /// Searches from the current root within the budget and returns the best action.
+    fn plan(&mut self) -> Result<Plan, SolverError>;
+
+    /// Moves the root to the child of `(action, observation)`, rebuilding its belief as
+    /// needed. `SolverError::BeliefDepleted` leaves the solver at its previous root.
+    fn update(&mut self, action: ActionId, observation: &<Self::Model as Pomdp>::Observation) -> Result<UpdateReport, SolverError>;
+
+    /// Forgets the search and restarts from `belief`.
+    fn reset(&mut self, belief: ParticleBelief<<Self::Model as Pomdp>::State>) -> Result<(), SolverError>;
+
+    /// The particles of the current root.
+    fn belief(&self) -> &ParticleBelief<<Self::Model as Pomdp>::State>;
+
+    fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError>;
+}
+
+impl<M> OnlineSolver for Pomcp<M>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    type Model = M;
+
+    fn model(&self) -> &M {
+        Pomcp::model(self)
+    }
+
+    fn plan(&mut self) -> Result<Plan, SolverError> {
+        Pomcp::plan(self)
+    }
+
+    fn update(&mut self, action: ActionId, observation: &M::Observation) -> Result<UpdateReport, SolverError> {
+        Pomcp::update(self, action, observation)
+    }
+
+    fn reset(&mut self, belief: ParticleBelief<M::State>) -> Result<(), SolverError> {
+        Pomcp::reset(self, belief)
+    }
+
+    fn belief(&self) -> &ParticleBelief<M::State> {
+        Pomcp::belief(self)
+    }
+
+    fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError> {
+        Pomcp::set_budget(self, budget)
+    }
+}
 pub use search::{ActionStats, Budget, DepthRule, Plan, PlanStats, Prior, RolloutPolicy};
 
 /// Why a solver could not plan or follow an observation.
