@@ -6,6 +6,7 @@
 //! the declarative scenario files those models are built from ([`scenario`]).
 
 pub mod belief;
+pub mod control;
 pub mod error;
 pub mod evaluation;
 pub mod geometry;
@@ -13,6 +14,7 @@ pub mod models;
 pub mod pomdp;
 pub mod rng;
 pub mod scenario;
+pub mod vehicle;
 pub mod solvers;
 
 pub use error::{ModelError, ScenarioError};

@@ -21,6 +21,10 @@ pub struct Scenario {
     pub rewards: Rewards,
     pub terminal: Terminal,
     pub planner: Planner,
+    pub vehicle: Vehicle,
+    pub sensors: Sensors,
+    pub control: Control,
+    pub runtime: Runtime,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -220,4 +224,74 @@ pub struct Terminal {
 pub struct Planner {
     /// Planning time per step T_P (s).
     pub planning_time: f64,
+}
+
+/// The built-in multirotor simulator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vehicle {
+    pub max_tilt_deg: f64,
+    pub max_tilt_rate_deg: f64,
+    pub max_yaw_rate_deg: f64,
+    /// m/s.
+    pub max_climb_rate: f64,
+    /// Linear drag of the horizontal velocity (1/s).
+    pub drag: f64,
+    /// Lag of the yaw rate behind its command (s).
+    pub yaw_lag: f64,
+    /// Lag of the climb rate behind its command (s).
+    pub climb_lag: f64,
+    /// Standard deviation of the horizontal disturbance acceleration (m/s²).
+    pub disturbance_sd: f64,
+    /// Correlation time of the disturbance (s).
+    pub disturbance_tau: f64,
+    /// Hover after take-off before the mission starts (s).
+    pub hover_time: f64,
+}
+
+/// Noise and biases of the on-board sensors.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sensors {
+    pub velocity_sd: f64,
+    pub velocity_bias_sd: f64,
+    pub heading_sd_deg: f64,
+    pub heading_bias_sd_deg: f64,
+    pub altitude_sd: f64,
+}
+
+/// The motion control module: four PID loops.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Control {
+    /// Hz.
+    pub rate: f64,
+    pub velocity: PidGains,
+    pub heading: PidGains,
+    pub altitude: PidGains,
+}
+
+/// One PID loop. Units depend on the loop (see docs/scenarios.md); angles are degrees.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidGains {
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+    pub output_limit: f64,
+    pub integral_limit: f64,
+    /// Time constant of the derivative's low-pass filter (s).
+    pub derivative_filter: f64,
+}
+
+/// The mission runtime.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Runtime {
+    /// Rate of the vehicle driver and the observation module (Hz).
+    pub rate: f64,
+    /// Flight time after which a mission is a timeout (s).
+    pub time_limit: f64,
+    /// Belief particles kept per step in mission records.
+    pub record_particles: usize,
 }

@@ -80,7 +80,52 @@ pub(super) fn check(s: &Scenario) -> Check {
         finite(&format!("rewards.{field}"), v)?;
     }
     within("rewards.discount", r.discount, 0.0, 1.0)?;
-    positive("planner.planning_time", s.planner.planning_time)
+    positive("planner.planning_time", s.planner.planning_time)?;
+    flight_system(s)
+}
+
+fn flight_system(s: &Scenario) -> Check {
+    let v = &s.vehicle;
+    within("vehicle.max_tilt_deg", v.max_tilt_deg, 0.0, 60.0)?;
+    for (field, x) in [
+        ("max_tilt_rate_deg", v.max_tilt_rate_deg),
+        ("max_yaw_rate_deg", v.max_yaw_rate_deg),
+        ("max_climb_rate", v.max_climb_rate),
+        ("yaw_lag", v.yaw_lag),
+        ("climb_lag", v.climb_lag),
+        ("disturbance_tau", v.disturbance_tau),
+    ] {
+        positive(&format!("vehicle.{field}"), x)?;
+    }
+    for (field, x) in [("drag", v.drag), ("disturbance_sd", v.disturbance_sd), ("hover_time", v.hover_time)] {
+        non_negative(&format!("vehicle.{field}"), x)?;
+    }
+    let n = &s.sensors;
+    for (field, x) in [
+        ("velocity_sd", n.velocity_sd),
+        ("velocity_bias_sd", n.velocity_bias_sd),
+        ("heading_sd_deg", n.heading_sd_deg),
+        ("heading_bias_sd_deg", n.heading_bias_sd_deg),
+        ("altitude_sd", n.altitude_sd),
+    ] {
+        non_negative(&format!("sensors.{field}"), x)?;
+    }
+    positive("control.rate", s.control.rate)?;
+    for (name, g) in [("velocity", &s.control.velocity), ("heading", &s.control.heading), ("altitude", &s.control.altitude)] {
+        for (field, x) in [("kp", g.kp), ("ki", g.ki), ("kd", g.kd), ("integral_limit", g.integral_limit), ("derivative_filter", g.derivative_filter)] {
+            non_negative(&format!("control.{name}.{field}"), x)?;
+        }
+        positive(&format!("control.{name}.output_limit"), g.output_limit)?;
+    }
+    let r = &s.runtime;
+    positive("runtime.rate", r.rate)?;
+    positive("runtime.time_limit", r.time_limit)?;
+    for (field, rate) in [("runtime.rate", r.rate), ("control.rate", s.control.rate)] {
+        if validate_step_intervals(s.actions.duration, 1.0 / rate).is_none() {
+            return fail(field, format!("{rate} Hz must give a whole number of ticks per action of {} s", s.actions.duration));
+        }
+    }
+    Ok(())
 }
 
 fn obstacles(s: &Scenario) -> Check {

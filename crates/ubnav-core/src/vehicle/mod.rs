@@ -1,0 +1,72 @@
+//! The vehicle driver (paper Section 3, Figure 1): it takes the motion control module's output
+//! and returns the on-board sensor readings. [`sim::SimVehicle`] is the built-in multirotor
+//! simulator; drivers for real vehicles implement the same trait, so the planner, controller,
+//! observation module and runtime do not change between simulation and flight.
+
+pub mod sim;
+
+use thiserror::Error;
+
+use crate::control::ControlOutput;
+use crate::geometry::Vec3;
+
+/// An AR-tag pose fix from the front camera: the tag read and the UAV position it implies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TagFix {
+    pub tag: u32,
+    pub position: Vec3,
+}
+
+/// What the on-board sensors report in one driver period.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensorReadings {
+    /// Optical-flow body velocities (m/s).
+    pub forward_velocity: f64,
+    pub lateral_velocity: f64,
+    /// IMU/magnetometer heading (rad).
+    pub heading: f64,
+    /// Fused ultrasonic/barometric altitude (m).
+    pub altitude: f64,
+    pub tag_fix: Option<TagFix>,
+    /// The target's [column, row] in the downward image, when the camera sees it.
+    pub target_in_image: Option<[u16; 2]>,
+}
+
+/// The true pose, known to a simulator (and to a motion-capture system in a lab).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TruePose {
+    pub position: Vec3,
+    pub heading: f64,
+    pub forward_velocity: f64,
+    pub lateral_velocity: f64,
+}
+
+/// What happened to the vehicle, as far as the driver can tell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VehicleEvent {
+    Collision,
+    OutOfRegion,
+}
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DriverError {
+    #[error("vehicle link lost: {0}")]
+    LinkLost(String),
+    #[error("vehicle driver failed: {0}")]
+    Failed(String),
+}
+
+pub trait VehicleDriver {
+    /// Sends the control output; it holds until the next one.
+    fn send(&mut self, u: &ControlOutput) -> Result<(), DriverError>;
+
+    /// Lets `dt` seconds pass (a simulator integrates, a real link waits for fresh data) and
+    /// returns the latest sensor readings.
+    fn tick(&mut self, dt: f64) -> Result<SensorReadings, DriverError>;
+
+    /// The true pose, when the driver knows it (simulators, motion capture).
+    fn truth(&self) -> Option<TruePose>;
+
+    /// A collision or region exit the driver detected on the true pose.
+    fn event(&self) -> Option<VehicleEvent>;
+}
