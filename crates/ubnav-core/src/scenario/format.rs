@@ -224,6 +224,18 @@ pub struct Terminal {
 pub struct Planner {
     /// Planning time per step T_P (s).
     pub planning_time: f64,
+    pub rollout: Rollout,
+    /// Use the model's heuristic value at new leaves instead of a rollout.
+    pub heuristic: bool,
+    /// Particles of the initial belief and the minimum kept after each update.
+    pub particles: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rollout {
+    Uniform,
+    Preferred,
 }
 
 /// The built-in multirotor simulator.

@@ -124,6 +124,12 @@ impl Dynamics {
         &self.commands[action]
     }
 
+    /// The farthest an action flies horizontally at steady state (m).
+    pub(crate) fn max_horizontal_step(&self) -> f64 {
+        let speed = self.commands.iter().map(|c| c.forward.hypot(c.lateral)).fold(0.0, f64::max);
+        (speed * self.duration).max(1e-9)
+    }
+
     pub(crate) fn duration(&self) -> f64 {
         self.duration
     }

@@ -17,6 +17,7 @@ pub use dynamics::{Command, Event};
 pub use sensing::{Footprint, UavObservation};
 pub use state::UavState;
 
+use crate::belief::ParticleBelief;
 use crate::error::{ModelError, ScenarioError};
 use crate::geometry::{Aabb, Vec3};
 use crate::pomdp::{ActionId, Pomdp, Step};
@@ -145,6 +146,36 @@ impl UavModel {
         }
     }
 
+    /// The noiseless observation of a position estimate: its cell and the tag readable from it
+    /// (no target part).
+    pub fn observation_of_estimate(&self, estimate: &UavState) -> UavObservation {
+        let trig = estimate.heading.sin_cos();
+        let tag = self.sensing.visible_tag(estimate, trig, &self.obstacles).map(|i| self.sensing.tag_id(i));
+        UavObservation { cell: self.sensing.cell_of(estimate.position), tag, target: None }
+    }
+
+    /// The floor point at the centre of image cell `[column, row]` seen from `state`.
+    pub fn image_cell_center(&self, state: &UavState, cell: [u16; 2]) -> Vec3 {
+        self.sensing.image_cell_center(state, state.heading.sin_cos(), cell)
+    }
+
+    /// `n` particles around a pose estimate (the odometry error around it, the estimate's
+    /// heading and velocities) with target positions drawn from `targets` (or the target prior
+    /// when empty): the belief a mission restarts from when the old one cannot follow.
+    pub fn belief_around(&self, estimate: &UavState, targets: &[Vec3], n: usize, rng: &mut Rng) -> Result<ParticleBelief<UavState>, ModelError> {
+        let sd = self.sensing.odometry_sd();
+        let mut particles = Vec::with_capacity(n);
+        for _ in 0..n {
+            let position = self.sample_free("a UAV position around the estimate", rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.in_region(p) && !self.collides(p))?;
+            let target = match targets.len() {
+                0 => self.sample_initial_state(rng)?.target,
+                k => targets[rng::index(rng, k)],
+            };
+            particles.push(UavState { position, target, ..*estimate });
+        }
+        Ok(ParticleBelief::new(particles))
+    }
+
     /// A noisy observation of `state` (Section 4.5).
     pub fn observe(&self, state: &UavState, rng: &mut Rng) -> UavObservation {
         self.sensing.observe(state, state.heading.sin_cos(), &self.obstacles, rng)
@@ -242,6 +273,41 @@ impl Pomdp for UavModel {
         let (reward, terminal) = self.outcome_at(&next, trig, event);
         let observation = self.sensing.observe(&next, trig, &self.obstacles, rng);
         Ok(Step { state: next, observation, reward, terminal })
+    }
+
+    /// An optimistic value: fly straight at the fastest horizontal speed of the actions until
+    /// the target is under the camera (obstacles and uncertainty ignored), paying the move cost
+    /// until then and the detection reward on arrival.
+    fn heuristic_value(&self, state: &UavState) -> Result<Option<f64>, ModelError> {
+        let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
+        let reach = self.sensing.footprint_reach(state.position[2]);
+        let gap = ((dx * dx + dy * dy).sqrt() - reach).max(0.0);
+        let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);
+        let gamma = self.rewards.discount;
+        let before = if gamma < 1.0 { (1.0 - gamma.powf(steps - 1.0)) / (1.0 - gamma) } else { steps - 1.0 };
+        Ok(Some(self.rewards.move_cost * before + self.rewards.detection * gamma.powf(steps - 1.0)))
+    }
+
+    /// The actions whose noiseless flight ends closer to the target without hitting anything
+    /// or leaving the region (all collision-free ones when none gets closer).
+    fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        out.clear();
+        let distance = |p: Vec3| (state.target[0] - p[0]).hypot(state.target[1] - p[1]);
+        let now = distance(state.position);
+        let mut safe = 0u64;
+        for a in 0..self.num_actions() {
+            let (next, event) = self.fly(state, a, 0.0);
+            if event == Event::None {
+                safe |= 1 << a.min(63);
+                if distance(next.position) < now - 1e-6 {
+                    out.push(a);
+                }
+            }
+        }
+        if out.is_empty() {
+            out.extend((0..self.num_actions()).filter(|a| safe >> a.min(&63) & 1 == 1));
+        }
+        Ok(())
     }
 
     fn observation_probability(&self, next: &UavState, action: ActionId, observation: &UavObservation) -> Result<Option<f64>, ModelError> {

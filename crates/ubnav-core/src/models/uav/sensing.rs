@@ -116,6 +116,28 @@ impl Sensing {
         self.image_cells
     }
 
+    /// The distance from the UAV to the footprint's farthest corner at altitude `z`.
+    pub(crate) fn footprint_reach(&self, z: f64) -> f64 {
+        z.max(0.0) * self.footprint_reach
+    }
+
+    pub(crate) fn odometry_sd(&self) -> Vec3 {
+        self.odometry_sd
+    }
+
+    pub(crate) fn cell_of(&self, p: Vec3) -> [i32; 3] {
+        std::array::from_fn(|i| floor_i32(p[i] / self.cell_size[i]))
+    }
+
+    /// The floor point under the centre of image cell `[column, row]`.
+    pub(crate) fn image_cell_center(&self, s: &UavState, trig: Trig, cell: [u16; 2]) -> Vec3 {
+        let fp = self.footprint(s, trig);
+        let offset = |c: u16, n: u32, half: f64| (0.5 - (c as f64 + 0.5) / n as f64) * 2.0 * half;
+        let (across, along) = (offset(cell[0], self.image_cells[0], fp.half_width), offset(cell[1], self.image_cells[1], fp.half_height));
+        let [fx, fy] = fp.forward;
+        [fp.center[0] + along * fx - across * fy, fp.center[1] + along * fy + across * fx, 0.0]
+    }
+
     pub(crate) fn footprint(&self, s: &UavState, (sin, cos): Trig) -> Footprint {
         let z = s.position[2];
         let shift = z * self.alpha_s;
@@ -133,7 +155,7 @@ impl Sensing {
             return None;
         }
         // Cheap rejection before any trigonometry: the footprint lies within this radius.
-        let reach = z * self.footprint_reach;
+        let reach = self.footprint_reach(z);
         let (dx, dy) = (s.target[0] - s.position[0], s.target[1] - s.position[1]);
         if dx * dx + dy * dy > reach * reach {
             return None;
@@ -178,7 +200,7 @@ impl Sensing {
     pub(crate) fn observe(&self, s: &UavState, trig: Trig, obstacles: &[Aabb], rng: &mut Rng) -> UavObservation {
         let tag = self.visible_tag(s, trig, obstacles);
         let sd = if tag.is_some() { &self.tag_sd } else { &self.odometry_sd };
-        let cell = std::array::from_fn(|i| floor_i32((s.position[i] + sd[i] * rng::standard_normal(rng)) / self.cell_size[i]));
+        let cell = self.cell_of(std::array::from_fn(|i| s.position[i] + sd[i] * rng::standard_normal(rng)));
         UavObservation { cell, tag: tag.map(|i| self.tags[i].id), target: self.target_image_cell(s, trig) }
     }
 

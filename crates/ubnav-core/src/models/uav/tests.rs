@@ -329,3 +329,30 @@ fn closed_form_flight_equals_the_interval_by_interval_flight() {
         }
     }
 }
+
+#[test]
+fn heuristic_is_the_straight_flight_value() {
+    let m = five();
+    let s = at([3.0, 0.55, 0.7]);
+    // Distance to (5, 6) is 5.8064 m; the footprint reaches 0.7·(0.2256 + ½·√(0.96² + 0.56²))
+    // = 0.5469 m; 5.2595 m at 0.6 m per action is 9 actions: 8 moves at −2, then +300.
+    let gamma: f64 = 0.97;
+    let expected = -2.0 * (1.0 - gamma.powi(8)) / (1.0 - gamma) + 300.0 * gamma.powi(8);
+    let v = m.heuristic_value(&s).unwrap().unwrap();
+    assert!((v - expected).abs() < 1e-9, "{v} vs {expected}");
+    // Already over the target: one step to the detection reward.
+    let over = UavState { target: [3.0, 0.7, 0.15], ..s };
+    assert_eq!(m.heuristic_value(&over).unwrap(), Some(300.0));
+}
+
+#[test]
+fn preferred_actions_close_in_without_hitting_anything() {
+    let m = five();
+    let mut out = vec![];
+    m.preferred_actions(&at([3.0, 0.55, 0.7]), &mut out).unwrap();
+    // Target (5, 6) lies ahead (+y) and to the right (+x at heading 90°).
+    assert_eq!(out, vec![FORWARD, 3]);
+    // Just short of the pillar B (y = 2.0) forward would collide: only rolling right is left.
+    m.preferred_actions(&at([3.0, 1.4, 0.7]), &mut out).unwrap();
+    assert_eq!(out, vec![3]);
+}

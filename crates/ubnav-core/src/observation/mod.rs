@@ -1,0 +1,157 @@
+//! The observation module (paper Section 3.3): dead reckoning with Equation (4) from the sensed
+//! body velocities and heading, position resets from AR-tag fixes, target detections turned
+//! into world positions, and the prediction of the pose at the end of the action now executing
+//! (the planner plans for `t + T_a`), turned into the POMDP's discrete observation.
+
+use crate::geometry::Vec3;
+use crate::models::uav::{UavModel, UavObservation, UavState};
+use crate::pomdp::ActionId;
+use crate::vehicle::SensorReadings;
+
+/// The estimated pose and body velocities.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    pub position: Vec3,
+    pub heading: f64,
+    pub forward_velocity: f64,
+    pub lateral_velocity: f64,
+}
+
+impl Estimate {
+    fn as_state(&self, target: Vec3) -> UavState {
+        UavState { position: self.position, heading: self.heading, forward_velocity: self.forward_velocity, lateral_velocity: self.lateral_velocity, target }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservationModule {
+    estimate: Estimate,
+    /// The tag of the latest fix and how many fixes were applied.
+    last_tag: Option<u32>,
+    fixes: usize,
+    detection: Option<[u16; 2]>,
+}
+
+impl ObservationModule {
+    /// Dead reckoning starts at the take-off point with the measured heading.
+    pub fn new(start: Vec3, heading: f64) -> Self {
+        Self { estimate: Estimate { position: start, heading, forward_velocity: 0.0, lateral_velocity: 0.0 }, last_tag: None, fixes: 0, detection: None }
+    }
+
+    /// One sensor period of `dt` seconds. Equation (4) integrates the body velocities rotated by
+    /// the measured heading; the altitude is the altimeter's; a tag fix replaces the horizontal
+    /// position (the altimeter stays the better altitude source).
+    pub fn update(&mut self, r: &SensorReadings, dt: f64) {
+        let e = &mut self.estimate;
+        e.heading = r.heading;
+        e.forward_velocity = r.forward_velocity;
+        e.lateral_velocity = r.lateral_velocity;
+        let (sin, cos) = r.heading.sin_cos();
+        e.position[0] += (cos * r.forward_velocity - sin * r.lateral_velocity) * dt;
+        e.position[1] += (sin * r.forward_velocity + cos * r.lateral_velocity) * dt;
+        e.position[2] = r.altitude;
+        self.last_tag = r.tag_fix.map(|f| f.tag);
+        if let Some(fix) = r.tag_fix {
+            e.position[0] = fix.position[0];
+            e.position[1] = fix.position[1];
+            self.fixes += 1;
+        }
+        self.detection = r.target_in_image;
+    }
+
+    pub fn estimate(&self) -> Estimate {
+        self.estimate
+    }
+
+    /// Tag fixes applied so far.
+    pub fn fixes(&self) -> usize {
+        self.fixes
+    }
+
+    /// The target's image cell in the latest reading.
+    pub fn detection(&self) -> Option<[u16; 2]> {
+        self.detection
+    }
+
+    /// The estimated pose at the end of `action` started now: the model's noiseless transition
+    /// (the characteristic step responses from the current estimate to the action's references).
+    pub fn predict(&self, model: &UavModel, action: ActionId) -> Estimate {
+        let (s, _) = model.fly(&self.estimate.as_state([0.0; 3]), action, 0.0);
+        Estimate { position: s.position, heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity }
+    }
+
+    /// The POMDP observation of an estimated pose: its position cell and the tag the front
+    /// camera would read from it. The target part is empty: a mission ends when the downward
+    /// camera sees the target.
+    pub fn observation(&self, model: &UavModel, pose: &Estimate) -> UavObservation {
+        model.observation_of_estimate(&pose.as_state([0.0; 3]))
+    }
+
+    /// The world position of a target seen in image cell `cell` from the current estimate: the
+    /// cell's centre on the floor.
+    pub fn target_world_position(&self, model: &UavModel, cell: [u16; 2]) -> Vec3 {
+        model.image_cell_center(&self.estimate.as_state([0.0; 3]), cell)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{Scenario, builtin};
+    use crate::vehicle::TagFix;
+
+    fn model() -> UavModel {
+        UavModel::new(&Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap(), 0).unwrap()
+    }
+
+    fn reading(vf: f64, vl: f64, heading_deg: f64) -> SensorReadings {
+        SensorReadings { forward_velocity: vf, lateral_velocity: vl, heading: heading_deg.to_radians(), altitude: 0.7, tag_fix: None, target_in_image: None }
+    }
+
+    #[test]
+    fn dead_reckoning_is_equation_4() {
+        let mut m = ObservationModule::new([0.0, 0.0, 0.7], 0.0);
+        // 1 s at V_f = 0.6 heading 90°: +0.6 m in y. Then 1 s at V_l = 0.3 heading 0°: +0.3 in y.
+        for _ in 0..100 {
+            m.update(&reading(0.6, 0.0, 90.0), 0.01);
+        }
+        for _ in 0..100 {
+            m.update(&reading(0.0, 0.3, 0.0), 0.01);
+        }
+        let p = m.estimate().position;
+        assert!(p[0].abs() < 1e-12 && (p[1] - 0.9).abs() < 1e-12, "{p:?}");
+    }
+
+    #[test]
+    fn tag_fix_resets_the_horizontal_position() {
+        let mut m = ObservationModule::new([0.0, 0.0, 0.7], 0.0);
+        let mut r = reading(0.0, 0.0, 90.0);
+        r.tag_fix = Some(TagFix { tag: 4, position: [1.0, 2.0, 0.9] });
+        m.update(&r, 0.01);
+        assert_eq!(m.estimate().position, [1.0, 2.0, 0.7]);
+        assert_eq!(m.fixes(), 1);
+    }
+
+    #[test]
+    fn prediction_follows_the_step_responses_and_observations_discretise_it() {
+        let model = model();
+        let m = ObservationModule::new([3.0, 1.0, 0.7], 90f64.to_radians());
+        let p = m.predict(&model, 0);
+        // Forward from rest: 0.5028 m along +y (the default velocity response).
+        assert!((p.position[1] - 1.5028).abs() < 1e-9);
+        let o = m.observation(&model, &p);
+        assert_eq!(o.cell, [10, 5, 2]);
+        // From (3.0, 1.5028) the tag of T1 (3.0, 1.9, 0.8) is 0.4 m ahead: visible.
+        assert_eq!(o.tag, Some(1));
+        assert_eq!(o.target, None);
+    }
+
+    #[test]
+    fn target_detections_become_world_positions() {
+        let model = model();
+        let m = ObservationModule::new([3.0, 1.0, 1.0], 90f64.to_radians());
+        // Centre cell of a 3×3 grid: the footprint centre, 0.2256 m ahead at 1 m altitude.
+        let p = m.target_world_position(&model, [1, 1]);
+        assert!((p[0] - 3.0).abs() < 1e-12 && (p[1] - 1.2256).abs() < 1e-12 && p[2] == 0.0);
+    }
+}

@@ -1,0 +1,304 @@
+//! The mission runtime (paper Section 3, Figure 1): the vehicle driver and the observation
+//! module at `runtime.rate`, the motion control module at `control.rate`, and the on-line POMDP
+//! module once per action with the planning time `T_P` of the solver's budget.
+//!
+//! The planner works one action ahead, as in Section 3.3: while action `a_k` executes, the
+//! belief is advanced with the observation of the pose predicted for the end of `a_k` and
+//! `a_{k+1}` is planned, so it is ready when `a_k` ends. Two clocks:
+//! - [`Clock::Lockstep`]: simulated time stands still while the planner runs, then the vehicle
+//!   flies the action as fast as the CPU allows; with a simulation budget every run with the
+//!   same seed is identical.
+//! - [`Clock::Realtime`]: the planner runs in its own thread while the 100 Hz loop is paced by
+//!   the wall clock; an answer that is late or missing makes the vehicle hover until one comes,
+//!   and the event is recorded.
+
+mod record;
+mod simulate;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+pub use record::*;
+pub use simulate::{SimulationOptions, SolverKind, pomcp_config, simulate};
+
+use crate::belief::ParticleBelief;
+use crate::control::{Measured, MotionController, Reference};
+use crate::geometry::Vec3;
+use crate::models::uav::{UavModel, UavObservation, UavState};
+use crate::observation::{Estimate, ObservationModule};
+use crate::pomdp::{ActionId, Pomdp};
+use crate::rng;
+use crate::scenario::Scenario;
+use crate::solvers::search::derive_seed;
+use crate::solvers::{OnlineSolver, Plan, SolverError, UpdateReport};
+use crate::vehicle::{DriverError, SensorReadings, VehicleDriver, VehicleEvent};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    Lockstep,
+    Realtime,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    #[error(transparent)]
+    Driver(#[from] DriverError),
+    #[error(transparent)]
+    Solver(#[from] SolverError),
+    #[error(transparent)]
+    Scenario(#[from] crate::error::ScenarioError),
+}
+
+/// What the planner thread hands back: the next plan, and how the belief followed.
+type PlannerResult = Result<(Plan, Option<UpdateReport>), SolverError>;
+
+/// A mission: one flight of one scenario with one solver and one vehicle.
+pub struct Mission<'a, D: VehicleDriver> {
+    scenario: &'a Scenario,
+    model: Arc<UavModel>,
+    driver: &'a mut D,
+    controller: MotionController,
+    observer: ObservationModule,
+    reference: Reference,
+    clock: Clock,
+    seed: u64,
+    dt: f64,
+    control_period: f64,
+    /// Simulated (or wall) time since take-off, and when the controller runs next.
+    time: f64,
+    next_control: f64,
+    last_readings: SensorReadings,
+    record: MissionRecord,
+    trajectory_every: usize,
+    ticks: usize,
+    ended: Option<(Outcome, f64)>,
+    started_at: Option<f64>,
+}
+
+impl<'a, D: VehicleDriver> Mission<'a, D> {
+    /// `true_target` is recorded when known (simulation); `seed` drives the runtime's own draws
+    /// (belief snapshots, restarts).
+    pub fn new(scenario: &'a Scenario, model: Arc<UavModel>, driver: &'a mut D, clock: Clock, seed: u64, solver_name: &str, true_target: Option<Vec3>) -> Self {
+        let start = scenario.uav.start;
+        let heading = scenario.uav.heading_deg.to_radians();
+        let rate = scenario.runtime.rate;
+        let mut record = MissionRecord::new(scenario, &model, solver_name, seed, clock);
+        record.target = true_target;
+        Self {
+            scenario,
+            driver,
+            controller: MotionController::new(&scenario.control),
+            observer: ObservationModule::new(start, heading),
+            reference: Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: start[2] },
+            clock,
+            seed,
+            dt: 1.0 / rate,
+            control_period: 1.0 / scenario.control.rate,
+            time: 0.0,
+            next_control: 0.0,
+            last_readings: SensorReadings::default(),
+            record,
+            trajectory_every: ((rate / 10.0).round() as usize).max(1),
+            ticks: 0,
+            ended: None,
+            started_at: None,
+            model,
+        }
+    }
+
+    /// Flies the mission with `solver`, whose model must be this mission's.
+    pub fn fly<S>(mut self, solver: &mut S) -> Result<MissionRecord, RuntimeError>
+    where
+        S: OnlineSolver + Send,
+        S::Model: Pomdp<State = UavState, Observation = UavObservation>,
+    {
+        let wall = Instant::now();
+        let ticks_per_action = (self.scenario.actions.duration / self.dt).round() as usize;
+        let hover_ticks = (self.scenario.vehicle.hover_time / self.dt).round() as usize;
+        let mut rng = rng::seeded(derive_seed(self.seed, 3));
+        // Take-off and hover; the first plan is computed meanwhile.
+        let mut pending = self.execute(hover_ticks, || solver.plan().map(|p| (p, None)))?;
+        self.started_at = Some(self.time);
+        let time_limit = self.scenario.runtime.time_limit;
+        let mut k = 0;
+        while self.ended.is_none() {
+            let (action, plan) = match pending {
+                Ok((plan, update)) => {
+                    if let Some(u) = update {
+                        self.record.note_update(k, &u);
+                    }
+                    (Some(plan.action), Some(plan))
+                }
+                Err(e) => {
+                    self.record.event(self.flight_time(), "hover_fallback", &e.to_string());
+                    (None, None)
+                }
+            };
+            let predicted = self.start_action(action);
+            let observation = predicted.map(|p| self.observer.observation(&self.model, &p));
+            let belief = self.record.belief_snapshot(solver.belief(), &mut rng);
+            let step = StepStart { index: k, time: self.flight_time(), action, predicted, observation, plan, belief };
+            pending = match (action, observation) {
+                (Some(a), Some(o)) => self.execute(ticks_per_action, || follow_and_plan(solver, a, &o))?,
+                _ => {
+                    // No action to follow: restart the belief around the current estimate.
+                    let estimate = self.observer.estimate();
+                    let restart = restart_belief(&self.model, solver, &estimate, &mut rng);
+                    let solver = &mut *solver;
+                    self.execute(ticks_per_action, move || {
+                        restart?;
+                        solver.plan().map(|p| (p, None))
+                    })?
+                }
+            };
+            let reward = self.step_reward();
+            self.record.push_step(step, reward, self.truth_pose(), self.estimate_pose());
+            k += 1;
+            if self.ended.is_none() && self.flight_time() >= time_limit {
+                self.ended = Some((Outcome::Timeout, self.flight_time()));
+            }
+        }
+        let (outcome, flight_time) = self.ended.expect("the loop runs until the mission ends");
+        self.record.finish(outcome, flight_time, self.observer.fixes(), wall.elapsed());
+        if outcome == Outcome::Detected
+            && let Some(cell) = self.observer.detection()
+        {
+            self.record.detected_target_position = Some(self.observer.target_world_position(&self.model, cell));
+        }
+        Ok(self.record)
+    }
+
+    fn flight_time(&self) -> f64 {
+        self.time - self.started_at.unwrap_or(self.time)
+    }
+
+    /// Sets the controller's references for `action` (hold position when `None`) and returns
+    /// the pose predicted for the action's end.
+    fn start_action(&mut self, action: Option<ActionId>) -> Option<Estimate> {
+        match action {
+            Some(a) => {
+                let c = self.model.command(a);
+                self.reference = Reference { forward_velocity: c.forward, lateral_velocity: c.lateral, heading: c.heading, altitude: self.reference.altitude + c.climb };
+                Some(self.observer.predict(&self.model, a))
+            }
+            None => {
+                self.reference.forward_velocity = 0.0;
+                self.reference.lateral_velocity = 0.0;
+                None
+            }
+        }
+    }
+
+    /// The reward of the action just flown (Table 2), with the mission's outcome if it ended.
+    fn step_reward(&self) -> f64 {
+        let r = &self.scenario.rewards;
+        match self.ended.map(|(o, _)| o) {
+            Some(Outcome::Detected) => r.detection,
+            Some(Outcome::Collision) => r.collision,
+            Some(Outcome::OutOfRegion) => r.out_of_region,
+            _ => r.move_cost,
+        }
+    }
+
+    /// Runs `ticks` driver periods while the planner job runs (before them in lock-step, beside
+    /// them in real time), and returns the job's answer. A real-time answer that is not in when
+    /// the ticks are done keeps the vehicle hovering until it is.
+    fn execute<F>(&mut self, ticks: usize, job: F) -> Result<PlannerResult, RuntimeError>
+    where
+        F: FnOnce() -> PlannerResult + Send,
+    {
+        match self.clock {
+            Clock::Lockstep => {
+                let answer = job();
+                self.run_ticks(ticks, None)?;
+                Ok(answer)
+            }
+            Clock::Realtime => std::thread::scope(|scope| {
+                let handle = scope.spawn(job);
+                let deadline_start = Instant::now();
+                self.run_ticks(ticks, Some(deadline_start))?;
+                if !handle.is_finished() {
+                    let late_from = Instant::now();
+                    let held = self.reference;
+                    self.reference.forward_velocity = 0.0;
+                    self.reference.lateral_velocity = 0.0;
+                    while !handle.is_finished() && self.ended.is_none() {
+                        self.run_ticks(1, Some(late_from))?;
+                    }
+                    self.reference = held;
+                    self.record.event(self.flight_time(), "planner_late", &format!("answer {:.3} s after the action ended", late_from.elapsed().as_secs_f64()));
+                }
+                Ok(handle.join().unwrap_or_else(|_| Err(SolverError::InvalidConfig("the planner thread panicked".into()))))
+            }),
+        }
+    }
+
+    /// Driver and observation periods, with the controller at its own rate; paced by the wall
+    /// clock from `paced_from` in real time.
+    fn run_ticks(&mut self, ticks: usize, paced_from: Option<Instant>) -> Result<(), RuntimeError> {
+        for i in 0..ticks {
+            if self.ended.is_some() {
+                return Ok(());
+            }
+            while self.next_control <= self.time + 1e-9 {
+                let m = &self.last_readings;
+                let measured = Measured { forward_velocity: m.forward_velocity, lateral_velocity: m.lateral_velocity, heading: m.heading, altitude: m.altitude };
+                let u = self.controller.update(&self.reference, &measured, self.control_period);
+                self.driver.send(&u)?;
+                self.next_control += self.control_period;
+            }
+            if let Some(from) = paced_from {
+                let due = from + Duration::from_secs_f64((i + 1) as f64 * self.dt);
+                if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+            }
+            let readings = self.driver.tick(self.dt)?;
+            self.time += self.dt;
+            self.ticks += 1;
+            self.observer.update(&readings, self.dt);
+            self.last_readings = readings;
+            if self.ticks % self.trajectory_every == 0 {
+                self.record.push_trajectory(self.time, self.truth_pose(), self.estimate_pose());
+            }
+            self.ended = match (self.driver.event(), self.started_at.is_some() && readings.target_in_image.is_some()) {
+                (Some(VehicleEvent::Collision), _) => Some((Outcome::Collision, self.flight_time())),
+                (Some(VehicleEvent::OutOfRegion), _) => Some((Outcome::OutOfRegion, self.flight_time())),
+                (None, true) => Some((Outcome::Detected, self.flight_time())),
+                (None, false) => None,
+            };
+        }
+        Ok(())
+    }
+
+    fn truth_pose(&self) -> Option<[f64; 4]> {
+        self.driver.truth().map(|p| [p.position[0], p.position[1], p.position[2], p.heading])
+    }
+
+    fn estimate_pose(&self) -> [f64; 4] {
+        let e = self.observer.estimate();
+        [e.position[0], e.position[1], e.position[2], e.heading]
+    }
+}
+
+/// The planner's job while an action executes: follow the predicted observation, then plan.
+fn follow_and_plan<S: OnlineSolver>(solver: &mut S, action: ActionId, observation: &<S::Model as Pomdp>::Observation) -> PlannerResult {
+    let update = solver.update(action, observation)?;
+    Ok((solver.plan()?, Some(update)))
+}
+
+/// A fresh belief around the estimate, keeping the target particles of the old one.
+fn restart_belief<S>(model: &UavModel, solver: &mut S, estimate: &Estimate, rng: &mut rng::Rng) -> Result<(), SolverError>
+where
+    S: OnlineSolver,
+    S::Model: Pomdp<State = UavState>,
+{
+    let targets: Vec<Vec3> = solver.belief().particles().iter().map(|s| s.target).collect();
+    let state = UavState { position: estimate.position, heading: estimate.heading, forward_velocity: estimate.forward_velocity, lateral_velocity: estimate.lateral_velocity, target: [0.0; 3] };
+    let n = solver.belief().len().max(1);
+    let belief: ParticleBelief<UavState> = model.belief_around(&state, &targets, n, rng)?;
+    solver.reset(belief)
+}
+
+#[cfg(test)]
+mod tests;

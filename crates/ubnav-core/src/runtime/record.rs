@@ -1,0 +1,288 @@
+//! What a mission leaves behind (`mission.json`): outcome, trajectories, actions, observations,
+//! rewards, belief snapshots and planner statistics. Wall-clock measurements live only under
+//! keys named `timing`, so two lock-step missions with the same seed and a simulation budget
+//! give identical records apart from them.
+
+use std::time::Duration;
+
+use serde::Serialize;
+
+use super::Clock;
+use crate::belief::ParticleBelief;
+use crate::geometry::Vec3;
+use crate::models::uav::{UavModel, UavObservation, UavState};
+use crate::observation::Estimate;
+use crate::pomdp::{ActionId, Pomdp};
+use crate::rng::{self, Rng};
+use crate::scenario::Scenario;
+use crate::solvers::{Plan, UpdateReport};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Detected,
+    Collision,
+    OutOfRegion,
+    Timeout,
+}
+
+impl Outcome {
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Detected => "detected",
+            Outcome::Collision => "collision",
+            Outcome::OutOfRegion => "out_of_region",
+            Outcome::Timeout => "timeout",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObservationRecord {
+    pub cell: [i32; 3],
+    pub tag: Option<u32>,
+    pub target: Option<[u16; 2]>,
+}
+
+impl From<&UavObservation> for ObservationRecord {
+    fn from(o: &UavObservation) -> Self {
+        Self { cell: o.cell, tag: o.tag, target: o.target }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RootAction {
+    pub action: ActionId,
+    pub visits: u64,
+    pub value: f64,
+}
+
+/// The planner's statistics for the plan that chose a step's action (its time is under
+/// `timing`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlannerRecord {
+    pub simulations: u64,
+    pub model_steps: u64,
+    pub belief_nodes: usize,
+    pub action_nodes: usize,
+    pub max_tree_depth: usize,
+    pub max_depth: usize,
+    pub root_actions: Vec<RootAction>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BeliefRecord {
+    /// How many particles the belief had.
+    pub particles: usize,
+    /// A uniform subsample of the UAV and target positions.
+    pub uav: Vec<Vec3>,
+    pub target: Vec<Vec3>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepRecord {
+    pub index: usize,
+    /// Flight time when the action started (s).
+    pub time: f64,
+    /// The action flown; `None` when the vehicle held position instead (planner fallback).
+    pub action: Option<ActionId>,
+    pub action_name: String,
+    /// The pose the observation module predicted for the action's end, and the observation
+    /// of it the belief was advanced with.
+    pub predicted_pose: Option<[f64; 4]>,
+    pub observation: Option<ObservationRecord>,
+    pub reward: f64,
+    /// Poses at the action's end.
+    pub true_pose: Option<[f64; 4]>,
+    pub estimated_pose: [f64; 4],
+    pub planner: Option<PlannerRecord>,
+    /// The belief when the action started.
+    pub belief: BeliefRecord,
+    /// How the belief followed the previous action's observation.
+    pub update: Option<UpdateRecord>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UpdateRecord {
+    pub node_in_tree: bool,
+    pub reused: usize,
+    pub transformed: usize,
+    pub rejection: usize,
+    pub importance: usize,
+    pub particles: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventRecord {
+    pub time: f64,
+    pub kind: String,
+    pub detail: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct Trajectory {
+    pub time: Vec<f64>,
+    pub true_pose: Vec<[f64; 4]>,
+    pub estimated_pose: Vec<[f64; 4]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct Timing {
+    pub wall_seconds: f64,
+    /// Planning time of each step's plan (s).
+    pub planning_seconds: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MissionRecord {
+    pub scenario: String,
+    pub solver: String,
+    pub seed: u64,
+    pub clock: &'static str,
+    pub start: Vec3,
+    /// The true target position, when known (simulation).
+    pub target: Option<Vec3>,
+    pub target_belief_mean: Vec3,
+    pub action_names: Vec<String>,
+    pub outcome: Outcome,
+    /// Time from the end of the hover to the end of the mission (s).
+    pub flight_time: f64,
+    pub discounted_return: f64,
+    pub steps: usize,
+    pub tag_fixes: usize,
+    /// Where the observation module put the target when the camera saw it.
+    pub detected_target_position: Option<Vec3>,
+    pub records: Vec<StepRecord>,
+    pub trajectory: Trajectory,
+    pub events: Vec<EventRecord>,
+    pub timing: Timing,
+    #[serde(skip)]
+    discount: f64,
+    #[serde(skip)]
+    record_particles: usize,
+    #[serde(skip)]
+    pending_update: Option<(usize, UpdateRecord)>,
+}
+
+/// What is known of a step when its action starts.
+pub(crate) struct StepStart {
+    pub index: usize,
+    pub time: f64,
+    pub action: Option<ActionId>,
+    pub predicted: Option<Estimate>,
+    pub observation: Option<UavObservation>,
+    pub plan: Option<Plan>,
+    pub belief: BeliefRecord,
+}
+
+fn pose(e: &Estimate) -> [f64; 4] {
+    [e.position[0], e.position[1], e.position[2], e.heading]
+}
+
+impl MissionRecord {
+    pub(crate) fn new(scenario: &Scenario, model: &UavModel, solver: &str, seed: u64, clock: Clock) -> Self {
+        Self {
+            scenario: scenario.scenario.name.clone(),
+            solver: solver.to_owned(),
+            seed,
+            clock: match clock {
+                Clock::Lockstep => "lockstep",
+                Clock::Realtime => "realtime",
+            },
+            start: scenario.uav.start,
+            target: None,
+            target_belief_mean: model.target_mean(),
+            action_names: (0..model.num_actions()).map(|a| model.action_name(a)).collect(),
+            outcome: Outcome::Timeout,
+            flight_time: 0.0,
+            discounted_return: 0.0,
+            steps: 0,
+            tag_fixes: 0,
+            detected_target_position: None,
+            records: Vec::new(),
+            trajectory: Trajectory::default(),
+            events: Vec::new(),
+            timing: Timing::default(),
+            discount: model.discount(),
+            record_particles: scenario.runtime.record_particles,
+            pending_update: None,
+        }
+    }
+
+    pub(crate) fn event(&mut self, time: f64, kind: &str, detail: &str) {
+        self.events.push(EventRecord { time, kind: kind.to_owned(), detail: detail.to_owned() });
+    }
+
+    pub(crate) fn note_update(&mut self, step: usize, u: &UpdateReport) {
+        let r = UpdateRecord { node_in_tree: u.node_in_tree, reused: u.reused, transformed: u.transformed, rejection: u.rejection, importance: u.importance, particles: u.particles };
+        self.pending_update = Some((step, r));
+    }
+
+    pub(crate) fn belief_snapshot(&self, belief: &ParticleBelief<UavState>, rng: &mut Rng) -> BeliefRecord {
+        let p = belief.particles();
+        let keep = self.record_particles.min(p.len());
+        let chosen: Vec<&UavState> = if keep == p.len() { p.iter().collect() } else { (0..keep).map(|_| &p[rng::index(rng, p.len())]).collect() };
+        BeliefRecord { particles: p.len(), uav: chosen.iter().map(|s| s.position).collect(), target: chosen.iter().map(|s| s.target).collect() }
+    }
+
+    pub(crate) fn push_step(&mut self, start: StepStart, reward: f64, true_pose: Option<[f64; 4]>, estimated_pose: [f64; 4]) {
+        self.discounted_return += self.discount.powi(start.index as i32) * reward;
+        let planner = start.plan.as_ref().map(|p| {
+            self.timing.planning_seconds.push(p.stats.elapsed.as_secs_f64());
+            let s = &p.stats;
+            PlannerRecord {
+                simulations: s.simulations,
+                model_steps: s.model_steps,
+                belief_nodes: s.belief_nodes,
+                action_nodes: s.action_nodes,
+                max_tree_depth: s.max_tree_depth,
+                max_depth: s.max_depth,
+                root_actions: s.actions.iter().map(|a| RootAction { action: a.action, visits: a.visits, value: a.value }).collect(),
+            }
+        });
+        let update = match self.pending_update.take() {
+            Some((step, u)) if step == start.index => Some(u),
+            _ => None,
+        };
+        self.records.push(StepRecord {
+            index: start.index,
+            time: start.time,
+            action_name: start.action.map_or_else(|| "hold (planner fallback)".to_owned(), |a| self.action_names[a].clone()),
+            action: start.action,
+            predicted_pose: start.predicted.as_ref().map(pose),
+            observation: start.observation.as_ref().map(ObservationRecord::from),
+            reward,
+            true_pose,
+            estimated_pose,
+            planner,
+            belief: start.belief,
+            update,
+        });
+        self.steps = self.records.len();
+    }
+
+    pub(crate) fn push_trajectory(&mut self, time: f64, true_pose: Option<[f64; 4]>, estimated_pose: [f64; 4]) {
+        let t = &mut self.trajectory;
+        t.time.push(time);
+        if let Some(p) = true_pose {
+            t.true_pose.push(p);
+        }
+        t.estimated_pose.push(estimated_pose);
+    }
+
+    pub(crate) fn finish(&mut self, outcome: Outcome, flight_time: f64, tag_fixes: usize, wall: Duration) {
+        self.outcome = outcome;
+        self.flight_time = flight_time;
+        self.tag_fixes = tag_fixes;
+        self.timing.wall_seconds = wall.as_secs_f64();
+    }
+
+    /// Success in the paper's sense: the target detected, no collision.
+    pub fn success(&self) -> bool {
+        self.outcome == Outcome::Detected
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("mission records serialise")
+    }
+}

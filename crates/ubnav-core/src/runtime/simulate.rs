@@ -1,0 +1,76 @@
+//! One simulated mission from a scenario: the built-in vehicle, the scenario's planner
+//! settings and the chosen solver, wired together.
+
+use std::sync::Arc;
+
+use super::{Clock, Mission, MissionRecord, RuntimeError};
+use crate::geometry::Vec3;
+use crate::models::uav::UavModel;
+use crate::scenario::{Rollout, Scenario};
+use crate::solvers::search::derive_seed;
+use crate::solvers::{Budget, Pomcp, PomcpConfig, Reinvigoration, RolloutPolicy};
+use crate::vehicle::sim::SimVehicle;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverKind {
+    Pomcp,
+}
+
+impl SolverKind {
+    pub fn parse(name: &str) -> Result<Self, String> {
+        match name {
+            "pomcp" => Ok(SolverKind::Pomcp),
+            other => Err(format!("unknown solver `{other}`; available: pomcp")),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Pomcp => "pomcp",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimulationOptions {
+    pub solver: SolverKind,
+    /// Per plan; `None` for the scenario's `planner.planning_time`.
+    pub budget: Option<Budget>,
+    pub threads: usize,
+    pub seed: u64,
+    pub clock: Clock,
+}
+
+/// POMCP configured by the scenario's `[planner]` section.
+pub fn pomcp_config(scenario: &Scenario, budget: Budget, threads: usize, seed: u64) -> PomcpConfig {
+    let p = &scenario.planner;
+    PomcpConfig {
+        budget,
+        threads,
+        seed,
+        rollout: match p.rollout {
+            Rollout::Uniform => RolloutPolicy::Uniform,
+            Rollout::Preferred => RolloutPolicy::Preferred,
+        },
+        use_heuristic: p.heuristic,
+        initial_particles: p.particles,
+        reinvigoration: Reinvigoration { min_particles: p.particles, ..Reinvigoration::default() },
+        ..PomcpConfig::default()
+    }
+}
+
+/// Flies the scenario in simulation with the true target at `target` (the target prior is
+/// centred there too, with the scenario's spread).
+pub fn simulate(scenario: &Scenario, target: Vec3, options: &SimulationOptions) -> Result<MissionRecord, RuntimeError> {
+    let model = Arc::new(UavModel::with_target(scenario, target)?);
+    let heading = scenario.uav.heading_deg.to_radians();
+    let mut vehicle = SimVehicle::new(scenario, model.clone(), scenario.uav.start, heading, target, derive_seed(options.seed, 10));
+    let budget = options.budget.unwrap_or_else(|| Budget::time(std::time::Duration::from_secs_f64(scenario.planner.planning_time)));
+    let mission = Mission::new(scenario, model.clone(), &mut vehicle, options.clock, options.seed, options.solver.name(), Some(target));
+    match options.solver {
+        SolverKind::Pomcp => {
+            let mut solver = Pomcp::new(model, pomcp_config(scenario, budget, options.threads, derive_seed(options.seed, 11)))?;
+            mission.fly(&mut solver)
+        }
+    }
+}

@@ -1,0 +1,135 @@
+//! The runtime end to end: a complete short mission, determinism, the hover fallback and the
+//! deadline guarantee.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use super::*;
+use crate::scenario::builtin;
+use crate::solvers::{Budget, Pomcp};
+use crate::vehicle::sim::SimVehicle;
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::from_toml(builtin(name).unwrap(), name).unwrap()
+}
+
+fn lockstep(seed: u64, simulations: u64) -> SimulationOptions {
+    SimulationOptions { solver: SolverKind::Pomcp, budget: Some(Budget::simulations(simulations)), threads: 1, seed, clock: Clock::Lockstep }
+}
+
+#[test]
+fn a_short_mission_finds_the_target_beside_the_start() {
+    let sc = scenario("paper-five-obstacles");
+    let r = simulate(&sc, [5.0, 1.0, 0.15], &lockstep(3, 1500)).unwrap();
+    assert_eq!(r.outcome, Outcome::Detected, "{:?}", r.events);
+    assert!(r.flight_time > 1.0 && r.flight_time < 15.0, "{}", r.flight_time);
+    assert_eq!(r.steps, r.records.len());
+    // Table 2: −2 per move, +300 on the action that detects, discounted by 0.97 per step.
+    let expected: f64 = r.records.iter().map(|s| 0.97f64.powi(s.index as i32) * s.reward).sum();
+    assert!((r.discounted_return - expected).abs() < 1e-9);
+    assert_eq!(r.records.last().unwrap().reward, 300.0);
+    assert!(r.records[..r.steps - 1].iter().all(|s| s.reward == -2.0));
+    // 10 Hz trajectories over the hover and the flight, true and estimated.
+    let expected_samples = ((sc.vehicle.hover_time + r.flight_time) * 10.0).floor() as usize;
+    assert!(r.trajectory.time.len().abs_diff(expected_samples) <= 1);
+    assert_eq!(r.trajectory.true_pose.len(), r.trajectory.estimated_pose.len());
+    // The camera saw the target: the observation module put it close to the truth.
+    let seen = r.detected_target_position.unwrap();
+    assert!((seen[0] - 5.0).hypot(seen[1] - 1.0) < 0.6, "{seen:?}");
+    assert!(r.records.iter().all(|s| s.belief.particles >= 1 && s.belief.uav.len() <= sc.runtime.record_particles));
+}
+
+fn without_timing(r: &MissionRecord) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_str(&r.to_json()).unwrap();
+    v.as_object_mut().unwrap().remove("timing");
+    v
+}
+
+#[test]
+fn same_seed_same_mission_in_lockstep() {
+    let sc = scenario("paper-four-obstacles-tags");
+    let target = sc.target.locations[0];
+    let a = simulate(&sc, target, &lockstep(7, 400)).unwrap();
+    let b = simulate(&sc, target, &lockstep(7, 400)).unwrap();
+    assert!(a.steps > 1);
+    assert_eq!(without_timing(&a), without_timing(&b));
+    let c = simulate(&sc, target, &lockstep(8, 400)).unwrap();
+    assert_ne!(without_timing(&a), without_timing(&c));
+}
+
+/// A solver whose plans fail or take long on chosen calls.
+struct Faulty<S> {
+    inner: S,
+    calls: usize,
+    fail_on: Vec<usize>,
+    sleep: Duration,
+}
+
+impl<S: OnlineSolver> OnlineSolver for Faulty<S> {
+    type Model = S::Model;
+    fn model(&self) -> &S::Model {
+        self.inner.model()
+    }
+    fn plan(&mut self) -> Result<Plan, SolverError> {
+        self.calls += 1;
+        std::thread::sleep(self.sleep);
+        if self.fail_on.contains(&self.calls) {
+            return Err(SolverError::NoLegalAction);
+        }
+        self.inner.plan()
+    }
+    fn update(&mut self, action: ActionId, observation: &<S::Model as Pomdp>::Observation) -> Result<UpdateReport, SolverError> {
+        self.inner.update(action, observation)
+    }
+    fn reset(&mut self, belief: ParticleBelief<<S::Model as Pomdp>::State>) -> Result<(), SolverError> {
+        self.inner.reset(belief)
+    }
+    fn belief(&self) -> &ParticleBelief<<S::Model as Pomdp>::State> {
+        self.inner.belief()
+    }
+    fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError> {
+        self.inner.set_budget(budget)
+    }
+}
+
+fn faulty_mission(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Duration, budget: Budget) -> MissionRecord {
+    let target = [5.0, 6.0, 0.15];
+    let model = Arc::new(UavModel::with_target(sc, target).unwrap());
+    let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
+    let inner = Pomcp::new(model.clone(), pomcp_config(sc, budget, 1, 2)).unwrap();
+    let mut solver = Faulty { inner, calls: 0, fail_on, sleep };
+    Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).fly(&mut solver).unwrap()
+}
+
+#[test]
+fn a_failed_plan_makes_the_vehicle_hold_and_is_recorded() {
+    let mut sc = scenario("paper-five-obstacles");
+    sc.runtime.time_limit = 6.0;
+    let r = faulty_mission(&sc, Clock::Lockstep, vec![2, 3], Duration::ZERO, Budget::simulations(300));
+    let fallbacks: Vec<&StepRecord> = r.records.iter().filter(|s| s.action.is_none()).collect();
+    assert_eq!(fallbacks.len(), 2, "plans 2 and 3 failed: steps 1 and 2 hold position");
+    assert_eq!(r.events.iter().filter(|e| e.kind == "hover_fallback").count(), 2);
+    // Holding position: the vehicle barely moves during a fallback step.
+    let moved = |s: &StepRecord| {
+        let before = r.records[s.index - 1].true_pose.unwrap();
+        let after = s.true_pose.unwrap();
+        (after[0] - before[0]).hypot(after[1] - before[1])
+    };
+    assert!(fallbacks.iter().all(|s| moved(s) < 0.45), "it decelerates from at most 0.6 m/s and holds");
+    assert!(r.records.iter().skip(3).any(|s| s.action.is_some()), "planning resumes");
+}
+
+#[test]
+fn realtime_plans_arrive_by_the_deadline_or_the_vehicle_hovers() {
+    let mut sc = scenario("paper-five-obstacles");
+    // The first plan is made during the hover, which must outlast it.
+    sc.vehicle.hover_time = 0.5;
+    sc.runtime.time_limit = 2.0;
+    // Plans with a 0.3 s budget in 1 s actions: always on time.
+    let r = faulty_mission(&sc, Clock::Realtime, vec![], Duration::ZERO, Budget::time(Duration::from_millis(300)));
+    assert!(r.events.iter().all(|e| e.kind != "planner_late"), "{:?}", r.events);
+    assert!(r.timing.planning_seconds.iter().all(|t| *t < 0.35), "{:?}", r.timing.planning_seconds);
+    // A planner that needs 1.3 s per plan misses every deadline: recorded, vehicle hovering.
+    let r = faulty_mission(&sc, Clock::Realtime, vec![], Duration::from_millis(1300), Budget::simulations(50));
+    assert!(r.events.iter().any(|e| e.kind == "planner_late"), "{:?}", r.events);
+}
