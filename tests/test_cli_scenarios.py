@@ -97,10 +97,3 @@ def test_missing_file_is_a_clear_error(tmp_path: Path):
     out = ubnav("scenario", "check", str(tmp_path / "nope.toml"))
     assert out.returncode == 2
     assert "no such scenario file" in out.stderr and "Traceback" not in out.stderr
-
-
-def test_demo_summarises_the_paper_scenarios():
-    out = ubnav("demo")
-    assert out.returncode == 0, out.stderr
-    for name in PAPER:
-        assert name in out.stdout

@@ -141,3 +141,17 @@ def measure_pomcp(model: ModelLike, *, seconds: float = 1.0, threads: int = 1, k
 
 def measure_model_steps(model: ModelLike, *, steps: int = 1_000_000, seed: int = 0) -> dict[str, float]:
     """Generative-model steps per second with uniformly random legal actions."""
+
+def simulate_mission(
+    scenario: Scenario,
+    target: Triple,
+    *,
+    solver: Literal["pomcp"] = "pomcp",
+    seed: int = 0,
+    planning_time: float | None = None,
+    simulations: int | None = None,
+    threads: int = 1,
+    realtime: bool = False,
+) -> str:
+    """One simulated mission (built-in vehicle, four PID loops, observation module, the
+    solver planning one action ahead); returns the mission record as JSON text."""

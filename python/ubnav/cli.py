@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
@@ -15,12 +16,12 @@ from rich.progress import Progress
 
 from ubnav._core import ModelError, ScenarioError, UavModel
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
+from ubnav.missions import evaluate, outcome_line, parse_target, parse_targets, run_mission, write_mission
 from ubnav.scenarios import builtin_names, load_scenario
 
 console = Console()
 errors = Console(stderr=True)
 
-PAPER_SCENARIOS = ("paper-five-obstacles", "paper-four-obstacles-tags")
 
 
 def _fmt(v: Sequence[float]) -> str:
@@ -71,12 +72,55 @@ def cmd_scenario_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_demo(_args: argparse.Namespace) -> int:
-    console.rule("ubnav demo: the paper's scenarios")
-    for name in PAPER_SCENARIOS:
-        scenario = load_scenario(name)
-        console.print(_summary_table(UavModel(scenario, 0).summary(), scenario.target_locations))
+DEMO_SCENARIO = "paper-five-obstacles"
+DEMO_TARGET = (5.0, 6.0, 0.15)  # Table 3's five-obstacle row
+
+
+def _budget(args: argparse.Namespace) -> dict:
+    return {"planning_time": args.planning_time, "simulations": args.simulations}
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    target = parse_target(args.target) if args.target else scenario.target_locations[0]
+    record = run_mission(scenario, target, solver=args.solver, seed=args.seed, threads=args.threads, realtime=args.realtime, **_budget(args))
+    path = write_mission(record, Path(args.out))
+    console.print(Text(outcome_line(record)))
+    console.print(Text(f"mission record: {path}"))
     return 0
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    targets = parse_targets(args.targets) if args.targets else scenario.target_locations
+    solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
+    unknown = [s for s in solvers if s not in SOLVERS]
+    if unknown:
+        raise ValueError(f"unknown solver(s) {', '.join(unknown)}; available: {', '.join(SOLVERS)}")
+    total = len(solvers) * len(targets) * args.runs
+    with Progress(console=errors) as progress:
+        task = progress.add_task(f"{scenario.name}: {total} missions", total=total)
+        rows = evaluate(scenario, solvers=solvers, targets=targets, runs=args.runs, out_dir=Path(args.out), jobs=args.jobs, seed=args.seed, on_run=lambda: progress.advance(task), **_budget(args))
+    t = Table(title=Text(f"{scenario.name}: {args.runs} runs per solver and target"))
+    for col in ("solver", "target", "success", "collision", "out", "timeout", "flight time (s)", "return"):
+        t.add_column(col)
+    for r in rows:
+        ft = f"{r['flight_time_mean']:.1f} ± {r['flight_time_sd']:.1f}" if r["flight_time_mean"] is not None else "—"
+        t.add_row(r["solver"], _fmt(r["target"]), f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['out_of_region_rate']:.0%}", f"{r['timeout_rate']:.0%}", ft, f"{r['return_mean']:.1f} ± {r['return_stderr']:.1f}")
+    console.print(t)
+    console.print(Text(f"summary: {Path(args.out) / 'summary.json'}, {Path(args.out) / 'summary.csv'}"))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    console.rule("ubnav demo: the paper's five-obstacle scenario, POMCP, target at (5.0, 6.0, 0.15)")
+    scenario = load_scenario(DEMO_SCENARIO)
+    console.print(_summary_table(UavModel(scenario, DEMO_TARGET).summary(), scenario.target_locations))
+    record = run_mission(scenario, DEMO_TARGET, solver="pomcp", seed=args.seed)
+    path = write_mission(record, Path(args.out))
+    console.print(Text(outcome_line(record)))
+    console.print(Text(f"mission record: {path}"))
+    return 0 if record["outcome"] == "detected" else 1
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
@@ -123,6 +167,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_budget(p: argparse.ArgumentParser) -> None:
+    budget = p.add_mutually_exclusive_group()
+    budget.add_argument("--planning-time", type=float, metavar="S", help="planning time per step (s); default: the scenario's")
+    budget.add_argument("--simulations", type=int, metavar="N", help="simulations per step (reproducible runs)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ubnav", description="UAV navigation under uncertainty with on-line POMDP planning.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -138,14 +188,37 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("file", help="scenario file, or the name of a built-in scenario")
     show.set_defaults(run=cmd_scenario_show)
 
-    sub.add_parser("demo", help="the main job: the paper's scenarios").set_defaults(run=cmd_demo)
+    run = sub.add_parser("run", help="fly one simulated mission and write DIR/mission.json")
+    run.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
+    run.add_argument("--solver", default="pomcp", choices=SOLVERS)
+    run.add_argument("--target", metavar="X,Y,Z", help="the true target (and the prior's centre); default: the scenario's first target location")
+    run.add_argument("--seed", type=int, default=0)
+    _add_budget(run)
+    run.add_argument("--threads", type=int, default=1)
+    run.add_argument("--realtime", action="store_true", help="pace the flight by the wall clock (default: lock-step simulated time)")
+    run.add_argument("--out", default="out/run", metavar="DIR")
+    run.set_defaults(run=cmd_run)
+
+    ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable)")
+    ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
+    ev.add_argument("--solvers", default="pomcp", help="comma-separated, e.g. pomcp")
+    ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
+    ev.add_argument("--runs", type=int, default=100)
+    ev.add_argument("--jobs", type=int, default=1, help="missions flown in parallel")
+    _add_budget(ev)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--out", default="out/eval", metavar="DIR")
+    ev.set_defaults(run=cmd_eval)
+
+    demo = sub.add_parser("demo", help="the main job: one simulated mission of the paper's five-obstacle scenario")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--out", default="out/demo", metavar="DIR")
+    demo.set_defaults(run=cmd_demo)
 
     bm = sub.add_parser("benchmark", help="mean discounted return of a solver on a problem (tiger, rocksample-N-K, tag, uav:SCENARIO[#T])")
     bm.add_argument("problem")
     bm.add_argument("--solver", default="pomcp", choices=SOLVERS)
-    budget = bm.add_mutually_exclusive_group()
-    budget.add_argument("--planning-time", type=float, metavar="S", help="planning time per step (s)")
-    budget.add_argument("--simulations", type=int, metavar="N", help="simulations per step")
+    _add_budget(bm)
     bm.add_argument("--runs", type=int, default=20)
     bm.add_argument("--seed", type=int, default=0)
     bm.add_argument("--threads", type=int, default=1)

@@ -4,6 +4,7 @@
 
 mod belief;
 mod errors;
+mod mission;
 mod models;
 mod pymodel;
 mod rng;
@@ -28,5 +29,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solver::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_pomcp, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;
+    m.add_function(wrap_pyfunction!(mission::simulate_mission, m)?)?;
     Ok(())
 }

@@ -10,7 +10,7 @@ use ubnav_core::solvers::{Budget, PomcpConfig, SolverError};
 use crate::errors::model_error;
 use crate::models::{AnyModel, with_any_model};
 
-fn solver_error(e: SolverError) -> PyErr {
+pub fn solver_error(e: SolverError) -> PyErr {
     match e {
         SolverError::Model(m) => model_error(m),
         SolverError::InvalidConfig(msg) => pyo3::exceptions::PyValueError::new_err(msg),
@@ -18,7 +18,7 @@ fn solver_error(e: SolverError) -> PyErr {
     }
 }
 
-fn budget(planning_time: Option<f64>, simulations: Option<u64>) -> PyResult<Budget> {
+pub fn budget_from(planning_time: Option<f64>, simulations: Option<u64>) -> PyResult<Budget> {
     if let Some(t) = planning_time
         && !(t.is_finite() && t > 0.0)
     {
@@ -67,7 +67,7 @@ fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
 #[allow(clippy::too_many_arguments)]
 pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, max_steps: usize, knowledge: &str, exploration: Option<f64>, particles: usize) -> PyResult<Py<PyAny>> {
     let model = AnyModel::from_py(model)?;
-    let config = pomcp_config(budget(planning_time, simulations)?, threads, knowledge, exploration, particles)?;
+    let config = pomcp_config(budget_from(planning_time, simulations)?, threads, knowledge, exploration, particles)?;
     let result = py.detach(|| with_any_model!(&model, m => evaluation::run_pomcp_episode(m, config, max_steps, seed))).map_err(solver_error)?;
     episode_dict(py, &result)
 }
@@ -78,7 +78,7 @@ pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, seed: u64, planning
 #[pyo3(signature = (model, *, seconds = 1.0, threads = 1, knowledge = "legal", seed = 0))]
 pub fn measure_pomcp(py: Python<'_>, model: &Bound<'_, PyAny>, seconds: f64, threads: usize, knowledge: &str, seed: u64) -> PyResult<Py<PyAny>> {
     let model = AnyModel::from_py(model)?;
-    let mut config = pomcp_config(budget(Some(seconds), None)?, threads, knowledge, None, 1000)?;
+    let mut config = pomcp_config(budget_from(Some(seconds), None)?, threads, knowledge, None, 1000)?;
     config.seed = seed;
     let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_pomcp(m, config, Duration::from_secs_f64(seconds)))).map_err(solver_error)?;
     throughput_dict(py, &t)

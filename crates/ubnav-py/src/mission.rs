@@ -1,0 +1,34 @@
+//! Missions from Python: one simulated flight, returned as its JSON record.
+
+use pyo3::prelude::*;
+use ubnav_core::runtime::{self, Clock, RuntimeError, SimulationOptions, SolverKind};
+
+use crate::errors::{model_error, scenario_error};
+use crate::scenario::PyScenario;
+use crate::solver::{budget_from, solver_error};
+
+fn runtime_error(e: RuntimeError) -> PyErr {
+    match e {
+        RuntimeError::Solver(s) => solver_error(s),
+        RuntimeError::Scenario(s) => scenario_error(s),
+        RuntimeError::Driver(d) => model_error(ubnav_core::ModelError::Callback { callback: "vehicle driver", message: d.to_string() }),
+    }
+}
+
+/// Flies `scenario` in simulation with the true target at `target` (x, y, z), the target prior
+/// centred there. Budget per plan: `planning_time` (s) and/or `simulations`, default the
+/// scenario's planning time. Returns the mission record as JSON text.
+#[pyfunction]
+#[pyo3(signature = (scenario, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, realtime = false))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64, f64), solver: &str, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, realtime: bool) -> PyResult<String> {
+    let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
+    let budget = if planning_time.is_none() && simulations.is_none() { None } else { Some(budget_from(planning_time, simulations)?) };
+    if threads == 0 {
+        return Err(pyo3::exceptions::PyValueError::new_err("threads must be at least 1"));
+    }
+    let options = SimulationOptions { solver, budget, threads, seed, clock: if realtime { Clock::Realtime } else { Clock::Lockstep } };
+    let sc = &scenario.inner;
+    let record = py.detach(|| runtime::simulate(sc, [target.0, target.1, target.2], &options)).map_err(runtime_error)?;
+    Ok(record.to_json())
+}

@@ -1,0 +1,180 @@
+"""Simulated missions (`ubnav run`, `ubnav demo`) and their Monte Carlo evaluation (`ubnav eval`)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from ubnav import _core
+from ubnav._core import Scenario
+
+Target = tuple[float, float, float]
+
+SUMMARY_FIELDS = (
+    "solver",
+    "target",
+    "runs",
+    "success_rate",
+    "collision_rate",
+    "out_of_region_rate",
+    "timeout_rate",
+    "flight_time_mean",
+    "flight_time_sd",
+    "return_mean",
+    "return_stderr",
+)
+
+
+def parse_target(text: str) -> Target:
+    """``"X,Y,Z"`` → a point; raises ValueError naming the problem."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 3:
+        raise ValueError(f"target {text!r} must be X,Y,Z (three numbers separated by commas)")
+    try:
+        x, y, z = (float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"target {text!r} must be X,Y,Z with numbers") from None
+    return (x, y, z)
+
+
+def parse_targets(text: str) -> list[Target]:
+    return [parse_target(t) for t in text.split(";") if t.strip()]
+
+
+def run_mission(
+    scenario: Scenario,
+    target: Target,
+    *,
+    solver: str = "pomcp",
+    seed: int = 0,
+    planning_time: float | None = None,
+    simulations: int | None = None,
+    threads: int = 1,
+    realtime: bool = False,
+) -> dict:
+    """One simulated mission; returns its record (the content of ``mission.json``)."""
+    text = _core.simulate_mission(
+        scenario,
+        target,
+        solver=solver,
+        seed=seed,
+        planning_time=planning_time,
+        simulations=simulations,
+        threads=threads,
+        realtime=realtime,
+    )
+    return json.loads(text)
+
+
+def write_mission(record: dict, out_dir: Path) -> Path:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "mission.json"
+    path.write_text(json.dumps(record))
+    return path
+
+
+def outcome_line(record: dict) -> str:
+    return (
+        f"{record['scenario']} {record['solver']} seed {record['seed']}: {record['outcome']} after "
+        f"{record['flight_time']:.1f} s ({record['steps']} actions), discounted return "
+        f"{record['discounted_return']:.1f}, {record['tag_fixes']} tag fixes, {len(record['events'])} events"
+    )
+
+
+def _run_key(solver: str, target_index: int, run: int) -> str:
+    return f"{solver}-target{target_index}-run{run:03d}"
+
+
+def _summary_of(record: dict) -> dict:
+    return {k: record[k] for k in ("outcome", "flight_time", "discounted_return", "steps", "seed", "tag_fixes")} | {"events": len(record["events"])}
+
+
+def evaluate(
+    scenario: Scenario,
+    *,
+    solvers: Sequence[str],
+    targets: Sequence[Target],
+    runs: int,
+    out_dir: Path,
+    jobs: int = 1,
+    seed: int = 0,
+    planning_time: float | None = None,
+    simulations: int | None = None,
+    on_run: Callable[[], None] | None = None,
+) -> list[dict]:
+    """Runs ``runs`` missions per solver and target (seeds ``seed .. seed + runs − 1``, the same
+    for every solver and target). Each finished run is kept under ``out_dir/runs``, so an
+    interrupted evaluation resumes where it stopped; the first run of each solver and target
+    keeps its full mission record. Returns the summary rows, also written as ``summary.json``
+    and ``summary.csv``."""
+    if runs < 1:
+        raise ValueError("runs must be at least 1")
+    if jobs < 1:
+        raise ValueError("jobs must be at least 1")
+    runs_dir = out_dir / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    todo = []
+    for solver in solvers:
+        for ti, target in enumerate(targets):
+            for run in range(runs):
+                path = runs_dir / f"{_run_key(solver, ti, run)}.json"
+                if path.exists():
+                    if on_run:
+                        on_run()
+                    continue
+                todo.append((solver, ti, target, run, path))
+
+    def one(job):
+        solver, ti, target, run, path = job
+        record = run_mission(scenario, target, solver=solver, seed=seed + run, planning_time=planning_time, simulations=simulations)
+        if run == 0:
+            (runs_dir / f"{_run_key(solver, ti, run)}.mission.json").write_text(json.dumps(record))
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(_summary_of(record)))
+        tmp.replace(path)
+        if on_run:
+            on_run()
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        for _ in pool.map(one, todo):
+            pass
+    rows = [_summarise(solver, target, [json.loads((runs_dir / f"{_run_key(solver, ti, r)}.json").read_text()) for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
+    (out_dir / "summary.json").write_text(json.dumps(rows, indent=2))
+    with (out_dir / "summary.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=SUMMARY_FIELDS)
+        w.writeheader()
+        for row in rows:
+            w.writerow(row | {"target": " ".join(f"{v:g}" for v in row["target"])})
+    return rows
+
+
+def _mean_sd(values: list[float]) -> tuple[float | None, float | None]:
+    if not values:
+        return None, None
+    mean = sum(values) / len(values)
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1)) if len(values) > 1 else 0.0
+    return mean, sd
+
+
+def _summarise(solver: str, target: Target, results: list[dict]) -> dict:
+    n = len(results)
+    rate = lambda outcome: sum(r["outcome"] == outcome for r in results) / n  # noqa: E731
+    flight_mean, flight_sd = _mean_sd([r["flight_time"] for r in results if r["outcome"] == "detected"])
+    return_mean, return_sd = _mean_sd([r["discounted_return"] for r in results])
+    return {
+        "solver": solver,
+        "target": list(target),
+        "runs": n,
+        "success_rate": rate("detected"),
+        "collision_rate": rate("collision"),
+        "out_of_region_rate": rate("out_of_region"),
+        "timeout_rate": rate("timeout"),
+        "flight_time_mean": flight_mean,
+        "flight_time_sd": flight_sd,
+        "return_mean": return_mean,
+        "return_stderr": return_sd / math.sqrt(n) if return_sd is not None else None,
+    }

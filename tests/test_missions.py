@@ -1,0 +1,95 @@
+"""Simulated missions from the command line and from Python: run, eval (with resume), demo."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import ubnav
+from ubnav.missions import evaluate, parse_target, parse_targets, run_mission
+
+REQUIRED = {"outcome", "flight_time", "discounted_return", "steps", "records", "trajectory", "events", "timing"}
+
+
+def ubnav_cli(*args: str, timeout: int = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ubnav", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def without_timing(record: dict) -> dict:
+    return {k: v for k, v in record.items() if k != "timing"}
+
+
+def test_demo_flies_the_paper_scenario(tmp_path: Path):
+    out = ubnav_cli("demo", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert "detected after" in " ".join(out.stdout.split())
+    record = json.loads((tmp_path / "mission.json").read_text())
+    assert REQUIRED <= record.keys()
+    assert record["outcome"] == "detected" and record["scenario"] == "paper-five-obstacles"
+    # Table 3 (simulation): 14 s to the target at (5.0, 6.0); same order of magnitude here.
+    assert 5.0 < record["flight_time"] < 40.0
+
+
+def test_run_writes_a_reproducible_record(tmp_path: Path):
+    args = ["run", "paper-four-obstacles-tags", "--simulations", "600", "--seed", "4"]
+    a = ubnav_cli(*args, "--out", str(tmp_path / "a"))
+    b = ubnav_cli(*args, "--out", str(tmp_path / "b"))
+    assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
+    ra = json.loads((tmp_path / "a" / "mission.json").read_text())
+    rb = json.loads((tmp_path / "b" / "mission.json").read_text())
+    assert without_timing(ra) == without_timing(rb)
+    assert ra["outcome"] in {"detected", "collision", "out_of_region", "timeout"}
+    step = ra["records"][0]
+    assert {"action", "observation", "reward", "true_pose", "estimated_pose", "belief", "planner"} <= step.keys()
+    assert len(step["belief"]["uav"]) == len(step["belief"]["target"]) > 0
+
+
+def test_run_rejects_bad_targets(tmp_path: Path):
+    out = ubnav_cli("run", "paper-five-obstacles", "--target", "1,2", "--out", str(tmp_path))
+    assert out.returncode == 2 and "X,Y,Z" in out.stderr and "Traceback" not in out.stderr
+    out = ubnav_cli("run", "paper-five-obstacles", "--target", "50,2,0.1", "--simulations", "10", "--out", str(tmp_path))
+    assert out.returncode == 2 and "not a finite point inside the flying region" in " ".join(out.stderr.split())
+
+
+def test_eval_summarises_and_resumes(tmp_path: Path):
+    scenario = ubnav.load_scenario("paper-five-obstacles")
+    targets = [(5.0, 1.0, 0.15)]
+    rows = evaluate(scenario, solvers=["pomcp"], targets=targets, runs=3, out_dir=tmp_path, jobs=2, simulations=800)
+    assert len(rows) == 1
+    row = rows[0]
+    assert row["runs"] == 3 and row["target"] == [5.0, 1.0, 0.15]
+    assert abs(row["success_rate"] + row["collision_rate"] + row["out_of_region_rate"] + row["timeout_rate"] - 1.0) < 1e-12
+    assert row["success_rate"] == 1.0, "the target beside the start is always found"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary == rows
+    header = (tmp_path / "summary.csv").read_text().splitlines()[0].split(",")
+    assert header[:4] == ["solver", "target", "runs", "success_rate"]
+    # Interrupt: lose one run; the next evaluation flies only that one and agrees.
+    runs = sorted((tmp_path / "runs").glob("*run*.json"))
+    kept = {p: p.stat().st_mtime_ns for p in runs if "run001" not in p.name}
+    (tmp_path / "runs" / "pomcp-target0-run001.json").unlink()
+    again = evaluate(scenario, solvers=["pomcp"], targets=targets, runs=3, out_dir=tmp_path, jobs=1, simulations=800)
+    assert again == rows
+    assert all(p.stat().st_mtime_ns == t for p, t in kept.items())
+
+
+def test_eval_command(tmp_path: Path):
+    out = ubnav_cli("eval", "paper-five-obstacles", "--targets", "5,1,0.15", "--runs", "2", "--simulations", "500", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "summary.csv").exists()
+
+
+def test_target_parsing():
+    assert parse_target("1, 2.5,0.15") == (1.0, 2.5, 0.15)
+    assert parse_targets("1,2,3;4,5,6") == [(1.0, 2.0, 3.0), (4.0, 5.0, 6.0)]
+    with pytest.raises(ValueError, match="X,Y,Z"):
+        parse_target("1,2")
+    with pytest.raises(ValueError, match="numbers"):
+        parse_target("a,b,c")
+
+
+def test_mission_from_python_names_bad_solvers():
+    with pytest.raises(ValueError, match="unknown solver"):
+        run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), solver="dqn")
