@@ -35,11 +35,11 @@ def test_model_constants(five):
 def test_noiseless_transition_by_hand(five):
     nxt, event = five.fly(at(3.0, 0.55, 0.7), FORWARD)
     assert event == "none"
-    # 0.6 m/s · 0.1 s · Σ interval means of the velocity response (8.38) = 0.5028 m along +y.
-    assert nxt.position == pytest.approx((3.0, 0.55 + 0.5028, 0.7), abs=1e-12)
+    # 0.6 m/s · 0.1 s · Σ interval means of the velocity response (8.132) = 0.48792 m along +y.
+    assert nxt.position == pytest.approx((3.0, 0.55 + 0.48792, 0.7), abs=1e-12)
     assert nxt.forward_velocity == pytest.approx(0.6)
     up, _ = five.fly(at(3.0, 0.55, 0.7), UP)
-    assert up.position[2] == pytest.approx(1.0)
+    assert up.position[2] == pytest.approx(0.7 + 0.3 * 1.009)
 
 
 def test_collision_and_region_events(four):

@@ -155,3 +155,10 @@ def simulate_mission(
 ) -> str:
     """One simulated mission (built-in vehicle, four PID loops, observation module, the
     solver planning one action ahead); returns the mission record as JSON text."""
+
+def identify_simulated(scenario: Scenario) -> dict[str, Any]:
+    """The [step_response] tables (dt, velocity, heading, altitude) measured on the built-in
+    simulator with the scenario's [vehicle] and [control] values."""
+
+def response_from_log(time: Sequence[float], reference: Sequence[float], measured: Sequence[float], dt: float, duration: float) -> list[float]:
+    """The normalised response after the log's first reference change, every dt for duration s."""

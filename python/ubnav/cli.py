@@ -16,6 +16,7 @@ from rich.progress import Progress
 
 from ubnav._core import ModelError, ScenarioError, UavModel
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
+from ubnav.identify import LOOPS, as_toml, identify
 from ubnav.missions import evaluate, outcome_line, parse_target, parse_targets, run_mission, write_mission
 from ubnav.scenarios import builtin_names, load_scenario
 
@@ -123,6 +124,17 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0 if record["outcome"] == "detected" else 1
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    text = as_toml(identify(scenario, Path(args.log) if args.log else None, args.loop))
+    if args.out:
+        Path(args.out).write_text(text)
+        console.print(Text(f"step-response tables written to {args.out}"))
+    else:
+        print(text, end="")
+    return 0
+
+
 def cmd_benchmark(args: argparse.Namespace) -> int:
     if args.planning_time is None and args.simulations is None:
         raise ValueError("give --planning-time S or --simulations N")
@@ -209,6 +221,13 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--out", default="out/eval", metavar="DIR")
     ev.set_defaults(run=cmd_eval)
+
+    ident = sub.add_parser("identify", help="measure the closed-loop step responses and print the [step_response] tables")
+    ident.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
+    ident.add_argument("--log", metavar="CSV", help="a flight log (columns time,reference,measured) of one step; default: the built-in simulator")
+    ident.add_argument("--loop", choices=LOOPS, help="which loop the log's step is on (with --log)")
+    ident.add_argument("--out", metavar="FILE", help="write the tables to FILE instead of printing them")
+    ident.set_defaults(run=cmd_identify)
 
     demo = sub.add_parser("demo", help="the main job: one simulated mission of the paper's five-obstacle scenario")
     demo.add_argument("--seed", type=int, default=0)

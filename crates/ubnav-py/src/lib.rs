@@ -4,6 +4,7 @@
 
 mod belief;
 mod errors;
+mod identify;
 mod mission;
 mod models;
 mod pymodel;
@@ -30,5 +31,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solver::measure_pomcp, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;
     m.add_function(wrap_pyfunction!(mission::simulate_mission, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify_simulated, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::response_from_log, m)?)?;
     Ok(())
 }

@@ -3,6 +3,8 @@
 //! references `a = (V_f*, V_l*, Ψ_a*, z_a*)` of the planner's action and output
 //! `u = (pitch rate, roll rate, yaw rate, climb rate)` for the vehicle driver.
 
+pub mod identify;
+
 use crate::models::uav::dynamics::wrap_angle;
 use crate::scenario::{Control, PidGains};
 
@@ -23,14 +25,17 @@ pub struct Pid {
 }
 
 impl Pid {
-    /// `scale` converts the file's angle units (degrees) of the gains and the output limit.
-    pub fn new(g: &PidGains, scale: f64) -> Self {
+    /// `input_scale` and `output_scale` convert the loop's input and output units from the
+    /// file's (degrees for angles) to the core's (radians): gains scale by output/input, the
+    /// output limit by the output's, the integral limit (input·s) by the input's.
+    pub fn new(g: &PidGains, input_scale: f64, output_scale: f64) -> Self {
+        let gain = output_scale / input_scale;
         Self {
-            kp: g.kp * scale,
-            ki: g.ki * scale,
-            kd: g.kd * scale,
-            output_limit: g.output_limit * scale,
-            integral_limit: g.integral_limit,
+            kp: g.kp * gain,
+            ki: g.ki * gain,
+            kd: g.kd * gain,
+            output_limit: g.output_limit * output_scale,
+            integral_limit: g.integral_limit * input_scale,
             derivative_filter: g.derivative_filter,
             integral: 0.0,
             derivative: 0.0,
@@ -99,7 +104,12 @@ pub struct MotionController {
 impl MotionController {
     pub fn new(c: &Control) -> Self {
         let deg = 1f64.to_radians();
-        Self { forward: Pid::new(&c.velocity, deg), lateral: Pid::new(&c.velocity, deg), heading: Pid::new(&c.heading, deg), altitude: Pid::new(&c.altitude, 1.0) }
+        Self {
+            forward: Pid::new(&c.velocity, 1.0, deg),
+            lateral: Pid::new(&c.velocity, 1.0, deg),
+            heading: Pid::new(&c.heading, deg, deg),
+            altitude: Pid::new(&c.altitude, 1.0, 1.0),
+        }
     }
 
     /// One control period. Positive pitch rate tilts the UAV to accelerate forward, positive
@@ -132,7 +142,7 @@ mod tests {
 
     #[test]
     fn proportional_integral_derivative_by_hand() {
-        let mut pid = Pid::new(&gains(2.0, 1.0, 0.5, 100.0), 1.0);
+        let mut pid = Pid::new(&gains(2.0, 1.0, 0.5, 100.0), 1.0, 1.0);
         // First update: no derivative yet; integral 0 before this step's contribution.
         assert_eq!(pid.update(1.0, 0.0, 0.1), 2.0);
         // Second: error 0.8, integral 0.1 (from step 1), measurement rose 0.2 in 0.1 s: rate 2,
@@ -142,7 +152,7 @@ mod tests {
 
     #[test]
     fn output_saturates_and_integral_does_not_wind_up() {
-        let mut pid = Pid::new(&gains(1.0, 1.0, 0.0, 0.5), 1.0);
+        let mut pid = Pid::new(&gains(1.0, 1.0, 0.0, 0.5), 1.0, 1.0);
         for _ in 0..100 {
             assert_eq!(pid.update(2.0, 0.0, 0.1), 0.5);
         }
@@ -153,10 +163,14 @@ mod tests {
 
     #[test]
     fn degrees_in_files_become_radians() {
-        let mut pid = Pid::new(&gains(180.0, 0.0, 0.0, 90.0), 1f64.to_radians());
+        // A velocity loop: 180 (deg/s)/(m/s) on 0.25 m/s is 45 deg/s; the limit is 90 deg/s.
+        let mut pid = Pid::new(&gains(180.0, 0.0, 0.0, 90.0), 1.0, 1f64.to_radians());
         let out = pid.update(0.25, 0.0, 0.01);
         assert!((out - std::f64::consts::PI / 4.0).abs() < 1e-12);
         assert!((pid.update(10.0, 0.0, 0.01) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        // A heading loop: 2 (deg/s)/deg on 10 degrees (in radians) is 20 deg/s, in rad/s.
+        let mut pid = Pid::new(&gains(2.0, 0.0, 0.0, 90.0), 1f64.to_radians(), 1f64.to_radians());
+        assert!((pid.update(10f64.to_radians(), 0.0, 0.01) - 20f64.to_radians()).abs() < 1e-12);
     }
 
     #[test]

@@ -137,11 +137,11 @@ mod tests {
         let model = model();
         let m = ObservationModule::new([3.0, 1.0, 0.7], 90f64.to_radians());
         let p = m.predict(&model, 0);
-        // Forward from rest: 0.5028 m along +y (the default velocity response).
-        assert!((p.position[1] - 1.5028).abs() < 1e-9);
+        // Forward from rest: 0.6·0.1·8.132 = 0.48792 m along +y (the default velocity response).
+        assert!((p.position[1] - 1.48792).abs() < 1e-9);
         let o = m.observation(&model, &p);
-        assert_eq!(o.cell, [10, 5, 2]);
-        // From (3.0, 1.5028) the tag of T1 (3.0, 1.9, 0.8) is 0.4 m ahead: visible.
+        assert_eq!(o.cell, [10, 4, 2]);
+        // From (3.0, 1.488) the tag of T1 (3.0, 1.9, 0.8) is 0.4 m ahead: visible.
         assert_eq!(o.tag, Some(1));
         assert_eq!(o.target, None);
     }

@@ -31,15 +31,15 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() < tol
 }
 
-// Sum of the interval means of the default velocity table: total 8.88 minus (0 + 1) / 2.
-const VELOCITY_AREA: f64 = 8.38;
+// Sum of the interval means of the default velocity table: total 8.632 minus (0 + 1) / 2.
+const VELOCITY_AREA: f64 = 8.132;
 
 #[test]
 fn forward_from_rest_follows_the_step_response() {
     let m = five();
     let (s, event) = m.fly(&at([3.0, 0.55, 0.7]), FORWARD, 0.0);
     assert_eq!(event, Event::None);
-    // Heading 90°: forward is +y. Δy = V_f*·dt·Σ mean response = 0.6·0.1·8.38 = 0.5028.
+    // Heading 90°: forward is +y. Δy = V_f*·dt·Σ mean response = 0.6·0.1·8.132 = 0.48792.
     assert!(close(s.position[1] - 0.55, 0.6 * 0.1 * VELOCITY_AREA, 1e-12), "{:?}", s.position);
     assert!(close(s.position[0], 3.0, 1e-12));
     assert!(close(s.position[2], 0.7, 1e-12));
@@ -55,8 +55,8 @@ fn command_change_applies_the_transient() {
     let mut s = at([3.0, 0.0, 0.7]);
     s.forward_velocity = 0.6;
     let (s2, _) = m.fly(&s, BACKWARD, 0.0);
-    // Δy = 0.6·1.0 + (−0.6 − 0.6)·0.1·8.38 = −0.4056.
-    assert!(close(s2.position[1], -0.4056, 1e-12), "{:?}", s2.position);
+    // Δy = 0.6·1.0 + (−0.6 − 0.6)·0.1·8.132 = −0.37584.
+    assert!(close(s2.position[1], -0.37584, 1e-12), "{:?}", s2.position);
     assert!(close(s2.forward_velocity, -0.6, 1e-12));
 }
 
@@ -65,9 +65,10 @@ fn lateral_and_vertical_actions() {
     let m = five();
     let (s, _) = m.fly(&at([3.0, 0.55, 0.7]), ROLL_LEFT, 0.0);
     // Roll left at heading 90°: the body's left is −x.
-    assert!(close(s.position[0], 3.0 - 0.5028, 1e-12) && close(s.position[1], 0.55, 1e-12), "{:?}", s.position);
+    assert!(close(s.position[0], 3.0 - 0.48792, 1e-12) && close(s.position[1], 0.55, 1e-12), "{:?}", s.position);
     let (s, _) = m.fly(&at([3.0, 0.55, 0.7]), UP, 0.0);
-    assert!(close(s.position[2], 1.0, 1e-12));
+    // z₀ + Δz*·r_z(1 s) = 0.7 + 0.3·1.009: the altitude loop is still 0.9% over at the end.
+    assert!(close(s.position[2], 1.0027, 1e-12));
     assert_eq!(s.position[..2], [3.0, 0.55]);
     let (s, _) = m.fly(&at([3.0, 0.55, 0.7]), HOVER, 0.0);
     assert_eq!(s.position, [3.0, 0.55, 0.7]);

@@ -1,0 +1,181 @@
+//! System identification of the closed loops (paper Section 5.3): measure the normalised step
+//! response of each controlled state, from the built-in simulator or from a flight log, and
+//! sample it as the `[step_response]` tables the POMDP transition uses.
+
+use std::sync::Arc;
+
+use super::{Measured, MotionController, Reference};
+use crate::models::uav::UavModel;
+use crate::scenario::{Scenario, StepResponse};
+use crate::vehicle::sim::SimVehicle;
+use crate::vehicle::{DriverError, VehicleDriver};
+
+/// The loop a step is applied to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Loop {
+    Velocity,
+    Heading,
+    Altitude,
+}
+
+impl Loop {
+    pub fn parse(name: &str) -> Result<Self, String> {
+        match name {
+            "velocity" => Ok(Loop::Velocity),
+            "heading" => Ok(Loop::Heading),
+            "altitude" => Ok(Loop::Altitude),
+            other => Err(format!("loop must be velocity, heading or altitude, got `{other}`")),
+        }
+    }
+}
+
+/// One sample of a flight log: time (s), the loop's reference and its measured state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogSample {
+    pub time: f64,
+    pub reference: f64,
+    pub measured: f64,
+}
+
+/// The normalised response `(y(t) − y₀) / (r₁ − y₀)` after the first reference change of the
+/// log, sampled every `dt` from the change for `duration` (linear interpolation). Errors name
+/// what is missing (no step, a log too short).
+pub fn response_from_log(log: &[LogSample], dt: f64, duration: f64) -> Result<Vec<f64>, String> {
+    if log.len() < 2 {
+        return Err("the log needs at least two samples".into());
+    }
+    if let Some(w) = log.windows(2).find(|w| !(w[1].time > w[0].time)) {
+        return Err(format!("times must increase: {} then {}", w[0].time, w[1].time));
+    }
+    let start = log.windows(2).position(|w| (w[1].reference - w[0].reference).abs() > 1e-9).ok_or("the reference never changes: no step to identify")? + 1;
+    let (t0, y0, r1) = (log[start].time, log[start - 1].measured, log[start].reference);
+    if (r1 - y0).abs() < 1e-9 {
+        return Err("the step is zero: the new reference equals the measured state".into());
+    }
+    let n = (duration / dt).round() as usize;
+    if log.last().map(|s| s.time).unwrap_or(t0) < t0 + duration - 1e-9 {
+        return Err(format!("the log ends before {duration} s after the step at {t0} s"));
+    }
+    let at = |t: f64| -> f64 {
+        let i = log.partition_point(|s| s.time <= t).clamp(1, log.len() - 1);
+        let (a, b) = (log[i - 1], log[i]);
+        let w = ((t - a.time) / (b.time - a.time)).clamp(0.0, 1.0);
+        a.measured + w * (b.measured - a.measured)
+    };
+    let mut table: Vec<f64> = (0..=n).map(|k| (at(t0 + k as f64 * dt) - y0) / (r1 - y0)).collect();
+    table[0] = 0.0;
+    Ok(table)
+}
+
+/// A step of `size` on `which` flown by the built-in simulator under the motion controller,
+/// without disturbances or sensor noise, logged at the runtime rate for `duration` after the
+/// step (plus a second of hover before it).
+pub fn simulate_step(scenario: &Scenario, which: Loop, size: f64, duration: f64) -> Result<Vec<LogSample>, DriverError> {
+    let mut quiet = scenario.clone();
+    quiet.vehicle.disturbance_sd = 0.0;
+    quiet.sensors = crate::scenario::Sensors { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0 };
+    // An empty hall around the start, so that no obstacle or wall ends the experiment.
+    quiet.obstacles.clear();
+    let start = quiet.uav.start;
+    quiet.region.min = [start[0] - 50.0, start[1] - 50.0, 0.0];
+    quiet.region.max = [start[0] + 50.0, start[1] + 50.0, start[2] + 50.0];
+    let model = Arc::new(UavModel::with_target(&quiet, [start[0], start[1] - 40.0, 0.0]).expect("the target lies in the hall"));
+    let heading = quiet.uav.heading_deg.to_radians();
+    let mut vehicle = SimVehicle::new(&quiet, model, start, heading, [start[0], start[1] - 40.0, 0.0], 0);
+    let mut controller = MotionController::new(&quiet.control);
+    let dt = 1.0 / quiet.runtime.rate;
+    let mut reference = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: start[2] };
+    let mut readings = vehicle.tick(dt)?;
+    let mut log = Vec::new();
+    let pre = (1.0 / dt).round() as usize;
+    let total = pre + (duration / dt).round() as usize + 1;
+    for k in 0..total {
+        if k == pre {
+            match which {
+                Loop::Velocity => reference.forward_velocity += size,
+                Loop::Heading => reference.heading += size,
+                Loop::Altitude => reference.altitude += size,
+            }
+        }
+        let m = Measured { forward_velocity: readings.forward_velocity, lateral_velocity: readings.lateral_velocity, heading: readings.heading, altitude: readings.altitude };
+        let (r, y) = match which {
+            Loop::Velocity => (reference.forward_velocity, m.forward_velocity),
+            Loop::Heading => (reference.heading, m.heading),
+            Loop::Altitude => (reference.altitude, m.altitude),
+        };
+        log.push(LogSample { time: k as f64 * dt, reference: r, measured: y });
+        vehicle.send(&controller.update(&reference, &m, dt))?;
+        readings = vehicle.tick(dt)?;
+    }
+    Ok(log)
+}
+
+/// The three tables of the scenario's vehicle and controllers, on the scenario's `dt`: steps of
+/// Table 1's sizes (the largest forward speed, a 30° turn, the largest climb).
+pub fn identify_simulated(scenario: &Scenario) -> Result<StepResponse, String> {
+    let dt = scenario.step_response.dt;
+    let duration = scenario.actions.duration;
+    let actions = &scenario.actions.list;
+    let largest = |f: fn(&crate::scenario::ActionSpec) -> f64| actions.iter().map(f).fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a });
+    let speed = largest(|a| a.forward);
+    let climb = largest(|a| a.climb);
+    let table = |which: Loop, size: f64| -> Result<Vec<f64>, String> {
+        if size == 0.0 {
+            return Err(format!("no action moves the {which:?} loop: nothing to identify"));
+        }
+        let log = simulate_step(scenario, which, size, duration).map_err(|e| e.to_string())?;
+        response_from_log(&log, dt, duration)
+    };
+    Ok(StepResponse { dt, velocity: table(Loop::Velocity, speed)?, heading: table(Loop::Heading, 30f64.to_radians())?, altitude: table(Loop::Altitude, climb)? })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::builtin;
+
+    #[test]
+    fn a_first_order_log_gives_its_exponential() {
+        // y(t) = 1 − e^(−t/τ) after a unit step at t = 0.5, τ = 0.2, sampled at 1 kHz.
+        let log: Vec<LogSample> = (0..2000)
+            .map(|i| {
+                let t = i as f64 * 0.001;
+                let after = (t - 0.5).max(0.0);
+                LogSample { time: t, reference: if t >= 0.5 { 1.0 } else { 0.0 }, measured: 1.0 - (-after / 0.2).exp() }
+            })
+            .collect();
+        let table = response_from_log(&log, 0.1, 1.0).unwrap();
+        assert_eq!(table.len(), 11);
+        for (k, v) in table.iter().enumerate() {
+            let expected = 1.0 - (-(k as f64 * 0.1) / 0.2).exp();
+            assert!((v - expected).abs() < 2e-3, "k = {k}: {v} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn logs_without_a_step_or_too_short_are_errors() {
+        let flat: Vec<LogSample> = (0..10).map(|i| LogSample { time: i as f64, reference: 1.0, measured: 0.0 }).collect();
+        assert!(response_from_log(&flat, 0.1, 1.0).unwrap_err().contains("never changes"));
+        let short = vec![LogSample { time: 0.0, reference: 0.0, measured: 0.0 }, LogSample { time: 0.1, reference: 1.0, measured: 0.0 }];
+        assert!(response_from_log(&short, 0.1, 1.0).unwrap_err().contains("ends before"));
+        let backwards = vec![LogSample { time: 1.0, reference: 0.0, measured: 0.0 }, LogSample { time: 0.5, reference: 1.0, measured: 0.0 }];
+        assert!(response_from_log(&backwards, 0.1, 1.0).unwrap_err().contains("must increase"));
+    }
+
+    #[test]
+    fn the_simulated_loops_settle_within_the_action() {
+        let sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+        let tables = identify_simulated(&sc).unwrap();
+        for (name, t) in [("velocity", &tables.velocity), ("heading", &tables.heading), ("altitude", &tables.altitude)] {
+            assert_eq!(t.len(), 11, "{name}");
+            assert_eq!(t[0], 0.0);
+            // Figure 2: steady state within 1 s — within 2% of the reference at the action's end.
+            assert!((t[10] - 1.0).abs() < 0.02, "{name}: {t:?}");
+            assert!(t.iter().all(|v| *v < 1.1), "{name} overshoots by less than 10%: {t:?}");
+        }
+        // The tables validate as a scenario's own.
+        let mut identified = sc.clone();
+        identified.step_response = tables;
+        Scenario::from_toml(&identified.to_toml(), "identified").unwrap();
+    }
+}

@@ -1,0 +1,48 @@
+"""`ubnav identify`: the closed-loop step-response tables the POMDP transition uses."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from ubnav import _core
+from ubnav._core import Scenario
+
+LOOPS = ("velocity", "heading", "altitude")
+
+
+def read_log(path: Path) -> tuple[list[float], list[float], list[float]]:
+    """A CSV flight log with columns ``time``, ``reference``, ``measured`` (a header row)."""
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        missing = {"time", "reference", "measured"} - set(reader.fieldnames or [])
+        if missing:
+            raise ValueError(f"{path}: missing column(s) {', '.join(sorted(missing))}; expected time,reference,measured")
+        columns: tuple[list[float], list[float], list[float]] = ([], [], [])
+        for line, row in enumerate(reader, start=2):
+            for column, key in zip(columns, ("time", "reference", "measured")):
+                try:
+                    column.append(float(row[key]))
+                except (TypeError, ValueError):
+                    raise ValueError(f"{path}: line {line}: {key} {row[key]!r} is not a number") from None
+    return columns
+
+
+def identify(scenario: Scenario, log: Path | None = None, loop: str | None = None) -> dict:
+    """The scenario's step-response tables: all three measured on the built-in simulator, or
+    the scenario's own with ``loop`` replaced by the response in ``log``."""
+    if log is None:
+        return _core.identify_simulated(scenario)
+    if loop not in LOOPS:
+        raise ValueError(f"--loop must be one of {', '.join(LOOPS)} with --log")
+    tables = json.loads(scenario.to_json())["step_response"]
+    duration = json.loads(scenario.to_json())["actions"]["duration"]
+    tables[loop] = _core.response_from_log(*read_log(log), tables["dt"], duration)
+    return tables
+
+
+def as_toml(tables: dict) -> str:
+    row = lambda values: "[" + ", ".join(f"{v:.3f}" for v in values) + "]"  # noqa: E731
+    body = "\n".join(f"{name} = {row(tables[name])}" for name in LOOPS)
+    return f"[step_response]\ndt = {tables['dt']}\n{body}\n"
