@@ -8,6 +8,7 @@ use super::*;
 use crate::scenario::builtin;
 use crate::solvers::{Budget, Pomcp};
 use crate::vehicle::sim::SimVehicle;
+use crate::vehicle::VehicleDriver;
 
 fn scenario(name: &str) -> Scenario {
     Scenario::from_toml(builtin(name).unwrap(), name).unwrap()
@@ -132,4 +133,66 @@ fn realtime_plans_arrive_by_the_deadline_or_the_vehicle_hovers() {
     // A planner that needs 1.3 s per plan misses every deadline: recorded, vehicle hovering.
     let r = faulty_mission(&sc, Clock::Realtime, vec![], Duration::from_millis(1300), Budget::simulations(50));
     assert!(r.events.iter().any(|e| e.kind == "planner_late"), "{:?}", r.events);
+}
+
+/// Flies the vehicle under the controller toward `reference` for `seconds`, with the
+/// observation module following the sensors; returns the largest horizontal estimation error
+/// and the error at the end.
+fn fly_open_loop(sc: &Scenario, reference: crate::control::Reference, seconds: f64, seed: u64) -> (f64, f64, usize) {
+    let target = [0.5, -2.5, 0.15];
+    let model = Arc::new(UavModel::with_target(sc, target).unwrap());
+    let heading = sc.uav.heading_deg.to_radians();
+    let mut vehicle = SimVehicle::new(sc, model, sc.uav.start, heading, target, seed);
+    let mut controller = crate::control::MotionController::new(&sc.control);
+    let mut observer = ObservationModule::new(sc.uav.start, heading);
+    let dt = 1.0 / sc.runtime.rate;
+    let mut readings = vehicle.tick(dt).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut last = 0.0;
+    for _ in 0..(seconds / dt) as usize {
+        let m = crate::control::Measured { forward_velocity: readings.forward_velocity, lateral_velocity: readings.lateral_velocity, heading: readings.heading, altitude: readings.altitude };
+        vehicle.send(&controller.update(&reference, &m, dt)).unwrap();
+        readings = vehicle.tick(dt).unwrap();
+        observer.update(&readings, dt);
+        let (t, e) = (vehicle.truth().unwrap().position, observer.estimate().position);
+        last = (t[0] - e[0]).hypot(t[1] - e[1]);
+        worst = worst.max(last);
+        if vehicle.event().is_some() {
+            break;
+        }
+    }
+    (worst, last, observer.fixes())
+}
+
+#[test]
+fn dead_reckoning_follows_the_true_path_within_the_sensor_drift() {
+    let sc = scenario("paper-five-obstacles");
+    let heading = sc.uav.heading_deg.to_radians();
+    // 8 s of hover then drift-free reckoning errors come from the optical-flow bias (sd 0.01 m/s)
+    // and white noise (sd 0.05 m/s per 10 ms sample): over 8 s, a few centimetres.
+    for seed in 0..5 {
+        let hold = crate::control::Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: 0.7 };
+        let (worst, _, _) = fly_open_loop(&sc, hold, 8.0, seed);
+        assert!(worst < 0.4, "seed {seed}: {worst} m");
+    }
+    let mut noiseless = sc.clone();
+    noiseless.sensors = crate::scenario::Sensors { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0 };
+    let fly = crate::control::Reference { forward_velocity: 0.0, lateral_velocity: -0.4, heading, altitude: 0.7 };
+    let (worst, _, _) = fly_open_loop(&noiseless, fly, 3.0, 1);
+    assert!(worst < 1e-2, "perfect sensors: Eq. (4) tracks the truth to the integration error, {worst} m");
+}
+
+#[test]
+fn tag_fixes_correct_the_drift() {
+    let mut sc = scenario("paper-four-obstacles-tags");
+    // Strong optical-flow bias, so that the drift is large before the tag comes into view.
+    sc.sensors.velocity_bias_sd = 0.1;
+    let heading = sc.uav.heading_deg.to_radians();
+    // Creep towards T1's tag (3.0, 1.9, 0.8) at 0.2 m/s for 4 s from (3.0, 0.55): in range at
+    // y ≈ 0.9, and the vehicle stops short of the obstacle's face.
+    let creep = crate::control::Reference { forward_velocity: 0.2, lateral_velocity: 0.0, heading, altitude: 0.7 };
+    let (worst, last, fixes) = fly_open_loop(&sc, creep, 4.0, 3);
+    assert!(fixes > 0, "the tag was read");
+    assert!(last < 0.1, "after the fix the error is the tag's (sd 0.03 m): {last}");
+    assert!(worst > last, "before the fix the bias had made it larger: {worst}");
 }
