@@ -74,9 +74,10 @@ impl ObservationModule {
     }
 
     /// The estimated pose at the end of `action` started now: the model's noiseless transition
-    /// (the characteristic step responses from the current estimate to the action's references).
+    /// (the characteristic step responses from the current estimate to the action's references),
+    /// unobstructed: the controllers fly on whatever the planner's margins say.
     pub fn predict(&self, model: &UavModel, action: ActionId) -> Estimate {
-        let (s, _) = model.fly(&self.estimate.as_state([0.0; 3]), action, 0.0);
+        let s = model.fly_unobstructed(&self.estimate.as_state([0.0; 3]), action);
         Estimate { position: s.position, heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity }
     }
 

@@ -62,9 +62,11 @@ pub fn pomcp_config(scenario: &Scenario, budget: Budget, threads: usize, seed: u
 /// Flies the scenario in simulation with the true target at `target` (the target prior is
 /// centred there too, with the scenario's spread).
 pub fn simulate(scenario: &Scenario, target: Vec3, options: &SimulationOptions) -> Result<MissionRecord, RuntimeError> {
-    let model = Arc::new(UavModel::with_target(scenario, target)?);
+    // The world collides with the true radius; the planner keeps its safety margin.
+    let world = Arc::new(UavModel::with_target(scenario, target)?);
+    let model = Arc::new(UavModel::for_planning(scenario, target)?);
     let heading = scenario.uav.heading_deg.to_radians();
-    let mut vehicle = SimVehicle::new(scenario, model.clone(), scenario.uav.start, heading, target, derive_seed(options.seed, 10));
+    let mut vehicle = SimVehicle::new(scenario, world, scenario.uav.start, heading, target, derive_seed(options.seed, 10));
     let budget = options.budget.unwrap_or_else(|| Budget::time(std::time::Duration::from_secs_f64(scenario.planner.planning_time)));
     let mission = Mission::new(scenario, model.clone(), &mut vehicle, options.clock, options.seed, options.solver.name(), Some(target));
     match options.solver {

@@ -229,6 +229,8 @@ pub struct Planner {
     pub heuristic: bool,
     /// Particles of the initial belief and the minimum kept after each update.
     pub particles: usize,
+    /// Clearance the planner's model adds to the collision radius (m).
+    pub safety_margin: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

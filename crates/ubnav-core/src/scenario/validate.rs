@@ -81,6 +81,7 @@ pub(super) fn check(s: &Scenario) -> Check {
     }
     within("rewards.discount", r.discount, 0.0, 1.0)?;
     positive("planner.planning_time", s.planner.planning_time)?;
+    non_negative("planner.safety_margin", s.planner.safety_margin)?;
     if s.planner.particles == 0 {
         return fail("planner.particles", "must be at least 1");
     }

@@ -84,6 +84,13 @@ impl UavModel {
         })
     }
 
+    /// The planner's model: the UAV grown by `planner.safety_margin`.
+    pub fn for_planning(scenario: &Scenario, target_mean: Vec3) -> Result<Self, ScenarioError> {
+        let mut model = Self::with_target(scenario, target_mean)?;
+        model.collision_radius += scenario.planner.safety_margin;
+        Ok(model)
+    }
+
     pub fn name(&self) -> &str {
         &self.name
     }
@@ -115,6 +122,13 @@ impl UavModel {
     /// `deviation` (radians), stopping at the first collision or exit.
     pub fn fly(&self, state: &UavState, action: ActionId, deviation: f64) -> (UavState, Event) {
         self.dynamics.fly(state, action, deviation, &self.obstacles, self.collision_radius, &self.region)
+    }
+
+    /// The noiseless flight of `action` with nothing in the way (no obstacles, no walls): what
+    /// the vehicle's controllers will do, for predicting the pose at the action's end.
+    pub fn fly_unobstructed(&self, state: &UavState, action: ActionId) -> UavState {
+        let everywhere = Aabb::new([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]);
+        self.dynamics.fly(state, action, 0.0, &[], self.collision_radius, &everywhere).0
     }
 
     /// The downward camera's footprint on the floor.
