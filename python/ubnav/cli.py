@@ -88,6 +88,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     path = write_mission(record, Path(args.out))
     console.print(Text(outcome_line(record)))
     console.print(Text(f"mission record: {path}"))
+    _report(args, path, scenario)
     return 0
 
 
@@ -110,6 +111,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         t.add_row(r["solver"], _fmt(r["target"]), f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['out_of_region_rate']:.0%}", f"{r['timeout_rate']:.0%}", ft, f"{r['return_mean']:.1f} ± {r['return_stderr']:.1f}")
     console.print(t)
     console.print(Text(f"summary: {Path(args.out) / 'summary.json'}, {Path(args.out) / 'summary.csv'}"))
+    _report(args, Path(args.out), scenario)
     return 0
 
 
@@ -121,7 +123,28 @@ def cmd_demo(args: argparse.Namespace) -> int:
     path = write_mission(record, Path(args.out))
     console.print(Text(outcome_line(record)))
     console.print(Text(f"mission record: {path}"))
+    _report(args, path, scenario)
     return 0 if record["outcome"] == "detected" else 1
+
+
+def _report(args: argparse.Namespace, out: Path, scenario=None) -> None:
+    """The report at the end of run, eval and demo (``--no-report`` skips it)."""
+    if getattr(args, "no_report", False):
+        return
+    from ubnav.report import make_report
+
+    console.print(Text(str(make_report(out, scenario=scenario))))
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from ubnav.report import make_report
+
+    console.print(Text(str(make_report(args.path, scenario=args.scenario, out_dir=args.out, animation=args.animation))))
+    return 0
+
+
+def _add_report(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-report", action="store_true", help="do not write the report (figures, animation, HTML) into DIR/report/")
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
@@ -209,6 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--threads", type=int, default=1)
     run.add_argument("--realtime", action="store_true", help="pace the flight by the wall clock (default: lock-step simulated time)")
     run.add_argument("--out", default="out/run", metavar="DIR")
+    _add_report(run)
     run.set_defaults(run=cmd_run)
 
     ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable)")
@@ -220,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_budget(ev)
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--out", default="out/eval", metavar="DIR")
+    _add_report(ev)
     ev.set_defaults(run=cmd_eval)
 
     ident = sub.add_parser("identify", help="measure the closed-loop step responses and print the [step_response] tables")
@@ -232,7 +257,15 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="the main job: one simulated mission of the paper's five-obstacle scenario")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--out", default="out/demo", metavar="DIR")
+    _add_report(demo)
     demo.set_defaults(run=cmd_demo)
+
+    rep = sub.add_parser("report", help="figures, animation, tables and an interactive HTML page of a mission or an evaluation")
+    rep.add_argument("path", metavar="MISSION_OR_EVAL_DIR", help="a mission.json, the directory holding one, or an evaluation directory (summary.json, runs/)")
+    rep.add_argument("--scenario", metavar="FILE", help="the scenario file the missions flew (needed when it is not a built-in scenario)")
+    rep.add_argument("--out", metavar="DIR", help="where to write the report; default: PATH/report/")
+    rep.add_argument("--animation", default="gif", choices=["gif", "mp4", "none"], help="mp4 needs ffmpeg on PATH")
+    rep.set_defaults(run=cmd_report)
 
     bm = sub.add_parser("benchmark", help="mean discounted return of a solver on a problem (tiger, rocksample-N-K, tag, uav:SCENARIO[#T])")
     bm.add_argument("problem")

@@ -1,0 +1,306 @@
+"""Reports (`ubnav report`, and at the end of run, eval and demo): figures from real short
+missions are drawn and not blank, the animation is small, the HTML page is self-contained and
+renders the scene in headless Chromium, and broken input gets a clear error."""
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import ubnav
+from ubnav.missions import evaluate, run_mission, write_mission
+from ubnav.report import ReportError, make_report, style
+from ubnav.report.data import load
+from ubnav.report.tables import PAPER_TABLE3, comparison, paper_row
+
+SIMS = 300
+CORRIDOR = """
+[scenario]
+name = "tag-corridor"
+description = "A tagged pillar beside the way to the target"
+
+[region]
+min = [0.0, 0.0, 0.0]
+max = [6.0, 6.0, 2.2]
+
+[[obstacles]]
+name = "pillar"
+min = [1.6, 2.5, 0.0]
+max = [2.6, 3.1, 2.2]
+tags = [{ id = 7, face = "-y", center = [2.4, 2.5, 0.8] }]
+
+[[obstacles]]
+name = "crate"
+min = [3.8, 3.0, 0.0]
+max = [5.0, 3.6, 0.8]
+
+[uav]
+start = [3.0, 0.55, 0.7]
+
+[target]
+locations = [[3.1, 4.4, 0.15]]
+
+[sensors]
+velocity_bias_sd = 0.06
+"""
+
+
+def ubnav_cli(*args: str, timeout: int = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ubnav", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def rgb(path: Path) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("RGB"), dtype=int)
+
+
+def pixels_near(img: np.ndarray, colour: str, tol: int = 40) -> int:
+    """How many pixels lie within ``tol`` (per channel) of ``colour``."""
+    c = np.array([int(colour[i : i + 2], 16) for i in (1, 3, 5)])
+    return int(np.all(np.abs(img - c) <= tol, axis=-1).sum())
+
+
+def assert_not_blank(path: Path, min_colours: int = 12) -> np.ndarray:
+    img = rgb(path)
+    assert img.std() > 10, f"{path.name} is (nearly) one colour"
+    q = img // 16
+    colours = len(np.unique(q[..., 0] * 256 + q[..., 1] * 16 + q[..., 2]))
+    assert colours >= min_colours, f"{path.name} has only {colours} colours"
+    return img
+
+
+@pytest.fixture(scope="module")
+def mission_dir(tmp_path_factory) -> Path:
+    """The demo's mission (five obstacles, target (5.0, 6.0, 0.15)), flown with a small budget."""
+    out = tmp_path_factory.mktemp("mission")
+    scenario = ubnav.load_scenario("paper-five-obstacles")
+    write_mission(run_mission(scenario, (5.0, 6.0, 0.15), simulations=SIMS, seed=0), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def mission_report(mission_dir):
+    return make_report(mission_dir)
+
+
+@pytest.fixture(scope="module")
+def tag_mission(tmp_path_factory):
+    """A mission from a user scenario file in which the front camera reads an AR tag."""
+    out = tmp_path_factory.mktemp("tagged")
+    scenario_file = out / "corridor.toml"
+    scenario_file.write_text(CORRIDOR)
+    scenario = ubnav.load_scenario(scenario_file)
+    for seed in range(12):
+        record = run_mission(scenario, scenario.target_locations[0], simulations=SIMS, seed=seed)
+        if record["tag_fixes"] > 0 and record["outcome"] == "detected":
+            write_mission(record, out / "mission")
+            return out / "mission", scenario_file
+    pytest.fail("no seed read the tag")
+
+
+@pytest.fixture(scope="module")
+def eval_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("eval")
+    scenario = ubnav.load_scenario("paper-five-obstacles")
+    evaluate(scenario, solvers=["pomcp"], targets=[(5.0, 1.0, 0.15), (5.0, 6.0, 0.15)], runs=2, out_dir=out, jobs=2, simulations=SIMS)
+    return out
+
+
+# ------------------------------------------------------------------- one mission
+
+
+def test_mission_report_writes_every_part(mission_report, mission_dir):
+    out = mission_dir / "report"
+    assert mission_report.out_dir == out and mission_report.kind == "mission"
+    names = {p.name for p in mission_report.files}
+    assert names == {"trajectory.png", "belief.png", "estimate.png", "animation.gif", "summary.md", "table3.csv", "report.html"}
+    assert all(p.exists() and p.stat().st_size > 0 for p in mission_report.files)
+    assert mission_report.html == out / "report.html"
+
+
+def test_trajectory_figure_shows_the_scene_and_path(mission_report, mission_dir):
+    img = assert_not_blank(mission_dir / "report" / "trajectory.png")
+    assert pixels_near(img, style.SOLVER_COLOURS["pomcp"], 30) > 200, "the POMCP path (red)"
+    assert pixels_near(img, style.LOW, 25) > 2000, "the low obstacles (sand)"
+    assert pixels_near(img, style.FOOTPRINT, 30) > 100, "the camera footprint at detection"
+    assert pixels_near(img, style.START, 30) > 20 and pixels_near(img, style.TARGET, 30) > 20, "start and target"
+
+
+def test_belief_figure_shows_both_particle_clouds(mission_report, mission_dir):
+    m = load(mission_dir)
+    steps = m.chosen_steps()
+    assert steps[0][0] == 0 and steps[-1][0] == len(m.records) - 1 and len(steps) >= 3
+    img = assert_not_blank(mission_dir / "report" / "belief.png")
+    assert pixels_near(img, style.UAV_PARTICLES, 40) > 200
+    assert pixels_near(img, style.TARGET_PARTICLES, 40) > 200
+
+
+def test_estimate_figure_and_tag_fixes(tag_mission):
+    mission, scenario_file = tag_mission
+    report = make_report(mission, scenario=scenario_file, animation="none")
+    assert {p.name for p in report.files} == {"trajectory.png", "belief.png", "estimate.png", "summary.md", "table3.csv", "report.html"}
+    m = load(mission, scenario_file)
+    # The tag in view from the true pose at 10 Hz matches the fixes applied at 100 Hz.
+    assert len(m.tag_samples) > 0
+    assert abs(10 * len(m.tag_samples) - m.record["tag_fixes"]) <= 20
+    err = np.hypot(*(m.est[:, :2] - m.true[:, :2]).T)
+    first = m.tag_samples[0]
+    assert err[first] < 0.1 < err[first - 1], "the fix resets the drifted estimate"
+    assert any(label == "AR tag read" for _, label in m.chosen_steps())
+    img = assert_not_blank(report.out_dir / "estimate.png")
+    assert pixels_near(img, style.TAG, 30) > 150, "tag sightings marked"
+    assert pixels_near(img, style.EST_PATH, 30) > 100 and pixels_near(img, style.TRUE_PATH, 20) > 100
+
+
+def test_animation_is_small_and_moves(mission_report, mission_dir):
+    gif = Image.open(mission_dir / "report" / "animation.gif")
+    assert 10 <= gif.n_frames <= 60
+    assert (mission_dir / "report" / "animation.gif").stat().st_size < 2_000_000
+    gif.seek(0)
+    first = np.asarray(gif.convert("RGB"), dtype=int)
+    gif.seek(gif.n_frames - 1)
+    last = np.asarray(gif.convert("RGB"), dtype=int)
+    assert first.std() > 10 and np.abs(first - last).sum() > 0
+
+
+def test_tables_put_the_results_beside_table_3(mission_report, mission_dir):
+    md = (mission_dir / "report" / "summary.md").read_text()
+    assert "Table 3" in md and "detected" in md
+    rows = list(map(str.split, (mission_dir / "report" / "table3.csv").read_text().splitlines()))
+    assert len(rows) == 1 + 1 + 3, "header, this mission (beside Table 3's row), Table 3's other rows"
+    csv = (mission_dir / "report" / "table3.csv").read_text()
+    assert "POMCP,5,\"(5, 6, 0.15)\",1,100%" in csv and ",14,25,100%" in csv
+    assert paper_row("abt", (2.65, -2.33, 0.15), 4)["success_real"] == 80
+    assert paper_row("pomcp", (5.0, 6.0, 0.15), 4) is None, "the number of obstacles is part of the match"
+    row = comparison([{"solver": "pomcp", "target": [2.65, -2.33, 0.15], "runs": 10, "success_rate": 0.9, "collision_rate": 0.1, "flight_time_mean": 18.0, "flight_time_sd": 2.0}], 4)
+    assert row[0][3:] == ["10", "90%", "10%", "18.0 ± 2.0", "20", "21", "100%"]
+    assert len(row) == len(PAPER_TABLE3)
+
+
+def test_html_is_self_contained(mission_report, mission_dir):
+    text = (mission_dir / "report" / "report.html").read_text()
+    # plotly.js is inline (its bundle mentions map-tile servers, which a 3D scene never loads).
+    bundle = re.search(r"<script type=\"text/javascript\">(.*?)</script>", text, re.S)
+    assert bundle and len(bundle.group(1)) > 1_000_000 and "plotly.js" in bundle.group(1)[:2000]
+    rest = text.replace(bundle.group(1), "")
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:)?//""", rest), "no external resources"
+    assert "<script src" not in rest and "<link" not in rest
+    assert "Plotly.newPlot" in rest
+    assert rest.count("data:image/png;base64,") == 3 and "data:image/gif;base64," in rest
+    m = load(mission_dir)
+    frames = re.findall(r'"name":"(\d+)"', text.replace(" ", ""))
+    assert len(set(frames)) >= len(m.records) + 1, "one slider step per action, and the end"
+
+
+def chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def screenshot(page: Path, png: Path, tmp: Path) -> np.ndarray:
+    exe = chromium()
+    if exe is None:
+        pytest.skip("no chromium binary (chromium, chromium-browser, google-chrome) on PATH: cannot render the HTML page")
+    cmd = [exe, "--headless", "--no-sandbox", "--hide-scrollbars", "--no-first-run", f"--user-data-dir={tmp / 'profile'}", "--window-size=1400,1000", "--virtual-time-budget=8000", f"--screenshot={png}", page.resolve().as_uri()]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    assert png.exists(), f"chromium wrote no screenshot: {out.stderr[-800:]}"
+    return rgb(png)
+
+
+def test_html_page_renders_the_scene_in_chromium(mission_report, mission_dir, tmp_path):
+    img = screenshot(mission_dir / "report" / "report.html", tmp_path / "page.png", tmp_path)
+    assert_not_blank(tmp_path / "page.png")
+    h, w, _ = img.shape
+    scene3d = img[150 : int(0.85 * h), : int(0.58 * w)]
+    top = img[150 : int(0.85 * h), int(0.6 * w) :]
+    # The WebGL 3D scene: shaded obstacle boxes (sand and slate hues), not an empty area.
+    sandy = (scene3d[..., 0] > scene3d[..., 2] + 50) & (scene3d[..., 1] > scene3d[..., 2] + 20)
+    assert sandy.sum() > 2000, "the 3D scene shows the low obstacles"
+    assert pixels_near(scene3d, style.UAV_PARTICLES, 50) + pixels_near(scene3d, style.TARGET_PARTICLES, 50) > 20, "particles in 3D"
+    assert pixels_near(top, style.FOOTPRINT, 40) > 50, "the footprint in the top view"
+
+
+# ------------------------------------------------------------------- evaluations
+
+
+def test_evaluation_report(eval_dir, tmp_path):
+    report = make_report(eval_dir, out_dir=tmp_path / "rep", animation="none")
+    assert report.kind == "evaluation"
+    names = {p.name for p in report.files}
+    assert {"trajectories.png", "outcomes.png", "flight_times.png", "belief.png", "estimate.png", "report.html", "table3.csv"} <= names
+    img = assert_not_blank(tmp_path / "rep" / "trajectories.png")
+    assert pixels_near(img, style.SOLVER_COLOURS["pomcp"], 30) > 300
+    img = assert_not_blank(tmp_path / "rep" / "outcomes.png")
+    assert pixels_near(img, style.OUTCOME_COLOURS["detected"], 20) > 2000
+    assert_not_blank(tmp_path / "rep" / "flight_times.png")
+    text = (tmp_path / "rep" / "report.html").read_text()
+    assert text.count('class="mission"') == 2 and "<select" in text, "one interactive scene per solver and target"
+    csv = (tmp_path / "rep" / "table3.csv").read_text().splitlines()
+    assert len(csv) == 1 + 2 + 3 and csv[2].startswith("POMCP,5,\"(5, 6, 0.15)\",2,")
+
+
+# ------------------------------------------------------------------- errors and the command line
+
+
+def test_bad_input_is_a_clear_error(tmp_path, mission_dir):
+    with pytest.raises(ReportError, match="no such file"):
+        make_report(tmp_path / "missing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ReportError, match="neither a mission .* nor an evaluation .*empty"):
+        make_report(tmp_path / "empty")
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "mission.json").write_text('{"scenario": "paper-five-obstacles", ')
+    with pytest.raises(ReportError, match="not valid JSON"):
+        make_report(broken)
+    (broken / "mission.json").write_text('{"scenario": "paper-five-obstacles"}')
+    with pytest.raises(ReportError, match="missing 'solver'"):
+        make_report(broken)
+    with pytest.raises(ReportError, match="the scenario given is 'paper-four-obstacles-tags'"):
+        make_report(mission_dir, scenario="paper-four-obstacles-tags", out_dir=tmp_path / "x")
+
+
+def test_report_command_errors(tmp_path, tag_mission):
+    (tmp_path / "empty").mkdir()
+    for args, words in (
+        (["report", str(tmp_path / "empty")], "the directory is empty"),
+        (["report", str(tmp_path / "nowhere")], "no such file or directory"),
+        (["report", str(tag_mission[0])], "pass the scenario file it flew with --scenario FILE"),
+    ):
+        out = ubnav_cli(*args)
+        message = " ".join(out.stderr.split())
+        assert out.returncode == 2 and words in message and "Traceback" not in out.stderr, out.stderr
+
+
+def test_report_command_with_a_scenario_file(tmp_path, tag_mission):
+    mission, scenario_file = tag_mission
+    out = ubnav_cli("report", str(mission), "--scenario", str(scenario_file), "--out", str(tmp_path / "r"), "--animation", "none")
+    assert out.returncode == 0, out.stderr
+    assert "report.html" in out.stdout and (tmp_path / "r" / "report.html").exists()
+
+
+def test_run_writes_a_report_unless_told_not_to(tmp_path):
+    out = ubnav_cli("run", "paper-four-obstacles-tags", "--simulations", str(SIMS), "--out", str(tmp_path / "a"))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "a" / "report" / "report.html").exists() and (tmp_path / "a" / "report" / "animation.gif").exists()
+    assert "report:" in out.stdout
+    out = ubnav_cli("run", "paper-four-obstacles-tags", "--simulations", str(SIMS), "--out", str(tmp_path / "b"), "--no-report")
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "b" / "mission.json").exists() and not (tmp_path / "b" / "report").exists()
+
+
+def test_run_from_a_scenario_file_reports_without_lookup(tmp_path):
+    scenario_file = tmp_path / "corridor.toml"
+    scenario_file.write_text(CORRIDOR)
+    out = ubnav_cli("run", str(scenario_file), "--simulations", str(SIMS), "--out", str(tmp_path / "run"))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "run" / "report" / "report.html").exists()
+    record = json.loads((tmp_path / "run" / "mission.json").read_text())
+    assert record["scenario"] == "tag-corridor"
