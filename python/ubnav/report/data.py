@@ -387,10 +387,16 @@ def load_evaluation(path: Path, scenario=None) -> Evaluation:
     if len(names) > 1:
         raise ReportError(f"{runs_dir}: the mission records name different scenarios: {', '.join(sorted(names))}")
     scene = scene_for(next(iter(names)) if names else None, scenario, runs_dir)
-    missions = {key: Mission(rec, p, scene) for key, (p, rec) in records.items()}
-    for (solver, ti), mission in missions.items():
-        if ti >= len(targets) or any(abs(a - b) > 1e-9 for a, b in zip(targets[ti], mission.target)):
-            raise ReportError(f"{mission.path}: its target {mission.target} is not target {ti} of summary.json")
+    # Only what summary.json covers (a directory reused with other solvers or targets keeps
+    # older files): its (solver, target) pairs, its run counts, records with its targets.
+    wanted = {(r["solver"], targets.index(tuple(r["target"]))): r["runs"] for r in rows}
+    runs = [r for r in runs if r["run"] < wanted.get((r["solver"], r["target"]), 0)]
+    if not runs:
+        raise ReportError(f"{runs_dir}: none of the run summaries belongs to the solvers and targets of summary.json")
+    missions = {}
+    for key, (p, rec) in records.items():
+        if key in wanted and all(abs(a - b) < 1e-9 for a, b in zip(targets[key[1]], rec["target"])):
+            missions[key] = Mission(rec, p, scene)
     return Evaluation(path, scene, rows, runs, missions)
 
 

@@ -50,6 +50,11 @@ def _path_top(ax, m: Mission, colour: str, lw: float = 1.8, **kw) -> None:
 
 
 def _path_3d(ax, scene: Scene, m: Mission, colour: str) -> None:
+    # The path's shadow on the floor and a drop line every second, to read the altitude off.
+    floor = np.full(len(m.true), scene.region_min[2])
+    ax.plot(m.true[:, 0], m.true[:, 1], floor, color=colour, lw=0.8, alpha=0.3, zorder=3)
+    for i in m.flight[:: 10]:
+        ax.plot([m.true[i, 0]] * 2, [m.true[i, 1]] * 2, [scene.region_min[2], m.true[i, 2]], color=colour, lw=0.5, alpha=0.3, zorder=3)
     ax.plot(m.true[:, 0], m.true[:, 1], m.true[:, 2], color=colour, lw=1.8, zorder=10)
     end = m.end_pose
     if m.outcome == "detected":
@@ -91,7 +96,7 @@ def trajectories(scene: Scene, groups: Sequence[tuple[tuple, Sequence[Mission]]]
         cells = [(gs[2 * (i // cols), i % cols], gs[2 * (i // cols) + 1, i % cols]) for i in range(n)]
     for i, ((target, missions), (c3, ctop)) in enumerate(zip(groups, cells)):
         ax3 = fig.add_subplot(c3, projection="3d")
-        style.draw_3d(ax3, scene, tag_labels=n == 1)
+        style.draw_3d(ax3, scene, tag_labels=n == 1, zoom=1.2 if n == 1 else 1.35)
         _markers_3d(ax3, scene, [target])
         ax = fig.add_subplot(ctop)
         style.draw_top(ax, scene, labels=True, tag_labels=True)

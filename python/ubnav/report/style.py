@@ -107,7 +107,7 @@ def draw_top(ax, scene: Scene, *, labels: bool = True, faint: bool = False, tag_
     ax.set_ylabel("y (m)")
 
 
-def draw_3d(ax, scene: Scene, *, tag_labels: bool = True) -> None:
+def draw_3d(ax, scene: Scene, *, tag_labels: bool = True, zoom: float = 1.12) -> None:
     """The region's wireframe, obstacles as shaded boxes (kind by colour), tags as squares on their faces."""
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
@@ -134,7 +134,7 @@ def draw_3d(ax, scene: Scene, *, tag_labels: bool = True) -> None:
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
-    ax.set_box_aspect((hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]), zoom=1.12)
+    ax.set_box_aspect((hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]), zoom=zoom)
     ax.set_zticks([z for z in np.arange(0.0, hi[2] + 1e-9, 1.0 if hi[2] - lo[2] > 1.5 else 0.5) if z >= lo[2]])
     ax.set_xlabel("x (m)", labelpad=2)
     ax.set_ylabel("y (m)", labelpad=2)
