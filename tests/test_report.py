@@ -204,18 +204,22 @@ def chromium() -> str | None:
     return None
 
 
-def screenshot(page: Path, png: Path, tmp: Path) -> np.ndarray:
+def headless(args: list[str], page: Path, tmp: Path, fragment: str = "") -> subprocess.CompletedProcess:
     exe = chromium()
     if exe is None:
         pytest.skip("no chromium binary (chromium, chromium-browser, google-chrome) on PATH: cannot render the HTML page")
-    cmd = [exe, "--headless", "--no-sandbox", "--hide-scrollbars", "--no-first-run", f"--user-data-dir={tmp / 'profile'}", "--window-size=1400,1000", "--virtual-time-budget=8000", f"--screenshot={png}", page.resolve().as_uri()]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    cmd = [exe, "--headless", "--no-sandbox", "--hide-scrollbars", "--no-first-run", f"--user-data-dir={tmp / 'profile'}", "--virtual-time-budget=8000", *args, page.resolve().as_uri() + fragment]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+
+
+def screenshot(page: Path, png: Path, tmp: Path, fragment: str = "") -> np.ndarray:
+    out = headless(["--window-size=1400,1000", f"--screenshot={png}"], page, tmp, fragment)
     assert png.exists(), f"chromium wrote no screenshot: {out.stderr[-800:]}"
     return rgb(png)
 
 
 def test_html_page_renders_the_scene_in_chromium(mission_report, mission_dir, tmp_path):
-    img = screenshot(mission_dir / "report" / "report.html", tmp_path / "page.png", tmp_path)
+    img = screenshot(mission_dir / "report" / "report.html", tmp_path / "page.png", tmp_path, "#step=3")
     assert_not_blank(tmp_path / "page.png")
     h, w, _ = img.shape
     scene3d = img[150 : int(0.85 * h), : int(0.58 * w)]
@@ -225,6 +229,40 @@ def test_html_page_renders_the_scene_in_chromium(mission_report, mission_dir, tm
     assert sandy.sum() > 2000, "the 3D scene shows the low obstacles"
     assert pixels_near(scene3d, style.UAV_PARTICLES, 50) + pixels_near(scene3d, style.TARGET_PARTICLES, 50) > 20, "particles in 3D"
     assert pixels_near(top, style.FOOTPRINT, 40) > 50, "the footprint in the top view"
+
+
+def test_html_step_slider_moves_the_scene(mission_report, mission_dir, tmp_path):
+    """A link to a step (``#step=K``) drives the slider's frames, as dragging it does."""
+    m = load(mission_dir)
+    out = headless(["--dump-dom"], mission_dir / "report" / "report.html", tmp_path, "#step=end")
+    assert out.returncode == 0, out.stderr[-800:]
+    title = re.search(r'class="gtitle"[^>]*data-unformatted="([^"]*)"', out.stdout)
+    assert title and title.group(1) == f"t = {m.record['flight_time']:.1f} s — end of the mission: detected"
+
+
+def test_mp4_animation_where_ffmpeg_exists(mission_dir, tmp_path):
+    if shutil.which("ffmpeg") is None:
+        with pytest.raises(ReportError, match="needs ffmpeg"):
+            make_report(mission_dir, out_dir=tmp_path, animation="mp4", html=False)
+        return
+    report = make_report(mission_dir, out_dir=tmp_path, animation="mp4", html=False)
+    mp4 = tmp_path / "animation.mp4"
+    assert mp4 in report.files and mp4.read_bytes()[4:8] == b"ftyp" and mp4.stat().st_size > 10_000
+
+
+def test_runtime_events_and_held_steps(mission_report, mission_dir, tmp_path):
+    """A planner fallback (no action, no planner statistics, an event) is drawn, not a crash."""
+    record = json.loads((mission_dir / "mission.json").read_text())
+    k = 2
+    record["records"][k] |= {"action": None, "action_name": "hold (planner fallback)", "planner": None}
+    record["events"] = [{"time": record["records"][k]["time"], "kind": "hover_fallback", "detail": "belief depleted"}]
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "mission.json").write_text(json.dumps(record))
+    report = make_report(tmp_path / "m", animation="none")
+    img = assert_not_blank(report.out_dir / "estimate.png")
+    without = pixels_near(rgb(mission_dir / "report" / "estimate.png"), style.EVENT, 25)
+    assert pixels_near(img, style.EVENT, 25) > without + 60, "the event's line"
+    assert "hover_fallback at" in (report.out_dir / "summary.md").read_text()
 
 
 # ------------------------------------------------------------------- evaluations

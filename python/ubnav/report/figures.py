@@ -240,9 +240,9 @@ def estimate_vs_truth(scene: Scene, m: Mission, path: Path) -> Path:
     panel_h = 4.3
     panel_w = float(np.clip(panel_h / _aspect(scene, pts, 0.5, 2.0), 2.6, 7.0))
     width = panel_w + 7.6
-    fig = _figure(width, 6.6)
+    fig = _figure(width, 6.2)
     ax, ax2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [panel_w, 6.4]})
-    fig.subplots_adjust(left=0.7 / width, right=1 - 0.2 / width, top=0.87, bottom=0.25, wspace=1.0 / 6.5)
+    fig.subplots_adjust(left=0.7 / width, right=1 - 0.2 / width, top=0.86, bottom=0.24, wspace=1.0 / 6.5)
     style.draw_top(ax, scene, labels=True, faint=True)
     ax.plot(m.true[:, 0], m.true[:, 1], color=style.TRUE_PATH, lw=1.8, label="true path (simulator)", zorder=5)
     ax.plot(m.est[:, 0], m.est[:, 1], color=style.EST_PATH, lw=1.5, ls="--", label="on-board estimate", zorder=6)
@@ -270,6 +270,9 @@ def estimate_vs_truth(scene: Scene, m: Mission, path: Path) -> Path:
     ax2.step([m.records[k]["time"] for k in ks], [m.belief_spread(k) for k in ks], where="post", color=style.UAV_PARTICLES, lw=1.2, label="belief spread of the UAV particles")
     for j, (a, b) in enumerate(spans):
         ax2.axvspan(m.t[a] - 0.05, m.t[b] + 0.05, color=style.TAG, alpha=0.18, lw=0, label="AR tag in view" if j == 0 else None)
+    for j, e in enumerate(m.record.get("events", [])):
+        ax2.axvline(e["time"], color=style.EVENT, lw=1.2, ls="-.", label="runtime event (hover fallback, planner late)" if j == 0 else None)
+        ax2.text(e["time"], 0.97, f" {e['kind']}", transform=ax2.get_xaxis_transform(), fontsize=7.5, va="top", rotation=90, color=style.EVENT)
     ax2.axvline(0.0, color="#999999", lw=0.8, ls=":")
     ax2.text(0.0, 1.0, " hover ends", transform=ax2.get_xaxis_transform(), fontsize=7.5, va="top", color="#777777")
     ax2.set_xlabel("flight time (s) (negative: take-off hover)")

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import plotly.graph_objects as go
+import plotly.io as pio
 from plotly.offline import get_plotlyjs
 from plotly.subplots import make_subplots
 
@@ -75,7 +76,8 @@ def step_states(scene: Scene, m: Mission) -> list[dict]:
     return out
 
 
-def interactive_figure(scene: Scene, m: Mission) -> go.Figure:
+def interactive_figure(scene: Scene, m: Mission) -> dict:
+    """The 3D scene and the top view with a step slider, as a plotly figure dict (with frames)."""
     fig = make_subplots(rows=1, cols=2, column_widths=[0.6, 0.4], specs=[[{"type": "scene"}, {"type": "xy"}]], horizontal_spacing=0.06)
     lo, hi = scene.region_min, scene.region_max
     # Static: region, obstacles, tags, start, target, the whole path faint.
@@ -136,28 +138,29 @@ def interactive_figure(scene: Scene, m: Mission) -> go.Figure:
     states = step_states(scene, m)
     colour = style.solver_colour(m.solver)
 
-    def dynamic(s: dict) -> list:
+    def dynamic(s: dict) -> list[dict]:
+        """The moving traces as plain dicts: the frames skip plotly's (slow) validation."""
         p, e, u, g, path, fp = s["pose"], s["est"], s["uav"], s["tgt"], s["path"], s["foot"]
         return [
-            go.Scatter3d(x=_r(path[:, 0]), y=_r(path[:, 1]), z=_r(path[:, 2]), mode="lines", line=dict(color=colour, width=6), name=f"path ({m.solver})"),
-            go.Scatter3d(x=[p[0]], y=[p[1]], z=[p[2]], mode="markers", marker=dict(size=7, color="black"), name="vehicle (true)"),
-            go.Scatter3d(x=[e[0]], y=[e[1]], z=[e[2]], mode="markers", marker=dict(size=6, color=style.EST_PATH, symbol="circle-open"), name="on-board estimate"),
-            go.Scatter3d(x=_r(u[:, 0]), y=_r(u[:, 1]), z=_r(u[:, 2]), mode="markers", marker=dict(size=2, color=style.UAV_PARTICLES, opacity=0.7), name="UAV particles"),
-            go.Scatter3d(x=_r(g[:, 0]), y=_r(g[:, 1]), z=_r(g[:, 2]), mode="markers", marker=dict(size=2, color=style.TARGET_PARTICLES, opacity=0.7), name="target particles"),
-            go.Scatter3d(x=_r(fp[:, 0]), y=_r(fp[:, 1]), z=[0.01] * len(fp), mode="lines", line=dict(color=style.FOOTPRINT, width=5), name="camera footprint"),
-            go.Scatter(x=_r(path[:, 0]), y=_r(path[:, 1]), mode="lines", line=dict(color=colour, width=3), showlegend=False),
-            go.Scatter(x=[p[0]], y=[p[1]], mode="markers", marker=dict(size=12, color="black", symbol="triangle-up", angle=float(90 - np.degrees(p[3]))), showlegend=False),
-            go.Scatter(x=[e[0]], y=[e[1]], mode="markers", marker=dict(size=10, color=style.EST_PATH, symbol="circle-open", line=dict(width=2)), showlegend=False),
-            go.Scatter(x=_r(u[:, 0]), y=_r(u[:, 1]), mode="markers", marker=dict(size=4, color=style.UAV_PARTICLES, opacity=0.6), showlegend=False, hoverinfo="skip"),
-            go.Scatter(x=_r(g[:, 0]), y=_r(g[:, 1]), mode="markers", marker=dict(size=4, color=style.TARGET_PARTICLES, opacity=0.6), showlegend=False, hoverinfo="skip"),
-            go.Scatter(x=_r(fp[:, 0]), y=_r(fp[:, 1]), mode="lines", line=dict(color=style.FOOTPRINT, width=2.5), showlegend=False),
+            dict(type="scatter3d", x=_r(path[:, 0]), y=_r(path[:, 1]), z=_r(path[:, 2]), mode="lines", line=dict(color=colour, width=6), name=f"path ({m.solver})"),
+            dict(type="scatter3d", x=[float(p[0])], y=[float(p[1])], z=[float(p[2])], mode="markers", marker=dict(size=7, color="black"), name="vehicle (true)"),
+            dict(type="scatter3d", x=[float(e[0])], y=[float(e[1])], z=[float(e[2])], mode="markers", marker=dict(size=6, color=style.EST_PATH, symbol="circle-open"), name="on-board estimate"),
+            dict(type="scatter3d", x=_r(u[:, 0]), y=_r(u[:, 1]), z=_r(u[:, 2]), mode="markers", marker=dict(size=2, color=style.UAV_PARTICLES, opacity=0.7), name="UAV particles"),
+            dict(type="scatter3d", x=_r(g[:, 0]), y=_r(g[:, 1]), z=_r(g[:, 2]), mode="markers", marker=dict(size=2, color=style.TARGET_PARTICLES, opacity=0.7), name="target particles"),
+            dict(type="scatter3d", x=_r(fp[:, 0]), y=_r(fp[:, 1]), z=[0.01] * len(fp), mode="lines", line=dict(color=style.FOOTPRINT, width=5), name="camera footprint"),
+            dict(type="scatter", x=_r(path[:, 0]), y=_r(path[:, 1]), mode="lines", line=dict(color=colour, width=3), showlegend=False),
+            dict(type="scatter", x=[float(p[0])], y=[float(p[1])], mode="markers", marker=dict(size=12, color="black", symbol="triangle-up", angle=float(90 - np.degrees(p[3]))), showlegend=False),
+            dict(type="scatter", x=[float(e[0])], y=[float(e[1])], mode="markers", marker=dict(size=10, color=style.EST_PATH, symbol="circle-open", line=dict(width=2)), showlegend=False),
+            dict(type="scatter", x=_r(u[:, 0]), y=_r(u[:, 1]), mode="markers", marker=dict(size=4, color=style.UAV_PARTICLES, opacity=0.6), showlegend=False, hoverinfo="skip"),
+            dict(type="scatter", x=_r(g[:, 0]), y=_r(g[:, 1]), mode="markers", marker=dict(size=4, color=style.TARGET_PARTICLES, opacity=0.6), showlegend=False, hoverinfo="skip"),
+            dict(type="scatter", x=_r(fp[:, 0]), y=_r(fp[:, 1]), mode="lines", line=dict(color=style.FOOTPRINT, width=2.5), showlegend=False),
         ]
 
     first = len(fig.data)
     for i, tr in enumerate(dynamic(states[0])):
-        fig.add_trace(tr, row=1, col=1 if i < 6 else 2)
+        kind = tr.pop("type")
+        fig.add_trace(go.Scatter3d(tr) if kind == "scatter3d" else go.Scatter(tr), row=1, col=1 if i < 6 else 2)
     idx = list(range(first, len(fig.data)))
-    fig.frames = [go.Frame(data=dynamic(s), traces=idx, name=str(k), layout=dict(title=dict(text=s["text"]))) for k, s in enumerate(states)]
     slider = dict(
         active=0,
         currentvalue=dict(prefix="step ", font=dict(size=13), xanchor="right"),
@@ -190,13 +193,15 @@ def interactive_figure(scene: Scene, m: Mission) -> go.Figure:
             zaxis=dict(title="z (m)", range=[lo[2], hi[2]]),
             aspectmode="manual",
             aspectratio=dict(x=(hi[0] - lo[0]) / 6, y=(hi[1] - lo[1]) / 6, z=(hi[2] - lo[2]) / 6),
-            camera=dict(eye=dict(x=0.8, y=-1.15, z=0.7)),
+            camera=dict(eye=dict(x=1.5, y=-1.5, z=1.1)),
         ),
         xaxis=dict(title="x (m)", range=[lo[0] - 0.2, hi[0] + 0.2], constrain="domain"),
         yaxis=dict(title="y (m)", range=[lo[1] - 0.2, hi[1] + 0.2], scaleanchor="x", scaleratio=1, constrain="domain"),
         plot_bgcolor="white",
     )
-    return fig
+    out = fig.to_dict()
+    out["frames"] = [dict(data=dynamic(s), traces=idx, name=str(k), layout=dict(title=dict(text=s["text"]))) for k, s in enumerate(states)]
+    return out
 
 
 def data_uri(path: Path) -> str:
@@ -224,10 +229,29 @@ function ubnavShow(id) {
   var el = document.getElementById(id); el.style.display = 'block';
   var plot = el.querySelector('.plotly-graph-div'); if (plot && window.Plotly) { Plotly.Plots.resize(plot); }
 }
+// A link can open a mission and a step: report.html#mission=1&step=5 (step=end: the last).
+window.addEventListener('load', function () {
+  var q = new URLSearchParams(location.hash.slice(1));
+  var i = q.get('mission') || '0';
+  if (q.has('mission')) {
+    var sel = document.querySelector('select'); if (sel) { sel.value = 'scene' + i; } ubnavShow('scene' + i);
+  }
+  if (q.has('step')) {
+    var plot = document.getElementById('plot' + i);
+    if (!plot || !plot._transitionData) { return; }
+    var names = (plot._transitionData._frames || []).map(function (f) { return f.name; });
+    var step = q.get('step') === 'end' ? names[names.length - 1] : q.get('step');
+    var k = names.indexOf(step);
+    if (k >= 0) {
+      Plotly.animate(plot, [step], {mode: 'immediate', frame: {duration: 0, redraw: true}, transition: {duration: 0}});
+      Plotly.relayout(plot, {'sliders[0].active': k});
+    }
+  }
+});
 """
 
 
-def page(title: str, subtitle: str, scenes: Sequence[tuple[str, go.Figure]], tables: Sequence[tuple[str, str]], figures: Sequence[tuple[str, Path]], files: Sequence[str]) -> str:
+def page(title: str, subtitle: str, scenes: Sequence[tuple[str, dict]], tables: Sequence[tuple[str, str]], figures: Sequence[tuple[str, Path]], files: Sequence[str]) -> str:
     """The whole page as one string: plotly.js inline, one interactive scene per mission (a
     selector switches between several), the tables, the static figures and the animation."""
     parts = [
@@ -248,7 +272,7 @@ def page(title: str, subtitle: str, scenes: Sequence[tuple[str, go.Figure]], tab
         options = "".join(f'<option value="scene{i}">{html.escape(label)}</option>' for i, (label, _) in enumerate(scenes))
         parts.append(f'<p><label>mission: <select onchange="ubnavShow(this.value)">{options}</select></label></p>')
     for i, (label, fig) in enumerate(scenes):
-        div = fig.to_html(full_html=False, include_plotlyjs=False, div_id=f"plot{i}", auto_play=False, config={"displaylogo": False, "responsive": True})
+        div = pio.to_html(fig, validate=False, full_html=False, include_plotlyjs=False, div_id=f"plot{i}", auto_play=False, config={"displaylogo": False, "responsive": True})
         parts.append(f'<div class="mission" id="scene{i}" style="display:{"block" if i == 0 else "none"}">{div}</div>')
     for heading, table in tables:
         parts.append(f"<h2>{html.escape(heading)}</h2>{table}")
