@@ -134,7 +134,7 @@ def _evaluation_report(ev: Evaluation, out: Path, animation: str, html: bool, ma
         scenes = [(f"run 0: {m.label}", html_page.interactive_figure(scene, m)) for (_, _), m in sorted(ev.missions.items(), key=lambda kv: (ev.solvers.index(kv[0][0]) if kv[0][0] in ev.solvers else 99, kv[0][1]))]
         tabs = [
             ("Results beside the paper's Table 3", tables.to_html(tables.COMPARISON_HEADERS, comparison)),
-            ("Runs", tables.to_html(["solver", "target (m)", "run", "outcome", "flight time (s)"], per_run, "runs")),
+            ("Runs", f"<details><summary>{len(per_run)} runs</summary>" + tables.to_html(["solver", "target (m)", "run", "outcome", "flight time (s)"], per_run, "runs") + "</details>"),
         ]
         page = out / "report.html"
         page.write_text(html_page.page(title, f"evaluation directory: {ev.path}", scenes, tabs, figs, [p.name for _, p in figs] + [p.name for p in written]))

@@ -17,7 +17,7 @@ from PIL import Image
 
 from ubnav.report import style
 from ubnav.report.data import Mission, ReportError, Scene
-from ubnav.report.figures import _zoom
+from ubnav.report.figures import _aspect, _zoom
 
 FORMATS = ("gif", "mp4")
 
@@ -53,12 +53,18 @@ def mission_animation(scene: Scene, m: Mission, path: Path, *, fmt: str = "gif",
     path = path.with_suffix("." + fmt)
     samples = frame_samples(m, max(2, max_frames - hold))
 
-    fig = Figure(figsize=(10.0, 6.0), dpi=dpi)
+    # The top view at equal scale sets the width: 4.5 in high, as wide as the window needs.
+    shown = np.vstack([m.belief(k)[0][:, :2] for k in range(len(m.records))] + [m.belief(0)[1][:, :2], m.true[:, :2], np.asarray([m.target[:2]])])
+    top_h = 4.5
+    top_w = float(np.clip(top_h / _aspect(scene, shown, 0.5), 2.6, 8.0))
+    alt_w = 3.6
+    width, height = top_w + alt_w + 1.6, 6.0
+    fig = Figure(figsize=(width, height), dpi=dpi)
     FigureCanvasAgg(fig)
-    gs = fig.add_gridspec(1, 2, width_ratios=[1.5, 1.0], left=0.07, right=0.98, top=0.9, bottom=0.17, wspace=0.22)
+    gs = fig.add_gridspec(1, 2, width_ratios=[top_w, alt_w], left=0.75 / width, right=1 - 0.15 / width, top=0.9, bottom=0.9 / height + 0.1, wspace=0.7 / ((top_w + alt_w) / 2))
     ax = fig.add_subplot(gs[0, 0])
     style.draw_top(ax, scene, labels=True, faint=True)
-    all_uav = np.vstack([m.belief(k)[0][:, :2] for k in range(len(m.records))] + [m.belief(0)[1][:, :2], m.true[:, :2], np.asarray([m.target[:2]])])
+    all_uav = shown
     _zoom(ax, scene, all_uav, pad=0.5)
     ax.plot(*m.target[:2], marker="*", color=style.TARGET, ms=14, mec="black", ls="none", zorder=8)
     ax.plot(m.true[m.flight, 0], m.true[m.flight, 1], color="#bbbbbb", lw=1.0, zorder=4)
@@ -69,7 +75,7 @@ def mission_animation(scene: Scene, m: Mission, path: Path, *, fmt: str = "gif",
     ax.add_patch(foot)
     est_mk, = ax.plot([], [], marker="o", mfc="none", mec=style.EST_PATH, ms=8, mew=1.5, ls="none", zorder=8)
     veh, = ax.plot([], [], marker="^", color="black", ms=10, ls="none", zorder=9)
-    title = fig.suptitle("", fontsize=11)
+    title = fig.suptitle("", fontsize=10)
 
     az = fig.add_subplot(gs[0, 1])
     ft = m.t[m.flight]
@@ -95,7 +101,7 @@ def mission_animation(scene: Scene, m: Mission, path: Path, *, fmt: str = "gif",
         Line2D([], [], marker="o", color=style.TARGET_PARTICLES, ls="none", ms=4, label="target particles"),
         Patch(fill=False, ec=style.FOOTPRINT, lw=1.6, label="camera footprint"),
     ]
-    fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False)
+    fig.legend(handles=handles, loc="lower center", ncol=5 if width > 9 else 3, fontsize=8, frameon=False)
 
     dynamic = [path_line, tgt_sc, uav_sc, foot, est_mk, veh, alt_line, alt_est, cursor]
     for a in dynamic + [title]:

@@ -114,7 +114,7 @@ def trajectories(scene: Scene, groups: Sequence[tuple[tuple, Sequence[Mission]]]
         if n > 1:
             ax.set_title("\n".join(lines), fontsize=8)
         else:
-            ax.set_title("top view", fontsize=10)
+            ax.set_title("top view\n" + "\n".join(lines), fontsize=9)
     handles = [Line2D([], [], color=style.solver_colour(s, solvers), lw=2, label=f"{s} path") for s in solvers]
     handles += style.scene_legend_handles(scene, footprint=True)
     if any(m.outcome in ("collision", "out_of_region") for _, ms in groups for m in ms):
