@@ -39,26 +39,8 @@ use crate::pomdp::{ActionId, Pomdp};
 use crate::rng::{self, Rng};
 
 use super::SolverError;
-use super::search::{
-    self, ActionStats, Budget, BudgetClock, DepthRule, Plan, PlanStats, Prior, RolloutPolicy, Scratch,
-};
-
-/// How the belief is topped up after every update.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Reinvigoration {
-    /// The new root belief is filled up to at least this many particles.
-    pub min_particles: usize,
-    /// Particles added after every update even when the tree gave `min_particles` or more.
-    pub extra_particles: usize,
-    /// Rejection sampling spends at most this many model steps per wanted particle.
-    pub max_attempts_per_particle: usize,
-}
-
-impl Default for Reinvigoration {
-    fn default() -> Self {
-        Self { min_particles: 1000, extra_particles: 0, max_attempts_per_particle: 100 }
-    }
-}
+use super::search::{self, Budget, BudgetClock, DepthRule, Edge, Plan, PlanStats, Prior, RolloutPolicy, Scratch};
+pub use super::search::{Reinvigoration, UpdateReport};
 
 /// POMCP's settings. `Default` gives the paper's: UCB1 with `c = r_max − r_min`, uniform random
 /// rollouts, depth until `γ^d < 0.01`, expansion on the second visit.
@@ -104,24 +86,7 @@ impl Default for PomcpConfig {
     }
 }
 
-/// How the belief was rebuilt by [`Pomcp::update`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct UpdateReport {
-    /// Whether a search tree had already produced the (action, observation) child.
-    pub node_in_tree: bool,
-    /// Particles that reached that child during the search.
-    pub reused: usize,
-    /// Particles added by the model's local transforms.
-    pub transformed: usize,
-    /// Particles added by rejection sampling from the previous belief.
-    pub rejection: usize,
-    /// Particles drawn by importance resampling from the previous belief.
-    pub importance: usize,
-    /// The new belief's size.
-    pub particles: usize,
-}
-
-const NONE: u32 = u32::MAX;
+const NONE: u32 = search::NO_INDEX;
 const ROOT: u32 = 0;
 
 /// A history (belief) node.
@@ -147,13 +112,6 @@ struct QNode {
     action: u32,
     /// Head of the list of observation edges, `NONE` when empty.
     first_edge: u32,
-}
-
-#[derive(Debug, Clone)]
-struct Edge<O> {
-    observation: O,
-    child: u32,
-    next: u32,
 }
 
 /// The settings of a search, resolved against the model.
@@ -276,28 +234,15 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
     }
 
     fn find_child(&self, q: u32, observation: &O) -> Option<u32> {
-        let mut e = self.qnodes[q as usize].first_edge;
-        while e != NONE {
-            let edge = &self.edges[e as usize];
-            if edge.observation == *observation {
-                return Some(edge.child);
-            }
-            e = edge.next;
-        }
-        None
+        search::find_edge(&self.edges, self.qnodes[q as usize].first_edge, observation)
     }
 
     /// The history node after action node `q` and `observation`, created when new.
     #[inline]
     fn child(&mut self, q: u32, observation: O) -> u32 {
         let head = self.qnodes[q as usize].first_edge;
-        let mut e = head;
-        while e != NONE {
-            let edge = &self.edges[e as usize];
-            if edge.observation == observation {
-                return edge.child;
-            }
-            e = edge.next;
+        if let Some(child) = search::find_edge(&self.edges, head, &observation) {
+            return child;
         }
         let child = self.vnodes.len() as u32;
         self.vnodes.push(VNode::FRESH);
@@ -658,25 +603,8 @@ impl<M: Pomdp> Pomcp<M> {
     }
 
     fn summarise(&self, start: Instant, counters: &[Counters]) -> Result<Plan, SolverError> {
-        let mut sums = vec![(false, 0u64, 0.0f64); self.model.num_actions()];
-        for tree in &self.trees {
-            for q in tree.root_children() {
-                let s = &mut sums[q.action as usize];
-                s.0 = true;
-                s.1 += u64::from(q.visits);
-                s.2 += q.value * f64::from(q.visits);
-            }
-        }
-        let actions: Vec<ActionStats> = sums
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.0)
-            .map(|(action, &(_, visits, sum))| ActionStats {
-                action,
-                visits,
-                value: if visits > 0 { sum / visits as f64 } else { 0.0 },
-            })
-            .collect();
+        let roots = self.trees.iter().flat_map(|t| t.root_children().iter().map(|q| (q.action as ActionId, u64::from(q.visits), q.value)));
+        let actions = search::merge_root_actions(self.model.num_actions(), roots);
         let action = search::best_action(&actions).ok_or(SolverError::NoLegalAction)?;
         let stats = PlanStats {
             simulations: counters.iter().map(|c| c.simulations).sum(),
@@ -737,55 +665,7 @@ impl<M: Pomdp> Pomcp<M> {
         report: &mut UpdateReport,
     ) -> Result<(), SolverError> {
         let r = self.config.reinvigoration;
-        let target = r.min_particles.max(particles.len() + r.extra_particles).max(1);
-        let wanted = target.saturating_sub(particles.len());
-        // Local transforms of particles already consistent with (action, observation); give up
-        // early on a model that offers none.
-        if wanted > 0 && !particles.is_empty() {
-            let mut tries = 0;
-            while report.transformed < wanted && tries < 4 * wanted && !(tries >= 16 && report.transformed == 0) {
-                tries += 1;
-                let i = rng::index(&mut self.rng, particles.len());
-                if let Some(s) = self.model.local_transform(&particles[i], action, observation, &mut self.rng)? {
-                    particles.push(s);
-                    report.transformed += 1;
-                }
-            }
-        }
-        let wanted = target.saturating_sub(particles.len());
-        if wanted > 0 && r.max_attempts_per_particle > 0 {
-            let attempts = wanted.saturating_mul(r.max_attempts_per_particle);
-            match self.belief.update_by_rejection(&self.model, action, observation, wanted, attempts, &mut self.rng) {
-                Ok((b, _)) => {
-                    report.rejection = b.len();
-                    particles.extend(b.into_particles());
-                }
-                Err(ModelError::EmptyBelief(_)) => {}
-                Err(e) => return Err(e.into()),
-            }
-        }
-        if particles.is_empty() {
-            match self.belief.update_by_importance(&self.model, action, observation, target, &mut self.rng) {
-                Ok((b, _)) => {
-                    report.importance = b.len();
-                    particles.extend(b.into_particles());
-                }
-                Err(ModelError::EmptyBelief(_) | ModelError::NoObservationLikelihood) => {}
-                Err(e) => return Err(e.into()),
-            }
-        }
-        if particles.is_empty() {
-            return Err(SolverError::BeliefDepleted {
-                action,
-                reason: format!(
-                    "no successor of the {} particles matched the observation (rejection: at most {} \
-                     attempts per particle; importance: no likelihood or all zero)",
-                    self.belief.len(),
-                    r.max_attempts_per_particle
-                ),
-            });
-        }
-        Ok(())
+        search::reinvigorate(&self.model, &self.belief, particles, action, observation, &r, &mut self.rng, report)
     }
 }
 
@@ -807,22 +687,7 @@ where
         let threads = self.trees.len();
         let (model, params, belief, budget) = (&self.model, &self.params, self.belief.particles(), self.config.budget);
         let clock = |t| BudgetClock::new(start, budget.time, budget.simulations_for_thread(t, threads));
-        let results: Vec<Result<Counters, SolverError>> = std::thread::scope(|scope| {
-            let (first, rest) = self.trees.split_first_mut().expect("threads ≥ 1");
-            let handles: Vec<_> = rest
-                .iter_mut()
-                .enumerate()
-                .map(|(t, tree)| {
-                    let clock = clock(t + 1);
-                    scope.spawn(move || tree.search(model, params, belief, clock))
-                })
-                .collect();
-            let mut results = vec![first.search(model, params, belief, clock(0))];
-            for handle in handles {
-                results.push(handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)));
-            }
-            results
-        });
+        let results = search::run_parallel(&mut self.trees, |t, tree| tree.search(model, params, belief, clock(t)));
         let counters = results.into_iter().collect::<Result<Vec<_>, _>>()?;
         self.summarise(start, &counters)
     }

@@ -1,9 +1,11 @@
-//! Pieces every Monte-Carlo tree solver shares (POMCP now, ABT later): the UCB1 rule, the
-//! rollout policy, the search-depth rule, the planning budget and its cheap deadline check, the
-//! statistics a plan reports, and per-thread seed derivation.
+//! Pieces every Monte-Carlo tree solver shares (POMCP and ABT): the UCB1 rule, the rollout
+//! policy, the search-depth rule, the planning budget and its cheap deadline check, observation
+//! edges of arena trees, the statistics a plan reports and their merging over root-parallel
+//! threads, belief reinvigoration after an update, and per-thread seed derivation.
 
 use std::time::{Duration, Instant};
 
+use crate::belief::ParticleBelief;
 use crate::error::ModelError;
 use crate::pomdp::{ActionId, Pomdp};
 use rand::Rng as _;
@@ -347,6 +349,171 @@ pub fn best_action(actions: &[ActionStats]) -> Option<ActionId> {
             _ => Some(a),
         })
         .map(|a| a.action)
+}
+
+/// The "no index" marker of the arena trees' `u32` links.
+pub const NO_INDEX: u32 = u32::MAX;
+
+/// An observation edge of an arena tree: the history node after an action node and
+/// `observation`, and the next edge of the same action node (a singly linked list, `NO_INDEX`
+/// at the end).
+#[derive(Debug, Clone)]
+pub struct Edge<O> {
+    pub observation: O,
+    pub child: u32,
+    pub next: u32,
+}
+
+/// The child reached by `observation` in the edge list that starts at `head`.
+#[inline]
+pub fn find_edge<O: Eq>(edges: &[Edge<O>], head: u32, observation: &O) -> Option<u32> {
+    let mut e = head;
+    while e != NO_INDEX {
+        let edge = &edges[e as usize];
+        if edge.observation == *observation {
+            return Some(edge.child);
+        }
+        e = edge.next;
+    }
+    None
+}
+
+/// The root actions of root-parallel trees merged into one list in increasing action order:
+/// visits summed, values visit-weighted. `roots` yields `(action, visits, value)` per tree and
+/// action; an action listed by any tree is listed, even unvisited.
+pub fn merge_root_actions(num_actions: usize, roots: impl IntoIterator<Item = (ActionId, u64, f64)>) -> Vec<ActionStats> {
+    let mut sums = vec![(false, 0u64, 0.0f64); num_actions];
+    for (action, visits, value) in roots {
+        let s = &mut sums[action];
+        s.0 = true;
+        s.1 += visits;
+        s.2 += value * visits as f64;
+    }
+    sums.iter()
+        .enumerate()
+        .filter(|(_, s)| s.0)
+        .map(|(action, &(_, visits, sum))| ActionStats { action, visits, value: if visits > 0 { sum / visits as f64 } else { 0.0 } })
+        .collect()
+}
+
+/// Runs `f(t, &mut items[t])` for every item, item 0 on the calling thread and the others on
+/// scoped threads (root parallelisation); the results in item order. A panic in a thread is
+/// resumed on the caller.
+pub fn run_parallel<T: Send, R: Send>(items: &mut [T], f: impl Fn(usize, &mut T) -> R + Sync) -> Vec<R> {
+    let Some((first, rest)) = items.split_first_mut() else { return Vec::new() };
+    if rest.is_empty() {
+        return vec![f(0, first)];
+    }
+    let f = &f;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = rest.iter_mut().enumerate().map(|(t, item)| scope.spawn(move || f(t + 1, item))).collect();
+        let mut results = vec![f(0, first)];
+        for handle in handles {
+            results.push(handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)));
+        }
+        results
+    })
+}
+
+/// How the belief is topped up after every update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reinvigoration {
+    /// The new root belief is filled up to at least this many particles.
+    pub min_particles: usize,
+    /// Particles added after every update even when the tree gave `min_particles` or more.
+    pub extra_particles: usize,
+    /// Rejection sampling spends at most this many model steps per wanted particle.
+    pub max_attempts_per_particle: usize,
+}
+
+impl Default for Reinvigoration {
+    fn default() -> Self {
+        Self { min_particles: 1000, extra_particles: 0, max_attempts_per_particle: 100 }
+    }
+}
+
+/// How a solver rebuilt its belief after an update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct UpdateReport {
+    /// Whether a search tree had already produced the (action, observation) child.
+    pub node_in_tree: bool,
+    /// Particles that reached that child during the search.
+    pub reused: usize,
+    /// Particles added by the model's local transforms.
+    pub transformed: usize,
+    /// Particles added by rejection sampling from the previous belief.
+    pub rejection: usize,
+    /// Particles drawn by importance resampling from the previous belief.
+    pub importance: usize,
+    /// The new belief's size.
+    pub particles: usize,
+}
+
+/// Tops up `particles`, the states the search tree(s) produced for the new root after `action`
+/// and `observation`, following `r`: local transforms of those particles first, then rejection
+/// sampling from `previous` (the old root belief), then, only if still empty, importance
+/// resampling with the model's likelihood. Counts go into `report`. An empty result is
+/// [`SolverError::BeliefDepleted`].
+#[allow(clippy::too_many_arguments)]
+pub fn reinvigorate<M: Pomdp>(
+    model: &M,
+    previous: &ParticleBelief<M::State>,
+    particles: &mut Vec<M::State>,
+    action: ActionId,
+    observation: &M::Observation,
+    r: &Reinvigoration,
+    rng: &mut Rng,
+    report: &mut UpdateReport,
+) -> Result<(), SolverError> {
+    let target = r.min_particles.max(particles.len() + r.extra_particles).max(1);
+    let wanted = target.saturating_sub(particles.len());
+    // Local transforms of particles already consistent with (action, observation); give up
+    // early on a model that offers none.
+    if wanted > 0 && !particles.is_empty() {
+        let mut tries = 0;
+        while report.transformed < wanted && tries < 4 * wanted && !(tries >= 16 && report.transformed == 0) {
+            tries += 1;
+            let i = rng::index(rng, particles.len());
+            if let Some(s) = model.local_transform(&particles[i], action, observation, rng)? {
+                particles.push(s);
+                report.transformed += 1;
+            }
+        }
+    }
+    let wanted = target.saturating_sub(particles.len());
+    if wanted > 0 && r.max_attempts_per_particle > 0 {
+        let attempts = wanted.saturating_mul(r.max_attempts_per_particle);
+        match previous.update_by_rejection(model, action, observation, wanted, attempts, rng) {
+            Ok((b, _)) => {
+                report.rejection = b.len();
+                particles.extend(b.into_particles());
+            }
+            Err(ModelError::EmptyBelief(_)) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    if particles.is_empty() {
+        match previous.update_by_importance(model, action, observation, target, rng) {
+            Ok((b, _)) => {
+                report.importance = b.len();
+                particles.extend(b.into_particles());
+            }
+            Err(ModelError::EmptyBelief(_) | ModelError::NoObservationLikelihood) => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    if particles.is_empty() {
+        return Err(SolverError::BeliefDepleted {
+            action,
+            reason: format!(
+                "no successor of the {} particles matched the observation (rejection: at most {} \
+                 attempts per particle; importance: no likelihood or all zero)",
+                previous.len(),
+                r.max_attempts_per_particle
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// An independent 64-bit seed for stream `stream` of a solver seeded with `seed` (SplitMix64

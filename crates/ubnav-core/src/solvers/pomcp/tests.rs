@@ -2,6 +2,7 @@ use std::time::Duration;
 
 use super::*;
 use crate::pomdp::Step;
+use crate::solvers::search::ActionStats;
 
 /// Tiger (Kaelbling et al. 1998), episodic: opening a door ends the episode. (In the repeating
 /// version uniform random rollouts after the reset are so poor that POMCP prefers to listen
