@@ -1,6 +1,8 @@
 //! Shared set-up of the solver benchmarks (`benches/pomcp.rs`) and of the `throughput` binary,
 //! which measures simulations per second in release mode.
 
+pub mod abt;
+
 use std::time::Duration;
 
 use ubnav_core::models::rocksample::{RockSample, RockSampleConfig};

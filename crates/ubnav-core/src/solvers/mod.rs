@@ -1,8 +1,11 @@
 //! On-line POMDP solvers over the generic [`crate::pomdp::Pomdp`] interface.
 //!
 //! - [`pomcp`]: Partially Observable Monte-Carlo Planning (Silver & Veness 2010).
+//! - [`abt`]: the Adaptive Belief Tree (Kurniawati & Yadav 2013), with policy re-use across
+//!   steps and model changes.
 //! - [`search`]: the pieces tree solvers share (UCB1, rollouts, depth rule, budget, statistics).
 
+pub mod abt;
 pub mod pomcp;
 pub mod search;
 
@@ -11,6 +14,7 @@ use thiserror::Error;
 use crate::error::ModelError;
 use crate::pomdp::ActionId;
 
+pub use abt::{Abt, AbtConfig, ChangeFlags, ChangeHandling, ChangeImpact, ChangeReport, ChangeableModel};
 pub use pomcp::{Pomcp, PomcpConfig, Reinvigoration, UpdateReport};
 
 use crate::belief::ParticleBelief;

@@ -1,0 +1,366 @@
+//! Model changes while the policy is in use (Kurniawati & Yadav 2013, Section 5).
+//!
+//! A model that can change implements [`ChangeableModel`]: it applies a change to itself and
+//! says, as boxes in the space of its *spatial keys* (the part of a state a change is local in,
+//! e.g. the UAV's position), which stored states the change may affect and how
+//! ([`ChangeFlags`]); an optional exact test refines each candidate. ABT then
+//!
+//! 1. finds the candidate entries through a spatial index over the states of its histories
+//!    (an R*-tree forest from the `rstar` crate, see [`StateIndex`]), keeping only live entries
+//!    in the current root's subtree (the past is not revised);
+//! 2. works out, per affected sequence, the first entry whose step must be simulated again: the
+//!    entry itself when its outgoing transition or reward changed, the entry before it when the
+//!    observation received on reaching it changed or the state is no longer valid; a sequence
+//!    whose root entry is invalid is deleted;
+//! 3. undoes the back-up of every affected sequence, writes it anew from the root with the
+//!    unaffected prefix, simulates it again from the first affected entry with the changed model
+//!    (that entry's action, then the search's own choices down to a new leaf), and backs the new
+//!    returns up — so the Q-values are corrected instead of the tree being discarded.
+//!
+//! A change that alters the distribution of the hidden state rather than its dynamics (a new
+//! target prior) says so with [`ChangeImpact::remap`]: every root particle is passed through
+//! [`ChangeableModel::remap_state`] and every sequence through the root is simulated again from
+//! its root entry with the remapped state.
+
+use std::collections::BTreeMap;
+
+use rstar::primitives::GeomWithData;
+use rstar::{AABB, Envelope, RTree};
+
+use crate::error::ModelError;
+use crate::rng::Rng;
+
+use super::histories::{DEAD, NONE, START, TERMINAL};
+use super::tree::{Counters, Params, Tree};
+use crate::pomdp::Pomdp;
+
+/// What a change does to a stored state (a bit set).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub struct ChangeFlags(pub u8);
+
+impl ChangeFlags {
+    pub const NONE: ChangeFlags = ChangeFlags(0);
+    /// The reward of steps from the state changed.
+    pub const REWARD: ChangeFlags = ChangeFlags(1);
+    /// The transition from the state changed (for some action).
+    pub const TRANSITION: ChangeFlags = ChangeFlags(2);
+    /// The observation received on reaching the state changed.
+    pub const OBSERVATION: ChangeFlags = ChangeFlags(4);
+    /// The state is no longer possible.
+    pub const DELETED: ChangeFlags = ChangeFlags(8);
+
+    pub fn contains(self, other: ChangeFlags) -> bool {
+        self.0 & other.0 == other.0 && other.0 != 0
+    }
+
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+}
+
+impl std::ops::BitOr for ChangeFlags {
+    type Output = ChangeFlags;
+    fn bitor(self, rhs: ChangeFlags) -> ChangeFlags {
+        ChangeFlags(self.0 | rhs.0)
+    }
+}
+
+impl std::ops::BitOrAssign for ChangeFlags {
+    fn bitor_assign(&mut self, rhs: ChangeFlags) {
+        self.0 |= rhs.0;
+    }
+}
+
+/// A closed box of spatial keys and what the change does to the states whose key lies in it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AffectedRegion<K> {
+    pub min: K,
+    pub max: K,
+    pub flags: ChangeFlags,
+}
+
+/// What a change affects.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChangeImpact<K> {
+    pub regions: Vec<AffectedRegion<K>>,
+    /// The change alters the belief over the hidden state: every root particle goes through
+    /// [`ChangeableModel::remap_state`] and every sequence through the root is revised.
+    pub remap: bool,
+}
+
+impl<K> Default for ChangeImpact<K> {
+    fn default() -> Self {
+        Self { regions: Vec::new(), remap: false }
+    }
+}
+
+/// A model whose environment can change during a mission, for ABT's policy revision.
+///
+/// Regions may be conservative: a state flagged but not really affected is simulated again,
+/// which costs time but no accuracy. States outside every region must be unaffected.
+pub trait ChangeableModel: Pomdp {
+    /// A change of the environment.
+    type Change: Clone + std::fmt::Debug;
+    /// The spatial part of a state: a point of an `rstar` point type with at least two
+    /// dimensions, e.g. `[f64; 3]` (pad a one-dimensional key with a constant).
+    type SpatialKey: rstar::Point<Scalar = f64> + Copy + Send + Sync + 'static;
+
+    fn spatial_key(&self, state: &Self::State) -> Self::SpatialKey;
+
+    /// Applies `change` to the model and says which stored states it affects. On an error the
+    /// model is unchanged.
+    fn apply_change(&mut self, change: &Self::Change) -> Result<ChangeImpact<Self::SpatialKey>, ModelError>;
+
+    /// The exact effect on `state`, whose key lies in `region` (called after the change).
+    /// Default: the region's flags.
+    fn refine(&self, region: &AffectedRegion<Self::SpatialKey>, _state: &Self::State) -> ChangeFlags {
+        region.flags
+    }
+
+    /// For a change with [`ChangeImpact::remap`]: the state redrawn under the changed model, or
+    /// `None` when it has no counterpart. Default: the state as it is.
+    fn remap_state(&self, state: &Self::State, _rng: &mut Rng) -> Result<Option<Self::State>, ModelError> {
+        Ok(Some(state.clone()))
+    }
+}
+
+/// Shared models change by copy-on-write ([`std::sync::Arc::make_mut`]): the solver's copy
+/// changes, other holders keep theirs.
+impl<M: ChangeableModel + Clone> ChangeableModel for std::sync::Arc<M> {
+    type Change = M::Change;
+    type SpatialKey = M::SpatialKey;
+    fn spatial_key(&self, state: &Self::State) -> Self::SpatialKey {
+        (**self).spatial_key(state)
+    }
+    fn apply_change(&mut self, change: &Self::Change) -> Result<ChangeImpact<Self::SpatialKey>, ModelError> {
+        std::sync::Arc::make_mut(self).apply_change(change)
+    }
+    fn refine(&self, region: &AffectedRegion<Self::SpatialKey>, state: &Self::State) -> ChangeFlags {
+        (**self).refine(region, state)
+    }
+    fn remap_state(&self, state: &Self::State, rng: &mut Rng) -> Result<Option<Self::State>, ModelError> {
+        (**self).remap_state(state, rng)
+    }
+}
+
+/// The flags of all regions holding `state`'s key, refined.
+pub(super) fn flags_of<M: ChangeableModel>(model: &M, impact: &ChangeImpact<M::SpatialKey>, state: &M::State) -> ChangeFlags {
+    let key = model.spatial_key(state);
+    let mut flags = ChangeFlags::NONE;
+    for region in &impact.regions {
+        if AABB::from_corners(region.min, region.max).contains_point(&key) {
+            flags |= model.refine(region, state);
+        }
+    }
+    flags
+}
+
+type Item<K> = GeomWithData<K, u32>;
+
+/// A spatial index over the keys of the states of the live entries in the root's subtree.
+///
+/// Built lazily, when a change arrives, and brought up to date at every later change: the
+/// entries added since are bulk-loaded into a new R*-tree, and trees of similar size are merged
+/// (the logarithmic method), dropping entries that have left the root's subtree. Entries that
+/// died or left the subtree since are filtered out at query time.
+#[derive(Debug)]
+pub struct StateIndex<K: rstar::Point<Scalar = f64>> {
+    trees: Vec<RTree<Item<K>>>,
+    /// Entries below this index have been considered.
+    indexed: u32,
+}
+
+impl<K: rstar::Point<Scalar = f64>> StateIndex<K> {
+    fn new() -> Self {
+        Self { trees: Vec::new(), indexed: 0 }
+    }
+
+    /// Points indexed (dead ones included).
+    pub fn len(&self) -> usize {
+        self.trees.iter().map(RTree::size).sum()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// What a revision did in one tree.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(super) struct Revision {
+    /// Live entries in the root's subtree whose state a region flagged.
+    pub flagged_entries: usize,
+    pub revised_sequences: usize,
+    pub deleted_sequences: usize,
+    /// Entries of the root's subtree undone (the revised and deleted sequences' parts from the root).
+    pub undone_entries: usize,
+    pub indexed_entries: usize,
+    pub model_steps: u64,
+}
+
+impl<S: Clone, O: Clone + Eq> Tree<S, O> {
+    /// Brings the spatial index up to date with the entries added since it was last used.
+    fn sync_index<M: ChangeableModel<State = S, Observation = O>>(&mut self, model: &M) {
+        let mut index = match self.index.take().and_then(|b| b.downcast::<StateIndex<M::SpatialKey>>().ok()) {
+            Some(index) => *index,
+            None => StateIndex::new(),
+        };
+        let len = self.histories.len() as u32;
+        let mut fresh = Vec::new();
+        let mut e = index.indexed;
+        while e < len {
+            let end = self.histories.sequence_end(e);
+            if let Some(r) = self.sequence_root_entry(e) {
+                for i in r..=end {
+                    if !self.histories.entries[i as usize].has(DEAD) {
+                        fresh.push(GeomWithData::new(model.spatial_key(&self.histories.states[i as usize]), i));
+                    }
+                }
+            }
+            e = end + 1;
+        }
+        index.indexed = len;
+        if !fresh.is_empty() {
+            index.trees.push(RTree::bulk_load(fresh));
+        }
+        while index.trees.len() >= 2 && index.trees[index.trees.len() - 2].size() <= 2 * index.trees[index.trees.len() - 1].size() {
+            let a = index.trees.pop().expect("two trees");
+            let b = index.trees.pop().expect("two trees");
+            let merged: Vec<Item<M::SpatialKey>> =
+                a.iter().chain(b.iter()).filter(|item| self.root_entry(item.data).is_some()).cloned().collect();
+            index.trees.push(RTree::bulk_load(merged));
+        }
+        self.index = Some(Box::new(index));
+    }
+
+    /// The entry at the current root of the sequence that starts at `start`, if it reaches it.
+    fn sequence_root_entry(&self, start: u32) -> Option<u32> {
+        let entries = &self.histories.entries;
+        debug_assert!(entries[start as usize].has(START));
+        let d0 = self.nodes[entries[start as usize].node as usize].depth;
+        let r = start + self.nodes[self.root as usize].depth.checked_sub(d0)?;
+        let inside = (r as usize) < entries.len() && (r == start || !entries[start as usize + 1..=r as usize].iter().any(|x| x.has(START)));
+        (inside && entries[r as usize].node == self.root && !entries[r as usize].has(DEAD)).then_some(r)
+    }
+
+    /// The live entries of the root's subtree whose state `impact` flags, with their flags, in
+    /// increasing entry order.
+    pub(super) fn flagged_entries<M: ChangeableModel<State = S, Observation = O>>(&mut self, model: &M, impact: &ChangeImpact<M::SpatialKey>) -> (BTreeMap<u32, ChangeFlags>, usize) {
+        self.sync_index(model);
+        let index = self.index.as_ref().and_then(|b| b.downcast_ref::<StateIndex<M::SpatialKey>>()).expect("just synced");
+        let mut flagged: BTreeMap<u32, ChangeFlags> = BTreeMap::new();
+        for region in &impact.regions {
+            let envelope = AABB::from_corners(region.min, region.max);
+            for tree in &index.trees {
+                for item in tree.locate_in_envelope(envelope) {
+                    let e = item.data;
+                    if self.root_entry(e).is_none() {
+                        continue;
+                    }
+                    let flags = model.refine(region, &self.histories.states[e as usize]);
+                    if !flags.is_empty() {
+                        *flagged.entry(e).or_default() |= flags;
+                    }
+                }
+            }
+        }
+        (flagged, index.len())
+    }
+
+    /// Revises the histories of the root's subtree after a change (the model is the changed
+    /// one). With `remap`, every sequence through the root is revised from its root entry with
+    /// its state remapped.
+    pub(super) fn revise<M: ChangeableModel<State = S, Observation = O>>(&mut self, model: &M, p: &Params, impact: &ChangeImpact<M::SpatialKey>) -> Result<Revision, ModelError> {
+        let mut report = Revision::default();
+        // Root entry of each affected sequence → (first entry to simulate again, delete?).
+        let mut plan: BTreeMap<u32, (u32, bool)> = BTreeMap::new();
+        if impact.remap {
+            for r in self.particles(self.root) {
+                plan.insert(r, (r, false));
+            }
+        }
+        if !impact.regions.is_empty() {
+            let (flagged, indexed) = self.flagged_entries(model, impact);
+            report.flagged_entries = flagged.len();
+            report.indexed_entries = indexed;
+            for (&e, &flags) in &flagged {
+                let r = self.root_entry(e).expect("flagged entries are in the subtree");
+                let slot = plan.entry(r).or_insert((u32::MAX, false));
+                if flags.contains(ChangeFlags::DELETED) {
+                    if e == r {
+                        slot.1 = true;
+                    } else {
+                        slot.0 = slot.0.min(e - 1);
+                    }
+                }
+                if flags.contains(ChangeFlags::TRANSITION) || flags.contains(ChangeFlags::REWARD) {
+                    slot.0 = slot.0.min(e);
+                }
+                if flags.contains(ChangeFlags::OBSERVATION) && e > r {
+                    slot.0 = slot.0.min(e - 1);
+                }
+            }
+            plan.retain(|_, (first, delete)| *delete || *first != u32::MAX);
+        }
+        // Undo every affected sequence first, so that the new simulations see corrected values.
+        let mut todo = Vec::with_capacity(plan.len());
+        for (&r, &(first, delete)) in &plan {
+            let end = self.histories.sequence_end(r);
+            self.backup(r, end, p.discount, -1);
+            self.kill(r, end);
+            report.undone_entries += (end - r + 1) as usize;
+            if delete {
+                report.deleted_sequences += 1;
+            } else {
+                todo.push((r, first, end));
+            }
+        }
+        let mut counters = Counters::default();
+        for (r, first, end) in todo {
+            let root_state = if impact.remap && first == r {
+                match model.remap_state(&self.histories.states[r as usize], &mut self.rng)? {
+                    Some(s) => Some(s),
+                    None => {
+                        report.deleted_sequences += 1;
+                        continue;
+                    }
+                }
+            } else {
+                None
+            };
+            report.revised_sequences += 1;
+            // The unaffected prefix, from the root entry to the first affected entry.
+            let mut copy = NONE;
+            for i in r..=first {
+                let old = self.histories.entries[i as usize];
+                let state = match (&root_state, i == r) {
+                    (Some(s), true) => s.clone(),
+                    _ => self.histories.states[i as usize].clone(),
+                };
+                copy = self.push_entry(old.node, state, if i == r { START } else { 0 });
+                let entry = &mut self.histories.entries[copy as usize];
+                entry.qnode = old.qnode;
+                entry.reward = old.reward;
+            }
+            let last = &mut self.histories.entries[copy as usize];
+            let forced = last.qnode;
+            last.qnode = NONE;
+            last.flags &= !TERMINAL;
+            let node = last.node;
+            let new_start = copy - (first - r);
+            if forced == NONE && self.nodes[node as usize].first_child == NONE && first == end {
+                // A leaf whose estimate changed: value it again.
+                let depth = (self.nodes[node as usize].depth - self.nodes[self.root as usize].depth) as usize;
+                let (value, steps) = self.leaf_value(model, p, copy, depth)?;
+                counters.model_steps += steps as u64;
+                self.histories.entries[copy as usize].reward = value;
+            } else {
+                self.extend(model, p, copy, (forced != NONE).then_some(forced), &mut counters)?;
+            }
+            let new_end = (self.histories.len() - 1) as u32;
+            self.backup(new_start, new_end, p.discount, 1);
+        }
+        report.model_steps = counters.model_steps;
+        Ok(report)
+    }
+}

@@ -1,0 +1,493 @@
+//! ABT: the Adaptive Belief Tree (Kurniawati & Yadav 2013), as in the TAPIR toolkit (Klimenko,
+//! Song & Kurniawati 2014).
+//!
+//! ABT is a Monte-Carlo tree search over belief nodes that keeps every episode it simulates: each
+//! is a history sequence of entries (state, action, observation, reward) in [`histories`], whose
+//! states live in a pool; a belief node's particles are the entries that reached it; action nodes
+//! keep visit counts and mean returns; actions are chosen by UCB1; a new leaf is valued by the
+//! model's heuristic (when it has one and [`AbtConfig::use_heuristic`] is on) or a rollout; the
+//! return is backed up along the sequence ([`tree`]).
+//!
+//! **Re-use across steps.** After the real action and observation the matching child becomes the
+//! root and the whole tree is kept (nothing is deleted; nodes above the root are simply no longer
+//! visited): its statistics and the histories through it stay, and search goes on from it. The
+//! root belief is the states of the entries at the new root, topped up as in POMCP (the model's
+//! local transforms, rejection sampling, importance resampling: [`search::reinvigorate`]). New
+//! episodes sample their first state from that belief (fixed for the step, so that a state drawn
+//! twice is not made more likely by the entries it left at the root).
+//!
+//! **Re-use across model changes.** For a model implementing [`ChangeableModel`],
+//! [`Abt::apply_change`] changes the model and revises the stored histories it affects instead
+//! of discarding the tree ([`changes`]); [`ChangeHandling::Reset`] discards it instead, for
+//! comparison.
+//!
+//! # Threads and determinism
+//! With `threads = T > 1` the search is root-parallel, as POMCP's: T trees, each with its own
+//! histories and a generator seeded from `(seed, t)`, grow from the shared root belief; the
+//! simulation budget is split; root statistics are merged (visits summed, values visit-weighted);
+//! after an update every tree moves to its own child and the new belief pools their particles;
+//! a change revises every tree. The same seed, thread count and simulation budget give the same
+//! plans, statistics, beliefs and revisions.
+//!
+//! # Memory
+//! Every step of every episode is stored: an entry is 24 bytes plus the state (and the belief,
+//! action and edge records, shared by the entries of a node). [`Abt::memory`] reports the total.
+
+pub mod changes;
+mod histories;
+mod tree;
+
+use std::time::{Duration, Instant};
+
+use crate::belief::ParticleBelief;
+use crate::pomdp::{ActionId, Pomdp};
+use crate::rng::{self, Rng};
+
+pub use changes::{AffectedRegion, ChangeFlags, ChangeImpact, ChangeableModel, StateIndex};
+
+use super::SolverError;
+use super::search::{self, Budget, BudgetClock, DepthRule, Plan, PlanStats, Prior, Reinvigoration, RolloutPolicy, UpdateReport};
+use histories::{DEAD, Entry};
+use tree::{ActionNode, BeliefNode, Counters, Params, Tree};
+
+/// What [`Abt::apply_change`] does with the tree.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ChangeHandling {
+    /// Revise the affected histories and their values (ABT).
+    #[default]
+    Revise,
+    /// Discard the tree and start again from the (filtered) root belief.
+    Reset,
+}
+
+/// ABT's settings. `Default`: TAPIR's defaults where they are problem-independent — the model's
+/// heuristic at new leaves (else uniform random rollouts), UCB1 with `c = r_max − r_min` (TAPIR
+/// sets c per problem: 5 for RockSample, 10 for Tag), depth until `γ^d < 0.01` (90 steps at
+/// γ = 0.95, TAPIR's `maximumDepth`), at least 1000 particles at a new root.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AbtConfig {
+    pub budget: Budget,
+    /// The UCB1 exploration constant; `None`: `r_max − r_min` of the model's reward range.
+    pub exploration: Option<f64>,
+    pub depth: DepthRule,
+    pub rollout: RolloutPolicy,
+    /// At a new leaf, use the model's `heuristic_value` (when it gives one) instead of a rollout.
+    pub use_heuristic: bool,
+    /// Virtual visits and value for the model's preferred actions at expansion.
+    pub preferred_prior: Option<Prior>,
+    /// Particles drawn from the model's initial belief by [`Abt::new`].
+    pub initial_particles: usize,
+    pub reinvigoration: Reinvigoration,
+    pub changes: ChangeHandling,
+    /// Root-parallel search threads (each grows its own tree; the roots are merged).
+    pub threads: usize,
+    pub seed: u64,
+}
+
+impl Default for AbtConfig {
+    fn default() -> Self {
+        Self {
+            budget: Budget::simulations(10_000),
+            exploration: None,
+            depth: DepthRule::default(),
+            rollout: RolloutPolicy::Uniform,
+            use_heuristic: true,
+            preferred_prior: None,
+            initial_particles: 1000,
+            reinvigoration: Reinvigoration::default(),
+            changes: ChangeHandling::Revise,
+            threads: 1,
+            seed: 0,
+        }
+    }
+}
+
+/// What [`Abt::apply_change`] did, summed over threads.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ChangeReport {
+    /// Whether the tree was discarded ([`ChangeHandling::Reset`]).
+    pub reset: bool,
+    /// Live entries of the root's subtree whose state the change flags.
+    pub flagged_entries: usize,
+    /// Sequences simulated again from their first affected entry.
+    pub revised_sequences: usize,
+    /// Sequences removed because their state at the root is no longer possible.
+    pub deleted_sequences: usize,
+    /// Entries whose back-up was undone (the affected sequences from the root on).
+    pub undone_entries: usize,
+    /// Root-belief particles removed (no longer possible) or remapped.
+    pub removed_particles: usize,
+    pub remapped_particles: usize,
+    /// Points in the spatial index after bringing it up to date.
+    pub indexed_entries: usize,
+    /// Model steps of the new simulations.
+    pub model_steps: u64,
+    pub elapsed: Duration,
+}
+
+/// Sizes of the stored policy, summed over threads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct TreeStats {
+    /// History entries stored (with their states), dead ones included.
+    pub entries: usize,
+    /// Entries revised away or deleted.
+    pub dead_entries: usize,
+    pub belief_nodes: usize,
+    pub action_nodes: usize,
+    pub observation_edges: usize,
+    /// Episodes through the current root (its actions' visits).
+    pub root_visits: u64,
+    /// Bytes of the arenas in use (lengths, not capacities) and of the root belief.
+    pub bytes: usize,
+}
+
+impl TreeStats {
+    /// Bytes per stored history entry, everything included.
+    pub fn bytes_per_entry(&self) -> f64 {
+        self.bytes as f64 / self.entries.max(1) as f64
+    }
+}
+
+/// The ABT solver: owns the model, the root belief and one tree of histories per thread.
+///
+/// ```
+/// # use ubnav_core::solvers::{Abt, AbtConfig, Budget};
+/// # fn demo<M: ubnav_core::Pomdp + Sync>(model: M, observe: impl Fn(usize) -> M::Observation)
+/// # -> Result<(), ubnav_core::solvers::SolverError>
+/// # where M::State: Send + Sync, M::Observation: Send + Sync {
+/// let config = AbtConfig { budget: Budget::simulations(20_000), seed: 7, ..AbtConfig::default() };
+/// let mut solver = Abt::new(model, config)?;
+/// let plan = solver.plan()?;                  // plan.action, plan.stats
+/// let observation = observe(plan.action);     // act in the world
+/// solver.update(plan.action, &observation)?;  // the child becomes the root, the tree is kept
+/// # Ok(()) }
+/// ```
+#[derive(Debug)]
+pub struct Abt<M: Pomdp> {
+    model: M,
+    config: AbtConfig,
+    params: Params,
+    belief: ParticleBelief<M::State>,
+    trees: Vec<Tree<M::State, M::Observation>>,
+    rng: Rng,
+}
+
+impl<M: Pomdp> Abt<M> {
+    /// A solver whose root belief is `config.initial_particles` samples of the model's b₀.
+    pub fn new(model: M, config: AbtConfig) -> Result<Self, SolverError> {
+        if config.initial_particles == 0 {
+            return Err(SolverError::InvalidConfig("initial_particles must be positive".into()));
+        }
+        let mut rng = rng::seeded(search::derive_seed(config.seed, u64::MAX));
+        let belief = ParticleBelief::initial(&model, config.initial_particles, &mut rng)?;
+        Self::build(model, config, belief, rng)
+    }
+
+    /// A solver whose root belief is `belief`.
+    pub fn with_belief(model: M, config: AbtConfig, belief: ParticleBelief<M::State>) -> Result<Self, SolverError> {
+        let rng = rng::seeded(search::derive_seed(config.seed, u64::MAX));
+        Self::build(model, config, belief, rng)
+    }
+
+    fn build(model: M, config: AbtConfig, belief: ParticleBelief<M::State>, rng: Rng) -> Result<Self, SolverError> {
+        let params = Self::resolve(&model, &config)?;
+        if belief.is_empty() {
+            return Err(SolverError::InvalidConfig("the initial belief has no particles".into()));
+        }
+        let num_actions = model.num_actions();
+        let trees = (0..config.threads).map(|t| Tree::new(rng::seeded(search::derive_seed(config.seed, t as u64)), num_actions)).collect();
+        Ok(Self { model, config, params, belief, trees, rng })
+    }
+
+    fn resolve(model: &M, config: &AbtConfig) -> Result<Params, SolverError> {
+        let invalid = |m: String| Err(SolverError::InvalidConfig(m));
+        config.budget.validate()?;
+        if config.threads == 0 {
+            return invalid("threads must be at least 1".into());
+        }
+        if model.num_actions() == 0 || model.num_actions() > u32::MAX as usize {
+            return invalid(format!("cannot search over {} actions", model.num_actions()));
+        }
+        let (lo, hi) = model.reward_range();
+        let exploration = config.exploration.unwrap_or(hi - lo);
+        if !(exploration.is_finite() && exploration >= 0.0) {
+            return invalid(format!("the exploration constant {exploration} is not a finite non-negative number"));
+        }
+        if let Some(prior) = config.preferred_prior
+            && !prior.value.is_finite()
+        {
+            return invalid(format!("the prior value {} is not finite", prior.value));
+        }
+        Ok(Params {
+            exploration,
+            discount: model.discount(),
+            horizon: config.depth.horizon(model.discount())?,
+            rollout: config.rollout,
+            use_heuristic: config.use_heuristic,
+            prior: config.preferred_prior,
+        })
+    }
+
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    pub fn config(&self) -> &AbtConfig {
+        &self.config
+    }
+
+    /// The root belief (the particles episodes start from).
+    pub fn belief(&self) -> &ParticleBelief<M::State> {
+        &self.belief
+    }
+
+    /// The UCB1 exploration constant in use.
+    pub fn exploration(&self) -> f64 {
+        self.params.exploration
+    }
+
+    /// The number of steps an episode may take below the root.
+    pub fn horizon(&self) -> usize {
+        self.params.horizon
+    }
+
+    /// Changes the budget of later plans.
+    pub fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError> {
+        budget.validate()?;
+        self.config.budget = budget;
+        Ok(())
+    }
+
+    /// Chooses revision or reset for later changes.
+    pub fn set_change_handling(&mut self, handling: ChangeHandling) {
+        self.config.changes = handling;
+    }
+
+    /// Forgets the trees and restarts from `belief`.
+    pub fn reset(&mut self, belief: ParticleBelief<M::State>) -> Result<(), SolverError> {
+        if belief.is_empty() {
+            return Err(SolverError::InvalidConfig("the belief has no particles".into()));
+        }
+        self.belief = belief;
+        self.trees.iter_mut().for_each(Tree::reset);
+        Ok(())
+    }
+
+    /// Episodes through the current root over all threads (its actions' real visits).
+    pub fn root_visits(&self) -> u64 {
+        self.trees.iter().map(|t| u64::from(t.nodes[t.root as usize].visits)).sum()
+    }
+
+    /// The current root's actions, merged over threads, in increasing action order.
+    pub fn root_actions(&self) -> Vec<search::ActionStats> {
+        let roots = self.trees.iter().flat_map(|t| t.root_children().iter().map(|q| (q.action as ActionId, u64::from(q.visits), q.value())));
+        search::merge_root_actions(self.model.num_actions(), roots)
+    }
+
+    /// The value of the current root: the highest Q-value among its visited actions.
+    pub fn root_value(&self) -> Option<f64> {
+        self.root_actions().iter().filter(|a| a.visits > 0).map(|a| a.value).reduce(f64::max)
+    }
+
+    /// Sizes and memory of the stored policy.
+    pub fn tree_stats(&self) -> TreeStats {
+        let mut s = TreeStats::default();
+        for t in &self.trees {
+            s.entries += t.histories.len();
+            s.dead_entries += t.histories.entries.iter().filter(|e| e.has(DEAD)).count();
+            s.belief_nodes += t.nodes.len();
+            s.action_nodes += t.actions.len();
+            s.observation_edges += t.edges.len();
+            s.root_visits += u64::from(t.nodes[t.root as usize].visits);
+            s.bytes += t.histories.len() * (size_of::<Entry>() + size_of::<M::State>())
+                + t.nodes.len() * size_of::<BeliefNode>()
+                + t.actions.len() * size_of::<ActionNode>()
+                + t.edges.len() * size_of::<search::Edge<M::Observation>>();
+        }
+        s.bytes += self.belief.len() * size_of::<M::State>();
+        s
+    }
+
+    /// `plan` for models that cannot be shared between threads: needs `threads == 1`.
+    pub fn plan_single_threaded(&mut self) -> Result<Plan, SolverError> {
+        if self.trees.len() != 1 {
+            return Err(SolverError::InvalidConfig("plan_single_threaded needs threads = 1 (use plan with a Sync model)".into()));
+        }
+        let start = Instant::now();
+        let clock = BudgetClock::new(start, self.config.budget.time, self.config.budget.simulations);
+        let counters = self.trees[0].search(&self.model, &self.params, self.belief.particles(), clock)?;
+        self.summarise(start, &[counters])
+    }
+
+    fn summarise(&self, start: Instant, counters: &[Counters]) -> Result<Plan, SolverError> {
+        let actions = self.root_actions();
+        let action = search::best_action(&actions).ok_or(SolverError::NoLegalAction)?;
+        let stats = PlanStats {
+            simulations: counters.iter().map(|c| c.simulations).sum(),
+            model_steps: counters.iter().map(|c| c.model_steps).sum(),
+            belief_nodes: self.trees.iter().map(|t| t.nodes.len()).sum(),
+            action_nodes: self.trees.iter().map(|t| t.actions.len()).sum(),
+            max_tree_depth: counters.iter().map(|c| c.max_tree_depth).max().unwrap_or(0),
+            max_depth: counters.iter().map(|c| c.max_depth).max().unwrap_or(0),
+            elapsed: start.elapsed(),
+            threads: self.trees.len(),
+            actions,
+        };
+        Ok(Plan { action, stats })
+    }
+
+    /// Follows the real `action` and `observation`: the matching child of the root becomes the
+    /// new root, keeping the whole tree (its subtree's statistics and histories included); the
+    /// new belief is the states of the entries at that child, reinvigorated (see
+    /// [`Reinvigoration`]). A child the search never produced is created (the tree is kept).
+    /// When no consistent particle can be found the solver is left at its previous root and
+    /// [`SolverError::BeliefDepleted`] is returned.
+    pub fn update(&mut self, action: ActionId, observation: &M::Observation) -> Result<UpdateReport, SolverError> {
+        self.model.check_action(action)?;
+        let mut particles = Vec::new();
+        let mut node_in_tree = false;
+        for tree in &self.trees {
+            if let Some(q) = tree.root_action(action)
+                && let Some(child) = search::find_edge(&tree.edges, tree.actions[q as usize].first_edge, observation)
+            {
+                node_in_tree = true;
+                particles.extend(tree.particles(child).into_iter().map(|e| tree.histories.states[e as usize].clone()));
+            }
+        }
+        let mut report = UpdateReport { node_in_tree, reused: particles.len(), ..UpdateReport::default() };
+        let r = self.config.reinvigoration;
+        search::reinvigorate(&self.model, &self.belief, &mut particles, action, observation, &r, &mut self.rng, &mut report)?;
+        report.particles = particles.len();
+        for tree in &mut self.trees {
+            match tree.root_action(action) {
+                Some(q) => {
+                    let root = tree.root;
+                    let (child, _) = tree.child(root, q, observation.clone());
+                    tree.set_root(child);
+                }
+                None => tree.reset(),
+            }
+        }
+        self.belief = ParticleBelief::new(particles);
+        Ok(report)
+    }
+}
+
+impl<M> Abt<M>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    /// Searches from the root belief within the budget and returns the action of highest value
+    /// with the search statistics (root-parallel with `threads > 1`, as POMCP).
+    pub fn plan(&mut self) -> Result<Plan, SolverError> {
+        if self.trees.len() == 1 {
+            return self.plan_single_threaded();
+        }
+        let start = Instant::now();
+        let threads = self.trees.len();
+        let (model, params, belief, budget) = (&self.model, &self.params, self.belief.particles(), self.config.budget);
+        let clock = |t| BudgetClock::new(start, budget.time, budget.simulations_for_thread(t, threads));
+        let results = search::run_parallel(&mut self.trees, |t, tree| tree.search(model, params, belief, clock(t)));
+        let counters = results.into_iter().collect::<Result<Vec<_>, _>>()?;
+        self.summarise(start, &counters)
+    }
+}
+
+impl<M> Abt<M>
+where
+    M: ChangeableModel + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    /// Applies a change of the environment to the model and, following
+    /// [`AbtConfig::changes`], revises the stored histories it affects (correcting the
+    /// backed-up values) or discards the tree. Root particles that the change makes impossible
+    /// are removed (remapped for a change of the hidden state's distribution). When the model
+    /// refuses the change, nothing changes; when no root particle survives it, the model is
+    /// changed, the tree discarded, and the error is [`crate::ModelError::EmptyBelief`].
+    pub fn apply_change(&mut self, change: &M::Change) -> Result<ChangeReport, SolverError> {
+        let start = Instant::now();
+        let impact = self.model.apply_change(change)?;
+        let mut report = ChangeReport::default();
+        // The root belief first: drop the impossible particles, remap the others if asked.
+        let mut kept = Vec::with_capacity(self.belief.len());
+        for s in self.belief.particles() {
+            if changes::flags_of(&self.model, &impact, s).contains(ChangeFlags::DELETED) {
+                report.removed_particles += 1;
+                continue;
+            }
+            if impact.remap {
+                match self.model.remap_state(s, &mut self.rng)? {
+                    Some(s) => {
+                        report.remapped_particles += 1;
+                        kept.push(s);
+                    }
+                    None => report.removed_particles += 1,
+                }
+            } else {
+                kept.push(s.clone());
+            }
+        }
+        if kept.is_empty() {
+            self.trees.iter_mut().for_each(Tree::reset);
+            return Err(crate::ModelError::EmptyBelief("the change makes every particle of the root belief impossible".into()).into());
+        }
+        self.belief = ParticleBelief::new(kept);
+        if self.config.changes == ChangeHandling::Reset {
+            self.trees.iter_mut().for_each(Tree::reset);
+            report.reset = true;
+        } else {
+            let (model, params, impact) = (&self.model, &self.params, &impact);
+            let results = search::run_parallel(&mut self.trees, |_, tree| tree.revise(model, params, impact));
+            for r in results {
+                let r = r?;
+                report.flagged_entries += r.flagged_entries;
+                report.revised_sequences += r.revised_sequences;
+                report.deleted_sequences += r.deleted_sequences;
+                report.undone_entries += r.undone_entries;
+                report.indexed_entries += r.indexed_entries;
+                report.model_steps += r.model_steps;
+            }
+        }
+        report.elapsed = start.elapsed();
+        Ok(report)
+    }
+}
+
+impl<M> super::OnlineSolver for Abt<M>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    type Model = M;
+
+    fn model(&self) -> &M {
+        Abt::model(self)
+    }
+
+    fn plan(&mut self) -> Result<Plan, SolverError> {
+        Abt::plan(self)
+    }
+
+    fn update(&mut self, action: ActionId, observation: &M::Observation) -> Result<UpdateReport, SolverError> {
+        Abt::update(self, action, observation)
+    }
+
+    fn reset(&mut self, belief: ParticleBelief<M::State>) -> Result<(), SolverError> {
+        Abt::reset(self, belief)
+    }
+
+    fn belief(&self) -> &ParticleBelief<M::State> {
+        Abt::belief(self)
+    }
+
+    fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError> {
+        Abt::set_budget(self, budget)
+    }
+}
+
+#[cfg(test)]
+mod tests;

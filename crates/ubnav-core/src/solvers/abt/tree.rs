@@ -1,0 +1,379 @@
+//! The belief tree of one search thread: belief nodes, action nodes and observation edges in
+//! arenas linked by `u32` indices, the histories that built it, and the search over it.
+//!
+//! A belief node holds its particles, the entries that reached it, as a list linked through the
+//! entries (`Entry::next_particle`), its depth from the first root, and its action children
+//! (contiguous, created on the second visit, one per legal action of the state that expanded
+//! it). An action node keeps its visit count and the sum of the returns backed up through it
+//! (its Q-value is the mean). Observation edges are the shared [`search::Edge`] lists.
+//!
+//! An episode samples a state from the root belief, starts a new sequence at the root and
+//! extends it by UCB1 through existing nodes until it reaches a new node (valued by the
+//! heuristic or a rollout), a terminal step, the depth limit, or a state with no legal action;
+//! then its return is backed up along the sequence. Undoing that back-up (for a revision) is the
+//! same walk with the opposite sign.
+
+use crate::error::ModelError;
+use crate::pomdp::{ActionId, Pomdp};
+use crate::rng::Rng;
+use crate::solvers::SolverError;
+use crate::solvers::search::{self, BudgetClock, Edge, Prior, RolloutPolicy, Scratch};
+
+use super::histories::{DEAD, Entry, Histories, NONE, START, TERMINAL};
+
+/// A belief node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct BeliefNode {
+    /// Actions taken from this node by live entries (the sum of its action nodes' real visits).
+    pub visits: u32,
+    /// The first action child, `NONE` while unexpanded.
+    pub first_child: u32,
+    pub num_children: u32,
+    /// Steps from the first root.
+    pub depth: u32,
+    /// Head of the particle list (entries at this node, newest first), `NONE` when empty.
+    pub particles: u32,
+}
+
+impl BeliefNode {
+    pub const FRESH: BeliefNode = BeliefNode { visits: 0, first_child: NONE, num_children: 0, depth: 0, particles: NONE };
+}
+
+/// An action node: the statistics of taking `action` at a belief node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct ActionNode {
+    /// Sum of the backed-up returns (and of a prior's virtual returns).
+    pub total: f64,
+    /// Visits (with a prior's virtual visits).
+    pub visits: u32,
+    pub action: u32,
+    /// Head of the observation edges, `NONE` when empty.
+    pub first_edge: u32,
+}
+
+impl ActionNode {
+    /// The Q-value estimate: the mean return.
+    #[inline]
+    pub fn value(&self) -> f64 {
+        if self.visits == 0 { 0.0 } else { self.total / f64::from(self.visits) }
+    }
+}
+
+/// The settings of a search, resolved against the model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Params {
+    pub exploration: f64,
+    pub discount: f64,
+    pub horizon: usize,
+    pub rollout: RolloutPolicy,
+    pub use_heuristic: bool,
+    pub prior: Option<Prior>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(super) struct Counters {
+    pub simulations: u64,
+    pub model_steps: u64,
+    pub max_tree_depth: usize,
+    pub max_depth: usize,
+}
+
+/// The most entries an arena holds (indices are `u32`; some room is kept for one sequence).
+const MAX_ENTRIES: usize = (u32::MAX - 1 - (1 << 16)) as usize;
+
+/// One thread's tree, histories, generator and buffers; aligned to two cache lines so that the
+/// trees of different threads never share one.
+#[derive(Debug)]
+#[repr(align(128))]
+pub(super) struct Tree<S, O> {
+    pub nodes: Vec<BeliefNode>,
+    pub actions: Vec<ActionNode>,
+    pub edges: Vec<Edge<O>>,
+    pub histories: Histories<S>,
+    pub root: u32,
+    pub scratch: Scratch,
+    pub rng: Rng,
+    /// The spatial index over states for model changes (a `changes::StateIndex<K>`), built on
+    /// the first change.
+    pub index: Option<Box<dyn std::any::Any + Send + Sync>>,
+}
+
+impl<S: Clone, O: Clone + Eq> Tree<S, O> {
+    pub fn new(rng: Rng, num_actions: usize) -> Self {
+        Self {
+            nodes: vec![BeliefNode::FRESH],
+            actions: Vec::new(),
+            edges: Vec::new(),
+            histories: Histories { entries: Vec::new(), states: Vec::new() },
+            root: 0,
+            scratch: Scratch::new(num_actions),
+            rng,
+            index: None,
+        }
+    }
+
+    /// An empty tree with a fresh root (the only way anything is ever deleted).
+    pub fn reset(&mut self) {
+        self.nodes.clear();
+        self.nodes.push(BeliefNode::FRESH);
+        self.actions.clear();
+        self.edges.clear();
+        self.histories.clear();
+        self.root = 0;
+        self.index = None;
+    }
+
+    pub fn children(&self, node: u32) -> &[ActionNode] {
+        let v = self.nodes[node as usize];
+        if v.first_child == NONE { &[] } else { &self.actions[v.first_child as usize..(v.first_child + v.num_children) as usize] }
+    }
+
+    pub fn root_children(&self) -> &[ActionNode] {
+        self.children(self.root)
+    }
+
+    /// Appends an entry for `state` at `node` and puts it in the node's particle list.
+    #[inline]
+    pub fn push_entry(&mut self, node: u32, state: S, flags: u8) -> u32 {
+        let id = self.histories.entries.len() as u32;
+        let head = &mut self.nodes[node as usize].particles;
+        self.histories.entries.push(Entry { reward: 0.0, node, qnode: NONE, next_particle: *head, flags });
+        self.histories.states.push(state);
+        *head = id;
+        id
+    }
+
+    /// The live entries at `node`, newest first.
+    pub fn particles(&self, node: u32) -> Vec<u32> {
+        let mut out = Vec::new();
+        let mut e = self.nodes[node as usize].particles;
+        while e != NONE {
+            let entry = &self.histories.entries[e as usize];
+            if !entry.has(DEAD) {
+                out.push(e);
+            }
+            e = entry.next_particle;
+        }
+        out
+    }
+
+    /// The action children of `node` for the legal actions of `state`, with the prior on the
+    /// preferred ones.
+    fn expand<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, p: &Params, node: u32, state: &S) -> Result<(), ModelError> {
+        model.legal_actions(state, &mut self.scratch.legal)?;
+        if p.prior.is_some() {
+            model.preferred_actions(state, &mut self.scratch.preferred)?;
+        }
+        let first = self.actions.len() as u32;
+        for &action in &self.scratch.legal {
+            model.check_action(action)?;
+            let (visits, value) = match p.prior {
+                Some(prior) if self.scratch.preferred.contains(&action) => (prior.visits, prior.value),
+                _ => (0, 0.0),
+            };
+            self.actions.push(ActionNode { total: f64::from(visits) * value, visits, action: action as u32, first_edge: NONE });
+        }
+        let v = &mut self.nodes[node as usize];
+        v.first_child = first;
+        v.num_children = self.scratch.legal.len() as u32;
+        Ok(())
+    }
+
+    /// The action node UCB1 picks at an expanded node with children.
+    #[inline]
+    pub fn select(&self, node: u32, exploration: f64) -> u32 {
+        let v = self.nodes[node as usize];
+        let children = &self.actions[v.first_child as usize..(v.first_child + v.num_children) as usize];
+        let i = search::select_ucb1(children, v.visits, exploration, |q| (q.value(), q.visits))
+            .expect("select is only called on nodes with children");
+        v.first_child + i as u32
+    }
+
+    /// The belief node after action node `q` (at `parent`) and `observation`, and whether it is
+    /// new.
+    #[inline]
+    pub fn child(&mut self, parent: u32, q: u32, observation: O) -> (u32, bool) {
+        let head = self.actions[q as usize].first_edge;
+        if let Some(child) = search::find_edge(&self.edges, head, &observation) {
+            return (child, false);
+        }
+        let child = self.nodes.len() as u32;
+        let depth = self.nodes[parent as usize].depth + 1;
+        self.nodes.push(BeliefNode { depth, ..BeliefNode::FRESH });
+        let edge = self.edges.len() as u32;
+        self.edges.push(Edge { observation, child, next: head });
+        self.actions[q as usize].first_edge = edge;
+        (child, true)
+    }
+
+    /// The action node of `action` at the root, if the root has one.
+    pub fn root_action(&self, action: ActionId) -> Option<u32> {
+        let v = self.nodes[self.root as usize];
+        if v.first_child == NONE {
+            return None;
+        }
+        let i = self.root_children().iter().position(|q| q.action as usize == action)?;
+        Some(v.first_child + i as u32)
+    }
+
+    /// Runs episodes from the root belief until the budget is spent.
+    pub fn search<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, p: &Params, belief: &[S], mut clock: BudgetClock) -> Result<Counters, SolverError> {
+        if belief.is_empty() {
+            return Err(ModelError::EmptyBelief("the root belief has no particles".into()).into());
+        }
+        if self.nodes[self.root as usize].first_child == NONE {
+            let state = belief[search::uniform_index(&mut self.rng, belief.len())].clone();
+            self.expand(model, p, self.root, &state)?;
+        }
+        if self.nodes[self.root as usize].num_children == 0 {
+            return Err(SolverError::NoLegalAction);
+        }
+        let mut counters = Counters::default();
+        loop {
+            if self.histories.len() + p.horizon + 2 > MAX_ENTRIES {
+                return Err(SolverError::InvalidConfig(format!("the history arena is full ({} entries): reset the solver", self.histories.len())));
+            }
+            self.episode(model, p, belief, &mut counters)?;
+            counters.simulations += 1;
+            if clock.should_stop(counters.simulations) {
+                break;
+            }
+        }
+        Ok(counters)
+    }
+
+    /// One episode: a new sequence from a root particle, extended and backed up.
+    #[inline]
+    pub fn episode<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, p: &Params, belief: &[S], counters: &mut Counters) -> Result<(), ModelError> {
+        let state = belief[search::uniform_index(&mut self.rng, belief.len())].clone();
+        let first = self.push_entry(self.root, state, START);
+        self.extend(model, p, first, None, counters)?;
+        let last = (self.histories.len() - 1) as u32;
+        self.backup(first, last, p.discount, 1);
+        Ok(())
+    }
+
+    /// Extends the sequence whose last entry is `e` (it has a state and a node, no action yet):
+    /// takes `forced` (an action node of e's node) first if given, then UCB1 actions, until a new
+    /// node, a terminal step, the depth limit or a state without legal actions.
+    #[inline]
+    pub fn extend<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, p: &Params, mut e: u32, mut forced: Option<u32>, counters: &mut Counters) -> Result<(), ModelError> {
+        let root_depth = self.nodes[self.root as usize].depth;
+        let mut depth;
+        let reached;
+        loop {
+            let node = self.histories.entries[e as usize].node;
+            depth = (self.nodes[node as usize].depth - root_depth) as usize;
+            if depth >= p.horizon {
+                self.histories.entries[e as usize].reward = 0.0;
+                reached = depth;
+                break;
+            }
+            if self.nodes[node as usize].first_child == NONE {
+                let state = self.histories.states[e as usize].clone();
+                self.expand(model, p, node, &state)?;
+            }
+            if self.nodes[node as usize].num_children == 0 {
+                self.histories.entries[e as usize].reward = 0.0;
+                reached = depth;
+                break;
+            }
+            let q = match forced.take() {
+                Some(q) => q,
+                None => self.select(node, p.exploration),
+            };
+            let action = self.actions[q as usize].action as ActionId;
+            let step = model.step(&self.histories.states[e as usize], action, &mut self.rng)?;
+            counters.model_steps += 1;
+            let entry = &mut self.histories.entries[e as usize];
+            entry.qnode = q;
+            entry.reward = step.reward;
+            if step.terminal {
+                entry.flags |= TERMINAL;
+                reached = depth + 1;
+                depth += 1;
+                break;
+            }
+            let (child, new) = self.child(node, q, step.observation);
+            e = self.push_entry(child, step.state, 0);
+            if new {
+                depth += 1;
+                let (value, steps) = self.leaf_value(model, p, e, depth)?;
+                counters.model_steps += steps as u64;
+                self.histories.entries[e as usize].reward = value;
+                reached = depth + steps;
+                break;
+            }
+        }
+        counters.max_tree_depth = counters.max_tree_depth.max(depth);
+        counters.max_depth = counters.max_depth.max(reached);
+        Ok(())
+    }
+
+    /// The value estimate of entry `e`'s state, `depth` steps below the root: the heuristic
+    /// when enabled and given, else a rollout's return; and the rollout's model steps.
+    pub fn leaf_value<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, p: &Params, e: u32, depth: usize) -> Result<(f64, usize), ModelError> {
+        let state = &self.histories.states[e as usize];
+        if p.use_heuristic
+            && let Some(value) = model.heuristic_value(state)?
+        {
+            return Ok((value, 0));
+        }
+        let out = search::rollout(model, p.rollout, state.clone(), depth, p.horizon, &mut self.rng, &mut self.scratch)?;
+        Ok((out.value, out.steps))
+    }
+
+    /// Adds (`sign` = 1) or removes (`sign` = −1) the returns of the entries `first..=last` of
+    /// one sequence to or from their action nodes' statistics, and the visits.
+    pub fn backup(&mut self, first: u32, last: u32, discount: f64, sign: i32) {
+        let mut g = 0.0;
+        for i in (first..=last).rev() {
+            let entry = self.histories.entries[i as usize];
+            if entry.qnode == NONE {
+                g = entry.reward;
+                continue;
+            }
+            g = entry.reward + discount * g;
+            let q = &mut self.actions[entry.qnode as usize];
+            let node = &mut self.nodes[entry.node as usize];
+            if sign > 0 {
+                q.visits += 1;
+                q.total += g;
+                node.visits += 1;
+            } else {
+                q.visits -= 1;
+                q.total -= g;
+                node.visits -= 1;
+            }
+        }
+    }
+
+    /// Marks the entries `first..=last` dead.
+    pub fn kill(&mut self, first: u32, last: u32) {
+        for e in &mut self.histories.entries[first as usize..=last as usize] {
+            e.flags |= DEAD;
+        }
+    }
+
+    /// The entry of `e`'s sequence at the current root, when that sequence passes through the
+    /// root (so `e` is in the root's subtree, at or below it) and `e` is live.
+    pub fn root_entry(&self, e: u32) -> Option<u32> {
+        let entries = &self.histories.entries;
+        let entry = &entries[e as usize];
+        if entry.has(DEAD) {
+            return None;
+        }
+        let (depth, root_depth) = (self.nodes[entry.node as usize].depth, self.nodes[self.root as usize].depth);
+        let below = depth.checked_sub(root_depth)?;
+        let r = e.checked_sub(below)?;
+        if entries[r as usize + 1..=e as usize].iter().any(|x| x.has(START)) {
+            return None;
+        }
+        (entries[r as usize].node == self.root).then_some(r)
+    }
+
+    /// Makes `node` the root; the whole tree is kept.
+    pub fn set_root(&mut self, node: u32) {
+        self.root = node;
+    }
+}
