@@ -17,7 +17,7 @@ use crate::pomdp::Pomdp;
 use crate::rng;
 use crate::scenario::{self, Scenario};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{Budget, OnlineSolver, Pomcp, PomcpConfig, Prior, RolloutPolicy, SolverError};
+use crate::solvers::{Abt, AbtConfig, Budget, OnlineSolver, Pomcp, PomcpConfig, Prior, RolloutPolicy, SolverError};
 
 /// A benchmark problem built from its name.
 #[derive(Debug)]
@@ -93,15 +93,19 @@ impl Knowledge {
     }
 
     pub fn apply(self, config: &mut PomcpConfig) {
+        (config.rollout, config.preferred_prior) = self.settings();
+    }
+
+    /// The same for ABT (its rollouts only run where the model has no heuristic or
+    /// `use_heuristic` is off).
+    pub fn apply_abt(self, config: &mut AbtConfig) {
+        (config.rollout, config.preferred_prior) = self.settings();
+    }
+
+    fn settings(self) -> (RolloutPolicy, Option<Prior>) {
         match self {
-            Knowledge::Legal => {
-                config.rollout = RolloutPolicy::Uniform;
-                config.preferred_prior = None;
-            }
-            Knowledge::Smart => {
-                config.rollout = RolloutPolicy::Preferred;
-                config.preferred_prior = Some(SMART_PRIOR);
-            }
+            Knowledge::Legal => (RolloutPolicy::Uniform, None),
+            Knowledge::Smart => (RolloutPolicy::Preferred, Some(SMART_PRIOR)),
         }
     }
 }
@@ -136,17 +140,43 @@ where
     run_episode(&mut solver, config.initial_particles, max_steps, seed)
 }
 
+/// Plans with ABT at every step, as [`run_pomcp_episode`] does with POMCP.
+pub fn run_abt_episode<M>(model: &M, mut config: AbtConfig, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    config.seed = derive_seed(seed, 1);
+    let mut solver = Abt::new(model, config)?;
+    run_episode(&mut solver, config.initial_particles, max_steps, seed)
+}
+
 /// The closed loop with any on-line solver: plan, act in the world simulated by the solver's
 /// model (stream `derive_seed(seed, 2)`), follow the observation. When the belief cannot follow
 /// an observation, the solver restarts from `particles` fresh samples of the initial belief
 /// (counted in `belief_resets`).
 pub fn run_episode<S: OnlineSolver>(solver: &mut S, particles: usize, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError> {
+    run_episode_with(solver, particles, max_steps, seed, |_, _, _| Ok(()))
+}
+
+/// [`run_episode`] with `before_plan(step, solver, world_state)` called before every plan (step
+/// 0 first), for example to change the model mid-mission (the world is simulated by the
+/// solver's model, so a change applied to the solver changes the world too).
+pub fn run_episode_with<S: OnlineSolver>(
+    solver: &mut S,
+    particles: usize,
+    max_steps: usize,
+    seed: u64,
+    mut before_plan: impl FnMut(usize, &mut S, &<S::Model as Pomdp>::State) -> Result<(), SolverError>,
+) -> Result<EpisodeResult, SolverError> {
     let mut world = rng::seeded(derive_seed(seed, 2));
     let mut state = solver.model().sample_initial_state(&mut world)?;
     let gamma = solver.model().discount();
     let mut result = EpisodeResult::default();
     let mut weight = 1.0;
     while result.steps < max_steps {
+        before_plan(result.steps, solver, &state)?;
         let plan = solver.plan()?;
         result.simulations += plan.stats.simulations;
         result.model_steps += plan.stats.model_steps;
@@ -192,14 +222,29 @@ where
 {
     config.budget = Budget::time(duration);
     let mut solver = Pomcp::new(model, config)?;
-    let stats = solver.plan()?.stats;
+    Ok(throughput(&solver.plan()?.stats))
+}
+
+/// One ABT search of `duration` from the model's initial belief.
+pub fn measure_abt<M>(model: &M, mut config: AbtConfig, duration: Duration) -> Result<Throughput, SolverError>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    config.budget = Budget::time(duration);
+    let mut solver = Abt::new(model, config)?;
+    Ok(throughput(&solver.plan()?.stats))
+}
+
+fn throughput(stats: &crate::solvers::PlanStats) -> Throughput {
     let seconds = stats.elapsed.as_secs_f64().max(1e-9);
-    Ok(Throughput {
+    Throughput {
         simulations_per_second: stats.simulations as f64 / seconds,
         model_steps_per_second: stats.model_steps as f64 / seconds,
         simulations: stats.simulations,
         seconds,
-    })
+    }
 }
 
 /// Raw generative-model speed: `steps` uniformly random legal steps from initial states,
@@ -253,6 +298,18 @@ mod tests {
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.steps, 20, "Tiger never ends: the episode runs to the step limit");
         assert!(!a.terminal);
+    }
+
+    #[test]
+    fn abt_episodes_are_reproducible_and_throughput_is_measured() {
+        let tiger = Tiger::new(TigerConfig::default()).unwrap();
+        let config = AbtConfig { budget: Budget::simulations(2000), ..AbtConfig::default() };
+        let a = run_abt_episode(&tiger, config, 15, 5).unwrap();
+        let b = run_abt_episode(&tiger, config, 15, 5).unwrap();
+        assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
+        assert_eq!(a.simulations, 2000 * a.steps as u64);
+        let t = measure_abt(&tiger, config, Duration::from_millis(20)).unwrap();
+        assert!(t.simulations > 0 && t.simulations_per_second > 0.0);
     }
 
     #[test]
