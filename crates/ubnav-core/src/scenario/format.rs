@@ -21,6 +21,9 @@ pub struct Scenario {
     pub rewards: Rewards,
     pub terminal: Terminal,
     pub planner: Planner,
+    /// Changes of the environment during the mission, each at its time (none by default).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub changes: Vec<ScheduledChange>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -220,4 +223,40 @@ pub struct Terminal {
 pub struct Planner {
     /// Planning time per step T_P (s).
     pub planning_time: f64,
+}
+
+/// A change of the environment during the mission: `time` seconds after the mission starts, the
+/// runtime applies `change` to the world and to the planner (ABT revises its policy).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScheduledChange {
+    /// Seconds from the start of the mission.
+    pub time: f64,
+    #[serde(flatten)]
+    pub change: Change,
+}
+
+/// A change of the environment (`kind` in files): obstacles appear, move or disappear, AR tags
+/// change, or new information moves the target prior.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Change {
+    /// A new obstacle, with its AR tags if any.
+    AddObstacle {
+        name: String,
+        min: Vec3,
+        max: Vec3,
+        #[serde(default)]
+        tags: Vec<Tag>,
+    },
+    /// An obstacle moved to a new box; its tags keep their place on it.
+    MoveObstacle { name: String, min: Vec3, max: Vec3 },
+    RemoveObstacle { name: String },
+    /// The AR tags of an obstacle replaced (tags added, removed, moved or renumbered).
+    SetTags { obstacle: String, tags: Vec<Tag> },
+    /// A new target prior: its mean and, if given, its standard deviation per axis (m).
+    TargetPrior {
+        mean: Vec3,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sd: Option<Vec3>,
+    },
 }

@@ -163,3 +163,72 @@ fn other_ranges() {
     assert_eq!(error_of(&MINIMAL.replace("[[5.0, 5.0, 0.15]]", "[]")).field, "target.locations");
     assert_eq!(error_of(&MINIMAL.replace("[[5.0, 5.0, 0.15]]", "[[9.0, 5.0, 0.15]]")).field, "target.locations[0]");
 }
+
+#[test]
+fn changes_parse_and_apply_in_time_order() {
+    let s = Scenario::from_toml(
+        &with(
+            r#"
+[[changes]]
+time = 5.0
+kind = "remove_obstacle"
+name = "wall"
+[[changes]]
+time = 2.0
+kind = "add_obstacle"
+name = "wall"
+min = [4.0, 1.0, 0.0]
+max = [4.5, 2.0, 2.0]
+tags = [{ id = 7, face = "-y" }]
+[[changes]]
+time = 3.0
+kind = "move_obstacle"
+name = "box"
+min = [2.0, 3.0, 0.0]
+max = [3.0, 4.0, 1.0]
+[[changes]]
+time = 3.5
+kind = "set_tags"
+obstacle = "box"
+tags = []
+[[changes]]
+time = 6.0
+kind = "target_prior"
+mean = [5.0, 1.0, 0.15]
+"#,
+        ),
+        "t",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.changes.len(), 5);
+    assert_eq!(s.changes[0].time, 5.0);
+    assert_eq!(s.changes[0].change, Change::RemoveObstacle { name: "wall".into() });
+    assert!(matches!(&s.changes[1].change, Change::AddObstacle { name, tags, .. } if name == "wall" && tags.len() == 1));
+    assert_eq!(s.changes[4].change, Change::TargetPrior { mean: [5.0, 1.0, 0.15], sd: None });
+    // The changes survive a round trip through TOML.
+    let again = Scenario::from_toml(&s.to_toml(), "again").unwrap();
+    assert_eq!(again.changes, s.changes);
+    // No changes: nothing in the output either.
+    assert!(!Scenario::from_toml(MINIMAL, "t").unwrap().to_toml().contains("changes"));
+}
+
+#[test]
+fn change_errors_name_the_change_and_key() {
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"remove_obstacle\"\nname = \"nope\""));
+    assert_eq!((e.field.as_str(), e.problem.contains("no obstacle `nope`")), ("changes[0].name", true), "{e}");
+    let e = error_of(&with("[[changes]]\ntime = -1.0\nkind = \"remove_obstacle\"\nname = \"box\""));
+    assert_eq!(e.field, "changes[0].time", "{e}");
+    // Removing before adding, in time order, fails even if the file lists the add first.
+    let e = error_of(&with(
+        "[[changes]]\ntime = 2.0\nkind = \"add_obstacle\"\nname = \"w\"\nmin = [4.0, 1.0, 0.0]\nmax = [4.5, 2.0, 2.0]\n[[changes]]\ntime = 1.0\nkind = \"remove_obstacle\"\nname = \"w\"",
+    ));
+    assert_eq!(e.field, "changes[1].name", "{e}");
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"add_obstacle\"\nname = \"out\"\nmin = [5.0, 5.0, 0.0]\nmax = [7.0, 6.0, 1.0]"));
+    assert!(e.field.starts_with("changes[0]") && e.problem.contains("not inside the flying region"), "{e}");
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"explode\""));
+    assert!(e.field.starts_with("changes"), "{e}");
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"remove_obstacle\"\nname = \"box\"\ncolour = \"red\""));
+    assert!(e.problem.contains("colour"), "{e}");
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"target_prior\"\nmean = [9.0, 1.0, 0.1]"));
+    assert_eq!(e.field, "changes[0].mean", "{e}");
+}

@@ -80,7 +80,76 @@ pub(super) fn check(s: &Scenario) -> Check {
         finite(&format!("rewards.{field}"), v)?;
     }
     within("rewards.discount", r.discount, 0.0, 1.0)?;
-    positive("planner.planning_time", s.planner.planning_time)
+    positive("planner.planning_time", s.planner.planning_time)?;
+    changes(s)
+}
+
+/// The changes must apply, in time order, to the scenario as it is then.
+fn changes(s: &Scenario) -> Check {
+    let mut order: Vec<usize> = (0..s.changes.len()).collect();
+    for &i in &order {
+        non_negative(&format!("changes[{i}].time"), s.changes[i].time)?;
+    }
+    order.sort_by(|&a, &b| s.changes[a].time.total_cmp(&s.changes[b].time));
+    let mut world = s.clone();
+    for i in order {
+        apply_change(&mut world, &s.changes[i].change).map_err(|(field, problem)| (format!("changes[{i}]{}", if field.is_empty() { String::new() } else { format!(".{field}") }), problem))?;
+    }
+    Ok(())
+}
+
+/// Applies `change` to the scenario's obstacles or target prior and checks the result. The
+/// error's field is relative to the change (`min`, `tags[0].center`, `` for the whole change).
+pub(crate) fn apply_change(s: &mut Scenario, change: &Change) -> Check {
+    let find = |s: &Scenario, name: &str| s.obstacles.iter().position(|o| o.name == name);
+    let mut next = s.clone();
+    match change {
+        Change::AddObstacle { name, min, max, tags } => {
+            if find(s, name).is_some() {
+                return fail("name", format!("an obstacle is already called `{name}`"));
+            }
+            next.obstacles.push(Obstacle { name: name.clone(), min: *min, max: *max, tags: tags.clone() });
+        }
+        Change::MoveObstacle { name, min, max } => {
+            let Some(i) = find(s, name) else { return fail("name", format!("there is no obstacle `{name}`")) };
+            let o = &mut next.obstacles[i];
+            let offset: Vec3 = std::array::from_fn(|k| min[k] - o.min[k]);
+            let moved = Aabb::new(*min, *max);
+            for t in &mut o.tags {
+                if let Some(c) = &mut t.center {
+                    let (axis, at_max) = t.face.axis();
+                    for k in 0..3 {
+                        c[k] += offset[k];
+                    }
+                    c[axis] = if at_max { moved.max[axis] } else { moved.min[axis] };
+                }
+            }
+            (o.min, o.max) = (*min, *max);
+        }
+        Change::RemoveObstacle { name } => {
+            let Some(i) = find(s, name) else { return fail("name", format!("there is no obstacle `{name}`")) };
+            next.obstacles.remove(i);
+        }
+        Change::SetTags { obstacle, tags } => {
+            let Some(i) = find(s, obstacle) else { return fail("obstacle", format!("there is no obstacle `{obstacle}`")) };
+            next.obstacles[i].tags = tags.clone();
+        }
+        Change::TargetPrior { mean, sd } => {
+            finite3("mean", mean)?;
+            inside_region("mean", mean, &s.region)?;
+            if let Some(sd) = sd {
+                each("sd", sd, non_negative)?;
+                next.target.sd = *sd;
+            }
+        }
+    }
+    if let Err((field, problem)) = obstacles(&next) {
+        // Report against the change, not the changed list.
+        let field = field.split_once('.').map_or(String::new(), |(_, rest)| rest.to_owned());
+        return Err((field, problem));
+    }
+    *s = next;
+    Ok(())
 }
 
 fn obstacles(s: &Scenario) -> Check {

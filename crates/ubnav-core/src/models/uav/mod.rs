@@ -5,14 +5,17 @@
 //!   controllers' characteristic step responses (Figure 2), with the heading deviation σ_a.
 //! - [`sensing`]: the observation model of Section 4.5 — odometry and AR-tag position fixes,
 //!   and the downward camera's footprint.
+//! - [`changes`]: obstacles, tags and the target prior changing mid-mission, for ABT.
 //! - this module: the model itself (rewards of Table 2, the initial belief of Equation (1)).
 
+pub mod changes;
 pub mod dynamics;
 pub mod sensing;
 pub mod state;
 
 use serde::Serialize;
 
+pub use changes::UavChange;
 pub use dynamics::{Command, Event};
 pub use sensing::{Footprint, UavObservation};
 pub use state::UavState;
@@ -42,6 +45,10 @@ pub struct UavModel {
     target_sd: Vec3,
     rewards: Rewards,
     terminal: Terminal,
+    /// The scenario as it is now (changes included), which the model is rebuilt from.
+    scenario: Scenario,
+    /// What the last change did, for [`changes`]' exact tests.
+    change: Option<changes::Context>,
 }
 
 /// Tries before the initial-belief sampler gives up on finding a collision-free state.
@@ -80,6 +87,8 @@ impl UavModel {
             target_sd: scenario.target.sd,
             rewards: scenario.rewards.clone(),
             terminal: scenario.terminal.clone(),
+            scenario: scenario.clone(),
+            change: None,
         })
     }
 

@@ -143,8 +143,9 @@ impl<M: ChangeableModel + Clone> ChangeableModel for std::sync::Arc<M> {
     }
 }
 
-/// The flags of all regions holding `state`'s key, refined.
-pub(super) fn flags_of<M: ChangeableModel>(model: &M, impact: &ChangeImpact<M::SpatialKey>, state: &M::State) -> ChangeFlags {
+/// What the change described by `impact` does to `state`: the refined flags of every region
+/// holding its key (the model is the changed one).
+pub fn flags_of<M: ChangeableModel>(model: &M, impact: &ChangeImpact<M::SpatialKey>, state: &M::State) -> ChangeFlags {
     let key = model.spatial_key(state);
     let mut flags = ChangeFlags::NONE;
     for region in &impact.regions {
