@@ -117,3 +117,178 @@ pub fn quality(args: &[String]) -> Result<(), Error> {
     println!("{problem}: discounted return {mean:.3} ± {se:.3} (standard error) over {} episodes at {seconds} s per step, {threads} thread(s)", returns.len());
     Ok(())
 }
+
+/// The UAV model of a built-in scenario and target number.
+pub fn uav(scenario: &str, target: usize) -> Result<ubnav_core::models::uav::UavModel, Error> {
+    let text = ubnav_core::scenario::builtin(scenario).ok_or_else(|| format!("no built-in scenario `{scenario}`"))?;
+    let s = ubnav_core::scenario::Scenario::from_toml(text, scenario)?;
+    Ok(ubnav_core::models::uav::UavModel::new(&s, target)?)
+}
+
+/// `uav-mission [scenario] [target] [seconds] [seed]`: one closed-loop mission, step by step.
+pub fn uav_mission(args: &[String]) -> Result<(), Error> {
+    use ubnav_core::Pomdp;
+    let scenario = args.first().map(String::as_str).unwrap_or("paper-four-obstacles-tags");
+    let target: usize = arg(args, 1, 0)?;
+    let seconds: f64 = arg(args, 2, 1.0)?;
+    let seed: u64 = arg(args, 3, 0)?;
+    let model = uav(scenario, target)?;
+    let config = AbtConfig { budget: Budget::time(Duration::from_secs_f64(seconds)), seed, ..AbtConfig::default() };
+    let mut abt = Abt::new(model.clone(), config)?;
+    let names: Vec<String> = (0..model.num_actions()).map(|a| model.action_name(a)).collect();
+    let r = ubnav_core::evaluation::run_episode_with(&mut abt, config.initial_particles, 60, seed, |step, solver, state| {
+        let value = solver.root_value().unwrap_or(f64::NAN);
+        println!("step {step}: at {:.2?} root value {value:.1} visits {}", state.position, solver.root_visits());
+        Ok(())
+    })?;
+    let _ = names;
+    println!("return {:.1} steps {} terminal {} episodes/s {:.0}", r.discounted_return, r.steps, r.terminal, r.simulations as f64 / r.planning_time.as_secs_f64());
+    Ok(())
+}
+
+/// One solver's planning after the change: per chunk, cumulative simulations and seconds
+/// (the revision's time included) and the root value.
+struct Trace {
+    handling: &'static str,
+    change_seconds: f64,
+    kept_visits: u64,
+    points: Vec<(u64, f64, f64, usize)>,
+}
+
+impl Trace {
+    /// The first point from which the root value stays within `x` of `target` (and the best
+    /// action is safe from then on).
+    fn settle(&self, target: f64, x: f64, safe: &dyn Fn(usize) -> bool) -> Option<(u64, f64)> {
+        let mut found = None;
+        for &(sims, secs, value, action) in &self.points {
+            if (value - target).abs() <= x && safe(action) {
+                found.get_or_insert((sims, secs));
+            } else {
+                found = None;
+            }
+        }
+        found
+    }
+}
+
+/// `uav-change [seeds] [simulations-per-step] [chunk] [total] [change-step] [x]`: the UAV flies
+/// the five-obstacle scenario to target 2, (5.0, 1.0, 0.15), beside the start (a few roll-right
+/// steps, nothing in the way) with ABT at a fixed simulation budget per step; after
+/// `change-step` actions and the planning of the next one, a box 0.8 m high appears across its
+/// way (x 4.3–4.7 m, y 0.2–1.6 m), to be flown over or around. Two identical solvers (same seed, same tree up to then) meet it: one revises
+/// its tree, one resets it. Both then plan in chunks of `chunk` simulations up to `total`; the
+/// converged value is the reset solver's root value at `total` (a tree rebuilt from scratch
+/// with the whole budget). Reported: simulations and seconds (revision included) until the root
+/// value stays within `x` of it with an action that does not fly into the new obstacle.
+pub fn uav_change(args: &[String]) -> Result<(), Error> {
+    use ubnav_core::Pomdp;
+    use ubnav_core::models::uav::UavChange;
+    use ubnav_core::solvers::ChangeHandling;
+    let seeds: u64 = arg(args, 0, 10)?;
+    let per_step: u64 = arg(args, 1, 100_000)?;
+    let chunk: u64 = arg(args, 2, 5_000)?;
+    let total: u64 = arg(args, 3, 400_000)?;
+    let change_step: usize = arg(args, 4, 1)?;
+    // A negative x is a fraction of the converged value.
+    let x: f64 = arg(args, 5, 10.0)?;
+    let block = UavChange::AddObstacle { name: "box-in-the-way".into(), min: [4.3, 0.2, 0.0], max: [4.7, 1.6, 0.8], tags: vec![] };
+    let mut rows = Vec::new();
+    for seed in 0..seeds {
+        let model = uav("paper-five-obstacles", 2)?;
+        let config = AbtConfig { budget: Budget::simulations(per_step), seed, ..AbtConfig::default() };
+        let mut revise = Abt::new(model.clone(), config)?;
+        let mut reset = Abt::new(model.clone(), AbtConfig { changes: ChangeHandling::Reset, ..config })?;
+        let mut world_rng = ubnav_core::rng::seeded(ubnav_core::solvers::search::derive_seed(seed, 2));
+        let mut state = model.sample_initial_state(&mut world_rng)?;
+        let mut ended = false;
+        for _ in 0..change_step {
+            let (a, b) = (revise.plan()?, reset.plan()?);
+            assert_eq!(a.action, b.action, "identical solvers");
+            let step = revise.model().step(&state, a.action, &mut world_rng)?;
+            if step.terminal {
+                ended = true;
+                break;
+            }
+            revise.update(a.action, &step.observation)?;
+            reset.update(a.action, &step.observation)?;
+            state = step.state;
+        }
+        if ended {
+            println!("seed {seed}: the mission ended before the change");
+            continue;
+        }
+        // The planning of the current step, which the change interrupts.
+        revise.plan()?;
+        reset.plan()?;
+        let mut traces = Vec::new();
+        let mut changed_model = model.clone();
+        changed_model.change(&block)?;
+        for (name, solver) in [("revise", &mut revise), ("reset", &mut reset)] {
+            let report = solver.apply_change(&block)?;
+            let mut trace = Trace { handling: name, change_seconds: report.elapsed.as_secs_f64(), kept_visits: solver.root_visits(), points: Vec::new() };
+            solver.set_budget(Budget::simulations(chunk))?;
+            let (mut sims, mut secs) = (0, report.elapsed.as_secs_f64());
+            while sims < total {
+                let plan = solver.plan()?;
+                sims += plan.stats.simulations;
+                secs += plan.stats.elapsed.as_secs_f64();
+                trace.points.push((sims, secs, solver.root_value().unwrap_or(f64::NAN), plan.action));
+            }
+            if name == "revise" {
+                println!(
+                    "seed {seed}: revision flagged {} entries, revised {} and deleted {} sequences in {:.3} s ({} model steps), index {} points; root visits kept {}",
+                    report.flagged_entries, report.revised_sequences, report.deleted_sequences, trace.change_seconds, report.model_steps, report.indexed_entries, trace.kept_visits
+                );
+            }
+            traces.push(trace);
+        }
+        // An action is safe when flying it from the UAV's real state never hits the new obstacle.
+        let safe = |action: usize| {
+            let mut rng = ubnav_core::rng::seeded(7);
+            (0..200).all(|_| {
+                let s = changed_model.step(&state, action, &mut rng).expect("model step");
+                !(s.terminal && s.reward == -70.0)
+            })
+        };
+        let converged = traces[1].points.last().map(|p| p.2).unwrap_or(f64::NAN);
+        let x = if x < 0.0 { -x * converged.abs() } else { x };
+        let mut row = vec![seed as f64, converged];
+        for t in &traces {
+            let last = t.points.last().expect("planned");
+            let settled = t.settle(converged, x, &safe);
+            println!(
+                "seed {seed} {:>6}: final value {:.1} action {} ({}); within {x} of {converged:.1} from {}",
+                t.handling,
+                last.2,
+                changed_model.action_name(last.3),
+                if safe(last.3) { "safe" } else { "UNSAFE" },
+                settled.map_or("never".into(), |(s, secs)| format!("{s} simulations, {secs:.3} s"))
+            );
+            if std::env::var_os("UAV_TRACE").is_some() {
+                let every = (t.points.len() / 12).max(1);
+                let trace: Vec<String> = t.points.iter().step_by(every).map(|p| format!("{}k:{:.0}{}", p.0 / 1000, p.2, if safe(p.3) { "" } else { "!" })).collect();
+                println!("    trace {}: {}", t.handling, trace.join(" "));
+            }
+            row.push(settled.map_or(f64::NAN, |s| s.0 as f64));
+            row.push(settled.map_or(f64::NAN, |s| s.1));
+        }
+        rows.push(row);
+    }
+    let median = |i: usize| {
+        let mut v: Vec<f64> = rows.iter().map(|r| r[i]).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    let never = |i: usize| rows.iter().filter(|r| r[i].is_nan()).count();
+    println!(
+        "median over {} runs: revise {:.0} simulations / {:.3} s (never: {}), reset {:.0} simulations / {:.3} s (never: {}) to stay within {x} (negative: that fraction) of the converged value",
+        rows.len(),
+        median(2),
+        median(3),
+        never(2),
+        median(4),
+        median(5),
+        never(4)
+    );
+    Ok(())
+}

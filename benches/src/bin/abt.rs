@@ -11,6 +11,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     match study.as_str() {
         "throughput" => ubnav_benches::abt::throughput(&rest),
         "quality" => ubnav_benches::abt::quality(&rest),
+        "uav-mission" => ubnav_benches::abt::uav_mission(&rest),
+        "uav-change" => ubnav_benches::abt::uav_change(&rest),
         other => Err(format!("unknown study `{other}`").into()),
     }
 }

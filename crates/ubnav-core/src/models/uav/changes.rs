@@ -125,42 +125,48 @@ impl UavModel {
         Ok(impact)
     }
 
-    /// Bounds on the distance one action can fly from any state: horizontal (L1 over the body
-    /// axes, so also Euclidean) and vertical.
+    /// The length of the horizontal path of one action from body velocities `(vf0, vl0)` to the
+    /// command `c`, bounded as `Σ_k (|V_f,k| + |V_l,k|)·dt` over the step-response intervals (the
+    /// L1 length over the body axes, so also a bound on the Euclidean distance flown).
+    fn path_bound(&self, vf0: f64, vl0: f64, c: &scenario::ActionSpec) -> f64 {
+        let sr = &self.scenario.step_response;
+        let (dvf, dvl) = (c.forward - vf0, c.lateral - vl0);
+        sr.velocity.windows(2).map(|w| 0.5 * (w[0] + w[1])).map(|m| (vf0 + dvf * m).abs() + (vl0 + dvl * m).abs()).sum::<f64>() * sr.dt
+    }
+
+    /// The altitude range an action from altitude 0 can pass through, over all commands.
+    fn climb_range(&self) -> (f64, f64) {
+        let (z_lo, z_hi) = extremes(&self.scenario.step_response.altitude);
+        self.scenario.actions.list.iter().flat_map(|c| [c.climb * z_lo, c.climb * z_hi]).fold((0.0, 0.0), |(lo, hi), z| (f64::min(lo, z), f64::max(hi, z)))
+    }
+
+    /// Bounds on the distance one action can fly from any state: horizontal and vertical.
     fn reach(&self) -> (f64, f64) {
         let sr = &self.scenario.step_response;
-        let (m_lo, m_hi) = extremes(&sr.velocity);
         let f = *sr.velocity.last().unwrap_or(&1.0);
         let (a, b) = ((1.0 - f).abs(), f.abs());
         let commands = &self.scenario.actions.list;
-        let axis = |speed: &dyn Fn(&scenario::ActionSpec) -> f64| {
-            let v = commands.iter().map(speed).fold(0.0, f64::max);
-            // Settled velocities satisfy |v'| ≤ a|v| + b·v_cmd, so |v| ≤ b·v_cmd / (1 − a).
-            let settled = if a < 1.0 { b * v / (1.0 - a) } else { f64::INFINITY };
-            [m_lo, m_hi].iter().map(|m| (1.0 - m).abs() * settled + m.abs() * v).fold(0.0, f64::max)
+        // Settled velocities satisfy |v'| ≤ a|v| + b·v_cmd, so |v| ≤ b·v_cmd / (1 − a) per axis.
+        let settled = |speed: fn(&scenario::ActionSpec) -> f64| {
+            let v = commands.iter().map(|c| speed(c).abs()).fold(0.0, f64::max);
+            if a < 1.0 { b * v / (1.0 - a) } else { f64::INFINITY }
         };
-        let horizontal = self.scenario.actions.duration * (axis(&|c| c.forward.abs()) + axis(&|c| c.lateral.abs()));
-        let (z_lo, z_hi) = extremes(&sr.altitude);
-        let vertical = commands.iter().map(|c| c.climb.abs() * z_lo.abs().max(z_hi.abs())).fold(0.0, f64::max);
-        (horizontal, vertical)
+        let (vf, vl) = (settled(|c| c.forward), settled(|c| c.lateral));
+        // The bound is convex in the start velocities: its maximum is at their extremes.
+        let mut horizontal: f64 = 0.0;
+        for c in commands {
+            for (f0, l0) in [(vf, vl), (vf, -vl), (-vf, vl), (-vf, -vl)] {
+                horizontal = horizontal.max(self.path_bound(f0, l0, c));
+            }
+        }
+        let (down, up) = self.climb_range();
+        (horizontal, up.max(-down))
     }
 
     /// The box holding every position an action from `s` can pass through.
     fn swept(&self, s: &UavState) -> Aabb {
-        let sr = &self.scenario.step_response;
-        let (m_lo, m_hi) = extremes(&sr.velocity);
-        let (z_lo, z_hi) = extremes(&sr.altitude);
-        let peak = |v0: f64, v: f64| [m_lo, m_hi].iter().map(|m| (v0 + (v - v0) * m).abs()).fold(0.0, f64::max);
-        let mut reach: f64 = 0.0;
-        let (mut down, mut up) = (0.0_f64, 0.0_f64);
-        for c in &self.scenario.actions.list {
-            reach = reach.max(peak(s.forward_velocity, c.forward) + peak(s.lateral_velocity, c.lateral));
-            for z in [c.climb * z_lo, c.climb * z_hi] {
-                down = down.min(z);
-                up = up.max(z);
-            }
-        }
-        reach *= self.scenario.actions.duration;
+        let reach = self.scenario.actions.list.iter().map(|c| self.path_bound(s.forward_velocity, s.lateral_velocity, c)).fold(0.0, f64::max);
+        let (down, up) = self.climb_range();
         let [x, y, z] = s.position;
         Aabb::new([x - reach, y - reach, z + down], [x + reach, y + reach, z + up])
     }
@@ -256,7 +262,7 @@ mod tests {
         // Far away: untouched.
         assert!(flags(&m, &impact, &at([2.7, 3.5, 0.8])).is_empty());
         // A moving state reaches further than one at rest.
-        let mut fast = at([2.7, 0.3, 0.8]);
+        let mut fast = at([2.7, 0.0, 0.8]);
         assert!(flags(&m, &impact, &fast).is_empty());
         fast.forward_velocity = -0.6;
         fast.lateral_velocity = 0.6;

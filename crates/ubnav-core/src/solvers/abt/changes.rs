@@ -356,7 +356,8 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
                 counters.model_steps += steps as u64;
                 self.histories.entries[copy as usize].reward = value;
             } else {
-                self.extend(model, p, copy, (forced != NONE).then_some(forced), &mut counters)?;
+                let forced = if p.keep_actions && forced != NONE { Some(forced) } else { None };
+                self.extend(model, p, copy, forced, &mut counters)?;
             }
             let new_end = (self.histories.len() - 1) as u32;
             self.backup(new_start, new_end, p.discount, 1);

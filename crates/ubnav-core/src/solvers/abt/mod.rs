@@ -79,6 +79,11 @@ pub struct AbtConfig {
     pub initial_particles: usize,
     pub reinvigoration: Reinvigoration,
     pub changes: ChangeHandling,
+    /// When revising a sequence, take the first affected entry's old action again (as TAPIR's
+    /// history corrector does) instead of letting UCB1 choose it anew. Off by default: the old
+    /// choice may lead straight into the change, and re-chosen actions let the mean Q-values
+    /// recover sooner.
+    pub keep_actions_on_revision: bool,
     /// Root-parallel search threads (each grows its own tree; the roots are merged).
     pub threads: usize,
     pub seed: u64,
@@ -96,6 +101,7 @@ impl Default for AbtConfig {
             initial_particles: 1000,
             reinvigoration: Reinvigoration::default(),
             changes: ChangeHandling::Revise,
+            keep_actions_on_revision: false,
             threads: 1,
             seed: 0,
         }
@@ -225,6 +231,7 @@ impl<M: Pomdp> Abt<M> {
             rollout: config.rollout,
             use_heuristic: config.use_heuristic,
             prior: config.preferred_prior,
+            keep_actions: config.keep_actions_on_revision,
         })
     }
 

@@ -238,8 +238,10 @@ fn expected_revisions(t: &Tree<i32, u8>, cell: i32, kind: ChangeFlags) -> BTreeM
 
 #[test]
 fn each_change_kind_revises_exactly_the_affected_entries() {
-    for (i, change) in [CorridorChange::Penalty(3), CorridorChange::Wall(4), CorridorChange::Beacon(3), CorridorChange::Lava(3)].into_iter().enumerate() {
-        let mut abt = Abt::new(Corridor::default(), corridor_config(3000, i as u64)).unwrap();
+    let changes = [CorridorChange::Penalty(3), CorridorChange::Wall(4), CorridorChange::Beacon(3), CorridorChange::Lava(3)];
+    for (i, (change, keep)) in changes.into_iter().flat_map(|c| [(c, false), (c, true)]).enumerate() {
+        let config = AbtConfig { keep_actions_on_revision: keep, ..corridor_config(3000, i as u64) };
+        let mut abt = Abt::new(Corridor::default(), config).unwrap();
         abt.plan().unwrap();
         // Move down one step so that the revision has a past to leave alone.
         let root_action = abt.plan().unwrap().action;
@@ -285,7 +287,7 @@ fn each_change_kind_revises_exactly_the_affected_entries() {
         }
         assert_eq!(report.undone_entries, killed.len());
         // The rewritten sequences keep the unaffected prefix and the first affected entry's
-        // state and action, in root-entry order.
+        // state (and its action with `keep_actions_on_revision`), in root-entry order.
         let mut e = old_len;
         for (r, first) in expected.iter().filter_map(|(&r, &f)| f.map(|f| (r, f))) {
             assert!(t.histories.entries[e as usize].has(START));
@@ -293,7 +295,7 @@ fn each_change_kind_revises_exactly_the_affected_entries() {
             for i in r..=first {
                 let (old, new) = (before.histories.entries[i as usize], t.histories.entries[(e + i - r) as usize]);
                 assert_eq!((old.node, before.histories.states[i as usize]), (new.node, t.histories.states[(e + i - r) as usize]), "{change:?}");
-                if i < first || old.qnode != NONE {
+                if i < first || (keep && old.qnode != NONE) {
                     assert_eq!(old.qnode, new.qnode, "{change:?}");
                 }
                 if i < first {

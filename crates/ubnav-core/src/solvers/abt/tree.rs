@@ -68,6 +68,8 @@ pub(super) struct Params {
     pub rollout: RolloutPolicy,
     pub use_heuristic: bool,
     pub prior: Option<Prior>,
+    /// A revision simulates the first affected entry's old action again (else UCB1 chooses).
+    pub keep_actions: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -193,8 +195,9 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
     /// new.
     #[inline]
     pub fn child(&mut self, parent: u32, q: u32, observation: O) -> (u32, bool) {
-        let head = self.actions[q as usize].first_edge;
-        if let Some(child) = search::find_edge(&self.edges, head, &observation) {
+        let mut head = self.actions[q as usize].first_edge;
+        if let Some(child) = search::find_edge_to_front(&mut self.edges, &mut head, &observation) {
+            self.actions[q as usize].first_edge = head;
             return (child, false);
         }
         let child = self.nodes.len() as u32;
