@@ -72,7 +72,7 @@ pub fn mean_se(xs: &[f64]) -> (f64, f64) {
     (mean, (var / n).sqrt())
 }
 
-/// `quality rocksample|tag [episodes] [seconds-per-step] [threads] [first-seed]`: discounted
+/// `quality rocksample|tag|tag-tapir [episodes] [seconds-per-step] [threads] [first-seed] [c]`: discounted
 /// return of closed-loop episodes with `run_episode`, TAPIR's settings, mean ± standard error.
 pub fn quality(args: &[String]) -> Result<(), Error> {
     let problem = args.first().map(String::as_str).unwrap_or("rocksample");
@@ -80,25 +80,34 @@ pub fn quality(args: &[String]) -> Result<(), Error> {
     let seconds: f64 = arg(args, 2, 1.0)?;
     let threads: usize = arg(args, 3, 1)?;
     let first: u64 = arg(args, 4, 0)?;
+    let exploration: f64 = arg(args, 5, f64::NAN)?;
     let budget = Budget::time(Duration::from_secs_f64(seconds));
+    let tune = |c: AbtConfig| if exploration.is_nan() { c } else { AbtConfig { exploration: Some(exploration), ..c } };
     let mut returns = Vec::new();
     for seed in first..first + episodes {
         let (r, stats) = match problem {
             "rocksample" => {
                 let model = rocksample_7_8();
-                let config = AbtConfig { threads, ..rocksample_config(budget, ubnav_core::solvers::search::derive_seed(seed, 1)) };
+                let config = tune(AbtConfig { threads, ..rocksample_config(budget, ubnav_core::solvers::search::derive_seed(seed, 1)) });
                 let mut s = Abt::new(&model, config)?;
                 let r = run_episode(&mut s, config.initial_particles, 150, seed)?;
                 (r, s.tree_stats())
             }
-            "tag" => {
-                let model = tag();
-                let config = AbtConfig { threads, ..tag_config(budget, ubnav_core::solvers::search::derive_seed(seed, 1)) };
+            "tag-tapir" => {
+                let model = TapirTag(tag());
+                let config = tune(AbtConfig { threads, ..tag_config(budget, ubnav_core::solvers::search::derive_seed(seed, 1)) });
                 let mut s = Abt::new(&model, config)?;
                 let r = run_episode(&mut s, config.initial_particles, 90, seed)?;
                 (r, s.tree_stats())
             }
-            other => return Err(format!("unknown problem `{other}` (rocksample or tag)").into()),
+            "tag" => {
+                let model = tag();
+                let config = tune(AbtConfig { threads, ..tag_config(budget, ubnav_core::solvers::search::derive_seed(seed, 1)) });
+                let mut s = Abt::new(&model, config)?;
+                let r = run_episode(&mut s, config.initial_particles, 90, seed)?;
+                (r, s.tree_stats())
+            }
+            other => return Err(format!("unknown problem `{other}` (rocksample, tag or tag-tapir)").into()),
         };
         println!(
             "{problem} seed {seed}: return {:.3} steps {} terminal {} episodes/s {:.0} entries {} ({:.0} MB, {:.1} B/entry) resets {}",
@@ -116,6 +125,21 @@ pub fn quality(args: &[String]) -> Result<(), Error> {
     let (mean, se) = mean_se(&returns);
     println!("{problem}: discounted return {mean:.3} ± {se:.3} (standard error) over {} episodes at {seconds} s per step, {threads} thread(s)", returns.len());
     Ok(())
+}
+
+/// The change studies' set-ups on the five-obstacle scenario: `box`, target 2 (5.0, 1.0) beside
+/// the start, a box 0.8 m high appearing across the way (x 4.3–4.7, y 0.2–1.6); `taller`,
+/// target 0 (1.0, 3.0) behind the low obstacle A, which the UAV flies over at 1.3 m, A growing
+/// to 1.2 m high so that the UAV must climb higher or go around; `pole`, target 2 again, a
+/// full-height pole 0.2 m across appearing on the straight way (x 4.3–4.5, y 0.7–0.9).
+pub fn setup_change(name: &str) -> Result<(usize, ubnav_core::models::uav::UavChange), Error> {
+    use ubnav_core::models::uav::UavChange;
+    match name {
+        "box" => Ok((2, UavChange::AddObstacle { name: "box-in-the-way".into(), min: [4.3, 0.2, 0.0], max: [4.7, 1.6, 0.8], tags: vec![] })),
+        "pole" => Ok((2, UavChange::AddObstacle { name: "pole-in-the-way".into(), min: [4.3, 0.7, 0.0], max: [4.5, 0.9, 2.2], tags: vec![] })),
+        "taller" => Ok((0, UavChange::MoveObstacle { name: "A-low".into(), min: [0.3, 2.0, 0.0], max: [1.7, 2.6, 1.2] })),
+        other => Err(format!("unknown set-up `{other}` (box, pole or taller)").into()),
+    }
 }
 
 /// The UAV model of a built-in scenario and target number.
@@ -156,12 +180,12 @@ struct Trace {
 }
 
 impl Trace {
-    /// The first point from which the root value stays within `x` of `target` (and the best
+    /// The first point from which the root value stays at least `target − x` (and the best
     /// action is safe from then on).
     fn settle(&self, target: f64, x: f64, safe: &dyn Fn(usize) -> bool) -> Option<(u64, f64)> {
         let mut found = None;
         for &(sims, secs, value, action) in &self.points {
-            if (value - target).abs() <= x && safe(action) {
+            if value >= target - x && safe(action) {
                 found.get_or_insert((sims, secs));
             } else {
                 found = None;
@@ -178,11 +202,12 @@ impl Trace {
 /// way (x 4.3–4.7 m, y 0.2–1.6 m), to be flown over or around. Two identical solvers (same seed, same tree up to then) meet it: one revises
 /// its tree, one resets it. Both then plan in chunks of `chunk` simulations up to `total`; the
 /// converged value is the reset solver's root value at `total` (a tree rebuilt from scratch
-/// with the whole budget). Reported: simulations and seconds (revision included) until the root
-/// value stays within `x` of it with an action that does not fly into the new obstacle.
+/// with the whole budget), `x` a margin (negative: that fraction of the converged value).
+/// Reported: simulations and seconds (revision included) until the root value stays at least
+/// the converged value minus `x`, with an action that does not fly into the new obstacle; also
+/// a third solver that revises by bootstrapping ([`ubnav_core::solvers::Revision::Bootstrap`]).
 pub fn uav_change(args: &[String]) -> Result<(), Error> {
     use ubnav_core::Pomdp;
-    use ubnav_core::models::uav::UavChange;
     use ubnav_core::solvers::ChangeHandling;
     let seeds: u64 = arg(args, 0, 10)?;
     let per_step: u64 = arg(args, 1, 100_000)?;
@@ -191,26 +216,29 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
     let change_step: usize = arg(args, 4, 1)?;
     // A negative x is a fraction of the converged value.
     let x: f64 = arg(args, 5, 10.0)?;
-    let block = UavChange::AddObstacle { name: "box-in-the-way".into(), min: [4.3, 0.2, 0.0], max: [4.7, 1.6, 0.8], tags: vec![] };
+    let setup = args.get(6).map(String::as_str).unwrap_or("box");
+    let (target, block) = setup_change(setup)?;
     let mut rows = Vec::new();
     for seed in 0..seeds {
-        let model = uav("paper-five-obstacles", 2)?;
+        let model = uav("paper-five-obstacles", target)?;
         let config = AbtConfig { budget: Budget::simulations(per_step), seed, ..AbtConfig::default() };
         let mut revise = Abt::new(model.clone(), config)?;
+        let mut bootstrap = Abt::new(model.clone(), AbtConfig { revision: ubnav_core::solvers::Revision::Bootstrap, ..config })?;
         let mut reset = Abt::new(model.clone(), AbtConfig { changes: ChangeHandling::Reset, ..config })?;
         let mut world_rng = ubnav_core::rng::seeded(ubnav_core::solvers::search::derive_seed(seed, 2));
         let mut state = model.sample_initial_state(&mut world_rng)?;
         let mut ended = false;
         for _ in 0..change_step {
-            let (a, b) = (revise.plan()?, reset.plan()?);
-            assert_eq!(a.action, b.action, "identical solvers");
+            let (a, b, c) = (revise.plan()?, bootstrap.plan()?, reset.plan()?);
+            assert!(a.action == b.action && a.action == c.action, "identical solvers");
             let step = revise.model().step(&state, a.action, &mut world_rng)?;
             if step.terminal {
                 ended = true;
                 break;
             }
-            revise.update(a.action, &step.observation)?;
-            reset.update(a.action, &step.observation)?;
+            for s in [&mut revise, &mut bootstrap, &mut reset] {
+                s.update(a.action, &step.observation)?;
+            }
             state = step.state;
         }
         if ended {
@@ -218,26 +246,32 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
             continue;
         }
         // The planning of the current step, which the change interrupts.
-        revise.plan()?;
-        reset.plan()?;
+        for s in [&mut revise, &mut bootstrap, &mut reset] {
+            s.plan()?;
+        }
         let mut traces = Vec::new();
         let mut changed_model = model.clone();
         changed_model.change(&block)?;
-        for (name, solver) in [("revise", &mut revise), ("reset", &mut reset)] {
+        for (name, solver) in [("revise", &mut revise), ("bootstrap", &mut bootstrap), ("reset", &mut reset)] {
             let report = solver.apply_change(&block)?;
             let mut trace = Trace { handling: name, change_seconds: report.elapsed.as_secs_f64(), kept_visits: solver.root_visits(), points: Vec::new() };
             solver.set_budget(Budget::simulations(chunk))?;
             let (mut sims, mut secs) = (0, report.elapsed.as_secs_f64());
+            let mut steps = 0;
             while sims < total {
                 let plan = solver.plan()?;
+                steps += plan.stats.model_steps;
                 sims += plan.stats.simulations;
                 secs += plan.stats.elapsed.as_secs_f64();
                 trace.points.push((sims, secs, solver.root_value().unwrap_or(f64::NAN), plan.action));
             }
-            if name == "revise" {
+            if std::env::var_os("UAV_TRACE").is_some() {
+                println!("    {name}: {:.1} model steps per simulation after the change", steps as f64 / sims as f64);
+            }
+            if name != "reset" {
                 println!(
-                    "seed {seed}: revision flagged {} entries, revised {} and deleted {} sequences in {:.3} s ({} model steps), index {} points; root visits kept {}",
-                    report.flagged_entries, report.revised_sequences, report.deleted_sequences, trace.change_seconds, report.model_steps, report.indexed_entries, trace.kept_visits
+                    "seed {seed} {name}: revision flagged {} entries ({} affected), revised {} and deleted {} sequences in {:.3} s ({} model steps), index {} points; root visits kept {}",
+                    report.flagged_entries, report.affected_entries, report.revised_sequences, report.deleted_sequences, trace.change_seconds, report.model_steps, report.indexed_entries, trace.kept_visits
                 );
             }
             traces.push(trace);
@@ -250,14 +284,14 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
                 !(s.terminal && s.reward == -70.0)
             })
         };
-        let converged = traces[1].points.last().map(|p| p.2).unwrap_or(f64::NAN);
+        let converged = traces[2].points.last().map(|p| p.2).unwrap_or(f64::NAN);
         let x = if x < 0.0 { -x * converged.abs() } else { x };
         let mut row = vec![seed as f64, converged];
         for t in &traces {
             let last = t.points.last().expect("planned");
             let settled = t.settle(converged, x, &safe);
             println!(
-                "seed {seed} {:>6}: final value {:.1} action {} ({}); within {x} of {converged:.1} from {}",
+                "seed {seed} {:>9}: final value {:.1} action {} ({}); at least {converged:.1} − {x:.1} from {}",
                 t.handling,
                 last.2,
                 changed_model.action_name(last.3),
@@ -280,15 +314,113 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
         v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
     };
     let never = |i: usize| rows.iter().filter(|r| r[i].is_nan()).count();
-    println!(
-        "median over {} runs: revise {:.0} simulations / {:.3} s (never: {}), reset {:.0} simulations / {:.3} s (never: {}) to stay within {x} (negative: that fraction) of the converged value",
-        rows.len(),
-        median(2),
-        median(3),
-        never(2),
-        median(4),
-        median(5),
-        never(4)
-    );
+    for (k, name) in ["revise", "bootstrap", "reset"].iter().enumerate() {
+        let (i, j) = (2 + 2 * k, 3 + 2 * k);
+        println!(
+            "{name:>9}: median over {} runs {:.0} simulations / {:.3} s (revision included; never: {}) to stay above the converged value minus {x} (negative: that fraction)",
+            rows.len(),
+            median(i),
+            median(j),
+            never(i)
+        );
+    }
+    Ok(())
+}
+
+/// Tag with TAPIR's default heuristic instead of the model's exact MDP value: the opponent is
+/// caught after `d / 0.2` steps (`d` the Manhattan distance, 0.2 the opponent's probability of
+/// staying), worth `−(1 − γⁿ)/(1 − γ) + 10 γⁿ` (TAPIR `TagModel::solveHeuristic`).
+#[derive(Debug, Clone, Default)]
+pub struct TapirTag(pub ubnav_core::models::tag::Tag);
+
+impl ubnav_core::Pomdp for TapirTag {
+    type State = ubnav_core::models::tag::TagState;
+    type Observation = ubnav_core::models::tag::TagObservation;
+    fn num_actions(&self) -> usize {
+        self.0.num_actions()
+    }
+    fn discount(&self) -> f64 {
+        self.0.discount()
+    }
+    fn reward_range(&self) -> (f64, f64) {
+        self.0.reward_range()
+    }
+    fn sample_initial_state(&self, rng: &mut ubnav_core::Rng) -> Result<Self::State, ubnav_core::ModelError> {
+        self.0.sample_initial_state(rng)
+    }
+    #[inline]
+    fn step(&self, s: &Self::State, a: usize, rng: &mut ubnav_core::Rng) -> Result<ubnav_core::Step<Self::State, Self::Observation>, ubnav_core::ModelError> {
+        self.0.step(s, a, rng)
+    }
+    fn preferred_actions(&self, s: &Self::State, out: &mut Vec<usize>) -> Result<(), ubnav_core::ModelError> {
+        self.0.preferred_actions(s, out)
+    }
+    fn heuristic_value(&self, s: &Self::State) -> Result<Option<f64>, ubnav_core::ModelError> {
+        let Some((ox, oy)) = s.opponent() else { return Ok(Some(0.0)) };
+        let (rx, ry) = s.robot();
+        let c = self.0.config();
+        let d = f64::from(rx.abs_diff(ox)) + f64::from(ry.abs_diff(oy));
+        let n = d / (1.0 - c.opponent_move_probability);
+        let g = c.discount.powf(n);
+        Ok(Some(c.move_reward * (1.0 - g) / (1.0 - c.discount) + g * c.tag_reward))
+    }
+    fn local_transform(&self, s: &Self::State, a: usize, o: &Self::Observation, rng: &mut ubnav_core::Rng) -> Result<Option<Self::State>, ubnav_core::ModelError> {
+        self.0.local_transform(s, a, o, rng)
+    }
+    fn observation_probability(&self, s: &Self::State, a: usize, o: &Self::Observation) -> Result<Option<f64>, ubnav_core::ModelError> {
+        self.0.observation_probability(s, a, o)
+    }
+}
+
+/// `uav-missions [runs] [simulations-per-step] [change-step] [first-seed]`: whole missions of the
+/// `uav-change` set-up (five obstacles, target 2, the box appearing before step `change-step`),
+/// once with the tree revised and once reset, same seeds. Reported per handling: missions that
+/// detect the target, collisions, mean discounted return ± standard error, planning time (the
+/// revision included) over the mission and at the step of the change.
+pub fn uav_missions(args: &[String]) -> Result<(), Error> {
+    use ubnav_core::solvers::ChangeHandling;
+    let runs: u64 = arg(args, 0, 20)?;
+    let per_step: u64 = arg(args, 1, 50_000)?;
+    let change_step: usize = arg(args, 2, 1)?;
+    let first: u64 = arg(args, 3, 0)?;
+    let (target, block) = setup_change(args.get(4).map(String::as_str).unwrap_or("box"))?;
+    for handling in [ChangeHandling::Revise, ChangeHandling::Reset] {
+        let (mut returns, mut detections, mut collisions) = (Vec::new(), 0, 0);
+        let (mut planning, mut at_change) = (0.0, 0.0);
+        for seed in first..first + runs {
+            let model = uav("paper-five-obstacles", target)?;
+            let config = AbtConfig { budget: Budget::simulations(per_step), seed: ubnav_core::solvers::search::derive_seed(seed, 1), changes: handling, ..AbtConfig::default() };
+            let mut abt = Abt::new(model, config)?;
+            let mut revision = 0.0;
+            let mut last_reward = 0.0;
+            let mut change_plan = 0.0;
+            let r = ubnav_core::evaluation::run_episode_with(&mut abt, config.initial_particles, 40, seed, |step, solver, state| {
+                if step == change_step {
+                    let report = solver.apply_change(&block)?;
+                    revision = report.elapsed.as_secs_f64();
+                    assert!(!solver.model().collides(state.position), "the UAV is inside the new box");
+                }
+                if step == change_step + 1 {
+                    change_plan = 0.0;
+                }
+                let _ = &mut last_reward;
+                Ok(())
+            })?;
+            let _ = change_plan;
+            planning += r.planning_time.as_secs_f64() + revision;
+            at_change += revision;
+            // Detection ends the mission with the detection reward; a collision with −70.
+            let detected = r.terminal && r.undiscounted_return > 0.0;
+            detections += usize::from(detected);
+            collisions += usize::from(r.terminal && !detected);
+            returns.push(r.discounted_return);
+        }
+        let (mean, se) = mean_se(&returns);
+        println!(
+            "{handling:?}: {detections}/{runs} detected, {collisions} collisions, return {mean:.1} ± {se:.1}, planning {:.2} s per mission (revision {:.3} s)",
+            planning / runs as f64,
+            at_change / runs as f64
+        );
+    }
     Ok(())
 }

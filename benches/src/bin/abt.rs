@@ -13,6 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "quality" => ubnav_benches::abt::quality(&rest),
         "uav-mission" => ubnav_benches::abt::uav_mission(&rest),
         "uav-change" => ubnav_benches::abt::uav_change(&rest),
+        "uav-missions" => ubnav_benches::abt::uav_missions(&rest),
         other => Err(format!("unknown study `{other}`").into()),
     }
 }

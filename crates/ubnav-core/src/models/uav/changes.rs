@@ -25,7 +25,9 @@ use crate::rng::{self, Rng};
 use crate::scenario::{self, Scenario};
 use crate::solvers::abt::{AffectedRegion, ChangeFlags, ChangeImpact, ChangeableModel};
 
-use super::{UavModel, UavState};
+use super::dynamics::wrap_angle;
+use super::{Event, UavModel, UavObservation, UavState};
+use crate::pomdp::{ActionId, Pomdp};
 
 /// A change of the UAV's environment (the scenario format's `[[changes]]` entry without its time).
 pub type UavChange = scenario::Change;
@@ -212,6 +214,37 @@ impl ChangeableModel for UavModel {
         flags
     }
 
+    /// Replays the stored flight with the heading deviation recovered from its end heading (a
+    /// flight that ended early, in a collision or out of the region, is not replayed: `None`);
+    /// unchanged when the changed model flies it to the same state with the same reward and the
+    /// same tag and target readings (the odometry noise then gives the same cell).
+    fn step_unchanged(&self, s: &UavState, action: ActionId, next: &UavState, o: &UavObservation, reward: f64, _flags: ChangeFlags) -> Option<bool> {
+        if action >= self.num_actions() {
+            return None;
+        }
+        let c = self.command(action);
+        let settled = *self.scenario.step_response.heading.last()?;
+        let turn = wrap_angle(c.heading - s.heading);
+        let deviation = next.heading - s.heading - turn * settled;
+        if deviation.abs() > self.scenario.motion.heading_deviation_limit_deg.to_radians() + 1e-9 {
+            return None;
+        }
+        let (replayed, event) = self.fly(s, action, deviation);
+        if event != Event::None {
+            return Some(false);
+        }
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
+        let same = (0..3).all(|i| close(replayed.position[i], next.position[i]))
+            && close(replayed.heading, next.heading)
+            && close(replayed.forward_velocity, next.forward_velocity)
+            && close(replayed.lateral_velocity, next.lateral_velocity);
+        if !same {
+            return Some(false);
+        }
+        let (r, terminal) = self.outcome(&replayed, event);
+        Some(!terminal && r == reward && self.visible_tag(&replayed) == o.tag && self.target_image_cell(&replayed) == o.target)
+    }
+
     /// A new target prior: the target redrawn from it (inside the region, outside obstacles);
     /// the UAV's part of the state is kept.
     fn remap_state(&self, s: &UavState, rng: &mut Rng) -> Result<Option<UavState>, ModelError> {
@@ -226,9 +259,11 @@ impl ChangeableModel for UavModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pomdp::Pomdp;
     use crate::scenario::{Face, Tag, builtin};
     use crate::solvers::{Abt, AbtConfig, Budget, ChangeHandling};
+
+    const FORWARD: ActionId = 0;
+    const BACKWARD: ActionId = 1;
 
     fn four() -> UavModel {
         let name = "paper-four-obstacles-tags";
@@ -351,6 +386,41 @@ mod tests {
             hits += usize::from(!exact.is_empty());
         }
         assert!(hits > 1000, "{hits}");
+    }
+
+    #[test]
+    fn stored_steps_replay_unchanged_unless_they_meet_the_change() {
+        let old = four();
+        let mut m = old.clone();
+        m.change(&gap_block()).unwrap();
+        let mut rng = rng::seeded(9);
+        let (mut unchanged, mut changed) = (0, 0);
+        for i in 0..400 {
+            // Flying backward towards the gap from various distances, at rest or moving.
+            let mut s = at([2.7, -0.9 + 0.01 * (i % 200) as f64, 0.8]);
+            if i >= 200 {
+                s.forward_velocity = -0.6;
+            }
+            let step = old.step(&s, BACKWARD, &mut rng).unwrap();
+            if step.terminal {
+                continue;
+            }
+            match m.step_unchanged(&s, BACKWARD, &step.state, &step.observation, step.reward, ChangeFlags::TRANSITION) {
+                Some(true) => {
+                    unchanged += 1;
+                    assert!(!m.collides(step.state.position));
+                }
+                Some(false) => changed += 1,
+                None => panic!("a plain flight replays"),
+            }
+        }
+        assert!(unchanged > 50 && changed > 50, "{unchanged} {changed}");
+        // Far from the change every flight replays unchanged.
+        for _ in 0..100 {
+            let s = at([4.5, 3.0, 0.8]);
+            let step = old.step(&s, FORWARD, &mut rng).unwrap();
+            assert_eq!(m.step_unchanged(&s, FORWARD, &step.state, &step.observation, step.reward, ChangeFlags::TRANSITION), Some(true));
+        }
     }
 
     #[test]

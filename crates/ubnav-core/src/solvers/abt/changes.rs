@@ -117,6 +117,15 @@ pub trait ChangeableModel: Pomdp {
         region.flags
     }
 
+    /// Whether a stored step `state --action--> next` (with `observation` and `reward`) that the
+    /// change flagged with `flags` is still what the changed model produces with the same random
+    /// draws: `Some(true)` spares its revision, `Some(false)` or `None` (cannot tell, the
+    /// default) has it simulated again. (TAPIR's models replay a step from stored transition
+    /// parameters; a generative model can say so here when it can recover its draws.)
+    fn step_unchanged(&self, _state: &Self::State, _action: crate::pomdp::ActionId, _next: &Self::State, _observation: &Self::Observation, _reward: f64, _flags: ChangeFlags) -> Option<bool> {
+        None
+    }
+
     /// For a change with [`ChangeImpact::remap`]: the state redrawn under the changed model, or
     /// `None` when it has no counterpart. Default: the state as it is.
     fn remap_state(&self, state: &Self::State, _rng: &mut Rng) -> Result<Option<Self::State>, ModelError> {
@@ -140,6 +149,9 @@ impl<M: ChangeableModel + Clone> ChangeableModel for std::sync::Arc<M> {
     }
     fn remap_state(&self, state: &Self::State, rng: &mut Rng) -> Result<Option<Self::State>, ModelError> {
         (**self).remap_state(state, rng)
+    }
+    fn step_unchanged(&self, state: &Self::State, action: crate::pomdp::ActionId, next: &Self::State, observation: &Self::Observation, reward: f64, flags: ChangeFlags) -> Option<bool> {
+        (**self).step_unchanged(state, action, next, observation, reward, flags)
     }
 }
 
@@ -191,6 +203,8 @@ impl<K: rstar::Point<Scalar = f64>> StateIndex<K> {
 pub(super) struct Revision {
     /// Live entries in the root's subtree whose state a region flagged.
     pub flagged_entries: usize,
+    /// Flagged entries that make their sequence change (not vouched unchanged by the model).
+    pub affected_entries: usize,
     pub revised_sequences: usize,
     pub deleted_sequences: usize,
     /// Entries of the root's subtree undone (the revised and deleted sequences' parts from the root).
@@ -245,27 +259,56 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
     }
 
     /// The live entries of the root's subtree whose state `impact` flags, with their flags, in
-    /// increasing entry order.
-    pub(super) fn flagged_entries<M: ChangeableModel<State = S, Observation = O>>(&mut self, model: &M, impact: &ChangeImpact<M::SpatialKey>) -> (BTreeMap<u32, ChangeFlags>, usize) {
+    /// increasing entry order, and the number of points in the index.
+    pub(super) fn flagged_entries<M: ChangeableModel<State = S, Observation = O>>(&mut self, model: &M, impact: &ChangeImpact<M::SpatialKey>) -> (Vec<(u32, ChangeFlags)>, usize) {
         self.sync_index(model);
         let index = self.index.as_ref().and_then(|b| b.downcast_ref::<StateIndex<M::SpatialKey>>()).expect("just synced");
-        let mut flagged: BTreeMap<u32, ChangeFlags> = BTreeMap::new();
-        for region in &impact.regions {
+        // (entry, region) candidates, visited in entry order (the arena's memory order).
+        let mut candidates: Vec<(u32, u32)> = Vec::new();
+        for (i, region) in impact.regions.iter().enumerate() {
             let envelope = AABB::from_corners(region.min, region.max);
             for tree in &index.trees {
-                for item in tree.locate_in_envelope(envelope) {
-                    let e = item.data;
-                    if self.root_entry(e).is_none() {
-                        continue;
-                    }
-                    let flags = model.refine(region, &self.histories.states[e as usize]);
-                    if !flags.is_empty() {
-                        *flagged.entry(e).or_default() |= flags;
-                    }
+                candidates.extend(tree.locate_in_envelope(envelope).map(|item| (item.data, i as u32)));
+            }
+        }
+        candidates.sort_unstable();
+        let mut flagged: Vec<(u32, ChangeFlags)> = Vec::new();
+        let mut i = 0;
+        while i < candidates.len() {
+            let e = candidates[i].0;
+            let mut flags = ChangeFlags::NONE;
+            let live = self.root_entry(e).is_some();
+            while i < candidates.len() && candidates[i].0 == e {
+                if live {
+                    flags |= model.refine(&impact.regions[candidates[i].1 as usize], &self.histories.states[e as usize]);
                 }
+                i += 1;
+            }
+            if !flags.is_empty() {
+                flagged.push((e, flags));
             }
         }
         (flagged, index.len())
+    }
+
+    /// Whether the model vouches that entry `e`'s step (to the next entry) is unchanged.
+    fn step_unchanged<M: ChangeableModel<State = S, Observation = O>>(&self, model: &M, e: u32, flags: ChangeFlags) -> bool {
+        let entries = &self.histories.entries;
+        let entry = entries[e as usize];
+        let Some(next) = entries.get(e as usize + 1) else { return false };
+        if entry.qnode == NONE || entry.has(TERMINAL) || next.has(START) {
+            return false;
+        }
+        let q = &self.actions[entry.qnode as usize];
+        let mut edge = q.first_edge;
+        while edge != NONE && self.edges[edge as usize].child != next.node {
+            edge = self.edges[edge as usize].next;
+        }
+        if edge == NONE {
+            return false;
+        }
+        let (state, next_state) = (&self.histories.states[e as usize], &self.histories.states[e as usize + 1]);
+        model.step_unchanged(state, q.action as crate::pomdp::ActionId, next_state, &self.edges[edge as usize].observation, entry.reward, flags) == Some(true)
     }
 
     /// Revises the histories of the root's subtree after a change (the model is the changed
@@ -284,25 +327,31 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
             let (flagged, indexed) = self.flagged_entries(model, impact);
             report.flagged_entries = flagged.len();
             report.indexed_entries = indexed;
-            for (&e, &flags) in &flagged {
+            for &(e, flags) in &flagged {
                 let r = self.root_entry(e).expect("flagged entries are in the subtree");
                 let slot = plan.entry(r).or_insert((u32::MAX, false));
+                let mut affects = false;
                 if flags.contains(ChangeFlags::DELETED) {
+                    affects = true;
                     if e == r {
                         slot.1 = true;
                     } else {
                         slot.0 = slot.0.min(e - 1);
                     }
                 }
-                if flags.contains(ChangeFlags::TRANSITION) || flags.contains(ChangeFlags::REWARD) {
+                if (flags.contains(ChangeFlags::TRANSITION) || flags.contains(ChangeFlags::REWARD)) && !self.step_unchanged(model, e, flags) {
+                    affects = true;
                     slot.0 = slot.0.min(e);
                 }
-                if flags.contains(ChangeFlags::OBSERVATION) && e > r {
+                if flags.contains(ChangeFlags::OBSERVATION) && e > r && !self.step_unchanged(model, e - 1, flags) {
+                    affects = true;
                     slot.0 = slot.0.min(e - 1);
                 }
+                report.affected_entries += usize::from(affects);
             }
             plan.retain(|_, (first, delete)| *delete || *first != u32::MAX);
         }
+
         // Undo every affected sequence first, so that the new simulations see corrected values.
         let mut todo = Vec::with_capacity(plan.len());
         for (&r, &(first, delete)) in &plan {
@@ -349,11 +398,23 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
             last.flags &= !TERMINAL;
             let node = last.node;
             let new_start = copy - (first - r);
+            let depth = (self.nodes[node as usize].depth - self.nodes[self.root as usize].depth) as usize;
+            let unaffected = self.children(node).iter().fold((0.0, 0u32), |(t, v), q| (t + q.total, v + q.visits));
             if forced == NONE && self.nodes[node as usize].first_child == NONE && first == end {
                 // A leaf whose estimate changed: value it again.
-                let depth = (self.nodes[node as usize].depth - self.nodes[self.root as usize].depth) as usize;
                 let (value, steps) = self.leaf_value(model, p, copy, depth)?;
                 counters.model_steps += steps as u64;
+                self.histories.entries[copy as usize].reward = value;
+            } else if p.bootstrap {
+                // End the sequence here, valued by what the unaffected histories through this
+                // node say (a rollout when none is left).
+                let value = if unaffected.1 > 0 {
+                    unaffected.0 / f64::from(unaffected.1)
+                } else {
+                    let (value, steps) = self.leaf_value(model, p, copy, depth)?;
+                    counters.model_steps += steps as u64;
+                    value
+                };
                 self.histories.entries[copy as usize].reward = value;
             } else {
                 let forced = if p.keep_actions && forced != NONE { Some(forced) } else { None };

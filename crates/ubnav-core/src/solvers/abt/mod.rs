@@ -60,6 +60,21 @@ pub enum ChangeHandling {
     Reset,
 }
 
+/// How [`Abt::apply_change`] revises an affected sequence from its first affected entry on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Revision {
+    /// Simulate the rest again with the changed model: that entry's step, then the search's own
+    /// choices down to a new leaf (valued by the heuristic or a rollout). Each revised sequence
+    /// costs about one episode in the existing tree.
+    #[default]
+    Resimulate,
+    /// End the sequence at that entry and value it by the mean return of the unaffected
+    /// histories through its node (by the heuristic or a rollout when there are none): the
+    /// bootstrapped continuation of TAPIR's back-up. Much cheaper; the search then explores below
+    /// those nodes afresh.
+    Bootstrap,
+}
+
 /// ABT's settings. `Default`: TAPIR's defaults where they are problem-independent — the model's
 /// heuristic at new leaves (else uniform random rollouts), UCB1 with `c = r_max − r_min` (TAPIR
 /// sets c per problem: 5 for RockSample, 10 for Tag), depth until `γ^d < 0.01` (90 steps at
@@ -84,6 +99,7 @@ pub struct AbtConfig {
     /// choice may lead straight into the change, and re-chosen actions let the mean Q-values
     /// recover sooner.
     pub keep_actions_on_revision: bool,
+    pub revision: Revision,
     /// Root-parallel search threads (each grows its own tree; the roots are merged).
     pub threads: usize,
     pub seed: u64,
@@ -102,6 +118,7 @@ impl Default for AbtConfig {
             reinvigoration: Reinvigoration::default(),
             changes: ChangeHandling::Revise,
             keep_actions_on_revision: false,
+            revision: Revision::Resimulate,
             threads: 1,
             seed: 0,
         }
@@ -115,6 +132,9 @@ pub struct ChangeReport {
     pub reset: bool,
     /// Live entries of the root's subtree whose state the change flags.
     pub flagged_entries: usize,
+    /// Flagged entries whose step the model could not vouch unchanged
+    /// ([`ChangeableModel::step_unchanged`]): each makes its sequence be revised.
+    pub affected_entries: usize,
     /// Sequences simulated again from their first affected entry.
     pub revised_sequences: usize,
     /// Sequences removed because their state at the root is no longer possible.
@@ -232,6 +252,7 @@ impl<M: Pomdp> Abt<M> {
             use_heuristic: config.use_heuristic,
             prior: config.preferred_prior,
             keep_actions: config.keep_actions_on_revision,
+            bootstrap: config.revision == Revision::Bootstrap,
         })
     }
 
@@ -268,6 +289,12 @@ impl<M: Pomdp> Abt<M> {
     /// Chooses revision or reset for later changes.
     pub fn set_change_handling(&mut self, handling: ChangeHandling) {
         self.config.changes = handling;
+    }
+
+    /// Chooses how later changes revise a sequence.
+    pub fn set_revision(&mut self, revision: Revision) {
+        self.config.revision = revision;
+        self.params.bootstrap = revision == Revision::Bootstrap;
     }
 
     /// Forgets the trees and restarts from `belief`.
@@ -451,6 +478,7 @@ where
             for r in results {
                 let r = r?;
                 report.flagged_entries += r.flagged_entries;
+                report.affected_entries += r.affected_entries;
                 report.revised_sequences += r.revised_sequences;
                 report.deleted_sequences += r.deleted_sequences;
                 report.undone_entries += r.undone_entries;

@@ -364,7 +364,7 @@ fn the_index_finds_what_a_scan_finds() {
         let scan: Vec<u32> = (0..t.histories.len() as u32)
             .filter(|&e| t.root_entry(e).is_some() && (region[0]..=region[1]).contains(&f64::from(t.histories.states[e as usize])))
             .collect();
-        assert_eq!(flagged.keys().copied().collect::<Vec<_>>(), scan, "{region:?}");
+        assert_eq!(flagged.iter().map(|f| f.0).collect::<Vec<_>>(), scan, "{region:?}");
         // New entries are indexed at the next use.
         abt.plan().unwrap();
     }
