@@ -131,14 +131,19 @@ pub fn quality(args: &[String]) -> Result<(), Error> {
 /// the start, a box 0.8 m high appearing across the way (x 4.3–4.7, y 0.2–1.6); `taller`,
 /// target 0 (1.0, 3.0) behind the low obstacle A, which the UAV flies over at 1.3 m, A growing
 /// to 1.2 m high so that the UAV must climb higher or go around; `pole`, target 2 again, a
-/// full-height pole 0.2 m across appearing on the straight way (x 4.3–4.5, y 0.7–0.9).
-pub fn setup_change(name: &str) -> Result<(usize, ubnav_core::models::uav::UavChange), Error> {
+/// full-height pole 0.2 m across appearing on the straight way (x 4.3–4.5, y 0.7–0.9);
+/// `gap-pole`, the four-obstacle scenario's target behind the gap between T2 and T3, a pole
+/// 0.2 m across appearing in the gap where the UAV flies through it (x 2.9–3.1, y −1.3 to −1.1):
+/// it must pass left of it.
+pub fn setup_change(name: &str) -> Result<(&'static str, usize, ubnav_core::models::uav::UavChange), Error> {
     use ubnav_core::models::uav::UavChange;
+    const FIVE: &str = "paper-five-obstacles";
     match name {
-        "box" => Ok((2, UavChange::AddObstacle { name: "box-in-the-way".into(), min: [4.3, 0.2, 0.0], max: [4.7, 1.6, 0.8], tags: vec![] })),
-        "pole" => Ok((2, UavChange::AddObstacle { name: "pole-in-the-way".into(), min: [4.3, 0.7, 0.0], max: [4.5, 0.9, 2.2], tags: vec![] })),
-        "taller" => Ok((0, UavChange::MoveObstacle { name: "A-low".into(), min: [0.3, 2.0, 0.0], max: [1.7, 2.6, 1.2] })),
-        other => Err(format!("unknown set-up `{other}` (box, pole or taller)").into()),
+        "gap-pole" => Ok(("paper-four-obstacles-tags", 0, UavChange::AddObstacle { name: "pole-in-the-gap".into(), min: [2.9, -1.3, 0.0], max: [3.1, -1.1, 2.2], tags: vec![] })),
+        "box" => Ok((FIVE, 2, UavChange::AddObstacle { name: "box-in-the-way".into(), min: [4.3, 0.2, 0.0], max: [4.7, 1.6, 0.8], tags: vec![] })),
+        "pole" => Ok((FIVE, 2, UavChange::AddObstacle { name: "pole-in-the-way".into(), min: [4.3, 0.7, 0.0], max: [4.5, 0.9, 2.2], tags: vec![] })),
+        "taller" => Ok((FIVE, 0, UavChange::MoveObstacle { name: "A-low".into(), min: [0.3, 2.0, 0.0], max: [1.7, 2.6, 1.2] })),
+        other => Err(format!("unknown set-up `{other}` (box, pole, taller or gap-pole)").into()),
     }
 }
 
@@ -217,10 +222,10 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
     // A negative x is a fraction of the converged value.
     let x: f64 = arg(args, 5, 10.0)?;
     let setup = args.get(6).map(String::as_str).unwrap_or("box");
-    let (target, block) = setup_change(setup)?;
+    let (scenario, target, block) = setup_change(setup)?;
     let mut rows = Vec::new();
     for seed in 0..seeds {
-        let model = uav("paper-five-obstacles", target)?;
+        let model = uav(scenario, target)?;
         let config = AbtConfig { budget: Budget::simulations(per_step), seed, ..AbtConfig::default() };
         let mut revise = Abt::new(model.clone(), config)?;
         let mut bootstrap = Abt::new(model.clone(), AbtConfig { revision: ubnav_core::solvers::Revision::Bootstrap, ..config })?;
@@ -383,12 +388,12 @@ pub fn uav_missions(args: &[String]) -> Result<(), Error> {
     let per_step: u64 = arg(args, 1, 50_000)?;
     let change_step: usize = arg(args, 2, 1)?;
     let first: u64 = arg(args, 3, 0)?;
-    let (target, block) = setup_change(args.get(4).map(String::as_str).unwrap_or("box"))?;
+    let (scenario, target, block) = setup_change(args.get(4).map(String::as_str).unwrap_or("box"))?;
     for handling in [ChangeHandling::Revise, ChangeHandling::Reset] {
         let (mut returns, mut detections, mut collisions) = (Vec::new(), 0, 0);
         let (mut planning, mut at_change) = (0.0, 0.0);
         for seed in first..first + runs {
-            let model = uav("paper-five-obstacles", target)?;
+            let model = uav(scenario, target)?;
             let config = AbtConfig { budget: Budget::simulations(per_step), seed: ubnav_core::solvers::search::derive_seed(seed, 1), changes: handling, ..AbtConfig::default() };
             let mut abt = Abt::new(model, config)?;
             let mut revision = 0.0;

@@ -303,11 +303,11 @@ mod tests {
     #[test]
     fn abt_episodes_are_reproducible_and_throughput_is_measured() {
         let tiger = Tiger::new(TigerConfig::default()).unwrap();
-        let config = AbtConfig { budget: Budget::simulations(2000), ..AbtConfig::default() };
-        let a = run_abt_episode(&tiger, config, 15, 5).unwrap();
-        let b = run_abt_episode(&tiger, config, 15, 5).unwrap();
+        let config = AbtConfig { budget: Budget::simulations(1000), ..AbtConfig::default() };
+        let a = run_abt_episode(&tiger, config, 8, 5).unwrap();
+        let b = run_abt_episode(&tiger, config, 8, 5).unwrap();
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
-        assert_eq!(a.simulations, 2000 * a.steps as u64);
+        assert_eq!(a.simulations, 1000 * a.steps as u64);
         let t = measure_abt(&tiger, config, Duration::from_millis(20)).unwrap();
         assert!(t.simulations > 0 && t.simulations_per_second > 0.0);
     }

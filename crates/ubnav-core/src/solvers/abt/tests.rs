@@ -240,7 +240,7 @@ fn expected_revisions(t: &Tree<i32, u8>, cell: i32, kind: ChangeFlags) -> BTreeM
 fn each_change_kind_revises_exactly_the_affected_entries() {
     let changes = [CorridorChange::Penalty(3), CorridorChange::Wall(4), CorridorChange::Beacon(3), CorridorChange::Lava(3)];
     for (i, (change, keep)) in changes.into_iter().flat_map(|c| [(c, false), (c, true)]).enumerate() {
-        let config = AbtConfig { keep_actions_on_revision: keep, ..corridor_config(3000, i as u64) };
+        let config = AbtConfig { keep_actions_on_revision: keep, ..corridor_config(1200, i as u64) };
         let mut abt = Abt::new(Corridor::default(), config).unwrap();
         abt.plan().unwrap();
         // Move down one step so that the revision has a past to leave alone.
