@@ -36,16 +36,17 @@ pub fn tag_config(budget: Budget, seed: u64) -> AbtConfig {
 pub fn throughput(args: &[String]) -> Result<(), Error> {
     let seconds: f64 = arg(args, 0, 1.0)?;
     let repeats: u64 = arg(args, 1, 5)?;
+    let threads: usize = arg(args, 2, 1)?;
     let time = Duration::from_secs_f64(seconds);
     for (name, is_rs) in [("RockSample(7,8)", true), ("Tag", false)] {
         let mut rates = Vec::new();
         for seed in 0..repeats {
             let (rate, stats) = if is_rs {
-                let mut s = Abt::new(rocksample_7_8(), rocksample_config(Budget::time(time), seed))?;
+                let mut s = Abt::new(rocksample_7_8(), AbtConfig { threads, ..rocksample_config(Budget::time(time), seed) })?;
                 let p = s.plan()?;
                 (p.stats.simulations_per_second(), s.tree_stats())
             } else {
-                let mut s = Abt::new(tag(), tag_config(Budget::time(time), seed))?;
+                let mut s = Abt::new(tag(), AbtConfig { threads, ..tag_config(Budget::time(time), seed) })?;
                 let p = s.plan()?;
                 (p.stats.simulations_per_second(), s.tree_stats())
             };
@@ -59,7 +60,7 @@ pub fn throughput(args: &[String]) -> Result<(), Error> {
             rates.push(rate);
         }
         rates.sort_by(f64::total_cmp);
-        println!("{name}: median {:.0} episodes/s over {repeats} plans of {seconds} s", rates[rates.len() / 2]);
+        println!("{name}: median {:.0} episodes/s over {repeats} plans of {seconds} s, {threads} thread(s)", rates[rates.len() / 2]);
     }
     Ok(())
 }
@@ -257,6 +258,10 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
         let mut traces = Vec::new();
         let mut changed_model = model.clone();
         changed_model.change(&block)?;
+        if changed_model.collides(state.position) {
+            println!("seed {seed}: the UAV is where the obstacle would appear; skipped");
+            continue;
+        }
         for (name, solver) in [("revise", &mut revise), ("bootstrap", &mut bootstrap), ("reset", &mut reset)] {
             let report = solver.apply_change(&block)?;
             let mut trace = Trace { handling: name, change_seconds: report.elapsed.as_secs_f64(), kept_visits: solver.root_visits(), points: Vec::new() };
@@ -397,21 +402,18 @@ pub fn uav_missions(args: &[String]) -> Result<(), Error> {
             let config = AbtConfig { budget: Budget::simulations(per_step), seed: ubnav_core::solvers::search::derive_seed(seed, 1), changes: handling, ..AbtConfig::default() };
             let mut abt = Abt::new(model, config)?;
             let mut revision = 0.0;
-            let mut last_reward = 0.0;
-            let mut change_plan = 0.0;
+            let mut pending = true;
             let r = ubnav_core::evaluation::run_episode_with(&mut abt, config.initial_particles, 40, seed, |step, solver, state| {
-                if step == change_step {
+                // The box appears at `change_step`, or as soon after as it does not crush the UAV.
+                let mut probe = solver.model().clone();
+                probe.change(&block).map_err(|e| ubnav_core::solvers::SolverError::InvalidConfig(e.to_string()))?;
+                if pending && step >= change_step && !probe.collides(state.position) {
+                    pending = false;
                     let report = solver.apply_change(&block)?;
                     revision = report.elapsed.as_secs_f64();
-                    assert!(!solver.model().collides(state.position), "the UAV is inside the new box");
                 }
-                if step == change_step + 1 {
-                    change_plan = 0.0;
-                }
-                let _ = &mut last_reward;
                 Ok(())
             })?;
-            let _ = change_plan;
             planning += r.planning_time.as_secs_f64() + revision;
             at_change += revision;
             // Detection ends the mission with the detection reward; a collision with −70.

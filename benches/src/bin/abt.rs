@@ -1,9 +1,17 @@
 //! ABT studies in release mode: `cargo run --release -p ubnav-benches --bin abt -- <study> [args]`.
 //!
-//! - `throughput [seconds] [repeats]`: episodes per second of a first plan, RockSample(7,8) with
-//!   the exact-MDP heuristic and Tag, one thread, and memory per stored entry.
-//! - `quality rocksample|tag [episodes] [seconds] [threads] [first-seed]`: closed-loop discounted
-//!   return with TAPIR's settings (mean ± standard error).
+//! - `throughput [seconds] [repeats] [threads]`: episodes per second of a first plan,
+//!   RockSample(7,8) with the exact-MDP heuristic and Tag, and memory per stored entry.
+//! - `quality rocksample|tag|tag-tapir [episodes] [seconds] [threads] [first-seed] [c]`:
+//!   closed-loop discounted return with TAPIR's settings (mean ± standard error); `tag-tapir`
+//!   uses TAPIR's distance heuristic instead of the model's exact MDP value.
+//! - `uav-mission [scenario] [target] [seconds] [seed]`: one UAV mission, step by step.
+//! - `uav-change [seeds] [simulations-per-step] [chunk] [total] [change-step] [x] [set-up]`: an
+//!   obstacle appears in the UAV's way; revised tree, bootstrap-revised tree and reset tree
+//!   compared in simulations and seconds to a root value near the converged one (set
+//!   `UAV_TRACE=1` for the value traces).
+//! - `uav-missions [runs] [simulations-per-step] [change-step] [first-seed] [set-up]`: whole
+//!   missions with the change, revise against reset.
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let study = args.next().unwrap_or_else(|| "throughput".into());

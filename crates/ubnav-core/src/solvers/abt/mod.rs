@@ -2,11 +2,11 @@
 //! Song & Kurniawati 2014).
 //!
 //! ABT is a Monte-Carlo tree search over belief nodes that keeps every episode it simulates: each
-//! is a history sequence of entries (state, action, observation, reward) in [`histories`], whose
+//! is a history sequence of entries (state, action, observation, reward) (module `histories`), whose
 //! states live in a pool; a belief node's particles are the entries that reached it; action nodes
 //! keep visit counts and mean returns; actions are chosen by UCB1; a new leaf is valued by the
 //! model's heuristic (when it has one and [`AbtConfig::use_heuristic`] is on) or a rollout; the
-//! return is backed up along the sequence ([`tree`]).
+//! return is backed up along the sequence (module `tree`).
 //!
 //! **Re-use across steps.** After the real action and observation the matching child becomes the
 //! root and the whole tree is kept (nothing is deleted; nodes above the root are simply no longer
@@ -19,7 +19,21 @@
 //! **Re-use across model changes.** For a model implementing [`ChangeableModel`],
 //! [`Abt::apply_change`] changes the model and revises the stored histories it affects instead
 //! of discarding the tree ([`changes`]); [`ChangeHandling::Reset`] discards it instead, for
-//! comparison.
+//! comparison. Choices made here:
+//! - only the current root's subtree is revised: entries above the root are the past;
+//! - an affected sequence is rewritten from the root: the unaffected prefix is copied, the rest
+//!   simulated again from the first affected entry, whose action UCB1 chooses anew (the old
+//!   choice may lead into the change; [`AbtConfig::keep_actions_on_revision`] keeps it, as
+//!   TAPIR's history corrector does), or, with [`Revision::Bootstrap`], the sequence ends there,
+//!   valued by the unaffected histories through that node;
+//! - a model that can replay a stored step with the same random draws
+//!   ([`ChangeableModel::step_unchanged`], the UAV model can) spares the flagged steps that the
+//!   change does not alter, as TAPIR does with stored transition parameters;
+//! - a leaf valued by a rollout is re-valued only when its own state is flagged: a rollout that
+//!   merely passed through the changed region keeps its old return (TAPIR's rollouts are not
+//!   stored either);
+//! - the spatial index is built at the first change and brought up to date at the next ones,
+//!   so searching pays nothing for it.
 //!
 //! # Threads and determinism
 //! With `threads = T > 1` the search is root-parallel, as POMCP's: T trees, each with its own
@@ -31,7 +45,7 @@
 //!
 //! # Memory
 //! Every step of every episode is stored: an entry is 24 bytes plus the state (and the belief,
-//! action and edge records, shared by the entries of a node). [`Abt::memory`] reports the total.
+//! action and edge records, shared by the entries of a node). [`Abt::tree_stats`] reports the total.
 
 pub mod changes;
 mod histories;
