@@ -210,8 +210,7 @@ impl Trace {
 /// converged value is the reset solver's root value at `total` (a tree rebuilt from scratch
 /// with the whole budget), `x` a margin (negative: that fraction of the converged value).
 /// Reported: simulations and seconds (revision included) until the root value stays at least
-/// the converged value minus `x`, with an action that does not fly into the new obstacle; also
-/// a third solver that revises by bootstrapping ([`ubnav_core::solvers::Revision::Bootstrap`]).
+/// the converged value minus `x`, with an action that does not fly into the new obstacle.
 pub fn uav_change(args: &[String]) -> Result<(), Error> {
     use ubnav_core::Pomdp;
     use ubnav_core::solvers::ChangeHandling;
@@ -229,20 +228,19 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
         let model = uav(scenario, target)?;
         let config = AbtConfig { budget: Budget::simulations(per_step), seed, ..AbtConfig::default() };
         let mut revise = Abt::new(model.clone(), config)?;
-        let mut bootstrap = Abt::new(model.clone(), AbtConfig { revision: ubnav_core::solvers::Revision::Bootstrap, ..config })?;
         let mut reset = Abt::new(model.clone(), AbtConfig { changes: ChangeHandling::Reset, ..config })?;
         let mut world_rng = ubnav_core::rng::seeded(ubnav_core::solvers::search::derive_seed(seed, 2));
         let mut state = model.sample_initial_state(&mut world_rng)?;
         let mut ended = false;
         for _ in 0..change_step {
-            let (a, b, c) = (revise.plan()?, bootstrap.plan()?, reset.plan()?);
-            assert!(a.action == b.action && a.action == c.action, "identical solvers");
+            let (a, b) = (revise.plan()?, reset.plan()?);
+            assert_eq!(a.action, b.action, "identical solvers");
             let step = revise.model().step(&state, a.action, &mut world_rng)?;
             if step.terminal {
                 ended = true;
                 break;
             }
-            for s in [&mut revise, &mut bootstrap, &mut reset] {
+            for s in [&mut revise, &mut reset] {
                 s.update(a.action, &step.observation)?;
             }
             state = step.state;
@@ -252,7 +250,7 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
             continue;
         }
         // The planning of the current step, which the change interrupts.
-        for s in [&mut revise, &mut bootstrap, &mut reset] {
+        for s in [&mut revise, &mut reset] {
             s.plan()?;
         }
         let mut traces = Vec::new();
@@ -262,7 +260,7 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
             println!("seed {seed}: the UAV is where the obstacle would appear; skipped");
             continue;
         }
-        for (name, solver) in [("revise", &mut revise), ("bootstrap", &mut bootstrap), ("reset", &mut reset)] {
+        for (name, solver) in [("revise", &mut revise), ("reset", &mut reset)] {
             let report = solver.apply_change(&block)?;
             let mut trace = Trace { handling: name, change_seconds: report.elapsed.as_secs_f64(), kept_visits: solver.root_visits(), points: Vec::new() };
             solver.set_budget(Budget::simulations(chunk))?;
@@ -294,7 +292,7 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
                 !(s.terminal && s.reward == -70.0)
             })
         };
-        let converged = traces[2].points.last().map(|p| p.2).unwrap_or(f64::NAN);
+        let converged = traces[1].points.last().map(|p| p.2).unwrap_or(f64::NAN);
         let x = if x < 0.0 { -x * converged.abs() } else { x };
         let mut row = vec![seed as f64, converged];
         for t in &traces {
@@ -324,7 +322,7 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
         v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
     };
     let never = |i: usize| rows.iter().filter(|r| r[i].is_nan()).count();
-    for (k, name) in ["revise", "bootstrap", "reset"].iter().enumerate() {
+    for (k, name) in ["revise", "reset"].iter().enumerate() {
         let (i, j) = (2 + 2 * k, 3 + 2 * k);
         println!(
             "{name:>9}: median over {} runs {:.0} simulations / {:.3} s (revision included; never: {}) to stay above the converged value minus {x} (negative: that fraction)",
@@ -405,9 +403,12 @@ pub fn uav_missions(args: &[String]) -> Result<(), Error> {
             let mut pending = true;
             let r = ubnav_core::evaluation::run_episode_with(&mut abt, config.initial_particles, 40, seed, |step, solver, state| {
                 // The box appears at `change_step`, or as soon after as it does not crush the UAV.
+                if !pending || step < change_step {
+                    return Ok(());
+                }
                 let mut probe = solver.model().clone();
                 probe.change(&block).map_err(|e| ubnav_core::solvers::SolverError::InvalidConfig(e.to_string()))?;
-                if pending && step >= change_step && !probe.collides(state.position) {
+                if !probe.collides(state.position) {
                     pending = false;
                     let report = solver.apply_change(&block)?;
                     revision = report.elapsed.as_secs_f64();

@@ -14,7 +14,7 @@ use thiserror::Error;
 use crate::error::ModelError;
 use crate::pomdp::ActionId;
 
-pub use abt::{Abt, AbtConfig, ChangeFlags, ChangeHandling, ChangeImpact, ChangeReport, ChangeableModel, Revision};
+pub use abt::{Abt, AbtConfig, ChangeFlags, ChangeHandling, ChangeImpact, ChangeReport, ChangeableModel};
 pub use pomcp::{Pomcp, PomcpConfig, Reinvigoration, UpdateReport};
 
 use crate::belief::ParticleBelief;

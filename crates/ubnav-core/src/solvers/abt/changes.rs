@@ -398,23 +398,11 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
             last.flags &= !TERMINAL;
             let node = last.node;
             let new_start = copy - (first - r);
-            let depth = (self.nodes[node as usize].depth - self.nodes[self.root as usize].depth) as usize;
-            let unaffected = self.children(node).iter().fold((0.0, 0u32), |(t, v), q| (t + q.total, v + q.visits));
             if forced == NONE && self.nodes[node as usize].first_child == NONE && first == end {
                 // A leaf whose estimate changed: value it again.
+                let depth = (self.nodes[node as usize].depth - self.nodes[self.root as usize].depth) as usize;
                 let (value, steps) = self.leaf_value(model, p, copy, depth)?;
                 counters.model_steps += steps as u64;
-                self.histories.entries[copy as usize].reward = value;
-            } else if p.bootstrap {
-                // End the sequence here, valued by what the unaffected histories through this
-                // node say (a rollout when none is left).
-                let value = if unaffected.1 > 0 {
-                    unaffected.0 / f64::from(unaffected.1)
-                } else {
-                    let (value, steps) = self.leaf_value(model, p, copy, depth)?;
-                    counters.model_steps += steps as u64;
-                    value
-                };
                 self.histories.entries[copy as usize].reward = value;
             } else {
                 let forced = if p.keep_actions && forced != NONE { Some(forced) } else { None };

@@ -24,8 +24,9 @@
 //! - an affected sequence is rewritten from the root: the unaffected prefix is copied, the rest
 //!   simulated again from the first affected entry, whose action UCB1 chooses anew (the old
 //!   choice may lead into the change; [`AbtConfig::keep_actions_on_revision`] keeps it, as
-//!   TAPIR's history corrector does), or, with [`Revision::Bootstrap`], the sequence ends there,
-//!   valued by the unaffected histories through that node;
+//!   TAPIR's history corrector does). (Ending the sequence after that step instead, valued by
+//!   the unaffected histories of the node it reaches, was tried: cheaper, but the UAV study's
+//!   values then lagged even a reset tree's, so it is not offered.)
 //! - a model that can replay a stored step with the same random draws
 //!   ([`ChangeableModel::step_unchanged`], the UAV model can) spares the flagged steps that the
 //!   change does not alter, as TAPIR does with stored transition parameters;
@@ -74,21 +75,6 @@ pub enum ChangeHandling {
     Reset,
 }
 
-/// How [`Abt::apply_change`] revises an affected sequence from its first affected entry on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Revision {
-    /// Simulate the rest again with the changed model: that entry's step, then the search's own
-    /// choices down to a new leaf (valued by the heuristic or a rollout). Each revised sequence
-    /// costs about one episode in the existing tree.
-    #[default]
-    Resimulate,
-    /// End the sequence at that entry and value it by the mean return of the unaffected
-    /// histories through its node (by the heuristic or a rollout when there are none): the
-    /// bootstrapped continuation of TAPIR's back-up. Much cheaper; the search then explores below
-    /// those nodes afresh.
-    Bootstrap,
-}
-
 /// ABT's settings. `Default`: TAPIR's defaults where they are problem-independent — the model's
 /// heuristic at new leaves (else uniform random rollouts), UCB1 with `c = r_max − r_min` (TAPIR
 /// sets c per problem: 5 for RockSample, 10 for Tag), depth until `γ^d < 0.01` (90 steps at
@@ -113,7 +99,6 @@ pub struct AbtConfig {
     /// choice may lead straight into the change, and re-chosen actions let the mean Q-values
     /// recover sooner.
     pub keep_actions_on_revision: bool,
-    pub revision: Revision,
     /// Root-parallel search threads (each grows its own tree; the roots are merged).
     pub threads: usize,
     pub seed: u64,
@@ -132,7 +117,6 @@ impl Default for AbtConfig {
             reinvigoration: Reinvigoration::default(),
             changes: ChangeHandling::Revise,
             keep_actions_on_revision: false,
-            revision: Revision::Resimulate,
             threads: 1,
             seed: 0,
         }
@@ -266,7 +250,6 @@ impl<M: Pomdp> Abt<M> {
             use_heuristic: config.use_heuristic,
             prior: config.preferred_prior,
             keep_actions: config.keep_actions_on_revision,
-            bootstrap: config.revision == Revision::Bootstrap,
         })
     }
 
@@ -305,11 +288,6 @@ impl<M: Pomdp> Abt<M> {
         self.config.changes = handling;
     }
 
-    /// Chooses how later changes revise a sequence.
-    pub fn set_revision(&mut self, revision: Revision) {
-        self.config.revision = revision;
-        self.params.bootstrap = revision == Revision::Bootstrap;
-    }
 
     /// Forgets the trees and restarts from `belief`.
     pub fn reset(&mut self, belief: ParticleBelief<M::State>) -> Result<(), SolverError> {

@@ -70,8 +70,6 @@ pub(super) struct Params {
     pub prior: Option<Prior>,
     /// A revision simulates the first affected entry's old action again (else UCB1 chooses).
     pub keep_actions: bool,
-    /// A revision ends a sequence at its first affected entry (see [`super::Revision`]).
-    pub bootstrap: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
