@@ -67,3 +67,21 @@ def test_benchmark_and_bench_commands():
     for r in rows:
         assert {"solver", "problem", "threads", "simulations_per_second", "model_steps_per_second"} <= r.keys()
         assert r["model_steps_per_second"] > 0
+
+
+def test_abt_runs_on_benchmarks_the_uav_model_and_python_models():
+    a = _core.run_episode("rocksample-7-8", solver="abt", seed=3, simulations=10000)
+    b = _core.run_episode("rocksample-7-8", solver="abt", seed=3, simulations=10000)
+    assert {k: v for k, v in a.items() if k != "timing"} == {k: v for k, v in b.items() if k != "timing"}
+    assert a["terminal"] and a["discounted_return"] > 5.0
+    r = _core.run_episode(PythonTiger(), solver="abt", seed=2, simulations=2000, max_steps=4)
+    assert r["steps"] == 4
+    t = _core.measure_search("tag", solver="abt", seconds=0.05)
+    assert t["simulations_per_second"] > 0
+
+
+def test_abt_flies_a_mission():
+    from ubnav.missions import run_mission
+
+    record = run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), solver="abt", simulations=1000, seed=1)
+    assert record["solver"] == "abt" and record["outcome"] == "detected"

@@ -17,7 +17,7 @@ RUNS = int(os.environ.get("UBNAV_STUDY_RUNS", "100"))
 
 
 @pytest.mark.parametrize("scenario_name", ["paper-five-obstacles", "paper-four-obstacles-tags"])
-@pytest.mark.parametrize("solver", ["pomcp"])
+@pytest.mark.parametrize("solver", ["pomcp", "abt"])
 def test_every_target_is_found_without_collision(tmp_path: Path, scenario_name: str, solver: str):
     scenario = ubnav.load_scenario(scenario_name)
     planning_time = os.environ.get("UBNAV_STUDY_PLANNING_TIME")

@@ -124,6 +124,7 @@ ModelLike = UavModel | str | PythonModel[Any, Any]
 def run_episode(
     model: ModelLike,
     *,
+    solver: Literal["pomcp", "abt"] = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,
@@ -136,8 +137,8 @@ def run_episode(
     """One closed-loop POMCP episode: discounted_return, undiscounted_return, steps, terminal,
     simulations, model_steps, belief_resets, and wall-clock figures under "timing"."""
 
-def measure_pomcp(model: ModelLike, *, seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float]:
-    """simulations_per_second, model_steps_per_second, simulations and seconds of one search."""
+def measure_search(model: ModelLike, *, solver: Literal["pomcp", "abt"] = "pomcp", seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float]:
+    """simulations_per_second (ABT: episodes), model_steps_per_second, simulations and seconds of one search."""
 
 def measure_model_steps(model: ModelLike, *, steps: int = 1_000_000, seed: int = 0) -> dict[str, float]:
     """Generative-model steps per second with uniformly random legal actions."""
@@ -146,7 +147,7 @@ def simulate_mission(
     scenario: Scenario,
     target: Triple,
     *,
-    solver: Literal["pomcp"] = "pomcp",
+    solver: Literal["pomcp", "abt"] = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,

@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass
 
 from ubnav import _core
 
-SOLVERS = ("pomcp",)
+SOLVERS = ("pomcp", "abt")
 BENCH_PROBLEMS = ("rocksample-7-8", "tag", "uav:paper-five-obstacles#3")
 
 
@@ -56,6 +56,7 @@ def run_benchmark(
     for i in range(runs):
         episode = _core.run_episode(
             problem,
+            solver=solver,
             seed=seed + i,
             planning_time=planning_time,
             simulations=simulations,
@@ -88,8 +89,8 @@ def run_benchmark(
 
 
 def run_bench(seconds: float = 1.0, problems: tuple[str, ...] = BENCH_PROBLEMS, model_steps: int = 2_000_000) -> list[dict]:
-    """Simulations and model steps per second per solver, problem and thread count, plus the
-    raw generative-model speed (solver "model")."""
+    """Simulations (ABT: episodes) and model steps per second per solver, problem and thread
+    count, plus the raw generative-model speed (solver "model")."""
     thread_counts = sorted({1, os.cpu_count() or 1})
     rows = []
     for problem in problems:
@@ -97,6 +98,6 @@ def run_bench(seconds: float = 1.0, problems: tuple[str, ...] = BENCH_PROBLEMS, 
         rows.append({"solver": "model", "problem": problem, "threads": 1, "simulations_per_second": 0.0, "model_steps_per_second": raw["model_steps_per_second"]})
         for solver in SOLVERS:
             for threads in thread_counts:
-                t = _core.measure_pomcp(problem, seconds=seconds, threads=threads)
+                t = _core.measure_search(problem, solver=solver, seconds=seconds, threads=threads)
                 rows.append({"solver": solver, "problem": problem, "threads": threads, "simulations_per_second": t["simulations_per_second"], "model_steps_per_second": t["model_steps_per_second"]})
     return rows

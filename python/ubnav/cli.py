@@ -237,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable)")
     ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
-    ev.add_argument("--solvers", default="pomcp", help="comma-separated, e.g. pomcp")
+    ev.add_argument("--solvers", default="pomcp", help="comma-separated, e.g. pomcp,abt")
     ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
     ev.add_argument("--runs", type=int, default=100)
     ev.add_argument("--jobs", type=int, default=1, help="missions flown in parallel")

@@ -28,7 +28,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<uav::PyUavObservation>()?;
     m.add_class::<belief::PyParticleBelief>()?;
     m.add_function(wrap_pyfunction!(solver::run_episode, m)?)?;
-    m.add_function(wrap_pyfunction!(solver::measure_pomcp, m)?)?;
+    m.add_function(wrap_pyfunction!(solver::measure_search, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;
     m.add_function(wrap_pyfunction!(mission::simulate_mission, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify_simulated, m)?)?;

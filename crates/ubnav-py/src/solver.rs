@@ -5,7 +5,8 @@ use std::time::Duration;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, Throughput};
-use ubnav_core::solvers::{Budget, PomcpConfig, SolverError};
+use ubnav_core::runtime::SolverKind;
+use ubnav_core::solvers::{AbtConfig, Budget, PomcpConfig, SolverError};
 
 use crate::errors::model_error;
 use crate::models::{AnyModel, with_any_model};
@@ -29,10 +30,26 @@ pub fn budget_from(planning_time: Option<f64>, simulations: Option<u64>) -> PyRe
     Ok(b)
 }
 
-fn pomcp_config(budget: Budget, threads: usize, knowledge: &str, exploration: Option<f64>, particles: usize) -> PyResult<PomcpConfig> {
-    let mut config = PomcpConfig { budget, threads, exploration, initial_particles: particles, ..PomcpConfig::default() };
-    Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?.apply(&mut config);
-    Ok(config)
+/// A solver's settings for the benchmark problems: POMCP's or ABT's with the knowledge level.
+enum SolverConfig {
+    Pomcp(PomcpConfig),
+    Abt(AbtConfig),
+}
+
+fn solver_config(solver: &str, budget: Budget, threads: usize, knowledge: &str, exploration: Option<f64>, particles: usize, seed: u64) -> PyResult<SolverConfig> {
+    let knowledge = Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?;
+    match SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)? {
+        SolverKind::Pomcp => {
+            let mut c = PomcpConfig { budget, threads, exploration, initial_particles: particles, seed, ..PomcpConfig::default() };
+            knowledge.apply(&mut c);
+            Ok(SolverConfig::Pomcp(c))
+        }
+        SolverKind::Abt => {
+            let mut c = AbtConfig { budget, threads, exploration, initial_particles: particles, seed, ..AbtConfig::default() };
+            knowledge.apply_abt(&mut c);
+            Ok(SolverConfig::Abt(c))
+        }
+    }
 }
 
 fn episode_dict(py: Python<'_>, r: &EpisodeResult) -> PyResult<Py<PyAny>> {
@@ -63,24 +80,34 @@ fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
 /// observation, until terminal or `max_steps`. Give `planning_time` (s) and/or `simulations`.
 /// Returns a dict (wall-clock figures under "timing").
 #[pyfunction]
-#[pyo3(signature = (model, *, seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = "legal", exploration = None, particles = 1000))]
+#[pyo3(signature = (model, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = "legal", exploration = None, particles = 1000))]
 #[allow(clippy::too_many_arguments)]
-pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, max_steps: usize, knowledge: &str, exploration: Option<f64>, particles: usize) -> PyResult<Py<PyAny>> {
+pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, max_steps: usize, knowledge: &str, exploration: Option<f64>, particles: usize) -> PyResult<Py<PyAny>> {
     let model = AnyModel::from_py(model)?;
-    let config = pomcp_config(budget_from(planning_time, simulations)?, threads, knowledge, exploration, particles)?;
-    let result = py.detach(|| with_any_model!(&model, m => evaluation::run_pomcp_episode(m, config, max_steps, seed))).map_err(solver_error)?;
+    let config = solver_config(solver, budget_from(planning_time, simulations)?, threads, knowledge, exploration, particles, 0)?;
+    let result = py
+        .detach(|| match config {
+            SolverConfig::Pomcp(c) => with_any_model!(&model, m => evaluation::run_pomcp_episode(m, c, max_steps, seed)),
+            SolverConfig::Abt(c) => with_any_model!(&model, m => evaluation::run_abt_episode(m, c, max_steps, seed)),
+        })
+        .map_err(solver_error)?;
     episode_dict(py, &result)
 }
 
-/// Simulations and model steps per second of one POMCP search of `seconds` from the initial
-/// belief.
+/// Simulations (ABT: episodes) and model steps per second of one search of `seconds` from the
+/// initial belief.
 #[pyfunction]
-#[pyo3(signature = (model, *, seconds = 1.0, threads = 1, knowledge = "legal", seed = 0))]
-pub fn measure_pomcp(py: Python<'_>, model: &Bound<'_, PyAny>, seconds: f64, threads: usize, knowledge: &str, seed: u64) -> PyResult<Py<PyAny>> {
+#[pyo3(signature = (model, *, solver = "pomcp", seconds = 1.0, threads = 1, knowledge = "legal", seed = 0))]
+pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seconds: f64, threads: usize, knowledge: &str, seed: u64) -> PyResult<Py<PyAny>> {
     let model = AnyModel::from_py(model)?;
-    let mut config = pomcp_config(budget_from(Some(seconds), None)?, threads, knowledge, None, 1000)?;
-    config.seed = seed;
-    let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_pomcp(m, config, Duration::from_secs_f64(seconds)))).map_err(solver_error)?;
+    let config = solver_config(solver, budget_from(Some(seconds), None)?, threads, knowledge, None, 1000, seed)?;
+    let duration = Duration::from_secs_f64(seconds);
+    let t = py
+        .detach(|| match config {
+            SolverConfig::Pomcp(c) => with_any_model!(&model, m => evaluation::measure_pomcp(m, c, duration)),
+            SolverConfig::Abt(c) => with_any_model!(&model, m => evaluation::measure_abt(m, c, duration)),
+        })
+        .map_err(solver_error)?;
     throughput_dict(py, &t)
 }
 

@@ -19,7 +19,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 pub use record::*;
-pub use simulate::{SimulationOptions, SolverKind, pomcp_config, simulate};
+pub use simulate::{SimulationOptions, SolverKind, abt_config, pomcp_config, simulate};
 
 use crate::belief::ParticleBelief;
 use crate::control::{Measured, MotionController, Reference};

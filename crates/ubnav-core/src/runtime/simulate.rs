@@ -8,25 +8,28 @@ use crate::geometry::Vec3;
 use crate::models::uav::UavModel;
 use crate::scenario::{Rollout, Scenario};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{Budget, Pomcp, PomcpConfig, Reinvigoration, RolloutPolicy};
+use crate::solvers::{Abt, AbtConfig, Budget, Pomcp, PomcpConfig, Reinvigoration, RolloutPolicy};
 use crate::vehicle::sim::SimVehicle;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolverKind {
     Pomcp,
+    Abt,
 }
 
 impl SolverKind {
     pub fn parse(name: &str) -> Result<Self, String> {
         match name {
             "pomcp" => Ok(SolverKind::Pomcp),
-            other => Err(format!("unknown solver `{other}`; available: pomcp")),
+            "abt" => Ok(SolverKind::Abt),
+            other => Err(format!("unknown solver `{other}`; available: pomcp, abt")),
         }
     }
 
     pub fn name(self) -> &'static str {
         match self {
             SolverKind::Pomcp => "pomcp",
+            SolverKind::Abt => "abt",
         }
     }
 }
@@ -41,6 +44,17 @@ pub struct SimulationOptions {
     pub clock: Clock,
 }
 
+fn rollout_policy(scenario: &Scenario) -> RolloutPolicy {
+    match scenario.planner.rollout {
+        Rollout::Uniform => RolloutPolicy::Uniform,
+        Rollout::Preferred => RolloutPolicy::Preferred,
+    }
+}
+
+fn reinvigoration(scenario: &Scenario) -> Reinvigoration {
+    Reinvigoration { min_particles: scenario.planner.particles, ..Reinvigoration::default() }
+}
+
 /// POMCP configured by the scenario's `[planner]` section.
 pub fn pomcp_config(scenario: &Scenario, budget: Budget, threads: usize, seed: u64) -> PomcpConfig {
     let p = &scenario.planner;
@@ -48,14 +62,26 @@ pub fn pomcp_config(scenario: &Scenario, budget: Budget, threads: usize, seed: u
         budget,
         threads,
         seed,
-        rollout: match p.rollout {
-            Rollout::Uniform => RolloutPolicy::Uniform,
-            Rollout::Preferred => RolloutPolicy::Preferred,
-        },
+        rollout: rollout_policy(scenario),
         use_heuristic: p.heuristic,
         initial_particles: p.particles,
-        reinvigoration: Reinvigoration { min_particles: p.particles, ..Reinvigoration::default() },
+        reinvigoration: reinvigoration(scenario),
         ..PomcpConfig::default()
+    }
+}
+
+/// ABT configured by the scenario's `[planner]` section.
+pub fn abt_config(scenario: &Scenario, budget: Budget, threads: usize, seed: u64) -> AbtConfig {
+    let p = &scenario.planner;
+    AbtConfig {
+        budget,
+        threads,
+        seed,
+        rollout: rollout_policy(scenario),
+        use_heuristic: p.heuristic,
+        initial_particles: p.particles,
+        reinvigoration: reinvigoration(scenario),
+        ..AbtConfig::default()
     }
 }
 
@@ -72,6 +98,10 @@ pub fn simulate(scenario: &Scenario, target: Vec3, options: &SimulationOptions) 
     match options.solver {
         SolverKind::Pomcp => {
             let mut solver = Pomcp::new(model, pomcp_config(scenario, budget, options.threads, derive_seed(options.seed, 11)))?;
+            mission.fly(&mut solver)
+        }
+        SolverKind::Abt => {
+            let mut solver = Abt::new(model, abt_config(scenario, budget, options.threads, derive_seed(options.seed, 11)))?;
             mission.fly(&mut solver)
         }
     }
