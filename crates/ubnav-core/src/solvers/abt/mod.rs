@@ -4,9 +4,9 @@
 //! ABT is a Monte-Carlo tree search over belief nodes that keeps every episode it simulates: each
 //! is a history sequence of entries (state, action, observation, reward) (module `histories`), whose
 //! states live in a pool; a belief node's particles are the entries that reached it; action nodes
-//! keep visit counts and mean returns; actions are chosen by UCB1; a new leaf is valued by the
-//! model's heuristic (when it has one and [`AbtConfig::use_heuristic`] is on) or a rollout; the
-//! return is backed up along the sequence (module `tree`).
+//! keep visit counts and mean returns (module `tree`); actions are chosen by UCB1; a new leaf is
+//! valued by the model's heuristic (when it has one and [`AbtConfig::use_heuristic`] is on) or a
+//! rollout; the return is backed up along the sequence (module `episodes`).
 //!
 //! **Re-use across steps.** After the real action and observation the matching child becomes the
 //! root and the whole tree is kept (nothing is deleted; nodes above the root are simply no longer
@@ -50,6 +50,7 @@
 
 pub mod changes;
 mod histories;
+mod episodes;
 mod tree;
 
 use std::time::{Duration, Instant};
