@@ -15,7 +15,7 @@ use crate::observation::Estimate;
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng::{self, Rng};
 use crate::scenario::Scenario;
-use crate::solvers::{Plan, UpdateReport};
+use crate::solvers::{ActionStats, Plan, UpdateReport};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -50,13 +50,6 @@ impl From<&UavObservation> for ObservationRecord {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RootAction {
-    pub action: ActionId,
-    pub visits: u64,
-    pub value: f64,
-}
-
 /// The planner's statistics for the plan that chose a step's action (its time is under
 /// `timing`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -67,7 +60,7 @@ pub struct PlannerRecord {
     pub action_nodes: usize,
     pub max_tree_depth: usize,
     pub max_depth: usize,
-    pub root_actions: Vec<RootAction>,
+    pub root_actions: Vec<ActionStats>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -99,17 +92,7 @@ pub struct StepRecord {
     /// The belief when the action started.
     pub belief: BeliefRecord,
     /// How the belief followed the previous action's observation.
-    pub update: Option<UpdateRecord>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct UpdateRecord {
-    pub node_in_tree: bool,
-    pub reused: usize,
-    pub transformed: usize,
-    pub rejection: usize,
-    pub importance: usize,
-    pub particles: usize,
+    pub update: Option<UpdateReport>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -161,7 +144,7 @@ pub struct MissionRecord {
     #[serde(skip)]
     record_particles: usize,
     #[serde(skip)]
-    pending_update: Option<(usize, UpdateRecord)>,
+    pending_update: Option<(usize, UpdateReport)>,
 }
 
 /// What is known of a step when its action starts.
@@ -214,8 +197,7 @@ impl MissionRecord {
     }
 
     pub(crate) fn note_update(&mut self, step: usize, u: &UpdateReport) {
-        let r = UpdateRecord { node_in_tree: u.node_in_tree, reused: u.reused, transformed: u.transformed, rejection: u.rejection, importance: u.importance, particles: u.particles };
-        self.pending_update = Some((step, r));
+        self.pending_update = Some((step, *u));
     }
 
     pub(crate) fn belief_snapshot(&self, belief: &ParticleBelief<UavState>, rng: &mut Rng) -> BeliefRecord {
@@ -237,7 +219,7 @@ impl MissionRecord {
                 action_nodes: s.action_nodes,
                 max_tree_depth: s.max_tree_depth,
                 max_depth: s.max_depth,
-                root_actions: s.actions.iter().map(|a| RootAction { action: a.action, visits: a.visits, value: a.value }).collect(),
+                root_actions: s.actions.clone(),
             }
         });
         let update = match self.pending_update.take() {

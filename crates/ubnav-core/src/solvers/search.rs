@@ -292,7 +292,7 @@ pub fn rollout<M: Pomdp>(
 }
 
 /// Statistics of one root action after a plan.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ActionStats {
     pub action: ActionId,
     /// Visits (with any prior's virtual visits), summed over threads.
@@ -458,7 +458,7 @@ impl Default for Reinvigoration {
 }
 
 /// How a solver rebuilt its belief after an update.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
 pub struct UpdateReport {
     /// Whether a search tree had already produced the (action, observation) child.
     pub node_in_tree: bool,
