@@ -28,9 +28,9 @@ use crate::models::uav::{UavModel, UavObservation, UavState};
 use crate::observation::{Estimate, ObservationModule};
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
-use crate::scenario::Scenario;
+use crate::scenario::{Change, Scenario, ScheduledChange};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{OnlineSolver, Plan, SolverError, UpdateReport};
+use crate::solvers::{AdaptiveSolver, OnlineSolver, Plan, SolverError, UpdateReport};
 use crate::vehicle::{DriverError, SensorReadings, VehicleDriver, VehicleEvent};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -109,7 +109,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
     /// Flies the mission with `solver`, whose model must be this mission's.
     pub fn fly<S>(mut self, solver: &mut S) -> Result<MissionRecord, RuntimeError>
     where
-        S: OnlineSolver + Send,
+        S: AdaptiveSolver<Change> + Send,
         S::Model: Pomdp<State = UavState, Observation = UavObservation>,
     {
         let wall = Instant::now();
@@ -121,17 +121,36 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         self.started_at = Some(self.time);
         let time_limit = self.scenario.runtime.time_limit;
         let mut k = 0;
+        let mut changes: Vec<&ScheduledChange> = self.scenario.changes.iter().collect();
+        changes.sort_by(|a, b| a.time.total_cmp(&b.time));
+        let mut changes = changes.into_iter().peekable();
         while self.ended.is_none() {
-            let (action, plan) = match pending {
+            // Scheduled changes of the environment happen between actions, in the world and in
+            // the planner's model alike.
+            let mut changed = false;
+            while let Some(c) = changes.next_if(|c| c.time <= self.flight_time() + 1e-9) {
+                self.driver.change_environment(&c.change)?;
+                Arc::make_mut(&mut self.model).change(&c.change)?;
+                solver.apply_change(&c.change)?;
+                self.record.event(self.flight_time(), "environment_change", &format!("{:?}", c.change));
+                changed = true;
+            }
+            let (action, plan, restart) = match pending {
                 Ok((plan, update)) => {
                     if let Some(u) = update {
                         self.record.note_update(k, &u);
                     }
-                    (Some(plan.action), Some(plan))
+                    if changed {
+                        // The pending action was planned for the old world: hold position for an
+                        // action while the solver plans in the new one (its belief is kept).
+                        (None, None, false)
+                    } else {
+                        (Some(plan.action), Some(plan), false)
+                    }
                 }
                 Err(e) => {
                     self.record.event(self.flight_time(), "hover_fallback", &e.to_string());
-                    (None, None)
+                    (None, None, true)
                 }
             };
             let predicted = self.start_action(action);
@@ -141,12 +160,13 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             pending = match (action, observation) {
                 (Some(a), Some(o)) => self.execute(ticks_per_action, || follow_and_plan(solver, a, &o))?,
                 _ => {
-                    // No action to follow: restart the belief around the current estimate.
+                    // No action to follow: after a failure, restart the belief around the
+                    // current estimate; after a change, keep it. Plan while holding position.
                     let estimate = self.observer.estimate();
-                    let restart = restart_belief(&self.model, solver, &estimate, &mut rng);
+                    let restarted = if restart { restart_belief(&self.model, solver, &estimate, &mut rng) } else { Ok(()) };
                     let solver = &mut *solver;
                     self.execute(ticks_per_action, move || {
-                        restart?;
+                        restarted?;
                         solver.plan().map(|p| (p, None))
                     })?
                 }

@@ -93,6 +93,12 @@ impl<S: OnlineSolver> OnlineSolver for Faulty<S> {
     }
 }
 
+impl<S: AdaptiveSolver<Change>> AdaptiveSolver<Change> for Faulty<S> {
+    fn apply_change(&mut self, change: &Change) -> Result<(), SolverError> {
+        self.inner.apply_change(change)
+    }
+}
+
 fn faulty_mission(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Duration, budget: Budget) -> MissionRecord {
     let target = [5.0, 6.0, 0.15];
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
@@ -195,4 +201,26 @@ fn tag_fixes_correct_the_drift() {
     assert!(fixes > 0, "the tag was read");
     assert!(last < 0.1, "after the fix the error is the tag's (sd 0.03 m): {last}");
     assert!(worst > last, "before the fix the bias had made it larger: {worst}");
+}
+
+#[test]
+fn scheduled_changes_reach_the_world_and_the_planner() {
+    // A full-height wall segment appears 1 s into the flight between the start and the target
+    // beside it (5.0, 1.0): both solvers must notice it and fly round one of its ends.
+    let text = format!(
+        "{}\n[[changes]]\ntime = 1.0\nkind = \"add_obstacle\"\nname = \"wall\"\nmin = [3.9, 0.4, 0.0]\nmax = [4.1, 1.6, 2.2]\n",
+        builtin("paper-five-obstacles").unwrap()
+    );
+    let sc = Scenario::from_toml(&text, "wall").unwrap();
+    for solver in [SolverKind::Abt, SolverKind::Pomcp] {
+        let options = SimulationOptions { solver, budget: Some(Budget::simulations(3000)), threads: 1, seed: 2, clock: Clock::Lockstep };
+        let r = simulate(&sc, [5.0, 1.0, 0.15], &options).unwrap();
+        let changes: Vec<&EventRecord> = r.events.iter().filter(|e| e.kind == "environment_change").collect();
+        assert_eq!(changes.len(), 1, "{:?}", r.events);
+        assert!(changes[0].time > 1.0 - 1e-6 && changes[0].time < 2.01, "{:?}", changes[0]);
+        assert_ne!(r.outcome, Outcome::Collision, "{solver:?} flew into the new wall");
+        // The world has the wall: no true pose after the change is inside it.
+        let inside = |p: &[f64; 4]| p[0] > 3.6 && p[0] < 4.4 && p[1] > 0.1 && p[1] < 1.9;
+        assert!(r.trajectory.true_pose.iter().all(|p| !inside(p)), "{solver:?}");
+    }
 }

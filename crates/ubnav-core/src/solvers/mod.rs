@@ -92,3 +92,32 @@ pub enum SolverError {
     #[error("no legal action at the root")]
     NoLegalAction,
 }
+
+/// A solver that follows changes of its model's environment during a mission (obstacles
+/// appearing, moving or vanishing, tags or the target prior changing): ABT revises the affected
+/// histories, POMCP rebuilds its search from the surviving particles.
+pub trait AdaptiveSolver<C>: OnlineSolver {
+    fn apply_change(&mut self, change: &C) -> Result<(), SolverError>;
+}
+
+impl<M> AdaptiveSolver<M::Change> for Abt<M>
+where
+    M: ChangeableModel + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    fn apply_change(&mut self, change: &M::Change) -> Result<(), SolverError> {
+        Abt::apply_change(self, change).map(|_| ())
+    }
+}
+
+impl<M> AdaptiveSolver<M::Change> for Pomcp<M>
+where
+    M: ChangeableModel + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    fn apply_change(&mut self, change: &M::Change) -> Result<(), SolverError> {
+        Pomcp::apply_change(self, change)
+    }
+}

@@ -481,6 +481,19 @@ pub struct Pomcp<M: Pomdp> {
     rng: Rng,
 }
 
+impl<M: super::ChangeableModel> Pomcp<M> {
+    /// POMCP keeps no histories to revise: the model changes, the trees are discarded, and the
+    /// search restarts from the particles the change leaves possible (all of them when it
+    /// leaves none, so that the belief never empties).
+    pub fn apply_change(&mut self, change: &M::Change) -> Result<(), SolverError> {
+        let impact = self.model.apply_change(change)?;
+        let deleted = super::ChangeFlags::DELETED;
+        let kept: Vec<M::State> = self.belief.particles().iter().filter(|s| !super::abt::changes::flags_of(&self.model, &impact, s).contains(deleted)).cloned().collect();
+        let belief = if kept.is_empty() { self.belief.clone() } else { ParticleBelief::new(kept) };
+        self.reset(belief)
+    }
+}
+
 impl<M: Pomdp> Pomcp<M> {
     /// A solver whose root belief is `config.initial_particles` samples of the model's b₀.
     pub fn new(model: M, config: PomcpConfig) -> Result<Self, SolverError> {

@@ -69,4 +69,10 @@ pub trait VehicleDriver {
 
     /// A collision or region exit the driver detected on the true pose.
     fn event(&self) -> Option<VehicleEvent>;
+
+    /// Makes a scheduled change of the environment happen. A simulator changes its world; the
+    /// real world changes by itself, so real drivers keep this default.
+    fn change_environment(&mut self, _change: &crate::scenario::Change) -> Result<(), DriverError> {
+        Ok(())
+    }
 }

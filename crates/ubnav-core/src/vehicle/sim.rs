@@ -166,6 +166,10 @@ impl VehicleDriver for SimVehicle {
     fn event(&self) -> Option<VehicleEvent> {
         self.event
     }
+
+    fn change_environment(&mut self, change: &crate::scenario::Change) -> Result<(), DriverError> {
+        Arc::make_mut(&mut self.model).change(change).map(|_| ()).map_err(|e| DriverError::Failed(e.to_string()))
+    }
 }
 
 #[cfg(test)]
