@@ -73,7 +73,7 @@ pub fn response_from_log(log: &[LogSample], dt: f64, duration: f64) -> Result<Ve
 pub fn simulate_step(scenario: &Scenario, which: Loop, size: f64, duration: f64) -> Result<Vec<LogSample>, DriverError> {
     let mut quiet = scenario.clone();
     quiet.vehicle.disturbance_sd = 0.0;
-    quiet.sensors = crate::scenario::Sensors { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0 };
+    quiet.sensors = crate::scenario::Sensors::perfect();
     // An empty hall around the start, so that no obstacle or wall ends the experiment.
     quiet.obstacles.clear();
     let start = quiet.uav.start;

@@ -182,7 +182,7 @@ fn dead_reckoning_follows_the_true_path_within_the_sensor_drift() {
         assert!(worst < 0.4, "seed {seed}: {worst} m");
     }
     let mut noiseless = sc.clone();
-    noiseless.sensors = crate::scenario::Sensors { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0 };
+    noiseless.sensors = crate::scenario::Sensors::perfect();
     let fly = crate::control::Reference { forward_velocity: 0.0, lateral_velocity: -0.4, heading, altitude: 0.7 };
     let (worst, _, _) = fly_open_loop(&noiseless, fly, 3.0, 1);
     assert!(worst < 1e-2, "perfect sensors: Eq. (4) tracks the truth to the integration error, {worst} m");

@@ -277,6 +277,13 @@ pub struct Sensors {
     pub altitude_sd: f64,
 }
 
+impl Sensors {
+    /// Sensors without noise or bias (for identification experiments and tests).
+    pub fn perfect() -> Self {
+        Self { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0 }
+    }
+}
+
 /// The motion control module: four PID loops.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -190,7 +190,7 @@ mod tests {
 
     fn quiet(sc: &mut Scenario) {
         sc.vehicle.disturbance_sd = 0.0;
-        sc.sensors = Sensors { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0 };
+        sc.sensors = Sensors::perfect();
     }
 
     #[test]
