@@ -265,9 +265,10 @@ fn reference_values(model: &ubnav_core::models::uav::UavModel, belief: ubnav_cor
 }
 
 /// `uav-change [seeds] [simulations-per-step] [chunk] [total] [change-step] [x,…] [set-up]
-/// [rollout|heuristic]`: the UAV flies a change set-up ([`setup_change`]) with ABT at a fixed
-/// simulation budget per step, new leaves valued as the scenario's planner says (`rollout`, the
-/// missions' configuration) or by the model's optimistic heuristic; after `change-step` actions
+/// [rollout|heuristic] [ucb|keep]`: the UAV flies a change set-up ([`setup_change`]) with ABT at a
+/// fixed simulation budget per step, new leaves valued as the scenario's planner says (`rollout`,
+/// the missions' configuration) or by the model's optimistic heuristic, a revised sequence's
+/// first action chosen anew by UCB1 or kept (`AbtConfig::keep_actions_on_revision`); after `change-step` actions
 /// and the planning of the next one, the change happens. Two identical solvers (same seed, same
 /// tree up to then) meet it: one revises its tree, one resets it. Both then plan in chunks of
 /// `chunk` simulations up to `total`. Their choices are judged by a third tree grown from
@@ -293,11 +294,16 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
         "heuristic" => true,
         other => return Err(format!("`{other}`: give rollout (the scenario's planner) or heuristic (the model's value at new leaves)").into()),
     };
+    let keep_actions = match args.get(8).map(String::as_str).unwrap_or("ucb") {
+        "ucb" => false,
+        "keep" => true,
+        other => return Err(format!("`{other}`: give ucb (UCB1 chooses a revised sequence's first action anew) or keep (its old action)").into()),
+    };
     let (scenario, target, block) = setup_change(setup)?;
     let mut rows = Vec::new();
     for seed in 0..seeds {
         let (model, config) = uav(scenario, target, Budget::simulations(per_step), seed)?;
-        let config = AbtConfig { use_heuristic: heuristic, ..config };
+        let config = AbtConfig { use_heuristic: heuristic, keep_actions_on_revision: keep_actions, ..config };
         let mut revise = Abt::new(model.clone(), config)?;
         let mut reset = Abt::new(model.clone(), AbtConfig { changes: ChangeHandling::Reset, ..config })?;
         let mut world_rng = ubnav_core::rng::seeded(ubnav_core::solvers::search::derive_seed(seed, 2));

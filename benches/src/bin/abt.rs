@@ -7,7 +7,7 @@
 //!   uses TAPIR's distance heuristic instead of the model's exact MDP value.
 //! - `uav-mission [scenario] [target] [seconds] [seed]`: one UAV mission, step by step.
 //! - `uav-change [seeds] [simulations-per-step] [chunk] [total] [change-step] [x,…] [set-up]
-//!   [rollout|heuristic]`: an obstacle appears in the UAV's way; revised tree and reset tree
+//!   [rollout|heuristic] [ucb|keep]`: an obstacle appears in the UAV's way; revised tree and reset tree
 //!   compared in simulations and seconds (revision included) until their action stays safe and
 //!   within each `x` of the best Q-value of a reference tree grown on the changed model.
 //! - `uav-updates [seconds] [keep|drop] [scenario] [target] [seed]`: one UAV mission, the time
