@@ -303,7 +303,7 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
     let mut rows = Vec::new();
     for seed in 0..seeds {
         let (model, config) = uav(scenario, target, Budget::simulations(per_step), seed)?;
-        let config = AbtConfig { use_heuristic: heuristic, keep_actions_on_revision: keep_actions, ..config };
+        let config = AbtConfig { use_heuristic: heuristic, keep_actions_on_revision: keep_actions, changes: ChangeHandling::Revise, ..config };
         let mut revise = Abt::new(model.clone(), config)?;
         let mut reset = Abt::new(model.clone(), AbtConfig { changes: ChangeHandling::Reset, ..config })?;
         let mut world_rng = ubnav_core::rng::seeded(ubnav_core::solvers::search::derive_seed(seed, 2));

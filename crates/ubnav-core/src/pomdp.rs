@@ -23,6 +23,9 @@ pub struct Step<S, O> {
     pub terminal: bool,
 }
 
+/// The most coordinates [`Pomdp::place`] writes.
+pub const MAX_PLACE_DIMS: usize = 8;
+
 /// A generative POMDP `(S, A, O, T, Z, R, γ)`.
 ///
 /// Only the sampling functions are required; the hooks have defaults that say "no extra
@@ -107,6 +110,16 @@ pub trait Pomdp {
         Ok(None)
     }
 
+    /// Where `state` is: its coordinates written into `out` (at most `out.len()`, which is
+    /// [`MAX_PLACE_DIMS`]); returns how many, 0 (the default) when states have no place. A
+    /// solver that keeps its simulations across model changes (ABT) records the box the states
+    /// of each rollout span, so that a change re-values the rollouts it reaches: a
+    /// [`crate::solvers::abt::changes::ChangeableModel`] writes its spatial key here, dimension
+    /// by dimension (without it every rollout counts as reached by every change).
+    fn place(&self, _state: &Self::State, _out: &mut [f64]) -> usize {
+        0
+    }
+
     /// Particle reinvigoration: a state near `state` that is still consistent with the last
     /// `action` and `observation` (a "local transform" in Silver & Veness 2010). `None` when the
     /// model has no such move, or the move produced an inconsistent state.
@@ -171,6 +184,8 @@ macro_rules! forward_pomdp {
             fn preferred_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).preferred_actions(state, out) }
             #[inline(always)]
             fn heuristic_value(&self, state: &Self::State) -> Result<Option<f64>, ModelError> { (**self).heuristic_value(state) }
+            #[inline(always)]
+            fn place(&self, state: &Self::State, out: &mut [f64]) -> usize { (**self).place(state, out) }
             #[inline(always)]
             fn local_transform(&self, state: &Self::State, action: ActionId, observation: &Self::Observation, rng: &mut Rng) -> Result<Option<Self::State>, ModelError> {
                 (**self).local_transform(state, action, observation, rng)

@@ -232,9 +232,9 @@ fn the_scenario_chooses_how_abt_meets_a_change() {
         let sc = Scenario::from_toml(&format!("{}\n{extra}", builtin("paper-five-obstacles").unwrap()), "t").unwrap();
         abt_config(&sc, Budget::simulations(10), 1, 0).changes
     };
-    assert_eq!(handling(""), ChangeHandling::Revise);
+    assert_eq!(handling(""), ChangeHandling::Auto);
     assert_eq!(handling("[planner]\non_change = \"reset\""), ChangeHandling::Reset);
-    assert_eq!(handling("[planner]\non_change = \"auto\""), ChangeHandling::Auto);
+    assert_eq!(handling("[planner]\non_change = \"revise\""), ChangeHandling::Revise);
 }
 
 /// The simulator behind a link that goes silent between two times, a tag fix that puts the

@@ -95,7 +95,8 @@ fn change_handling_is_a_choice_of_three() {
     assert_eq!(s.planner.on_change, OnChange::Reset);
     let s = Scenario::from_toml(&with("[planner]\non_change = \"auto\""), "t.toml").unwrap();
     assert_eq!(s.planner.on_change, OnChange::Auto);
-    assert_eq!(Scenario::from_toml(MINIMAL, "t.toml").unwrap().planner.on_change, OnChange::Revise);
+    assert_eq!(Scenario::from_toml(&with("[planner]\non_change = \"revise\""), "t.toml").unwrap().planner.on_change, OnChange::Revise);
+    assert_eq!(Scenario::from_toml(MINIMAL, "t.toml").unwrap().planner.on_change, OnChange::Auto);
     let e = error_of(&with("[planner]\non_change = \"forget\""));
     assert_eq!(e.field, "planner.on_change");
     assert!(e.problem.contains("revise") && e.problem.contains("reset") && e.problem.contains("auto"), "{e}");

@@ -255,12 +255,29 @@ pub struct RolloutOutcome {
 pub fn rollout<M: Pomdp>(
     model: &M,
     policy: RolloutPolicy,
+    state: M::State,
+    depth: usize,
+    horizon: usize,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+) -> Result<RolloutOutcome, ModelError> {
+    rollout_visiting(model, policy, state, depth, horizon, rng, scratch, |_| {})
+}
+
+/// [`rollout`], showing `visit` every state of it: the first and each one a step reaches.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn rollout_visiting<M: Pomdp>(
+    model: &M,
+    policy: RolloutPolicy,
     mut state: M::State,
     mut depth: usize,
     horizon: usize,
     rng: &mut Rng,
     scratch: &mut Scratch,
+    mut visit: impl FnMut(&M::State),
 ) -> Result<RolloutOutcome, ModelError> {
+    visit(&state);
     let gamma = model.discount();
     let mut value = 0.0;
     let mut weight = 1.0;
@@ -281,6 +298,7 @@ pub fn rollout<M: Pomdp>(
         let step = model.step(&state, action, rng)?;
         steps += 1;
         value += weight * step.reward;
+        visit(&step.state);
         if step.terminal {
             break;
         }
@@ -776,6 +794,20 @@ mod tests {
         assert!(counts[..3].iter().all(|&c| c > 900), "{counts:?}");
         let out = rollout(&model, RolloutPolicy::Uniform, 0, 5, 5, &mut rng, &mut scratch).unwrap();
         assert_eq!(out, RolloutOutcome { value: 0.0, steps: 0 });
+    }
+
+    #[test]
+    fn a_visited_rollout_shows_every_state_it_reaches() {
+        let (mut rng, mut scratch) = (rng::seeded(1), Scratch::new(4));
+        let model = Steps { prefer: true };
+        let mut seen = Vec::new();
+        // From 6 at depth 0: steps to 7, 8, 9 and the terminal step from 9 to 10.
+        let out = rollout_visiting(&model, RolloutPolicy::Preferred, 6, 0, 100, &mut rng, &mut scratch, |s| seen.push(*s)).unwrap();
+        assert_eq!((out.steps, seen), (4, vec![6, 7, 8, 9, 10]));
+        // At the horizon already: the first state only.
+        let mut seen = Vec::new();
+        rollout_visiting(&model, RolloutPolicy::Preferred, 6, 3, 3, &mut rng, &mut scratch, |s| seen.push(*s)).unwrap();
+        assert_eq!(seen, vec![6]);
     }
 
     #[test]

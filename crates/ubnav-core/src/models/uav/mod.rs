@@ -352,6 +352,14 @@ impl Pomdp for UavModel {
         Ok(Some(self.rewards.move_cost * before + self.rewards.detection * gamma.powf(steps - 1.0)))
     }
 
+    /// The spatial key of the model's changes (position and target), for ABT's record of where
+    /// rollouts went.
+    fn place(&self, state: &UavState, out: &mut [f64]) -> usize {
+        let key = crate::solvers::abt::changes::ChangeableModel::spatial_key(self, state);
+        out[..key.len()].copy_from_slice(&key);
+        key.len()
+    }
+
     /// The actions whose noiseless flight ends closer to the target without hitting anything
     /// or leaving the region (all collision-free ones when none gets closer).
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {

@@ -272,6 +272,8 @@ pub(super) struct Revision {
     /// Flagged entries that make their sequence change (changed by the exact test and not
     /// vouched unchanged by the model), up to the first in each sequence.
     pub affected_entries: usize,
+    /// Rollout-valued leaves of the root's subtree whose rollout met a region.
+    pub reached_rollouts: usize,
     pub revised_sequences: usize,
     pub deleted_sequences: usize,
     /// Entries of the root's subtree undone (the revised and deleted sequences' parts from the root).
@@ -370,6 +372,13 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
         affects
     }
 
+    /// The live leaves of the root's subtree whose rollout met a region of `impact`, as
+    /// (root entry, leaf), in increasing order.
+    fn reached_rollouts<K: rstar::Point<Scalar = f64>>(&self, impact: &ChangeImpact<K>) -> Vec<(u32, u32)> {
+        let entries = &self.histories.entries;
+        self.paths.reached(&impact.regions).filter(|&l| entries[l as usize].qnode == NONE).filter_map(|l| self.root_entry(l).map(|r| (r, l))).collect()
+    }
+
     /// The share of the sequences through the root that `impact` affects, estimated from
     /// `samples` of them drawn at random (with replacement), examined entry by entry as a
     /// revision would; 1 for a change that remaps the hidden state.
@@ -385,13 +394,15 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
         for _ in 0..samples {
             let r = roots[crate::rng::index(&mut self.rng, roots.len())];
             let (mut first, mut delete) = (u32::MAX, false);
-            for e in r..=self.histories.sequence_end(r) {
+            let end = self.histories.sequence_end(r);
+            for e in r..=end {
                 if first < e {
                     break;
                 }
                 self.examine(model, impact, r, e, &mut first, &mut delete);
             }
-            affected += usize::from(delete || first != u32::MAX);
+            let stale = !impact.regions.is_empty() && self.histories.entries[end as usize].qnode == NONE && self.paths.is_reached(end, &impact.regions);
+            affected += usize::from(delete || first != u32::MAX || stale);
         }
         affected as f64 / samples as f64
     }
@@ -435,6 +446,9 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
                 report.affected_entries += usize::from(affects);
             }
             plan.retain(|&(_, first, delete)| delete || first != u32::MAX);
+            let reached = self.reached_rollouts(impact);
+            report.reached_rollouts = reached.len();
+            plan = merge_reached(plan, &reached);
         }
 
         // Undo every affected sequence first, so that the new simulations see corrected values.
@@ -499,4 +513,21 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
         report.model_steps = counters.model_steps;
         Ok(report)
     }
+}
+
+/// The revision plan `plan` ((root entry, first entry to simulate again, delete?), in root-entry
+/// order) with the sequences of the `reached` rollout leaves ((root entry, leaf), in order)
+/// valued again from their leaf on, unless revised from earlier anyway.
+fn merge_reached(plan: Vec<(u32, u32, bool)>, reached: &[(u32, u32)]) -> Vec<(u32, u32, bool)> {
+    let mut out = Vec::with_capacity(plan.len() + reached.len());
+    let mut reached = reached.iter().copied().peekable();
+    for (r, first, delete) in plan {
+        while let Some((s, leaf)) = reached.next_if(|&(s, _)| s < r) {
+            out.push((s, leaf, false));
+        }
+        let leaf = reached.next_if(|&(s, _)| s == r).map_or(u32::MAX, |(_, leaf)| leaf);
+        out.push((r, first.min(leaf), delete));
+    }
+    out.extend(reached.map(|(s, leaf)| (s, leaf, false)));
+    out
 }

@@ -47,6 +47,7 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
             self.nodes[new] = BeliefNode { first_child: new_first[new], particles: NONE, ..node };
         }
         self.nodes.truncate(kept.len());
+        self.paths.renumber(sequences);
         self.compact_entries(sequences, |entry| {
             let node = node_map[entry.node as usize];
             // Action children moved as a block with their belief node.

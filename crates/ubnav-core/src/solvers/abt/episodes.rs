@@ -13,6 +13,7 @@ use crate::solvers::SolverError;
 use crate::solvers::search::{self, BudgetClock};
 
 use super::histories::{NONE, START, TERMINAL};
+use super::paths::PathBox;
 use super::tree::{Params, Tree};
 use crate::solvers::search::Counters;
 
@@ -115,7 +116,8 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
     }
 
     /// The value estimate of entry `e`'s state, `depth` steps below the root: the heuristic
-    /// when enabled and given, else a rollout's return; and the rollout's model steps.
+    /// when enabled and given, else a rollout's return (where it went is recorded); and the
+    /// rollout's model steps.
     pub fn leaf_value<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, p: &Params, e: u32, depth: usize) -> Result<(f64, usize), ModelError> {
         let state = &self.histories.states[e as usize];
         if p.use_heuristic
@@ -123,7 +125,9 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
         {
             return Ok((value, 0));
         }
-        let out = search::rollout(model, p.rollout, state.clone(), depth, p.horizon, &mut self.rng, &mut self.scratch)?;
+        let mut path = PathBox::new();
+        let out = search::rollout_visiting(model, p.rollout, state.clone(), depth, p.horizon, &mut self.rng, &mut self.scratch, |s| path.add(model, s))?;
+        self.paths.record(e, &path);
         Ok((out.value, out.steps))
     }
 

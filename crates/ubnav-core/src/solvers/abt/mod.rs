@@ -30,9 +30,11 @@
 //! - a model that can replay a stored step with the same random draws
 //!   ([`ChangeableModel::step_unchanged`], the UAV model can) spares the flagged steps that the
 //!   change does not alter, as TAPIR does with stored transition parameters;
-//! - a leaf valued by a rollout is re-valued only when its own state is flagged: a rollout that
-//!   merely passed through the changed region keeps its old return (TAPIR's rollouts are not
-//!   stored either);
+//! - a leaf valued by a rollout is valued again when the box its rollout's states span (module
+//!   `paths`, from the model's [`Pomdp::place`]) meets a region of the change: rollouts are not
+//!   stored (as in TAPIR, which keeps their old returns), and a rollout that crossed the change
+//!   would otherwise keep an outdated value; a model without places has every rollout valued
+//!   again;
 //! - the spatial index (a hashed grid with the model's [`ChangeableModel::index_cell`]) is
 //!   built at the first change and brought up to date at the next ones, so searching pays
 //!   nothing for it; a revision replays a sequence's flagged steps only up to its first
@@ -58,6 +60,7 @@ pub mod changes;
 mod compact;
 mod histories;
 mod episodes;
+mod paths;
 mod tree;
 
 use std::time::{Duration, Instant};
@@ -157,6 +160,9 @@ pub struct ChangeReport {
     pub affected_share: Option<f64>,
     /// Live entries of the root's subtree whose spatial key lies in a region of the change.
     pub flagged_entries: usize,
+    /// Leaves valued by a rollout whose states' box meets a region of the change (all
+    /// rollout-valued leaves for a model without [`Pomdp::place`]): valued again.
+    pub reached_rollouts: usize,
     /// Flagged entries that the model's exact test ([`ChangeableModel::refine`]) finds changed
     /// and whose step it could not vouch unchanged ([`ChangeableModel::step_unchanged`]): each
     /// makes its sequence be revised. A sequence's flagged entries after the point it is revised
@@ -269,7 +275,8 @@ impl<M: Pomdp> Abt<M> {
             s.bytes += t.histories.len() * (size_of::<Entry>() + size_of::<M::State>())
                 + t.nodes.len() * size_of::<BeliefNode>()
                 + t.actions.len() * size_of::<ActionNode>()
-                + t.edges.len() * size_of::<search::Edge<M::Observation>>();
+                + t.edges.len() * size_of::<search::Edge<M::Observation>>()
+                + t.paths.bytes();
         }
         s.bytes += self.belief.len() * size_of::<M::State>();
         s
@@ -372,6 +379,7 @@ where
                 let r = r?;
                 report.flagged_entries += r.flagged_entries;
                 report.affected_entries += r.affected_entries;
+                report.reached_rollouts += r.reached_rollouts;
                 report.revised_sequences += r.revised_sequences;
                 report.deleted_sequences += r.deleted_sequences;
                 report.undone_entries += r.undone_entries;

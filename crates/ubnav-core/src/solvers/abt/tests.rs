@@ -63,6 +63,7 @@ fn clone_tree<S: Clone, O: Clone + Eq>(t: &Tree<S, O>) -> Tree<S, O> {
         scratch: t.scratch.clone(),
         rng: t.rng.clone(),
         index: None,
+        paths: t.paths.clone(),
     }
 }
 
@@ -115,6 +116,8 @@ fn assert_consistent<S: Clone, O: Clone + Eq>(t: &Tree<S, O>, discount: f64) {
 /// lava that makes it impossible (moves into it bounce back).
 #[derive(Debug, Clone, Default)]
 struct Corridor {
+    /// States have no place ([`Pomdp::place`]): every rollout counts as reached by a change.
+    unplaced: bool,
     penalty: Option<i32>,
     wall: Option<i32>,
     beacon: Option<i32>,
@@ -163,6 +166,13 @@ impl Pomdp for Corridor {
         }
         Ok(Step { state: next, observation, reward, terminal: false })
     }
+    fn place(&self, s: &i32, out: &mut [f64]) -> usize {
+        if self.unplaced {
+            return 0;
+        }
+        out[..2].copy_from_slice(&self.spatial_key(s));
+        2
+    }
 }
 
 impl ChangeableModel for Corridor {
@@ -210,13 +220,26 @@ fn expected_revisions(t: &Tree<i32, u8>, cell: i32, kind: ChangeFlags) -> BTreeM
         } else {
             Some(e)
         };
-        let slot = out.entry(r).or_insert(first);
-        *slot = match (*slot, first) {
-            (None, _) | (_, None) => None,
-            (Some(a), Some(b)) => Some(a.min(b)),
-        };
+        merge_first(&mut out, r, first);
+    }
+    // Leaves whose rollout passed through the cell are valued again.
+    let x = f64::from(cell);
+    let region = [AffectedRegion { min: [x - 0.25, 0.0], max: [x + 0.25, 0.0], flags: kind }];
+    for leaf in t.paths.reached(&region) {
+        if let Some(r) = t.root_entry(leaf) {
+            merge_first(&mut out, r, Some(leaf));
+        }
     }
     out
+}
+
+/// Records that sequence `r` is revised from `first` (`None`: deleted), keeping the earliest.
+fn merge_first(out: &mut BTreeMap<u32, Option<u32>>, r: u32, first: Option<u32>) {
+    let slot = out.entry(r).or_insert(first);
+    *slot = match (*slot, first) {
+        (None, _) | (_, None) => None,
+        (Some(a), Some(b)) => Some(a.min(b)),
+    };
 }
 
 #[test]
@@ -307,6 +330,35 @@ fn each_change_kind_revises_exactly_the_affected_entries() {
             }
         }
         abt.plan().unwrap();
+    }
+}
+
+/// A change where only rollouts went (beyond every stored entry) values exactly the leaves of
+/// those rollouts again; without places, every rollout leaf is valued again.
+#[test]
+fn a_change_only_rollouts_reached_values_their_leaves_again() {
+    for unplaced in [false, true] {
+        // A shallow tree (few episodes) whose rollouts run on to the far end.
+        let mut abt = Abt::new(Corridor { unplaced, ..Corridor::default() }, corridor_config(40, 3)).unwrap();
+        abt.plan().unwrap();
+        let t = &abt.trees[0];
+        let stored = |c: i32| (0..t.histories.len()).any(|e| t.histories.states[e] == c);
+        let cell = (3..8).rev().find(|&c| !stored(c)).expect("a cell no stored entry reached");
+        let leaves: Vec<u32> = (0..t.histories.len() as u32).filter(|&e| t.histories.entries[e as usize].qnode == NONE && !t.histories.entries[e as usize].has(TERMINAL)).collect();
+        let x = f64::from(cell);
+        let region = [AffectedRegion { min: [x - 0.25, 0.0], max: [x + 0.25, 0.0], flags: ChangeFlags::REWARD }];
+        let reached: Vec<u32> = t.paths.reached(&region).collect();
+        let expected = if unplaced { leaves.clone() } else { reached.clone() };
+        assert!(!expected.is_empty() && (unplaced || expected.len() < leaves.len()), "cell {cell}: {} of {} leaves", expected.len(), leaves.len());
+        assert!(t.histories.entries.iter().all(|e| !e.has(DEAD)));
+        let report = abt.apply_change(&CorridorChange::Penalty(cell)).unwrap();
+        assert_eq!((report.flagged_entries, report.reached_rollouts, report.revised_sequences), (0, expected.len(), expected.len()), "cell {cell}, unplaced {unplaced}");
+        // Exactly the reached leaves' sequences were rewritten.
+        let t = &abt.trees[0];
+        for &leaf in &leaves {
+            assert_eq!(t.histories.entries[leaf as usize].has(DEAD), expected.binary_search(&leaf).is_ok(), "leaf {leaf}");
+        }
+        check_subtree_consistent(&clone_tree(t), 0.9);
     }
 }
 

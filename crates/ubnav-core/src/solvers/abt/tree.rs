@@ -17,6 +17,7 @@ use crate::solvers::search::{self, BudgetClock, Counters, Edge, Prior, RolloutPo
 use crate::solvers::solver::SearchTree;
 
 use super::histories::{DEAD, Entry, Histories, NONE, START};
+use super::paths::RolloutPaths;
 
 /// A belief node.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,6 +87,8 @@ pub struct Tree<S, O> {
     /// The spatial index over states for model changes (a `changes::StateIndex<K>`), built on
     /// the first change.
     pub(super) index: Option<Box<dyn std::any::Any + Send + Sync>>,
+    /// Where the rollouts of the leaves went, for the changes.
+    pub(super) paths: RolloutPaths,
 }
 
 impl<S: Clone, O: Clone + Eq> SearchTree<S, O, Params> for Tree<S, O> {
@@ -99,6 +102,7 @@ impl<S: Clone, O: Clone + Eq> SearchTree<S, O, Params> for Tree<S, O> {
             scratch: Scratch::new(num_actions),
             rng,
             index: None,
+            paths: RolloutPaths::default(),
         }
     }
 
@@ -111,6 +115,7 @@ impl<S: Clone, O: Clone + Eq> SearchTree<S, O, Params> for Tree<S, O> {
         self.histories.clear();
         self.root = 0;
         self.index = None;
+        self.paths.clear();
     }
 
     fn search<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, params: &Params, belief: &[S], clock: BudgetClock) -> Result<Counters, SolverError> {
