@@ -484,6 +484,7 @@ pub fn uav_missions(args: &[String]) -> Result<(), Error> {
     for handling in [ChangeHandling::Revise, ChangeHandling::Reset, ChangeHandling::Auto] {
         let (mut returns, mut detections, mut collisions, mut near_change) = (Vec::new(), 0, 0, 0);
         let (mut planning, mut at_change) = (0.0, 0.0);
+        let (mut resets, mut shares) = (0, Vec::new());
         for seed in first..first + runs {
             let (model, config) = uav(scenario, target, Budget::simulations(per_step), ubnav_core::solvers::search::derive_seed(seed, 1))?;
             let reach = model.reach().0 + model.collision_radius();
@@ -503,6 +504,8 @@ pub fn uav_missions(args: &[String]) -> Result<(), Error> {
                     pending = false;
                     let report = solver.apply_change(&block)?;
                     revision = report.elapsed.as_secs_f64();
+                    resets += usize::from(report.reset);
+                    shares.extend(report.affected_share);
                 }
                 Ok(())
             })?;
@@ -519,9 +522,10 @@ pub fn uav_missions(args: &[String]) -> Result<(), Error> {
         }
         let (mean, se) = mean_se(&returns);
         println!(
-            "{handling:?}: {detections}/{runs} detected, {collisions} collisions ({near_change} from within a step of the new obstacle), return {mean:.1} ± {se:.1}, planning {:.2} s per mission (revision {:.3} s)",
+            "{handling:?}: {detections}/{runs} detected, {collisions} collisions ({near_change} from within a step of the new obstacle), return {mean:.1} ± {se:.1}, planning {:.2} s per mission (revision {:.3} s), tree reset at {resets} changes{}",
             planning / runs as f64,
-            at_change / runs as f64
+            at_change / runs as f64,
+            if shares.is_empty() { String::new() } else { format!(" (estimated affected shares {:.2}–{:.2})", shares.iter().copied().fold(f64::INFINITY, f64::min), shares.iter().copied().fold(f64::NEG_INFINITY, f64::max)) }
         );
     }
     Ok(())

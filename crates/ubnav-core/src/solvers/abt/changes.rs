@@ -13,7 +13,9 @@
 //!    observation received on reaching it changed or the state is no longer valid; a sequence
 //!    whose root entry is invalid is deleted. The candidates are examined in entry order, and a
 //!    sequence's candidates after that first entry are skipped: the model's exact test
-//!    ([`ChangeableModel::refine`]) runs only where it can still move the point;
+//!    ([`ChangeableModel::refine`]) runs only where it can still move the point; a sequence
+//!    whose leaf was valued by a rollout that met a region (the box its states span, module
+//!    `paths`) is simulated again from its leaf at the latest;
 //! 3. undoes the back-up of every affected sequence, writes it anew from the root with the
 //!    unaffected prefix, simulates it again from the first affected entry with the changed model
 //!    (that entry's action, then the search's own choices down to a new leaf), and backs the new
