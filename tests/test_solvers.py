@@ -100,3 +100,23 @@ def test_abt_flies_a_mission():
 
     record = run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), solver="abt", simulations=1000, seed=1)
     assert record["solver"] == "abt" and record["outcome"] == "detected"
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        # Used to panic in Duration::from_secs_f64 and to abort on the allocation.
+        ({"planning_time": 1e300}, "planning_time must be a positive number of seconds, at most 86400"),
+        ({"planning_time": float("nan")}, "planning_time must be a positive number of seconds"),
+        ({"simulations": 10, "particles": 100_000_000}, "particles must be at most 1000000"),
+        ({"simulations": 10, "particles": 0}, "particles must be at least 1"),
+    ],
+)
+def test_episode_arguments_beyond_the_limits_are_value_errors(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        _core.run_episode("tiger", **kwargs)
+
+
+def test_search_measurement_time_is_bounded():
+    with pytest.raises(ValueError, match="seconds must be a positive number of seconds, at most 86400"):
+        _core.measure_search("tiger", seconds=1e300)

@@ -6,6 +6,21 @@ use crate::error::ModelError;
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng::{self, Rng};
 
+/// The most particles a belief may start with. A million UAV states are a few hundred megabytes
+/// once the search trees hold their share; an allocation much beyond that aborts the process
+/// (exit 134) instead of failing, so counts from the user are bounded here.
+pub const MAX_PARTICLES: usize = 1_000_000;
+
+/// What is wrong with a belief of `n` particles (`must be …`), if anything; the caller names
+/// the field.
+pub fn particle_count_problem(n: usize) -> Option<String> {
+    match n {
+        0 => Some("must be at least 1".into()),
+        n if n > MAX_PARTICLES => Some(format!("must be at most {MAX_PARTICLES}, got {n}")),
+        _ => None,
+    }
+}
+
 /// An unweighted set of state samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParticleBelief<S> {

@@ -17,6 +17,7 @@ pub mod pomdp;
 pub mod rng;
 pub mod runtime;
 pub mod scenario;
+pub mod seconds;
 pub mod vehicle;
 pub mod solvers;
 

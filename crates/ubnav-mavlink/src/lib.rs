@@ -13,7 +13,7 @@ mod protocol;
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use mavlink::dialects::common::MavCmd;
 use ubnav_core::control::{Measured, MotionController, Reference};
@@ -21,6 +21,7 @@ use ubnav_core::geometry::Vec3;
 use ubnav_core::models::uav::UavModel;
 use ubnav_core::runtime::{self, MissionObserver, MissionRecord, RuntimeError, SimulationOptions};
 use ubnav_core::scenario::{Mavlink, Scenario};
+use ubnav_core::seconds::{self, SecondsError};
 use ubnav_core::vehicle::{Command, DriverError, SensorReadings, TruePose, VehicleDriver, VehicleEvent};
 
 pub use address::mavlink_address;
@@ -48,6 +49,8 @@ pub enum MavlinkError {
     TagId(u32),
     #[error("MAVLink link: {0}")]
     Io(String),
+    #[error(transparent)]
+    Seconds(#[from] SecondsError),
 }
 
 impl From<MavlinkError> for DriverError {
@@ -101,8 +104,8 @@ impl MavlinkDriver {
     fn take_off(&mut self, hover: Reference) -> Result<(), MavlinkError> {
         let mut controller = MotionController::new(&self.control);
         // The autopilot accepts OFFBOARD only once setpoints are streaming.
-        self.fly_until(&mut controller, &hover, self.config.stream_before_mode, |_| false);
-        let timeout = Duration::from_secs_f64(self.config.command_timeout);
+        self.fly_until(&mut controller, &hover, ("mavlink.stream_before_mode", self.config.stream_before_mode), |_| false)?;
+        let timeout = seconds::duration("mavlink.command_timeout", self.config.command_timeout)?;
         let [p1, p2, p3] = self.autopilot.set_mode_params();
         let switch = format!("the switch to {}", self.autopilot.control_mode_name());
         self.link.command(self.target, MavCmd::MAV_CMD_DO_SET_MODE, [p1, p2, p3, 0.0, 0.0, 0.0, 0.0], timeout).map_err(|e| during(e, &switch))?;
@@ -115,7 +118,7 @@ impl MavlinkDriver {
             self.link.command(self.target, MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, hover.altitude as f32], timeout).map_err(|e| during(e, "take-off"))?;
         }
         let (origin, tolerance) = (self.origin, self.config.takeoff_tolerance);
-        let reached = self.fly_until(&mut controller, &hover, self.config.takeoff_timeout, |t| t.altitude(origin).is_some_and(|a| (a - hover.altitude).abs() < tolerance));
+        let reached = self.fly_until(&mut controller, &hover, ("mavlink.takeoff_timeout", self.config.takeoff_timeout), |t| t.altitude(origin).is_some_and(|a| (a - hover.altitude).abs() < tolerance))?;
         if !reached {
             let last = self.link.shared().telemetry.altitude(origin).unwrap_or(0.0);
             return Err(MavlinkError::Takeoff { altitude: hover.altitude, seconds: self.config.takeoff_timeout, reached: last });
@@ -126,14 +129,15 @@ impl MavlinkDriver {
     /// Waits for a heartbeat that shows `what` happened.
     fn confirm(&self, what: &str, shows: impl Fn(&Heartbeat) -> bool) -> Result<(), MavlinkError> {
         let seconds = self.config.command_timeout;
-        if self.link.wait_for(Duration::from_secs_f64(seconds), |s| s.heartbeat.as_ref().is_some_and(&shows)) { Ok(()) } else { Err(MavlinkError::NotConfirmed(what.to_owned(), seconds)) }
+        if self.link.wait_for(seconds::duration("mavlink.command_timeout", seconds)?, |s| s.heartbeat.as_ref().is_some_and(&shows)) { Ok(()) } else { Err(MavlinkError::NotConfirmed(what.to_owned(), seconds)) }
     }
 
     /// Runs the motion control module on the telemetry at its rate, streaming its commands,
-    /// until `done` or `seconds` pass; whether `done` held.
-    fn fly_until(&mut self, controller: &mut MotionController, reference: &Reference, seconds: f64, done: impl Fn(&protocol::Telemetry) -> bool) -> bool {
+    /// until `done` or the time-out `(field, seconds)` passes; whether `done` held.
+    fn fly_until(&mut self, controller: &mut MotionController, reference: &Reference, (field, timeout): (&str, f64), done: impl Fn(&protocol::Telemetry) -> bool) -> Result<bool, MavlinkError> {
         let dt = 1.0 / self.control.rate;
-        let deadline = Instant::now() + Duration::from_secs_f64(seconds);
+        let period = seconds::duration("1 / control.rate", dt)?;
+        let deadline = Instant::now() + seconds::duration(field, timeout)?;
         while Instant::now() < deadline {
             let r = self.link.shared().telemetry.take_readings(&self.model, self.origin);
             let measured = Measured { forward_velocity: r.forward_velocity, lateral_velocity: r.lateral_velocity, heading: r.heading, altitude: r.altitude };
@@ -141,12 +145,12 @@ impl MavlinkDriver {
             let mut shared = self.link.shared();
             shared.setpoint = Some((protocol::setpoint(&self.config, &command, self.target), Instant::now()));
             if done(&shared.telemetry) {
-                return true;
+                return Ok(true);
             }
             drop(shared);
-            std::thread::sleep(Duration::from_secs_f64(dt));
+            std::thread::sleep(period);
         }
-        false
+        Ok(false)
     }
 }
 
@@ -159,7 +163,7 @@ fn during(e: MavlinkError, step: &str) -> MavlinkError {
 }
 
 fn wait_for_autopilot(link: &Link, connection: &str, timeout: f64) -> Result<Heartbeat, MavlinkError> {
-    link.wait_for(Duration::from_secs_f64(timeout), |s| s.heartbeat.is_some() || s.unsupported.is_some());
+    link.wait_for(seconds::duration("mavlink.heartbeat_timeout", timeout)?, |s| s.heartbeat.is_some() || s.unsupported.is_some());
     let shared = link.shared();
     match (shared.heartbeat, &shared.unsupported) {
         (Some(h), _) => Ok(h),
@@ -205,7 +209,7 @@ impl VehicleDriver for MavlinkDriver {
         }
         self.landed = true;
         self.link.shared().streaming = false;
-        let timeout = Duration::from_secs_f64(self.config.command_timeout);
+        let timeout = seconds::duration("mavlink.command_timeout", self.config.command_timeout).map_err(MavlinkError::from)?;
         match self.link.command(self.target, MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], timeout) {
             Ok(()) | Err(MavlinkError::NoAck { .. }) => Ok(()),
             Err(e) => Err(during(e, "landing").into()),
@@ -237,6 +241,7 @@ pub fn fly_vehicle(connection: &str, scenario: &Scenario, target_mean: Vec3, opt
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::Duration;
     use ubnav_core::scenario::builtin;
 
     fn scenario() -> Scenario {
@@ -258,6 +263,17 @@ mod tests {
         assert_eq!(e, MavlinkError::NoHeartbeat { connection: connection.clone(), seconds: 0.3 });
         assert!(started.elapsed() < Duration::from_secs(2), "it waited the heartbeat timeout, not longer");
         assert!(e.to_string().contains(&connection) && e.to_string().contains("mavlink.heartbeat_timeout"));
+    }
+
+    #[test]
+    fn a_time_out_no_duration_can_hold_is_an_error_naming_it() {
+        // A scenario built in code skips the file's validation; the conversion still checks.
+        let mut sc = scenario();
+        sc.mavlink.heartbeat_timeout = 1e300;
+        let port = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+        let e = connect(&format!("udp:127.0.0.1:{port}"), &sc).err().expect("the time-out is refused");
+        assert!(matches!(e, MavlinkError::Seconds(_)), "{e:?}");
+        assert!(e.to_string().starts_with("mavlink.heartbeat_timeout must be"), "{e}");
     }
 
     #[test]

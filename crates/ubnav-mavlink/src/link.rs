@@ -181,6 +181,7 @@ fn current_setpoint(shared: &Shared, config: &Mavlink) -> Option<MavMessage> {
 
 fn stream(connection: Arc<Connection>, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool>, config: Mavlink) -> impl FnOnce() + Send + 'static {
     move || {
+        // The scenario's setpoint_rate is finite and at least 20 Hz: the period is at most 50 ms.
         let period = Duration::from_secs_f64(1.0 / config.setpoint_rate);
         let mut next_heartbeat = Instant::now();
         let mut next = Instant::now();

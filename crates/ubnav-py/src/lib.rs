@@ -32,6 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solver::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_search, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;
+    m.add_function(wrap_pyfunction!(solver::seconds_problem, m)?)?;
     m.add_function(wrap_pyfunction!(mission::simulate_mission, m)?)?;
     m.add_class::<vehicle::PySimVehicle>()?;
     m.add_class::<vehicle::PyMissionAbort>()?;

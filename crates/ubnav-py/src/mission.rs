@@ -12,6 +12,7 @@ pub fn runtime_error(e: RuntimeError) -> PyErr {
     match e {
         RuntimeError::Solver(s) => solver_error(s),
         RuntimeError::Scenario(s) => scenario_error(s),
+        RuntimeError::Seconds(s) => pyo3::exceptions::PyValueError::new_err(s.to_string()),
         RuntimeError::Driver(d) => model_error(ubnav_core::ModelError::Callback { callback: "vehicle driver", message: d.to_string() }),
     }
 }

@@ -19,13 +19,13 @@ pub fn solver_error(e: SolverError) -> PyErr {
     }
 }
 
+/// `seconds` of the argument `name` as a Duration, or a ValueError naming it.
+pub fn duration_arg(name: &str, seconds: f64) -> PyResult<Duration> {
+    ubnav_core::seconds::duration(name, seconds).map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
+}
+
 pub fn budget_from(planning_time: Option<f64>, simulations: Option<u64>) -> PyResult<Budget> {
-    if let Some(t) = planning_time
-        && !(t.is_finite() && t > 0.0)
-    {
-        return Err(pyo3::exceptions::PyValueError::new_err(format!("planning_time must be a positive number of seconds, got {t}")));
-    }
-    let b = Budget { time: planning_time.map(Duration::from_secs_f64), simulations };
+    let b = Budget { time: planning_time.map(|t| duration_arg("planning_time", t)).transpose()?, simulations };
     b.validate().map_err(solver_error)?;
     Ok(b)
 }
@@ -91,6 +91,9 @@ fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
 #[allow(clippy::too_many_arguments)]
 pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, max_steps: usize, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: usize) -> PyResult<Py<PyAny>> {
     let model = AnyModel::from_py(model)?;
+    if let Some(problem) = ubnav_core::belief::particle_count_problem(particles) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!("particles {problem}")));
+    }
     let config = solver_config(solver, budget_from(planning_time, simulations)?, threads, knowledge, leaf, exploration, particles, 0)?;
     let result = py
         .detach(|| match config {
@@ -107,8 +110,8 @@ pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed:
 #[pyo3(signature = (model, *, solver = "pomcp", seconds = 1.0, threads = 1, knowledge = "legal", seed = 0))]
 pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seconds: f64, threads: usize, knowledge: &str, seed: u64) -> PyResult<Py<PyAny>> {
     let model = AnyModel::from_py(model)?;
-    let config = solver_config(solver, budget_from(Some(seconds), None)?, threads, knowledge, None, None, 1000, seed)?;
-    let duration = Duration::from_secs_f64(seconds);
+    let duration = duration_arg("seconds", seconds)?;
+    let config = solver_config(solver, Budget::time(duration), threads, knowledge, None, None, 1000, seed)?;
     let t = py
         .detach(|| match config {
             SolverConfig::Pomcp(c) => with_any_model!(&model, m => evaluation::measure_pomcp(m, c, duration)),
@@ -125,4 +128,11 @@ pub fn measure_model_steps(py: Python<'_>, model: &Bound<'_, PyAny>, steps: u64,
     let model = AnyModel::from_py(model)?;
     let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_model_steps(m, steps, seed))).map_err(model_error)?;
     throughput_dict(py, &t)
+}
+
+/// What is wrong with `seconds` as a time given on the command line (`must be …`), or None:
+/// the core's rule, for the CLI's `--planning-time` and `--seconds`.
+#[pyfunction]
+pub fn seconds_problem(seconds: f64) -> Option<String> {
+    ubnav_core::seconds::seconds_problem(seconds)
 }

@@ -55,6 +55,8 @@ pub enum RuntimeError {
     Solver(#[from] SolverError),
     #[error(transparent)]
     Scenario(#[from] crate::error::ScenarioError),
+    #[error(transparent)]
+    Seconds(#[from] crate::seconds::SecondsError),
 }
 
 /// What the planner thread hands back: the next plan, and how the belief followed.

@@ -111,7 +111,10 @@ pub fn simulate_observed(scenario: &Scenario, target: Vec3, options: &Simulation
 /// Flies the scenario with `driver` and the chosen solver planning on `model`, streaming it to
 /// `observer`; `true_target` is recorded when known, `abort` lands and ends the mission when set.
 pub fn fly<D: VehicleDriver>(scenario: &Scenario, model: Arc<UavModel>, driver: &mut D, options: &SimulationOptions, true_target: Option<Vec3>, observer: Option<&mut dyn MissionObserver>, abort: Arc<AtomicBool>) -> Result<MissionRecord, RuntimeError> {
-    let budget = options.budget.unwrap_or_else(|| Budget::time(std::time::Duration::from_secs_f64(scenario.planner.planning_time)));
+    let budget = match options.budget {
+        Some(b) => b,
+        None => Budget::time(crate::seconds::duration("planner.planning_time", scenario.planner.planning_time)?),
+    };
     let mission = Mission::new(scenario, model.clone(), driver, options.clock, options.seed, options.solver.name(), true_target).with_abort(abort);
     // The mission borrows the observer for less long than the caller lends it.
     let mission = mission.with_observer(observer.map(|o| o as &mut dyn MissionObserver));

@@ -361,3 +361,13 @@ fn an_operator_abort_lands() {
     assert!((r.flight_time - 1.5).abs() < 0.02 && landed);
     assert_eq!(Outcome::Aborted.name(), "aborted");
 }
+
+#[test]
+fn a_planning_time_no_duration_holds_is_an_error_not_a_panic() {
+    // A scenario built in code skips the file's validation; the conversion still checks.
+    let mut sc = scenario("paper-five-obstacles");
+    sc.planner.planning_time = 1e300;
+    let options = SimulationOptions { budget: None, ..lockstep(0, 1) };
+    let e = simulate(&sc, [5.0, 1.0, 0.15], &options).unwrap_err();
+    assert!(e.to_string().starts_with("planner.planning_time must be a positive number of seconds"), "{e}");
+}

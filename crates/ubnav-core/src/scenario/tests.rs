@@ -265,3 +265,44 @@ fn failsafe_and_mavlink_sections_are_validated() {
     let sc = Scenario::from_toml(&with("[mavlink]\ncommand = \"rates\"\norigin = [1.0, 2.0, 0.0]"), "test.toml").unwrap();
     assert_eq!((sc.mavlink.command, sc.mavlink.origin(&sc.uav)), (CommandPath::Rates, [1.0, 2.0, 0.0]));
 }
+
+#[test]
+fn times_a_duration_cannot_hold_are_rejected_by_name() {
+    // 1e300 s used to reach Duration::from_secs_f64 and panic.
+    for (table, key) in [
+        ("planner", "planning_time"),
+        ("runtime", "time_limit"),
+        ("failsafe", "link_hold_after"),
+        ("mavlink", "heartbeat_timeout"),
+        ("mavlink", "command_timeout"),
+        ("mavlink", "stream_before_mode"),
+        ("mavlink", "takeoff_timeout"),
+        ("vehicle", "hover_time"),
+    ] {
+        let e = error_of(&with(&format!("[{table}]\n{key} = 1e300")));
+        assert_eq!(e.field, format!("{table}.{key}"));
+        assert!(e.problem.contains("at most 86400"), "{e}");
+    }
+    let e = error_of(&with("[failsafe]\nlink_hold_after = 1.0\nlink_land_after = 1e300"));
+    assert_eq!(e.field, "failsafe.link_land_after");
+    let s = Scenario::from_toml(&with("[planner]\nplanning_time = 86400.0"), "t.toml").unwrap();
+    assert_eq!(s.planner.planning_time, crate::seconds::MAX_SECONDS, "a day is allowed");
+}
+
+#[test]
+fn an_action_duration_beyond_a_day_is_rejected() {
+    // With one tick per action (rate = 1 / duration) the runtime's pacing would convert it.
+    let e = error_of(&with("[actions]\nduration = 1e300\n[step_response]\ndt = 1e300\nvelocity = [0.0, 1.0]\nheading = [0.0, 1.0]\naltitude = [0.0, 1.0]"));
+    assert_eq!(e.field, "actions.duration");
+    assert!(e.problem.contains("at most 86400"), "{e}");
+}
+
+#[test]
+fn particle_counts_have_a_maximum() {
+    // 100 000 000 particles aborted the process on the allocation.
+    let e = error_of(&with("[planner]\nparticles = 100000000"));
+    assert_eq!(e.field, "planner.particles");
+    assert!(e.problem.contains("at most 1000000"), "{e}");
+    assert_eq!(error_of(&with("[planner]\nparticles = 0")).field, "planner.particles");
+    assert!(Scenario::from_toml(&with("[planner]\nparticles = 1000000"), "t.toml").is_ok());
+}

@@ -5,6 +5,7 @@ use std::collections::HashSet;
 
 use super::format::*;
 use crate::geometry::{Aabb, Vec3};
+use crate::seconds::MAX_SECONDS;
 
 type Check = Result<(), (String, String)>;
 
@@ -26,6 +27,18 @@ fn positive(field: &str, v: f64) -> Check {
 fn non_negative(field: &str, v: f64) -> Check {
     finite(field, v)?;
     if v >= 0.0 { Ok(()) } else { fail(field, format!("must not be negative, got {v}")) }
+}
+
+/// A time in seconds that a `Duration` (and a deadline from now) can hold: see [`MAX_SECONDS`].
+fn seconds(field: &str, v: f64) -> Check {
+    match crate::seconds::seconds_problem(v) {
+        Some(problem) => fail(field, problem),
+        None => Ok(()),
+    }
+}
+
+fn at_most_a_day(field: &str, v: f64) -> Check {
+    if v <= MAX_SECONDS { Ok(()) } else { fail(field, format!("must be at most {MAX_SECONDS} s (one day), got {v:?}")) }
 }
 
 fn within(field: &str, v: f64, lo: f64, hi: f64) -> Check {
@@ -80,10 +93,10 @@ pub(super) fn check(s: &Scenario) -> Check {
         finite(&format!("rewards.{field}"), v)?;
     }
     within("rewards.discount", r.discount, 0.0, 1.0)?;
-    positive("planner.planning_time", s.planner.planning_time)?;
+    seconds("planner.planning_time", s.planner.planning_time)?;
     non_negative("planner.safety_margin", s.planner.safety_margin)?;
-    if s.planner.particles == 0 {
-        return fail("planner.particles", "must be at least 1");
+    if let Some(problem) = crate::belief::particle_count_problem(s.planner.particles) {
+        return fail("planner.particles", problem);
     }
     flight_system(s)?;
     changes(s)
@@ -105,6 +118,7 @@ fn flight_system(s: &Scenario) -> Check {
     for (field, x) in [("drag", v.drag), ("disturbance_sd", v.disturbance_sd), ("hover_time", v.hover_time)] {
         non_negative(&format!("vehicle.{field}"), x)?;
     }
+    at_most_a_day("vehicle.hover_time", v.hover_time)?;
     let n = &s.sensors;
     for (field, x) in [
         ("velocity_sd", n.velocity_sd),
@@ -124,15 +138,15 @@ fn flight_system(s: &Scenario) -> Check {
     }
     let r = &s.runtime;
     positive("runtime.rate", r.rate)?;
-    positive("runtime.time_limit", r.time_limit)?;
+    seconds("runtime.time_limit", r.time_limit)?;
     for (field, rate) in [("runtime.rate", r.rate), ("control.rate", s.control.rate)] {
         if validate_step_intervals(s.actions.duration, 1.0 / rate).is_none() {
             return fail(field, format!("{rate} Hz must give a whole number of ticks per action of {} s", s.actions.duration));
         }
     }
     let f = &s.failsafe;
-    positive("failsafe.link_hold_after", f.link_hold_after)?;
-    positive("failsafe.link_land_after", f.link_land_after)?;
+    seconds("failsafe.link_hold_after", f.link_hold_after)?;
+    seconds("failsafe.link_land_after", f.link_land_after)?;
     if f.link_land_after <= f.link_hold_after {
         return fail("failsafe.link_land_after", format!("must be longer than failsafe.link_hold_after ({} s), got {}", f.link_hold_after, f.link_land_after));
     }
@@ -145,7 +159,10 @@ fn mavlink(m: &Mavlink) -> Check {
     if m.setpoint_rate < 20.0 {
         return fail("mavlink.setpoint_rate", format!("must be at least 20 Hz (autopilots drop out of offboard control on slower streams), got {}", m.setpoint_rate));
     }
-    for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_tolerance", m.takeoff_tolerance), ("takeoff_timeout", m.takeoff_timeout), ("climb_thrust", m.climb_thrust)] {
+    for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_timeout", m.takeoff_timeout)] {
+        seconds(&format!("mavlink.{field}"), x)?;
+    }
+    for (field, x) in [("takeoff_tolerance", m.takeoff_tolerance), ("climb_thrust", m.climb_thrust)] {
         positive(&format!("mavlink.{field}"), x)?;
     }
     within("mavlink.hover_thrust", m.hover_thrust, 0.0, 1.0)?;
@@ -290,7 +307,7 @@ fn target(s: &Scenario) -> Check {
 }
 
 fn actions(s: &Scenario) -> Check {
-    positive("actions.duration", s.actions.duration)?;
+    seconds("actions.duration", s.actions.duration)?;
     if s.actions.list.is_empty() {
         return fail("actions.list", "must define at least one action");
     }

@@ -610,8 +610,8 @@ pub(crate) fn solver_rng(seed: u64) -> Rng {
 /// `particles` samples of the model's initial belief, drawn from the solver's own stream, and
 /// that stream.
 pub(crate) fn initial_belief<M: Pomdp>(model: &M, particles: usize, seed: u64) -> Result<(ParticleBelief<M::State>, Rng), SolverError> {
-    if particles == 0 {
-        return Err(SolverError::InvalidConfig("initial_particles must be positive".into()));
+    if let Some(problem) = crate::belief::particle_count_problem(particles) {
+        return Err(SolverError::InvalidConfig(format!("initial_particles {problem}")));
     }
     let mut rng = solver_rng(seed);
     let belief = ParticleBelief::initial(model, particles, &mut rng)?;

@@ -179,6 +179,8 @@ fn invalid_configurations_are_rejected() {
     assert!(bad(PomcpConfig { exploration: Some(f64::NAN), ..config(1, 0) }));
     assert!(bad(PomcpConfig { budget: Budget { time: None, simulations: None }, ..config(1, 0) }));
     assert!(bad(PomcpConfig { initial_particles: 0, ..config(1, 0) }));
+    // Far more used to abort the process when the belief was allocated.
+    assert!(bad(PomcpConfig { initial_particles: crate::belief::MAX_PARTICLES + 1, ..config(1, 0) }));
     let mut two = Pomcp::new(Tiger::default(), PomcpConfig { threads: 2, ..config(1, 0) }).unwrap();
     assert!(matches!(two.plan_single_threaded(), Err(SolverError::InvalidConfig(_))));
 }
