@@ -103,8 +103,13 @@ def test_core_errors_arrive_as_exceptions(five):
 def test_target_as_coordinates():
     m = UavModel(Scenario.builtin("paper-five-obstacles"), (2.0, 6.0, 0.15))
     assert m.target_mean == (2.0, 6.0, 0.15)
-    with pytest.raises(ScenarioError, match="not a finite point inside the flying region"):
+    with pytest.raises(ScenarioError, match="outside the flying region"):
         UavModel(Scenario.builtin("paper-five-obstacles"), (20.0, 6.0, 0.15))
+
+
+def test_target_inside_an_obstacle_is_refused_as_in_a_file():
+    with pytest.raises(ScenarioError, match="target: .* is inside obstacle `B-pillar`"):
+        UavModel(Scenario.builtin("paper-five-obstacles"), target=(3.0, 2.4, 0.5))
 
 
 def test_uav_belief_update_keeps_consistent_particles(four):

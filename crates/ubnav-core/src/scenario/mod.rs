@@ -10,7 +10,7 @@ mod format;
 mod validate;
 
 pub use format::*;
-pub(crate) use validate::{apply_change, validate_step_intervals};
+pub(crate) use validate::{apply_change, target_location, validate_step_intervals};
 
 use crate::error::ScenarioError;
 

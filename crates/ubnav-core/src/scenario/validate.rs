@@ -296,14 +296,21 @@ fn target(s: &Scenario) -> Check {
         return fail("target.locations", "must list at least one target location");
     }
     for (i, p) in s.target.locations.iter().enumerate() {
-        let field = format!("target.locations[{i}]");
-        finite3(&field, p)?;
-        inside_region(&field, p, &s.region)?;
-        if let Some(o) = s.obstacles.iter().find(|o| o.aabb().inflated(-1e-9).contains(*p)) {
-            return fail(field, format!("{p:?} is inside obstacle `{}`", o.name));
-        }
+        target_location(s, &format!("target.locations[{i}]"), p)?;
     }
     each("target.sd", &s.target.sd, non_negative)
+}
+
+/// A place the target can be: finite, in the flying region and not inside an obstacle. The
+/// scenario's `target.locations` and a target given for a mission (`--target`, a model's
+/// `target`) are checked alike.
+pub(crate) fn target_location(s: &Scenario, field: &str, p: &Vec3) -> Check {
+    finite3(field, p)?;
+    inside_region(field, p, &s.region)?;
+    if let Some(o) = s.obstacles.iter().find(|o| o.aabb().inflated(-1e-9).contains(*p)) {
+        return fail(field, format!("{p:?} is inside obstacle `{}`", o.name));
+    }
+    Ok(())
 }
 
 fn actions(s: &Scenario) -> Check {

@@ -91,7 +91,7 @@ impl UavModel {
             UavChange::TargetPrior { mean, .. } => *mean,
             _ => self.target_mean,
         };
-        let mut model = UavModel::with_target(&next, target)?;
+        let mut model = UavModel::centred_on(&next, target)?;
         // A planning model keeps its safety margin (`for_planning`), the world its true radius.
         model.collision_radius = self.collision_radius;
         let (old_boxes, new_boxes) = (boxes(&self.scenario), boxes(&next));

@@ -70,8 +70,17 @@ impl UavModel {
         Self::with_target(scenario, mean)
     }
 
-    /// The model with the target prior centred on `target_mean`, which must lie in the region.
+    /// The model with the target prior centred on `target_mean`, which must be a place the
+    /// target can be, as a scenario's `target.locations` must (in the region, not inside an
+    /// obstacle).
     pub fn with_target(scenario: &Scenario, target_mean: Vec3) -> Result<Self, ScenarioError> {
+        crate::scenario::target_location(scenario, "target", &target_mean).map_err(|(field, problem)| ScenarioError::new(&scenario.scenario.name, field, problem))?;
+        Self::centred_on(scenario, target_mean)
+    }
+
+    /// [`with_target`](Self::with_target) for a prior mean that need only lie in the region: a
+    /// change may later put an obstacle over the mean of a prior with some spread.
+    pub(crate) fn centred_on(scenario: &Scenario, target_mean: Vec3) -> Result<Self, ScenarioError> {
         if !target_mean.iter().all(|v| v.is_finite()) || !scenario.region.contains(target_mean) {
             return Err(ScenarioError::new(&scenario.scenario.name, "target", format!("{target_mean:?} is not a finite point inside the flying region")));
         }

@@ -325,6 +325,10 @@ fn target_choice_is_checked() {
     let sc = scenario("paper-five-obstacles");
     assert!(UavModel::new(&sc, 4).unwrap_err().problem.contains("no number 4"));
     assert!(UavModel::with_target(&sc, [f64::NAN, 0.0, 0.0]).is_err());
+    // As for target.locations in the file: a target inside an obstacle (here `B-pillar`) is refused.
+    let e = UavModel::with_target(&sc, [3.0, 2.4, 0.5]).unwrap_err();
+    assert_eq!(e.field, "target");
+    assert!(e.problem.contains("inside obstacle `B-pillar`"), "{e}");
     assert_eq!(UavModel::new(&sc, 1).unwrap().target_mean(), [1.0, 6.5, 0.15]);
 }
 
