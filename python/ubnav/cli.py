@@ -14,7 +14,7 @@ from rich.text import Text
 
 from rich.progress import Progress
 
-from ubnav._core import ModelError, ScenarioError, UavModel, VehicleError
+from ubnav._core import ModelError, ScenarioError, UavModel, VehicleError, seconds_problem
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
 from ubnav.missions import evaluate, fly_logged, outcome_line, parse_target, parse_targets
@@ -23,6 +23,44 @@ from ubnav.scenarios import builtin_names, load_scenario
 console = Console()
 errors = Console(stderr=True)
 
+
+
+# The core takes seeds and simulation counts as u64, thread and step counts as usize.
+U64_MAX = 2**64 - 1
+USIZE_MAX = sys.maxsize * 2 + 1
+
+
+def _whole_number(low: int, high: int, rule: str):
+    """An argparse type: an integer in [low, high]; argparse names the option in its error."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {text}")
+        return value
+
+    return parse
+
+
+SEED = _whole_number(0, U64_MAX, "a whole number from 0 to 2**64 - 1")
+COUNT = _whole_number(1, U64_MAX, "a whole number from 1 to 2**64 - 1")
+SIZE = _whole_number(1, USIZE_MAX, "a whole number from 1 to 2**64 - 1" if USIZE_MAX == U64_MAX else f"a whole number from 1 to {USIZE_MAX}")
+PORT = _whole_number(1, 65535, "a port number from 1 to 65535")
+
+
+def _seconds(text: str) -> float:
+    """An argparse type: a time in seconds the core accepts (positive, at most a day)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    problem = seconds_problem(value)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return value
 
 
 def _fmt(v: Sequence[float]) -> str:
@@ -145,7 +183,7 @@ def _print_mission(record: dict, path: Path) -> None:
 
 def _add_live(p: argparse.ArgumentParser) -> None:
     p.add_argument("--live", action="store_true", help="serve a live view to Foxglove on 127.0.0.1 (waits for a client before take-off)")
-    p.add_argument("--live-port", type=int, default=8765, metavar="N", help="the live view's WebSocket port (default 8765)")
+    p.add_argument("--live-port", type=PORT, default=8765, metavar="N", help="the live view's WebSocket port (default 8765)")
 
 
 def _report(args: argparse.Namespace, out: Path, scenario=None) -> None:
@@ -235,8 +273,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def _add_budget(p: argparse.ArgumentParser) -> None:
     budget = p.add_mutually_exclusive_group()
-    budget.add_argument("--planning-time", type=float, metavar="S", help="planning time per step (s); default: the scenario's")
-    budget.add_argument("--simulations", type=int, metavar="N", help="simulations per step (reproducible runs)")
+    budget.add_argument("--planning-time", type=_seconds, metavar="S", help="planning time per step (s, at most a day); default: the scenario's")
+    budget.add_argument("--simulations", type=COUNT, metavar="N", help="simulations per step (reproducible runs)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -259,9 +297,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--solver", default="pomcp", choices=SOLVERS)
     run.add_argument("--target", metavar="X,Y,Z", help="the true target (and the prior's centre); default: the scenario's first target location")
     run.add_argument("--vehicle", metavar="CONNECTION", help="fly a MAVLink vehicle in real time instead of the simulator: udp:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD (docs/vehicles.md)")
-    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--seed", type=SEED, default=0)
     _add_budget(run)
-    run.add_argument("--threads", type=int, default=1)
+    run.add_argument("--threads", type=SIZE, default=1)
     run.add_argument("--realtime", action="store_true", help="pace the flight by the wall clock (default: lock-step simulated time)")
     run.add_argument("--out", default="out/run", metavar="DIR")
     _add_live(run)
@@ -272,10 +310,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
     ev.add_argument("--solvers", default="pomcp", help="comma-separated, e.g. pomcp,abt")
     ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
-    ev.add_argument("--runs", type=int, default=100)
-    ev.add_argument("--jobs", type=int, default=1, help="missions flown in parallel")
+    ev.add_argument("--runs", type=SIZE, default=100)
+    ev.add_argument("--jobs", type=SIZE, default=1, help="missions flown in parallel")
     _add_budget(ev)
-    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--seed", type=SEED, default=0)
     ev.add_argument("--out", default="out/eval", metavar="DIR")
     _add_report(ev)
     ev.set_defaults(run=cmd_eval)
@@ -288,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     ident.set_defaults(run=cmd_identify)
 
     demo = sub.add_parser("demo", help="the main job: one simulated mission of the paper's five-obstacle scenario")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=SEED, default=0)
     demo.add_argument("--out", default="out/demo", metavar="DIR")
     _add_live(demo)
     _add_report(demo)
@@ -310,17 +348,17 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("problem")
     bm.add_argument("--solver", default="pomcp", choices=SOLVERS)
     _add_budget(bm)
-    bm.add_argument("--runs", type=int, default=20)
-    bm.add_argument("--seed", type=int, default=0)
-    bm.add_argument("--threads", type=int, default=1)
+    bm.add_argument("--runs", type=SIZE, default=20)
+    bm.add_argument("--seed", type=SEED, default=0)
+    bm.add_argument("--threads", type=SIZE, default=1)
     bm.add_argument("--knowledge", default="legal", choices=["legal", "smart"], help="legal: uniform random legal rollouts; smart: the model's preferred actions in rollouts and as tree priors")
     bm.add_argument("--leaf", choices=["rollout", "heuristic"], help="how new leaves are valued: a rollout, or the model's heuristic value (RockSample, Tag: the fully observed MDP's); default: the solver's (POMCP rollout, ABT heuristic)")
-    bm.add_argument("--max-steps", type=int, default=200)
+    bm.add_argument("--max-steps", type=SIZE, default=200, help="steps per episode before it is cut off (at least 1)")
     bm.add_argument("--json", action="store_true")
     bm.set_defaults(run=cmd_benchmark)
 
     bn = sub.add_parser("bench", help="simulations and model steps per second on RockSample(7,8), Tag and the UAV problem")
-    bn.add_argument("--seconds", type=float, default=1.0, help="search time per measurement")
+    bn.add_argument("--seconds", type=_seconds, default=1.0, help="search time per measurement (s, at most a day)")
     bn.add_argument("--json", action="store_true")
     bn.set_defaults(run=cmd_bench)
     return parser
