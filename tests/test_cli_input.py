@@ -41,3 +41,48 @@ def test_out_of_range_numbers_are_usage_errors_naming_the_option(args, option, p
     assert_clean_error(out, f"argument {option}:", problem)
     assert "usage: ubnav" in out.stderr
 
+
+def test_outputs_that_cannot_be_written_name_the_path(tmp_path):
+    # Each used to end in a NotADirectoryError, PermissionError or IsADirectoryError traceback.
+    a_file = tmp_path / "afile"
+    a_file.write_text("x")
+    out = ubnav("eval", "paper-five-obstacles", "--runs", "1", "--simulations", "10", "--out", str(a_file))
+    assert_clean_error(out, f"{a_file}/runs: cannot create the evaluation directory: Not a directory")
+    out = ubnav("eval", "paper-five-obstacles", "--runs", "1", "--simulations", "10", "--out", "/sys/ubnav")
+    assert_clean_error(out, "/sys/ubnav/runs: cannot create the evaluation directory")
+    out = ubnav("identify", "paper-five-obstacles", "--out", str(tmp_path))
+    assert_clean_error(out, f"{tmp_path}: cannot write the step-response tables: Is a directory")
+    out = ubnav("identify", "paper-five-obstacles", "--out", "/sys/x.toml")
+    assert_clean_error(out, "/sys/x.toml: cannot write the step-response tables")
+    out = ubnav("identify", "paper-five-obstacles", "--log", str(tmp_path), "--loop", "velocity")
+    assert_clean_error(out, f"{tmp_path}: cannot read the flight log: Is a directory")
+    out = ubnav("identify", "paper-five-obstacles", "--log", str(tmp_path / "missing.csv"), "--loop", "velocity")
+    assert_clean_error(out, "missing.csv: cannot read the flight log: No such file or directory")
+
+
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ubnav", "eval", "paper-five-obstacles", "--runs", "5", "--planning-time", "0.05", "--no-report", "--out", str(tmp_path / "e")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    import signal
+    import time
+
+    time.sleep(4)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "interrupted" in err and "resumes" in err
+
+
+def test_a_reader_that_goes_away_is_not_an_error():
+    # `ubnav scenario check --json … | head -c 100` printed a BrokenPipeError traceback.
+    proc = subprocess.Popen([sys.executable, "-m", "ubnav", "scenario", "check", "--json", "paper-five-obstacles"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert err == "", err
+    assert proc.returncode == 141

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,6 +16,7 @@ from rich.text import Text
 from rich.progress import Progress
 
 from ubnav._core import ModelError, ScenarioError, UavModel, VehicleError, seconds_problem
+from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
 from ubnav.missions import evaluate, fly_logged, outcome_line, parse_target, parse_targets
@@ -218,7 +220,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     text = as_toml(identify(scenario, Path(args.log) if args.log else None, args.loop))
     if args.out:
-        Path(args.out).write_text(text)
+        write_text(Path(args.out), text, "step-response tables")
         console.print(Text(f"step-response tables written to {args.out}"))
     else:
         print(text, end="")
@@ -367,10 +369,27 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.run(args)
+        code = args.run(args)
+        # Inside the try: a reader that has gone shows up on this flush at the latest.
+        sys.stdout.flush()
+        return code
     except (ScenarioError, FileNotFoundError, ModelError, VehicleError, ValueError) as e:
         errors.print(Text.assemble(("error: ", "bold red"), str(e)))
         return 2
+    except KeyboardInterrupt:
+        resume = " (the finished runs are kept: the same command resumes)" if args.command == "eval" else ""
+        errors.print(Text(f"interrupted{resume}"))
+        return 130
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 141
+
+
+def _quiet_stdout() -> None:
+    """The reader of our output (``| head``) has gone: stop quietly, as command-line tools do.
+    Standard output goes to /dev/null so that the interpreter's last flush does not fail too."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
 
 
 if __name__ == "__main__":

@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 from pathlib import Path
 
 from ubnav import _core
 from ubnav._core import Scenario
+from ubnav.files import read_text
 
 LOOPS = ("velocity", "heading", "altitude")
 
 
 def read_log(path: Path) -> tuple[list[float], list[float], list[float]]:
     """A CSV flight log with columns ``time``, ``reference``, ``measured`` (a header row)."""
-    with path.open(newline="") as f:
+    with io.StringIO(read_text(path, "flight log")) as f:
         reader = csv.DictReader(f)
         missing = {"time", "reference", "measured"} - set(reader.fieldnames or [])
         if missing:

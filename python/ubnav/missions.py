@@ -4,6 +4,7 @@ and their Monte Carlo evaluation (`ubnav eval`)."""
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -13,6 +14,7 @@ from pathlib import Path
 
 from ubnav import _core
 from ubnav._core import Scenario
+from ubnav.files import make_dir, write_text
 from ubnav.logs.mission_log import LogError, MissionLog
 
 Target = tuple[float, float, float]
@@ -103,10 +105,7 @@ def fly_logged(scenario: Scenario, target: Target, out_dir: Path, *, vehicle: st
     """One mission, simulated or on the MAVLink ``vehicle``, streamed to ``out_dir/mission.mcap``
     while it flies (and served live on ``live_port``, ``on_live`` called before take-off);
     writes ``out_dir/mission.json`` and returns the record and its path."""
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise LogError(f"cannot create the mission directory {out_dir}: {e.strerror}") from None
+    make_dir(out_dir, "mission directory", LogError)
     with MissionLog(scenario, target, out_dir / "mission.mcap", live_port=live_port) as log:
         if on_live is not None and live_port is not None:
             on_live(log)
@@ -163,8 +162,7 @@ def evaluate(
         raise ValueError("runs must be at least 1")
     if jobs < 1:
         raise ValueError("jobs must be at least 1")
-    runs_dir = out_dir / "runs"
-    runs_dir.mkdir(parents=True, exist_ok=True)
+    runs_dir = make_dir(out_dir / "runs", "evaluation directory")
     todo = []
     for solver in solvers:
         for ti, target in enumerate(targets):
@@ -189,15 +187,22 @@ def evaluate(
             on_run()
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        for _ in pool.map(one, todo):
-            pass
+        try:
+            for _ in pool.map(one, todo):
+                pass
+        except BaseException:
+            # Ctrl-C (or a failed run): the missions in flight finish and are kept for the
+            # resume; the ones not started are dropped instead of flown before the exit.
+            pool.shutdown(cancel_futures=True)
+            raise
     rows = [_summarise(solver, target, [json.loads((runs_dir / f"{_run_key(solver, ti, r)}.json").read_text()) for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
-    (out_dir / "summary.json").write_text(json.dumps(rows, indent=2))
-    with (out_dir / "summary.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=SUMMARY_FIELDS)
-        w.writeheader()
-        for row in rows:
-            w.writerow(row | {"target": " ".join(f"{v:g}" for v in row["target"])})
+    write_text(out_dir / "summary.json", json.dumps(rows, indent=2), "evaluation summary")
+    table = io.StringIO(newline="")
+    w = csv.DictWriter(table, fieldnames=SUMMARY_FIELDS)
+    w.writeheader()
+    for row in rows:
+        w.writerow(row | {"target": " ".join(f"{v:g}" for v in row["target"])})
+    write_text(out_dir / "summary.csv", table.getvalue(), "evaluation summary")
     return rows
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ubnav.files import make_dir
 from ubnav.report.data import Evaluation, Mission, ReportError, Scene, load
 
 __all__ = ["Report", "ReportError", "make_report"]
@@ -53,10 +54,7 @@ def make_report(source, *, scenario=None, out_dir=None, animation: str = "gif", 
     source = Path(source)
     data = load(source, scenario)
     out = _out_dir(source, out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ReportError(f"{out}: cannot create the report directory: {e.strerror or e}") from None
+    make_dir(out, "report directory", ReportError)
     if isinstance(data, Mission):
         report = _mission_report(data, out, animation, html, max_frames)
     else:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ubnav._core import Scenario, ScenarioError, UavModel, UavState
+from ubnav.files import read_text
 from ubnav.scenarios import load_scenario
 
 MISSION_KEYS = ("scenario", "solver", "outcome", "flight_time", "steps", "records", "trajectory", "target")
@@ -267,10 +268,7 @@ def _points(rows) -> np.ndarray:
 
 
 def _read_json(path: Path, what: str):
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ReportError(f"{path}: cannot read the {what}: {e.strerror or e}") from None
+    text = read_text(path, what, ReportError)
     if not text.strip():
         raise ReportError(f"{path}: the {what} is empty")
     try:
