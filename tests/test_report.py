@@ -305,6 +305,39 @@ def test_bad_input_is_a_clear_error(tmp_path, mission_dir):
         make_report(mission_dir, scenario="paper-four-obstacles-tags", out_dir=tmp_path / "x")
 
 
+DAMAGE = [
+    # Each used to end in an IndexError, KeyError or TypeError traceback (or an unclear line).
+    ("records_empty", lambda r: r.update(records=[]), "records: has 0 steps but 'steps' is"),
+    ("step_empty", lambda r: r["records"].__setitem__(0, {}), "records[0].index: missing"),
+    ("no_belief", lambda r: r["records"][0].pop("belief"), "records[0].belief: missing"),
+    ("flight_time_null", lambda r: r.update(flight_time=None), "flight_time: must be a finite number, got null"),
+    ("target_text", lambda r: r.update(target="here"), 'target: must be 3 numbers, got "here"'),
+    ("no_times", lambda r: r["trajectory"].update(time=[]), "trajectory.estimated_pose: has"),
+    ("no_clock", lambda r: r.pop("clock"), "not a mission record: missing 'clock'"),
+]
+
+
+@pytest.mark.parametrize("label, damage, message", DAMAGE, ids=[d[0] for d in DAMAGE])
+def test_a_damaged_record_is_named_by_report_and_export(tmp_path, mission_dir, label, damage, message):
+    from ubnav.logs.mission_log import LogError
+    from ubnav.logs.rosbag import export_rosbag2
+
+    record = json.loads((mission_dir / "mission.json").read_text())
+    damage(record)
+    (tmp_path / "mission.json").write_text(json.dumps(record))
+    with pytest.raises(ReportError, match=re.escape(message)):
+        make_report(tmp_path, animation="none")
+    with pytest.raises(LogError, match=re.escape(message)):
+        export_rosbag2(tmp_path)
+
+
+def test_a_mission_without_steps_is_refused_by_the_report(tmp_path, mission_dir):
+    record = json.loads((mission_dir / "mission.json").read_text()) | {"records": [], "steps": 0}
+    (tmp_path / "mission.json").write_text(json.dumps(record))
+    with pytest.raises(ReportError, match="ended before its first action"):
+        make_report(tmp_path, animation="none")
+
+
 def test_report_command_errors(tmp_path, tag_mission):
     (tmp_path / "empty").mkdir()
     for args, words in (

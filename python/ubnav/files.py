@@ -4,6 +4,7 @@ own error class (a ``ValueError``, which the CLI prints as one line)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 
@@ -35,3 +36,13 @@ def write_text(path: Path, text: str, what: str, error: type[Exception] = ValueE
     except OSError as e:
         raise error(f"{path}: cannot write the {what}: {_reason(e)}") from None
     return path
+
+
+def read_json(path: Path, what: str, error: type[Exception] = ValueError):
+    text = read_text(path, what, error)
+    if not text.strip():
+        raise error(f"{path}: the {what} is empty")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise error(f"{path}: the {what} is not valid JSON ({e.msg} at line {e.lineno}, column {e.colno})") from None

@@ -12,8 +12,10 @@ import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
 
+from ubnav.files import read_json
 from ubnav.logs.frames import BODY_FRAME, ESTIMATE_FRAME, WORLD_FRAME, record_origin_ns, stamp_ns, yaw_quaternion
 from ubnav.logs.mission_log import LogError
+from ubnav.logs.record import check_mission_record
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 T = TYPESTORE.types
@@ -111,10 +113,7 @@ def record_path(mission: Path) -> Path:
 def read_record(path: Path) -> dict:
     if not path.is_file():
         raise LogError(f"{path.parent} holds no mission.json (give the directory `ubnav run` or `ubnav demo` wrote, or a mission record)")
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise LogError(f"cannot read the mission record {path}: {e}") from None
+    return check_mission_record(read_json(path, "mission record", LogError), path, LogError)
 
 
 def export_rosbag2(mission: Path, out: Path | None = None) -> Path:

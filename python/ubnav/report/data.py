@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from ubnav._core import Scenario, ScenarioError, UavModel, UavState
-from ubnav.files import read_text
+from ubnav.files import read_json
+from ubnav.logs.record import check_mission_record
 from ubnav.scenarios import load_scenario
 
-MISSION_KEYS = ("scenario", "solver", "outcome", "flight_time", "steps", "records", "trajectory", "target")
 RUN_KEY = re.compile(r"^(?P<solver>.+)-target(?P<target>\d+)-run(?P<run>\d+)$")
 
 
@@ -268,29 +268,13 @@ def _points(rows) -> np.ndarray:
 
 
 def _read_json(path: Path, what: str):
-    text = read_text(path, what, ReportError)
-    if not text.strip():
-        raise ReportError(f"{path}: the {what} is empty")
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ReportError(f"{path}: the {what} is not valid JSON ({e.msg} at line {e.lineno}, column {e.colno})") from None
+    return read_json(path, what, ReportError)
 
 
 def read_mission_record(path: Path) -> dict:
-    record = _read_json(path, "mission record")
-    if not isinstance(record, dict):
-        raise ReportError(f"{path}: not a mission record (expected a JSON object)")
-    missing = [k for k in MISSION_KEYS if k not in record]
-    if missing:
-        raise ReportError(f"{path}: not a mission record: missing {', '.join(repr(k) for k in missing)}")
-    tr = record["trajectory"]
-    if not isinstance(tr, dict) or not {"time", "true_pose", "estimated_pose"} <= tr.keys():
-        raise ReportError(f"{path}: not a mission record: 'trajectory' needs 'time', 'true_pose' and 'estimated_pose'")
-    if not isinstance(record["records"], list):
-        raise ReportError(f"{path}: not a mission record: 'records' is not a list")
-    if not record["records"] and not tr["time"]:
-        raise ReportError(f"{path}: the mission record has no steps and no trajectory: nothing to draw")
+    record = check_mission_record(_read_json(path, "mission record"), path, ReportError)
+    if not record["records"]:
+        raise ReportError(f"{path}: the mission ended before its first action: no steps to draw")
     return record
 
 
