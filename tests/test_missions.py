@@ -94,3 +94,39 @@ def test_target_parsing():
 def test_mission_from_python_names_bad_solvers():
     with pytest.raises(ValueError, match="unknown solver"):
         run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), solver="dqn")
+
+
+def test_eval_refuses_to_resume_runs_made_with_other_settings(tmp_path: Path):
+    # The runs of the first evaluation used to be reused silently.
+    scenario = ubnav.load_scenario("paper-five-obstacles")
+    first = dict(solvers=["pomcp"], targets=[(5.0, 1.0, 0.15)], runs=1, out_dir=tmp_path, simulations=50)
+    evaluate(scenario, **first)
+    assert json.loads((tmp_path / "settings.json").read_text())["simulations"] == 50
+    for change, words in (
+        ({"simulations": 60}, "simulations 50 then, 60 now"),
+        ({"seed": 3}, "seed 0 then, 3 now"),
+        ({"targets": [(5.0, 1.5, 0.15)]}, "targets"),
+    ):
+        with pytest.raises(ValueError, match=f"holds runs made with other settings .*{words}.*choose another --out or delete"):
+            evaluate(scenario, **(first | change))
+    with pytest.raises(ValueError, match="another scenario"):
+        evaluate(ubnav.load_scenario("paper-four-obstacles-tags"), **first)
+    # More runs or another solver with the same settings resume.
+    rows = evaluate(scenario, **(first | {"runs": 2, "solvers": ["pomcp", "abt"]}))
+    assert [r["runs"] for r in rows] == [2, 2]
+
+
+def test_eval_names_a_damaged_run_file(tmp_path: Path):
+    scenario = ubnav.load_scenario("paper-five-obstacles")
+    kw = dict(solvers=["pomcp"], targets=[(5.0, 1.0, 0.15)], runs=1, out_dir=tmp_path, simulations=50)
+    evaluate(scenario, **kw)
+    run = tmp_path / "runs" / "pomcp-target0-run000.json"
+    run.write_text("garbage{")
+    with pytest.raises(ValueError, match=f"{run}: the run record is not valid JSON"):
+        evaluate(scenario, **kw)
+    run.write_text('{"outcome": "detected"}')
+    with pytest.raises(ValueError, match="damaged run record .*'flight_time'.*delete the file"):
+        evaluate(scenario, **kw)
+    # The CLI prints it as one line.
+    out = ubnav_cli("eval", "paper-five-obstacles", "--targets", "5,1,0.15", "--runs", "1", "--simulations", "50", "--no-report", "--out", str(tmp_path))
+    assert out.returncode == 2 and "damaged run record" in out.stderr and "Traceback" not in out.stderr, out.stderr

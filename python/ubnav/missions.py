@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ubnav import _core
 from ubnav._core import Scenario
-from ubnav.files import make_dir, write_text
+from ubnav.files import make_dir, read_json, write_text
 from ubnav.logs.mission_log import LogError, MissionLog
 
 Target = tuple[float, float, float]
@@ -136,6 +136,67 @@ def _run_key(solver: str, target_index: int, run: int) -> str:
     return f"{solver}-target{target_index}-run{run:03d}"
 
 
+# What decides a run's result besides its solver, target number and run number (its seed is
+# seed + run): an evaluation resumes only with the same. --runs, --solvers and --jobs may change.
+SETTINGS_FILE = "settings.json"
+
+
+def _settings(scenario: Scenario, targets: Sequence[Target], seed: int, planning_time: float | None, simulations: int | None) -> dict:
+    return {"scenario": scenario.to_toml(), "targets": [list(t) for t in targets], "seed": seed, "planning_time": planning_time, "simulations": simulations}
+
+
+def _check_settings(out_dir: Path, runs_dir: Path, settings: dict) -> None:
+    """Refuses to resume into ``out_dir`` when its runs were made with other settings (or by a
+    version that did not store them); otherwise stores ``settings`` beside the runs."""
+    path = out_dir / SETTINGS_FILE
+    has_runs = any(runs_dir.glob("*.json"))
+    if path.exists():
+        stored = read_json(path, "evaluation settings")
+        if not isinstance(stored, dict):
+            raise ValueError(f"{path}: the evaluation settings are not a JSON object; delete {out_dir} or choose another --out")
+        differ = [k for k in settings if stored.get(k) != settings[k]]
+        if differ and has_runs:
+            raise ValueError(
+                f"{out_dir} holds runs made with other settings ({_differences(stored, settings, differ)}); "
+                f"choose another --out or delete {out_dir} to start again"
+            )
+    elif has_runs:
+        raise ValueError(f"{out_dir} holds runs but no {SETTINGS_FILE} saying how they were made; choose another --out or delete {out_dir} to start again")
+    write_text(path, json.dumps(settings, indent=2), "evaluation settings")
+
+
+def _differences(stored: dict, settings: dict, keys: list[str]) -> str:
+    """``seed 0 then, 3 now; another scenario``."""
+    parts = []
+    for k in keys:
+        if k == "scenario":
+            parts.append("another scenario")
+        else:
+            parts.append(f"{k} {json.dumps(stored.get(k))} then, {json.dumps(settings[k])} now")
+    return "; ".join(parts)
+
+
+def _read_run(path: Path) -> dict:
+    """A finished run's summary, checked: a damaged one is an error naming the file."""
+    run = read_json(path, "run record")
+    problem = _run_problem(run)
+    if problem:
+        raise ValueError(f"{path}: damaged run record ({problem}); delete the file to fly the run again")
+    return run
+
+
+def _run_problem(run) -> str | None:
+    if not isinstance(run, dict):
+        return "not a JSON object"
+    if not isinstance(run.get("outcome"), str):
+        return "'outcome' is missing or not a string"
+    for key in ("flight_time", "discounted_return"):
+        v = run.get(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            return f"'{key}' is missing or not a finite number"
+    return None
+
+
 def _summary_of(record: dict) -> dict:
     return {k: record[k] for k in ("outcome", "flight_time", "discounted_return", "steps", "seed", "tag_fixes")} | {"events": len(record["events"])}
 
@@ -162,13 +223,17 @@ def evaluate(
         raise ValueError("runs must be at least 1")
     if jobs < 1:
         raise ValueError("jobs must be at least 1")
+    if seed + runs - 1 > 2**64 - 1:
+        raise ValueError(f"the seeds seed .. seed + runs - 1 must stay below 2**64 (seed {seed}, runs {runs})")
     runs_dir = make_dir(out_dir / "runs", "evaluation directory")
+    _check_settings(out_dir, runs_dir, _settings(scenario, targets, seed, planning_time, simulations))
     todo = []
     for solver in solvers:
         for ti, target in enumerate(targets):
             for run in range(runs):
                 path = runs_dir / f"{_run_key(solver, ti, run)}.json"
                 if path.exists():
+                    _read_run(path)
                     if on_run:
                         on_run()
                     continue
@@ -195,7 +260,7 @@ def evaluate(
             # resume; the ones not started are dropped instead of flown before the exit.
             pool.shutdown(cancel_futures=True)
             raise
-    rows = [_summarise(solver, target, [json.loads((runs_dir / f"{_run_key(solver, ti, r)}.json").read_text()) for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
+    rows = [_summarise(solver, target, [_read_run(runs_dir / f"{_run_key(solver, ti, r)}.json") for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
     write_text(out_dir / "summary.json", json.dumps(rows, indent=2), "evaluation summary")
     table = io.StringIO(newline="")
     w = csv.DictWriter(table, fieldnames=SUMMARY_FIELDS)
