@@ -86,3 +86,28 @@ def test_a_reader_that_goes_away_is_not_an_error():
     proc.wait(timeout=60)
     assert err == "", err
     assert proc.returncode == 141
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        # These ran nothing, dropped the empty entry, ran a solver twice or fell back to the default.
+        (["eval", "paper-five-obstacles", "--solvers", ""], "--solvers is empty"),
+        (["eval", "paper-five-obstacles", "--solvers", "pomcp,,abt"], "--solvers 'pomcp,,abt' has an empty entry"),
+        (["eval", "paper-five-obstacles", "--solvers", "pomcp,abt,pomcp"], "--solvers names pomcp twice"),
+        (["eval", "paper-five-obstacles", "--solvers", "pomcp,dqn"], "--solvers: unknown solver(s) dqn"),
+        (["eval", "paper-five-obstacles", "--targets", ""], "--targets is empty"),
+        (["eval", "paper-five-obstacles", "--targets", "5,1,0.15;;1,6.5,0.15"], "has an empty entry"),
+        (["eval", "paper-five-obstacles", "--targets", "5,1,0.15;5.0,1,0.15"], "--targets names (5, 1, 0.15) twice"),
+        (["run", "paper-five-obstacles", "--target", ""], "target '' must be X,Y,Z"),
+        (["run", "paper-five-obstacles", "--vehicle", ""], "vehicle connection ``"),
+        # A target inside obstacle B-pillar, as target.locations in a file would be.
+        (["run", "paper-five-obstacles", "--target", "3,2.4,0.5"], "target: [3.0, 2.4, 0.5] is inside obstacle `B-pillar`"),
+        (["eval", "paper-five-obstacles", "--targets", "3,2.4,0.5"], "target: [3.0, 2.4, 0.5] is inside obstacle `B-pillar`"),
+    ],
+)
+def test_empty_repeated_or_impossible_lists_are_refused(tmp_path, args, message):
+    out = ubnav(*args, "--out", str(tmp_path / "out"))
+    assert_clean_error(out, message)
+    if "--vehicle" not in args:  # the connection is parsed when the driver connects
+        assert not (tmp_path / "out").exists(), "nothing is written before the input is checked"

@@ -50,7 +50,7 @@ def test_run_rejects_bad_targets(tmp_path: Path):
     out = ubnav_cli("run", "paper-five-obstacles", "--target", "1,2", "--out", str(tmp_path))
     assert out.returncode == 2 and "X,Y,Z" in out.stderr and "Traceback" not in out.stderr
     out = ubnav_cli("run", "paper-five-obstacles", "--target", "50,2,0.1", "--simulations", "10", "--out", str(tmp_path))
-    assert out.returncode == 2 and "not a finite point inside the flying region" in " ".join(out.stderr.split())
+    assert out.returncode == 2 and "target: [50.0, 2.0, 0.1] lies outside the flying region" in " ".join(out.stderr.split())
 
 
 def test_eval_summarises_and_resumes(tmp_path: Path):

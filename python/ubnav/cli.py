@@ -19,7 +19,7 @@ from ubnav._core import ModelError, ScenarioError, UavModel, VehicleError, secon
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
-from ubnav.missions import evaluate, fly_logged, outcome_line, parse_target, parse_targets
+from ubnav.missions import evaluate, fly_logged, outcome_line, parse_solvers, parse_target, parse_targets
 from ubnav.scenarios import builtin_names, load_scenario
 
 console = Console()
@@ -123,9 +123,10 @@ def _budget(args: argparse.Namespace) -> dict:
 
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
-    target = parse_target(args.target) if args.target else scenario.target_locations[0]
+    # An empty --target or --vehicle is a mistake, not the default.
+    target = parse_target(args.target) if args.target is not None else scenario.target_locations[0]
     # A real vehicle always flies in real time.
-    clock = {} if args.vehicle else {"realtime": args.realtime}
+    clock = {} if args.vehicle is not None else {"realtime": args.realtime}
     record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), solver=args.solver, seed=args.seed, threads=args.threads, **clock, **_budget(args))
     _print_mission(record, path)
     _report(args, path, scenario)
@@ -134,11 +135,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
-    targets = parse_targets(args.targets) if args.targets else scenario.target_locations
-    solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
-    unknown = [s for s in solvers if s not in SOLVERS]
-    if unknown:
-        raise ValueError(f"unknown solver(s) {', '.join(unknown)}; available: {', '.join(SOLVERS)}")
+    targets = parse_targets(args.targets) if args.targets is not None else scenario.target_locations
+    solvers = parse_solvers(args.solvers, SOLVERS)
     total = len(solvers) * len(targets) * args.runs
     with Progress(console=errors) as progress:
         task = progress.add_task(f"{scenario.name}: {total} missions", total=total)

@@ -50,7 +50,38 @@ def parse_target(text: str) -> Target:
 
 
 def parse_targets(text: str) -> list[Target]:
-    return [parse_target(t) for t in text.split(";") if t.strip()]
+    """``"X,Y,Z;X,Y,Z"`` → the points; an empty list, an empty entry or a point given twice
+    (which would fly and count the same missions twice) is a ValueError."""
+    targets = [parse_target(t) for t in _entries(text, "--targets", ";", "X,Y,Z")]
+    _no_duplicates(targets, "--targets", lambda t: f"({t[0]:g}, {t[1]:g}, {t[2]:g})")
+    return targets
+
+
+def parse_solvers(text: str, known: Sequence[str]) -> list[str]:
+    """``"pomcp,abt"`` → the names, each one of ``known``, none twice."""
+    solvers = _entries(text, "--solvers", ",", "NAME")
+    unknown = [s for s in solvers if s not in known]
+    if unknown:
+        raise ValueError(f"--solvers: unknown solver(s) {', '.join(unknown)}; available: {', '.join(known)}")
+    _no_duplicates(solvers, "--solvers", str)
+    return solvers
+
+
+def _entries(text: str, option: str, sep: str, form: str) -> list[str]:
+    if not text.strip():
+        raise ValueError(f"{option} is empty; give at least one {form}")
+    entries = [e.strip() for e in text.split(sep)]
+    if not all(entries):
+        raise ValueError(f"{option} {text!r} has an empty entry (entries are {form}, separated by {sep!r})")
+    return entries
+
+
+def _no_duplicates(items: list, option: str, show: Callable) -> None:
+    seen = []
+    for item in items:
+        if item in seen:
+            raise ValueError(f"{option} names {show(item)} twice")
+        seen.append(item)
 
 
 def run_mission(
@@ -105,12 +136,19 @@ def fly_logged(scenario: Scenario, target: Target, out_dir: Path, *, vehicle: st
     """One mission, simulated or on the MAVLink ``vehicle``, streamed to ``out_dir/mission.mcap``
     while it flies (and served live on ``live_port``, ``on_live`` called before take-off);
     writes ``out_dir/mission.json`` and returns the record and its path."""
+    _check_target(scenario, target)
     make_dir(out_dir, "mission directory", LogError)
     with MissionLog(scenario, target, out_dir / "mission.mcap", live_port=live_port) as log:
         if on_live is not None and live_port is not None:
             on_live(log)
-        record = fly_mission(scenario, vehicle, target, observer=log, **options) if vehicle else run_mission(scenario, target, observer=log, **options)
+        record = fly_mission(scenario, vehicle, target, observer=log, **options) if vehicle is not None else run_mission(scenario, target, observer=log, **options)
     return record, write_mission(record, out_dir)
+
+
+def _check_target(scenario: Scenario, target: Target) -> None:
+    """The core's check of a target (in the region, not inside an obstacle: a ScenarioError),
+    before anything is written."""
+    _core.UavModel(scenario, target)
 
 
 def _mission_log(scenario: Scenario, target: Target, path: Path | None):
@@ -225,6 +263,8 @@ def evaluate(
         raise ValueError("jobs must be at least 1")
     if seed + runs - 1 > 2**64 - 1:
         raise ValueError(f"the seeds seed .. seed + runs - 1 must stay below 2**64 (seed {seed}, runs {runs})")
+    for target in targets:
+        _check_target(scenario, target)
     runs_dir = make_dir(out_dir / "runs", "evaluation directory")
     _check_settings(out_dir, runs_dir, _settings(scenario, targets, seed, planning_time, simulations))
     todo = []
