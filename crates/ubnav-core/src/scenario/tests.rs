@@ -306,3 +306,29 @@ fn particle_counts_have_a_maximum() {
     assert_eq!(error_of(&with("[planner]\nparticles = 0")).field, "planner.particles");
     assert!(Scenario::from_toml(&with("[planner]\nparticles = 1000000"), "t.toml").is_ok());
 }
+
+#[test]
+fn changes_must_leave_the_start_and_the_target_possible() {
+    // These loaded, and the mission began inside an obstacle or searched for a covered target.
+    let add = |time: f64, min: &str, max: &str| with(&format!("[[changes]]\ntime = {time}\nkind = \"add_obstacle\"\nname = \"new\"\nmin = {min}\nmax = {max}"));
+    let e = error_of(&add(0.0, "[0.5, 0.5, 0.0]", "[1.5, 1.5, 1.0]"));
+    assert_eq!(e.field, "changes[0]");
+    assert!(e.problem.contains("obstacle `new` covers uav.start"), "{e}");
+    assert!(Scenario::from_toml(&add(3.0, "[0.5, 0.5, 0.0]", "[1.5, 1.5, 1.0]"), "t.toml").is_ok(), "later, the UAV has left the start");
+    let e = error_of(&add(3.0, "[4.5, 4.5, 0.0]", "[5.5, 5.5, 1.0]"));
+    assert_eq!(e.field, "changes[0]");
+    assert!(e.problem.contains("leaves target.locations[0] [5.0, 5.0, 0.15] is inside obstacle `new`"), "{e}");
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"move_obstacle\"\nname = \"box\"\nmin = [4.5, 4.5, 0.0]\nmax = [5.5, 5.5, 1.0]"));
+    assert!(e.field == "changes[0]" && e.problem.contains("target.locations[0]"), "{e}");
+    let prior = |sd: &str| with(&format!("[[changes]]\ntime = 1.0\nkind = \"target_prior\"\nmean = [2.5, 2.5, 0.5]\nsd = {sd}"));
+    let e = error_of(&prior("[0.0, 0.0, 0.0]"));
+    assert_eq!(e.field, "changes[0].mean");
+    assert!(e.problem.contains("without spread") && e.problem.contains("obstacle `box`"), "{e}");
+    assert!(Scenario::from_toml(&prior("[1.0, 1.0, 0.0]"), "t.toml").is_ok(), "with spread, some of the prior lies outside");
+    // An obstacle added later over a prior without spread.
+    let e = error_of(&with(
+        "[[changes]]\ntime = 1.0\nkind = \"target_prior\"\nmean = [4.0, 1.0, 0.15]\nsd = [0.0, 0.0, 0.0]\n[[changes]]\ntime = 2.0\nkind = \"add_obstacle\"\nname = \"lid\"\nmin = [3.5, 0.5, 0.0]\nmax = [4.5, 1.5, 1.0]",
+    ));
+    assert_eq!(e.field, "changes[1]");
+    assert!(e.problem.contains("without spread"), "{e}");
+}

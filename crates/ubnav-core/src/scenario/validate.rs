@@ -180,10 +180,47 @@ fn changes(s: &Scenario) -> Check {
     }
     order.sort_by(|&a, &b| s.changes[a].time.total_cmp(&s.changes[b].time));
     let mut world = s.clone();
+    // The latest target_prior's mean: the prior's centre before any is the true target's.
+    let mut prior_mean = None;
     for i in order {
-        apply_change(&mut world, &s.changes[i].change).map_err(|(field, problem)| (format!("changes[{i}]{}", if field.is_empty() { String::new() } else { format!(".{field}") }), problem))?;
+        let c = &s.changes[i];
+        let name_field = |(field, problem): (String, String)| (format!("changes[{i}]{}", if field.is_empty() { String::new() } else { format!(".{field}") }), problem);
+        apply_change(&mut world, &c.change).map_err(name_field)?;
+        if let Change::TargetPrior { mean, .. } = &c.change {
+            prior_mean = Some(*mean);
+        }
+        still_possible(&world, c, prior_mean).map_err(name_field)?;
     }
     Ok(())
+}
+
+/// What a change must leave possible, as far as it is known before the flight: the UAV clear of
+/// the obstacles while it is still at `uav.start` (a change at time 0 applies before the first
+/// action), every target location outside them, and a prior without spread centred outside them.
+/// The error's field is relative to the change, as in [`apply_change`].
+fn still_possible(world: &Scenario, c: &ScheduledChange, prior_mean: Option<Vec3>) -> Check {
+    if c.time <= 1e-9
+        && let Some(o) = obstacle_at_start(world)
+    {
+        return fail("", format!("obstacle `{}` covers uav.start {:?} (or comes within the collision radius {} m of it) before the first action", o.name, world.uav.start, world.uav.collision_radius));
+    }
+    for (j, p) in world.target.locations.iter().enumerate() {
+        target_location(world, &format!("target.locations[{j}]"), p).map_err(|(field, problem)| (String::new(), format!("leaves {field} {problem}")))?;
+    }
+    if let Some(mean) = prior_mean
+        && world.target.sd == [0.0; 3]
+        && let Some(o) = world.obstacles.iter().find(|o| o.aabb().inflated(-1e-9).contains(mean))
+    {
+        let field = if matches!(c.change, Change::TargetPrior { .. }) { "mean" } else { "" };
+        return fail(field, format!("the target prior, without spread, is centred at {mean:?} inside obstacle `{}`: the target cannot be there", o.name));
+    }
+    Ok(())
+}
+
+/// An obstacle the UAV at `uav.start` is inside or within its collision radius of.
+fn obstacle_at_start(s: &Scenario) -> Option<&Obstacle> {
+    let r2 = s.uav.collision_radius * s.uav.collision_radius;
+    s.obstacles.iter().find(|o| o.aabb().distance_squared(s.uav.start) < r2)
 }
 
 /// Applies `change` to the scenario's obstacles or target prior and checks the result. The
@@ -284,8 +321,7 @@ fn uav(s: &Scenario) -> Check {
     non_negative("uav.heading_sd_deg", u.heading_sd_deg)?;
     positive("uav.collision_radius", u.collision_radius)?;
     inside_region("uav.start", &u.start, &s.region)?;
-    let r2 = u.collision_radius * u.collision_radius;
-    if let Some(o) = s.obstacles.iter().find(|o| o.aabb().distance_squared(u.start) < r2) {
+    if let Some(o) = obstacle_at_start(s) {
         return fail("uav.start", format!("{:?} is inside obstacle `{}` or within the collision radius {} m of it", u.start, o.name, u.collision_radius));
     }
     Ok(())
