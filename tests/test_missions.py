@@ -130,3 +130,15 @@ def test_eval_names_a_damaged_run_file(tmp_path: Path):
     # The CLI prints it as one line.
     out = ubnav_cli("eval", "paper-five-obstacles", "--targets", "5,1,0.15", "--runs", "1", "--simulations", "50", "--no-report", "--out", str(tmp_path))
     assert out.returncode == 2 and "damaged run record" in out.stderr and "Traceback" not in out.stderr, out.stderr
+
+
+def test_evaluate_refuses_empty_or_repeated_lists(tmp_path: Path):
+    scenario = ubnav.load_scenario("paper-five-obstacles")
+    kw = dict(runs=1, out_dir=tmp_path, simulations=10)
+    with pytest.raises(ValueError, match="solvers must list at least one entry"):
+        evaluate(scenario, solvers=[], targets=[(5.0, 1.0, 0.15)], **kw)
+    with pytest.raises(ValueError, match="solvers names pomcp twice"):
+        evaluate(scenario, solvers=["pomcp", "pomcp"], targets=[(5.0, 1.0, 0.15)], **kw)
+    with pytest.raises(ValueError, match="targets names"):
+        evaluate(scenario, solvers=["pomcp"], targets=[(5.0, 1.0, 0.15), [5.0, 1.0, 0.15]], **kw)
+    assert not (tmp_path / "runs").exists()

@@ -306,7 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_report(run)
     run.set_defaults(run=cmd_run)
 
-    ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable)")
+    ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable with the same settings)")
     ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
     ev.add_argument("--solvers", default="pomcp", help="comma-separated, e.g. pomcp,abt")
     ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")

@@ -261,6 +261,11 @@ def evaluate(
         raise ValueError("runs must be at least 1")
     if jobs < 1:
         raise ValueError("jobs must be at least 1")
+    # From Python as from the command line: an empty or repeated list is a mistake.
+    for name, items in (("solvers", solvers), ("targets", [tuple(t) for t in targets])):
+        if not items:
+            raise ValueError(f"{name} must list at least one entry")
+        _no_duplicates(list(items), name, str)
     if seed + runs - 1 > 2**64 - 1:
         raise ValueError(f"the seeds seed .. seed + runs - 1 must stay below 2**64 (seed {seed}, runs {runs})")
     for target in targets:
