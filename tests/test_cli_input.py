@@ -109,5 +109,4 @@ def test_a_reader_that_goes_away_is_not_an_error():
 def test_empty_repeated_or_impossible_lists_are_refused(tmp_path, args, message):
     out = ubnav(*args, "--out", str(tmp_path / "out"))
     assert_clean_error(out, message)
-    if "--vehicle" not in args:  # the connection is parsed when the driver connects
-        assert not (tmp_path / "out").exists(), "nothing is written before the input is checked"
+    assert not (tmp_path / "out").exists(), "nothing is written before the input is checked"

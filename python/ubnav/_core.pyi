@@ -151,6 +151,9 @@ def measure_search(model: ModelLike, *, solver: Literal["pomcp", "abt"] = "pomcp
 def measure_model_steps(model: ModelLike, *, steps: int = 1_000_000, seed: int = 0) -> dict[str, float | None]:
     """Generative-model steps per second with uniformly random legal actions (bytes_per_entry None)."""
 
+def check_connection(connection: str) -> None:
+    """Raises VehicleError naming the problem if ``connection`` is not a vehicle connection string."""
+
 def seconds_problem(seconds: float) -> str | None:
     """What is wrong with ``seconds`` as a time option (positive, at most a day), or None."""
 

@@ -137,6 +137,8 @@ def fly_logged(scenario: Scenario, target: Target, out_dir: Path, *, vehicle: st
     while it flies (and served live on ``live_port``, ``on_live`` called before take-off);
     writes ``out_dir/mission.json`` and returns the record and its path."""
     _check_target(scenario, target)
+    if vehicle is not None:
+        _core.check_connection(vehicle)
     make_dir(out_dir, "mission directory", LogError)
     with MissionLog(scenario, target, out_dir / "mission.mcap", live_port=live_port) as log:
         if on_live is not None and live_port is not None:

@@ -37,6 +37,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vehicle::PySimVehicle>()?;
     m.add_class::<vehicle::PyMissionAbort>()?;
     m.add_function(wrap_pyfunction!(vehicle::fly_vehicle, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle::check_connection, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify_simulated, m)?)?;
     m.add_function(wrap_pyfunction!(identify::response_from_log, m)?)?;
     Ok(())

@@ -137,3 +137,10 @@ pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, targ
         Err(FlightError::Runtime(e)) => Err(runtime_error(e)),
     }
 }
+
+/// Checks a vehicle connection string (`udp:HOST:PORT`, …) without opening it: a VehicleError
+/// naming the problem, so that `ubnav run --vehicle` refuses a bad one before writing anything.
+#[pyfunction]
+pub fn check_connection(connection: &str) -> PyResult<()> {
+    ubnav_mavlink::mavlink_address(connection).map(|_| ()).map_err(|e| UbnavVehicleError::new_err(e.to_string()))
+}

@@ -23,7 +23,7 @@ mod simulate;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 pub use observer::{EventAt, MissionObserver, MissionStart, ObserverError, Sample, StepEnded, StepStarted, WorldChanged};
 pub use record::*;
@@ -315,7 +315,9 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
                 self.next_control += self.control_period;
             }
             if let Some(from) = paced_from {
-                let due = from + Duration::from_secs_f64((i + 1) as f64 * self.dt);
+                // Within one call at most an action or the hover: a day at most in a validated
+                // scenario, checked for one built in code.
+                let due = from + crate::seconds::duration("the real-time pacing (runtime.rate, actions.duration, vehicle.hover_time)", (i + 1) as f64 * self.dt)?;
                 if let Some(wait) = due.checked_duration_since(Instant::now()) {
                     std::thread::sleep(wait);
                 }
