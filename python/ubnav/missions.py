@@ -4,6 +4,7 @@ and their Monte Carlo evaluation (`ubnav eval`)."""
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -13,6 +14,7 @@ from pathlib import Path
 
 from ubnav import _core
 from ubnav._core import Scenario
+from ubnav.files import make_dir, read_json, write_text
 from ubnav.logs.mission_log import LogError, MissionLog
 
 Target = tuple[float, float, float]
@@ -48,7 +50,38 @@ def parse_target(text: str) -> Target:
 
 
 def parse_targets(text: str) -> list[Target]:
-    return [parse_target(t) for t in text.split(";") if t.strip()]
+    """``"X,Y,Z;X,Y,Z"`` → the points; an empty list, an empty entry or a point given twice
+    (which would fly and count the same missions twice) is a ValueError."""
+    targets = [parse_target(t) for t in _entries(text, "--targets", ";", "X,Y,Z")]
+    _no_duplicates(targets, "--targets", lambda t: f"({t[0]:g}, {t[1]:g}, {t[2]:g})")
+    return targets
+
+
+def parse_solvers(text: str, known: Sequence[str]) -> list[str]:
+    """``"pomcp,abt"`` → the names, each one of ``known``, none twice."""
+    solvers = _entries(text, "--solvers", ",", "NAME")
+    unknown = [s for s in solvers if s not in known]
+    if unknown:
+        raise ValueError(f"--solvers: unknown solver(s) {', '.join(unknown)}; available: {', '.join(known)}")
+    _no_duplicates(solvers, "--solvers", str)
+    return solvers
+
+
+def _entries(text: str, option: str, sep: str, form: str) -> list[str]:
+    if not text.strip():
+        raise ValueError(f"{option} is empty; give at least one {form}")
+    entries = [e.strip() for e in text.split(sep)]
+    if not all(entries):
+        raise ValueError(f"{option} {text!r} has an empty entry (entries are {form}, separated by {sep!r})")
+    return entries
+
+
+def _no_duplicates(items: list, option: str, show: Callable) -> None:
+    seen = []
+    for item in items:
+        if item in seen:
+            raise ValueError(f"{option} names {show(item)} twice")
+        seen.append(item)
 
 
 def run_mission(
@@ -103,15 +136,21 @@ def fly_logged(scenario: Scenario, target: Target, out_dir: Path, *, vehicle: st
     """One mission, simulated or on the MAVLink ``vehicle``, streamed to ``out_dir/mission.mcap``
     while it flies (and served live on ``live_port``, ``on_live`` called before take-off);
     writes ``out_dir/mission.json`` and returns the record and its path."""
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise LogError(f"cannot create the mission directory {out_dir}: {e.strerror}") from None
+    _check_target(scenario, target)
+    if vehicle is not None:
+        _core.check_connection(vehicle)
+    make_dir(out_dir, "mission directory", LogError)
     with MissionLog(scenario, target, out_dir / "mission.mcap", live_port=live_port) as log:
         if on_live is not None and live_port is not None:
             on_live(log)
-        record = fly_mission(scenario, vehicle, target, observer=log, **options) if vehicle else run_mission(scenario, target, observer=log, **options)
+        record = fly_mission(scenario, vehicle, target, observer=log, **options) if vehicle is not None else run_mission(scenario, target, observer=log, **options)
     return record, write_mission(record, out_dir)
+
+
+def _check_target(scenario: Scenario, target: Target) -> None:
+    """The core's check of a target (in the region, not inside an obstacle: a ScenarioError),
+    before anything is written."""
+    _core.UavModel(scenario, target)
 
 
 def _mission_log(scenario: Scenario, target: Target, path: Path | None):
@@ -135,6 +174,67 @@ def outcome_line(record: dict) -> str:
 
 def _run_key(solver: str, target_index: int, run: int) -> str:
     return f"{solver}-target{target_index}-run{run:03d}"
+
+
+# What decides a run's result besides its solver, target number and run number (its seed is
+# seed + run): an evaluation resumes only with the same. --runs, --solvers and --jobs may change.
+SETTINGS_FILE = "settings.json"
+
+
+def _settings(scenario: Scenario, targets: Sequence[Target], seed: int, planning_time: float | None, simulations: int | None) -> dict:
+    return {"scenario": scenario.to_toml(), "targets": [list(t) for t in targets], "seed": seed, "planning_time": planning_time, "simulations": simulations}
+
+
+def _check_settings(out_dir: Path, runs_dir: Path, settings: dict) -> None:
+    """Refuses to resume into ``out_dir`` when its runs were made with other settings (or by a
+    version that did not store them); otherwise stores ``settings`` beside the runs."""
+    path = out_dir / SETTINGS_FILE
+    has_runs = any(runs_dir.glob("*.json"))
+    if path.exists():
+        stored = read_json(path, "evaluation settings")
+        if not isinstance(stored, dict):
+            raise ValueError(f"{path}: the evaluation settings are not a JSON object; delete {out_dir} or choose another --out")
+        differ = [k for k in settings if stored.get(k) != settings[k]]
+        if differ and has_runs:
+            raise ValueError(
+                f"{out_dir} holds runs made with other settings ({_differences(stored, settings, differ)}); "
+                f"choose another --out or delete {out_dir} to start again"
+            )
+    elif has_runs:
+        raise ValueError(f"{out_dir} holds runs but no {SETTINGS_FILE} saying how they were made; choose another --out or delete {out_dir} to start again")
+    write_text(path, json.dumps(settings, indent=2), "evaluation settings")
+
+
+def _differences(stored: dict, settings: dict, keys: list[str]) -> str:
+    """``seed 0 then, 3 now; another scenario``."""
+    parts = []
+    for k in keys:
+        if k == "scenario":
+            parts.append("another scenario")
+        else:
+            parts.append(f"{k} {json.dumps(stored.get(k))} then, {json.dumps(settings[k])} now")
+    return "; ".join(parts)
+
+
+def _read_run(path: Path) -> dict:
+    """A finished run's summary, checked: a damaged one is an error naming the file."""
+    run = read_json(path, "run record")
+    problem = _run_problem(run)
+    if problem:
+        raise ValueError(f"{path}: damaged run record ({problem}); delete the file to fly the run again")
+    return run
+
+
+def _run_problem(run) -> str | None:
+    if not isinstance(run, dict):
+        return "not a JSON object"
+    if not isinstance(run.get("outcome"), str):
+        return "'outcome' is missing or not a string"
+    for key in ("flight_time", "discounted_return"):
+        v = run.get(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            return f"'{key}' is missing or not a finite number"
+    return None
 
 
 def _summary_of(record: dict) -> dict:
@@ -163,14 +263,24 @@ def evaluate(
         raise ValueError("runs must be at least 1")
     if jobs < 1:
         raise ValueError("jobs must be at least 1")
-    runs_dir = out_dir / "runs"
-    runs_dir.mkdir(parents=True, exist_ok=True)
+    # From Python as from the command line: an empty or repeated list is a mistake.
+    for name, items in (("solvers", solvers), ("targets", [tuple(t) for t in targets])):
+        if not items:
+            raise ValueError(f"{name} must list at least one entry")
+        _no_duplicates(list(items), name, str)
+    if seed + runs - 1 > 2**64 - 1:
+        raise ValueError(f"the seeds seed .. seed + runs - 1 must stay below 2**64 (seed {seed}, runs {runs})")
+    for target in targets:
+        _check_target(scenario, target)
+    runs_dir = make_dir(out_dir / "runs", "evaluation directory")
+    _check_settings(out_dir, runs_dir, _settings(scenario, targets, seed, planning_time, simulations))
     todo = []
     for solver in solvers:
         for ti, target in enumerate(targets):
             for run in range(runs):
                 path = runs_dir / f"{_run_key(solver, ti, run)}.json"
                 if path.exists():
+                    _read_run(path)
                     if on_run:
                         on_run()
                     continue
@@ -189,15 +299,22 @@ def evaluate(
             on_run()
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        for _ in pool.map(one, todo):
-            pass
-    rows = [_summarise(solver, target, [json.loads((runs_dir / f"{_run_key(solver, ti, r)}.json").read_text()) for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
-    (out_dir / "summary.json").write_text(json.dumps(rows, indent=2))
-    with (out_dir / "summary.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=SUMMARY_FIELDS)
-        w.writeheader()
-        for row in rows:
-            w.writerow(row | {"target": " ".join(f"{v:g}" for v in row["target"])})
+        try:
+            for _ in pool.map(one, todo):
+                pass
+        except BaseException:
+            # Ctrl-C (or a failed run): the missions in flight finish and are kept for the
+            # resume; the ones not started are dropped instead of flown before the exit.
+            pool.shutdown(cancel_futures=True)
+            raise
+    rows = [_summarise(solver, target, [_read_run(runs_dir / f"{_run_key(solver, ti, r)}.json") for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
+    write_text(out_dir / "summary.json", json.dumps(rows, indent=2), "evaluation summary")
+    table = io.StringIO(newline="")
+    w = csv.DictWriter(table, fieldnames=SUMMARY_FIELDS)
+    w.writeheader()
+    for row in rows:
+        w.writerow(row | {"target": " ".join(f"{v:g}" for v in row["target"])})
+    write_text(out_dir / "summary.csv", table.getvalue(), "evaluation summary")
     return rows
 
 

@@ -32,10 +32,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solver::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_search, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;
+    m.add_function(wrap_pyfunction!(solver::seconds_problem, m)?)?;
     m.add_function(wrap_pyfunction!(mission::simulate_mission, m)?)?;
     m.add_class::<vehicle::PySimVehicle>()?;
     m.add_class::<vehicle::PyMissionAbort>()?;
     m.add_function(wrap_pyfunction!(vehicle::fly_vehicle, m)?)?;
+    m.add_function(wrap_pyfunction!(vehicle::check_connection, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify_simulated, m)?)?;
     m.add_function(wrap_pyfunction!(identify::response_from_log, m)?)?;
     Ok(())

@@ -266,3 +266,70 @@ fn failsafe_and_mavlink_sections_are_validated() {
     let sc = Scenario::from_toml(&with("[mavlink]\ncommand = \"rates\"\norigin = [1.0, 2.0, 0.0]"), "test.toml").unwrap();
     assert_eq!((sc.mavlink.command, sc.mavlink.origin(&sc.uav)), (CommandPath::Rates, [1.0, 2.0, 0.0]));
 }
+
+#[test]
+fn times_a_duration_cannot_hold_are_rejected_by_name() {
+    // 1e300 s used to reach Duration::from_secs_f64 and panic.
+    for (table, key) in [
+        ("planner", "planning_time"),
+        ("runtime", "time_limit"),
+        ("failsafe", "link_hold_after"),
+        ("mavlink", "heartbeat_timeout"),
+        ("mavlink", "command_timeout"),
+        ("mavlink", "stream_before_mode"),
+        ("mavlink", "takeoff_timeout"),
+        ("vehicle", "hover_time"),
+    ] {
+        let e = error_of(&with(&format!("[{table}]\n{key} = 1e300")));
+        assert_eq!(e.field, format!("{table}.{key}"));
+        assert!(e.problem.contains("at most 86400"), "{e}");
+    }
+    let e = error_of(&with("[failsafe]\nlink_hold_after = 1.0\nlink_land_after = 1e300"));
+    assert_eq!(e.field, "failsafe.link_land_after");
+    let s = Scenario::from_toml(&with("[planner]\nplanning_time = 86400.0"), "t.toml").unwrap();
+    assert_eq!(s.planner.planning_time, crate::seconds::MAX_SECONDS, "a day is allowed");
+}
+
+#[test]
+fn an_action_duration_beyond_a_day_is_rejected() {
+    // With one tick per action (rate = 1 / duration) the runtime's pacing would convert it.
+    let e = error_of(&with("[actions]\nduration = 1e300\n[step_response]\ndt = 1e300\nvelocity = [0.0, 1.0]\nheading = [0.0, 1.0]\naltitude = [0.0, 1.0]"));
+    assert_eq!(e.field, "actions.duration");
+    assert!(e.problem.contains("at most 86400"), "{e}");
+}
+
+#[test]
+fn particle_counts_have_a_maximum() {
+    // 100 000 000 particles aborted the process on the allocation.
+    let e = error_of(&with("[planner]\nparticles = 100000000"));
+    assert_eq!(e.field, "planner.particles");
+    assert!(e.problem.contains("at most 1000000"), "{e}");
+    assert_eq!(error_of(&with("[planner]\nparticles = 0")).field, "planner.particles");
+    assert!(Scenario::from_toml(&with("[planner]\nparticles = 1000000"), "t.toml").is_ok());
+}
+
+#[test]
+fn changes_must_leave_the_start_and_the_target_possible() {
+    // These loaded, and the mission began inside an obstacle or searched for a covered target.
+    let add = |time: f64, min: &str, max: &str| with(&format!("[[changes]]\ntime = {time}\nkind = \"add_obstacle\"\nname = \"new\"\nmin = {min}\nmax = {max}"));
+    let e = error_of(&add(0.0, "[0.5, 0.5, 0.0]", "[1.5, 1.5, 1.0]"));
+    assert_eq!(e.field, "changes[0]");
+    assert!(e.problem.contains("obstacle `new` covers uav.start"), "{e}");
+    assert!(Scenario::from_toml(&add(3.0, "[0.5, 0.5, 0.0]", "[1.5, 1.5, 1.0]"), "t.toml").is_ok(), "later, the UAV has left the start");
+    let e = error_of(&add(3.0, "[4.5, 4.5, 0.0]", "[5.5, 5.5, 1.0]"));
+    assert_eq!(e.field, "changes[0]");
+    assert!(e.problem.contains("leaves target.locations[0] [5.0, 5.0, 0.15] is inside obstacle `new`"), "{e}");
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"move_obstacle\"\nname = \"box\"\nmin = [4.5, 4.5, 0.0]\nmax = [5.5, 5.5, 1.0]"));
+    assert!(e.field == "changes[0]" && e.problem.contains("target.locations[0]"), "{e}");
+    let prior = |sd: &str| with(&format!("[[changes]]\ntime = 1.0\nkind = \"target_prior\"\nmean = [2.5, 2.5, 0.5]\nsd = {sd}"));
+    let e = error_of(&prior("[0.0, 0.0, 0.0]"));
+    assert_eq!(e.field, "changes[0].mean");
+    assert!(e.problem.contains("without spread") && e.problem.contains("obstacle `box`"), "{e}");
+    assert!(Scenario::from_toml(&prior("[1.0, 1.0, 0.0]"), "t.toml").is_ok(), "with spread, some of the prior lies outside");
+    // An obstacle added later over a prior without spread.
+    let e = error_of(&with(
+        "[[changes]]\ntime = 1.0\nkind = \"target_prior\"\nmean = [4.0, 1.0, 0.15]\nsd = [0.0, 0.0, 0.0]\n[[changes]]\ntime = 2.0\nkind = \"add_obstacle\"\nname = \"lid\"\nmin = [3.5, 0.5, 0.0]\nmax = [4.5, 1.5, 1.0]",
+    ));
+    assert_eq!(e.field, "changes[1]");
+    assert!(e.problem.contains("without spread"), "{e}");
+}

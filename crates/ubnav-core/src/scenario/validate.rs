@@ -5,6 +5,7 @@ use std::collections::HashSet;
 
 use super::format::*;
 use crate::geometry::{Aabb, Vec3};
+use crate::seconds::MAX_SECONDS;
 
 type Check = Result<(), (String, String)>;
 
@@ -26,6 +27,18 @@ fn positive(field: &str, v: f64) -> Check {
 fn non_negative(field: &str, v: f64) -> Check {
     finite(field, v)?;
     if v >= 0.0 { Ok(()) } else { fail(field, format!("must not be negative, got {v}")) }
+}
+
+/// A time in seconds that a `Duration` (and a deadline from now) can hold: see [`MAX_SECONDS`].
+fn seconds(field: &str, v: f64) -> Check {
+    match crate::seconds::seconds_problem(v) {
+        Some(problem) => fail(field, problem),
+        None => Ok(()),
+    }
+}
+
+fn at_most_a_day(field: &str, v: f64) -> Check {
+    if v <= MAX_SECONDS { Ok(()) } else { fail(field, format!("must be at most {MAX_SECONDS} s (one day), got {v:?}")) }
 }
 
 fn within(field: &str, v: f64, lo: f64, hi: f64) -> Check {
@@ -80,10 +93,10 @@ pub(super) fn check(s: &Scenario) -> Check {
         finite(&format!("rewards.{field}"), v)?;
     }
     within("rewards.discount", r.discount, 0.0, 1.0)?;
-    positive("planner.planning_time", s.planner.planning_time)?;
+    seconds("planner.planning_time", s.planner.planning_time)?;
     non_negative("planner.safety_margin", s.planner.safety_margin)?;
-    if s.planner.particles == 0 {
-        return fail("planner.particles", "must be at least 1");
+    if let Some(problem) = crate::belief::particle_count_problem(s.planner.particles) {
+        return fail("planner.particles", problem);
     }
     flight_system(s)?;
     changes(s)
@@ -105,6 +118,7 @@ fn flight_system(s: &Scenario) -> Check {
     for (field, x) in [("drag", v.drag), ("disturbance_sd", v.disturbance_sd), ("hover_time", v.hover_time)] {
         non_negative(&format!("vehicle.{field}"), x)?;
     }
+    at_most_a_day("vehicle.hover_time", v.hover_time)?;
     let n = &s.sensors;
     for (field, x) in [
         ("velocity_sd", n.velocity_sd),
@@ -124,15 +138,15 @@ fn flight_system(s: &Scenario) -> Check {
     }
     let r = &s.runtime;
     positive("runtime.rate", r.rate)?;
-    positive("runtime.time_limit", r.time_limit)?;
+    seconds("runtime.time_limit", r.time_limit)?;
     for (field, rate) in [("runtime.rate", r.rate), ("control.rate", s.control.rate)] {
         if validate_step_intervals(s.actions.duration, 1.0 / rate).is_none() {
             return fail(field, format!("{rate} Hz must give a whole number of ticks per action of {} s", s.actions.duration));
         }
     }
     let f = &s.failsafe;
-    positive("failsafe.link_hold_after", f.link_hold_after)?;
-    positive("failsafe.link_land_after", f.link_land_after)?;
+    seconds("failsafe.link_hold_after", f.link_hold_after)?;
+    seconds("failsafe.link_land_after", f.link_land_after)?;
     if f.link_land_after <= f.link_hold_after {
         return fail("failsafe.link_land_after", format!("must be longer than failsafe.link_hold_after ({} s), got {}", f.link_hold_after, f.link_land_after));
     }
@@ -145,7 +159,10 @@ fn mavlink(m: &Mavlink) -> Check {
     if m.setpoint_rate < 20.0 {
         return fail("mavlink.setpoint_rate", format!("must be at least 20 Hz (autopilots drop out of offboard control on slower streams), got {}", m.setpoint_rate));
     }
-    for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_tolerance", m.takeoff_tolerance), ("takeoff_timeout", m.takeoff_timeout), ("climb_thrust", m.climb_thrust)] {
+    for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_timeout", m.takeoff_timeout)] {
+        seconds(&format!("mavlink.{field}"), x)?;
+    }
+    for (field, x) in [("takeoff_tolerance", m.takeoff_tolerance), ("climb_thrust", m.climb_thrust)] {
         positive(&format!("mavlink.{field}"), x)?;
     }
     within("mavlink.hover_thrust", m.hover_thrust, 0.0, 1.0)?;
@@ -163,10 +180,47 @@ fn changes(s: &Scenario) -> Check {
     }
     order.sort_by(|&a, &b| s.changes[a].time.total_cmp(&s.changes[b].time));
     let mut world = s.clone();
+    // The latest target_prior's mean: the prior's centre before any is the true target's.
+    let mut prior_mean = None;
     for i in order {
-        apply_change(&mut world, &s.changes[i].change).map_err(|(field, problem)| (format!("changes[{i}]{}", if field.is_empty() { String::new() } else { format!(".{field}") }), problem))?;
+        let c = &s.changes[i];
+        let name_field = |(field, problem): (String, String)| (format!("changes[{i}]{}", if field.is_empty() { String::new() } else { format!(".{field}") }), problem);
+        apply_change(&mut world, &c.change).map_err(name_field)?;
+        if let Change::TargetPrior { mean, .. } = &c.change {
+            prior_mean = Some(*mean);
+        }
+        still_possible(&world, c, prior_mean).map_err(name_field)?;
     }
     Ok(())
+}
+
+/// What a change must leave possible, as far as it is known before the flight: the UAV clear of
+/// the obstacles while it is still at `uav.start` (a change at time 0 applies before the first
+/// action), every target location outside them, and a prior without spread centred outside them.
+/// The error's field is relative to the change, as in [`apply_change`].
+fn still_possible(world: &Scenario, c: &ScheduledChange, prior_mean: Option<Vec3>) -> Check {
+    if c.time <= 1e-9
+        && let Some(o) = obstacle_at_start(world)
+    {
+        return fail("", format!("obstacle `{}` covers uav.start {:?} (or comes within the collision radius {} m of it) before the first action", o.name, world.uav.start, world.uav.collision_radius));
+    }
+    for (j, p) in world.target.locations.iter().enumerate() {
+        target_location(world, &format!("target.locations[{j}]"), p).map_err(|(field, problem)| (String::new(), format!("leaves {field} {problem}")))?;
+    }
+    if let Some(mean) = prior_mean
+        && world.target.sd == [0.0; 3]
+        && let Some(o) = world.obstacles.iter().find(|o| o.aabb().inflated(-1e-9).contains(mean))
+    {
+        let field = if matches!(c.change, Change::TargetPrior { .. }) { "mean" } else { "" };
+        return fail(field, format!("the target prior, without spread, is centred at {mean:?} inside obstacle `{}`: the target cannot be there", o.name));
+    }
+    Ok(())
+}
+
+/// An obstacle the UAV at `uav.start` is inside or within its collision radius of.
+fn obstacle_at_start(s: &Scenario) -> Option<&Obstacle> {
+    let r2 = s.uav.collision_radius * s.uav.collision_radius;
+    s.obstacles.iter().find(|o| o.aabb().distance_squared(s.uav.start) < r2)
 }
 
 /// Applies `change` to the scenario's obstacles or target prior and checks the result. The
@@ -267,8 +321,7 @@ fn uav(s: &Scenario) -> Check {
     non_negative("uav.heading_sd_deg", u.heading_sd_deg)?;
     positive("uav.collision_radius", u.collision_radius)?;
     inside_region("uav.start", &u.start, &s.region)?;
-    let r2 = u.collision_radius * u.collision_radius;
-    if let Some(o) = s.obstacles.iter().find(|o| o.aabb().distance_squared(u.start) < r2) {
+    if let Some(o) = obstacle_at_start(s) {
         return fail("uav.start", format!("{:?} is inside obstacle `{}` or within the collision radius {} m of it", u.start, o.name, u.collision_radius));
     }
     Ok(())
@@ -279,18 +332,25 @@ fn target(s: &Scenario) -> Check {
         return fail("target.locations", "must list at least one target location");
     }
     for (i, p) in s.target.locations.iter().enumerate() {
-        let field = format!("target.locations[{i}]");
-        finite3(&field, p)?;
-        inside_region(&field, p, &s.region)?;
-        if let Some(o) = s.obstacles.iter().find(|o| o.aabb().inflated(-1e-9).contains(*p)) {
-            return fail(field, format!("{p:?} is inside obstacle `{}`", o.name));
-        }
+        target_location(s, &format!("target.locations[{i}]"), p)?;
     }
     each("target.sd", &s.target.sd, non_negative)
 }
 
+/// A place the target can be: finite, in the flying region and not inside an obstacle. The
+/// scenario's `target.locations` and a target given for a mission (`--target`, a model's
+/// `target`) are checked alike.
+pub(crate) fn target_location(s: &Scenario, field: &str, p: &Vec3) -> Check {
+    finite3(field, p)?;
+    inside_region(field, p, &s.region)?;
+    if let Some(o) = s.obstacles.iter().find(|o| o.aabb().inflated(-1e-9).contains(*p)) {
+        return fail(field, format!("{p:?} is inside obstacle `{}`", o.name));
+    }
+    Ok(())
+}
+
 fn actions(s: &Scenario) -> Check {
-    positive("actions.duration", s.actions.duration)?;
+    seconds("actions.duration", s.actions.duration)?;
     if s.actions.list.is_empty() {
         return fail("actions.list", "must define at least one action");
     }
