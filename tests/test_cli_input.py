@@ -30,6 +30,7 @@ def assert_clean_error(out: subprocess.CompletedProcess, *needles: str) -> None:
         (["run", "paper-five-obstacles", "--seed", "99999999999999999999999"], "--seed", "from 0 to 2**64 - 1"),
         (["eval", "paper-five-obstacles", "--simulations", "-5"], "--simulations", "from 1 to"),
         (["run", "paper-five-obstacles", "--threads", "-2"], "--threads", "from 1 to"),
+        (["benchmark", "tiger", "--simulations", "10", "--threads", "100000"], "--threads", "from 1 to 256"),
         (["benchmark", "tiger", "--simulations", "10", "--max-steps", "-1"], "--max-steps", "from 1 to"),
         (["benchmark", "tiger", "--simulations", "10", "--max-steps", "0"], "--max-steps", "from 1 to"),
         (["eval", "paper-five-obstacles", "--runs", "0"], "--runs", "from 1 to"),

@@ -5,6 +5,7 @@ from os import PathLike
 from typing import Any, Literal, Protocol, TypeVar
 
 __version__: str
+MAX_THREADS: int
 
 Triple = tuple[float, float, float]
 

@@ -15,7 +15,7 @@ from rich.text import Text
 
 from rich.progress import Progress
 
-from ubnav._core import ModelError, ScenarioError, UavModel, VehicleError, seconds_problem
+from ubnav._core import MAX_THREADS, ModelError, ScenarioError, UavModel, VehicleError, seconds_problem
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
@@ -51,6 +51,7 @@ SEED = _whole_number(0, U64_MAX, "a whole number from 0 to 2**64 - 1")
 COUNT = _whole_number(1, U64_MAX, "a whole number from 1 to 2**64 - 1")
 SIZE = _whole_number(1, USIZE_MAX, "a whole number from 1 to 2**64 - 1" if USIZE_MAX == U64_MAX else f"a whole number from 1 to {USIZE_MAX}")
 PORT = _whole_number(1, 65535, "a port number from 1 to 65535")
+THREADS = _whole_number(1, MAX_THREADS, f"a whole number from 1 to {MAX_THREADS}")
 
 
 def _seconds(text: str) -> float:
@@ -299,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--vehicle", metavar="CONNECTION", help="fly a MAVLink vehicle in real time instead of the simulator: udp:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD (docs/vehicles.md)")
     run.add_argument("--seed", type=SEED, default=0)
     _add_budget(run)
-    run.add_argument("--threads", type=SIZE, default=1)
+    run.add_argument("--threads", type=THREADS, default=1)
     run.add_argument("--realtime", action="store_true", help="pace the flight by the wall clock (default: lock-step simulated time)")
     run.add_argument("--out", default="out/run", metavar="DIR")
     _add_live(run)
@@ -350,7 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_budget(bm)
     bm.add_argument("--runs", type=SIZE, default=20)
     bm.add_argument("--seed", type=SEED, default=0)
-    bm.add_argument("--threads", type=SIZE, default=1)
+    bm.add_argument("--threads", type=THREADS, default=1)
     bm.add_argument("--knowledge", default="legal", choices=["legal", "smart"], help="legal: uniform random legal rollouts; smart: the model's preferred actions in rollouts and as tree priors")
     bm.add_argument("--leaf", choices=["rollout", "heuristic"], help="how new leaves are valued: a rollout, or the model's heuristic value (RockSample, Tag: the fully observed MDP's); default: the solver's (POMCP rollout, ABT heuristic)")
     bm.add_argument("--max-steps", type=SIZE, default=200, help="steps per episode before it is cut off (at least 1)")

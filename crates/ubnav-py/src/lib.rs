@@ -20,6 +20,7 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_THREADS", ubnav_core::solvers::search::MAX_THREADS)?;
     errors::register(m)?;
     m.add_class::<rng::PyRng>()?;
     m.add_class::<scenario::PyScenario>()?;

@@ -27,8 +27,8 @@ pub fn runtime_error(e: RuntimeError) -> PyErr {
 pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64, f64), solver: &str, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, realtime: bool, observer: Option<Py<PyAny>>) -> PyResult<String> {
     let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
     let budget = if planning_time.is_none() && simulations.is_none() { None } else { Some(budget_from(planning_time, simulations)?) };
-    if threads == 0 {
-        return Err(pyo3::exceptions::PyValueError::new_err("threads must be at least 1"));
+    if let Some(problem) = ubnav_core::solvers::search::threads_problem(threads) {
+        return Err(pyo3::exceptions::PyValueError::new_err(problem));
     }
     let options = SimulationOptions { solver, budget, threads, seed, clock: if realtime { Clock::Realtime } else { Clock::Lockstep } };
     let sc = &scenario.inner;

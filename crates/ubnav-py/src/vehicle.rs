@@ -108,8 +108,8 @@ const SIGNAL_POLL: Duration = Duration::from_millis(50);
 pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, target: Triple, solver: &str, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, abort: Option<&PyMissionAbort>, observer: Option<Py<PyAny>>) -> PyResult<String> {
     let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
     let budget = if planning_time.is_none() && simulations.is_none() { None } else { Some(budget_from(planning_time, simulations)?) };
-    if threads == 0 {
-        return Err(pyo3::exceptions::PyValueError::new_err("threads must be at least 1"));
+    if let Some(problem) = ubnav_core::solvers::search::threads_problem(threads) {
+        return Err(pyo3::exceptions::PyValueError::new_err(problem));
     }
     let options = SimulationOptions { solver, budget, threads, seed, clock: Clock::Realtime };
     let flag = abort.map_or_else(|| Arc::new(AtomicBool::new(false)), |a| a.flag.clone());

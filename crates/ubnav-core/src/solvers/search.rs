@@ -588,6 +588,16 @@ pub fn reinvigorate<M: Pomdp>(
     Ok(())
 }
 
+/// The most search threads (root-parallel trees) a solver runs: far beyond what any machine
+/// gains from, low enough that a mistyped count is refused instead of spawning threads by the
+/// thousand.
+pub const MAX_THREADS: usize = 256;
+
+/// Why `threads` is no thread count for a search, if it is not.
+pub fn threads_problem(threads: usize) -> Option<String> {
+    (!(1..=MAX_THREADS).contains(&threads)).then(|| format!("threads must be from 1 to {MAX_THREADS}, not {threads}"))
+}
+
 /// Validates what POMCP and ABT configure alike (budget, threads, action count, exploration
 /// constant, prior, depth rule) and returns the exploration constant in use (default
 /// `r_max − r_min` of the model's reward range) and the search horizon.
@@ -601,8 +611,8 @@ pub(crate) fn resolve_common<M: Pomdp>(
 ) -> Result<(f64, usize), SolverError> {
     let invalid = |m: String| Err(SolverError::InvalidConfig(m));
     budget.validate()?;
-    if threads == 0 {
-        return invalid("threads must be at least 1".into());
+    if let Some(problem) = threads_problem(threads) {
+        return invalid(problem);
     }
     if model.num_actions() == 0 || model.num_actions() > u32::MAX as usize {
         return invalid(format!("cannot search over {} actions", model.num_actions()));

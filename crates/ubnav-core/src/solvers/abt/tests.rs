@@ -595,6 +595,7 @@ fn threads_split_the_budget_and_merge_the_root() {
 fn invalid_configurations_are_rejected() {
     let bad = |c: AbtConfig| Abt::new(Corridor::default(), c).unwrap_err();
     assert!(matches!(bad(AbtConfig { threads: 0, ..AbtConfig::default() }), SolverError::InvalidConfig(_)));
+    assert!(matches!(bad(AbtConfig { threads: 100_000, ..AbtConfig::default() }), SolverError::InvalidConfig(m) if m.contains("from 1 to 256")));
     assert!(matches!(bad(AbtConfig { initial_particles: 0, ..AbtConfig::default() }), SolverError::InvalidConfig(_)));
     assert!(matches!(bad(AbtConfig { exploration: Some(f64::NAN), ..AbtConfig::default() }), SolverError::InvalidConfig(_)));
     assert!(matches!(bad(AbtConfig { budget: Budget { time: None, simulations: None }, ..AbtConfig::default() }), SolverError::InvalidConfig(_)));

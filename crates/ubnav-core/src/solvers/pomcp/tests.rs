@@ -175,6 +175,7 @@ fn default_exploration_and_depth_come_from_the_model() {
 fn invalid_configurations_are_rejected() {
     let bad = |cfg: PomcpConfig| matches!(Pomcp::new(Tiger::default(), cfg), Err(SolverError::InvalidConfig(_)));
     assert!(bad(PomcpConfig { threads: 0, ..config(1, 0) }));
+    assert!(bad(PomcpConfig { threads: search::MAX_THREADS + 1, ..config(1, 0) }));
     assert!(bad(PomcpConfig { expand_count: 0, ..config(1, 0) }));
     assert!(bad(PomcpConfig { exploration: Some(f64::NAN), ..config(1, 0) }));
     assert!(bad(PomcpConfig { budget: Budget { time: None, simulations: None }, ..config(1, 0) }));
