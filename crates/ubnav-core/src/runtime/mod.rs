@@ -163,23 +163,24 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         let mut changes = changes.into_iter().peekable();
         while self.ended.is_none() {
             // Scheduled changes of the environment happen between actions, in the world and in
-            // the planner's model alike.
-            let mut changed = false;
+            // the planner's model alike; the solver meets them in the planning job of the action
+            // held next, beside the driver's ticks (a revision can take longer than an action,
+            // and a vehicle must keep receiving setpoints meanwhile).
+            let mut changed = Vec::new();
             while let Some(c) = changes.next_if(|c| c.time <= self.flight_time() + 1e-9) {
                 self.driver.change_environment(&c.change)?;
                 Arc::make_mut(&mut self.model).change(&c.change)?;
-                solver.apply_change(&c.change)?;
                 self.record.event(self.flight_time(), "environment_change", &format!("{:?}", c.change));
                 let at = self.flight_time();
                 self.hook.world_changed(&mut self.record, at, &c.change);
-                changed = true;
+                changed.push(&c.change);
             }
             let (action, plan, restart) = match pending {
                 Ok((plan, update)) => {
                     if let Some(u) = update {
                         self.record.note_update(k, &u);
                     }
-                    if changed || self.link_hold {
+                    if !changed.is_empty() || self.link_hold {
                         // The pending action was planned for the old world, or the link is
                         // silent: hold position for an action while the solver plans (its
                         // belief is kept).
@@ -208,6 +209,9 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
                     let solver = &mut *solver;
                     self.execute(ticks_per_action, move || {
                         restarted?;
+                        for change in changed {
+                            solver.apply_change(change)?;
+                        }
                         solver.plan().map(|p| (p, None))
                     })?
                 }

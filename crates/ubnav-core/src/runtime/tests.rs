@@ -64,6 +64,8 @@ struct Faulty<S> {
     calls: usize,
     fail_on: Vec<usize>,
     sleep: Duration,
+    /// How long meeting a change of the environment takes.
+    change_sleep: Duration,
 }
 
 impl<S: OnlineSolver> OnlineSolver for Faulty<S> {
@@ -95,17 +97,37 @@ impl<S: OnlineSolver> OnlineSolver for Faulty<S> {
 
 impl<S: AdaptiveSolver<Change>> AdaptiveSolver<Change> for Faulty<S> {
     fn apply_change(&mut self, change: &Change) -> Result<(), SolverError> {
+        std::thread::sleep(self.change_sleep);
         self.inner.apply_change(change)
     }
 }
 
 fn faulty_mission(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Duration, budget: Budget) -> MissionRecord {
+    faulty_mission_with(sc, clock, fail_on, sleep, Duration::ZERO, budget)
+}
+
+fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Duration, change_sleep: Duration, budget: Budget) -> MissionRecord {
     let target = [5.0, 6.0, 0.15];
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let inner = Pomcp::new(model.clone(), pomcp_config(sc, budget, 1, 2)).unwrap();
-    let mut solver = Faulty { inner, calls: 0, fail_on, sleep };
+    let mut solver = Faulty { inner, calls: 0, fail_on, sleep, change_sleep };
     Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).fly(&mut solver).unwrap()
+}
+
+#[test]
+fn in_real_time_the_solver_meets_a_change_while_the_vehicle_is_driven() {
+    let mut sc = scenario("paper-five-obstacles");
+    sc.vehicle.hover_time = 0.5;
+    sc.runtime.time_limit = 3.0;
+    sc.changes.push(ScheduledChange { time: 1.0, change: Change::RemoveObstacle { name: "E-low".into() } });
+    // Meeting the change takes 0.6 s of a 1 s held action: the ticks go on meanwhile, so the
+    // mission's wall time follows its flight time instead of falling 0.6 s behind.
+    let r = faulty_mission_with(&sc, Clock::Realtime, vec![], Duration::ZERO, Duration::from_millis(600), Budget::time(Duration::from_millis(100)));
+    assert_eq!(r.events.iter().filter(|e| e.kind == "environment_change").count(), 1, "{:?}", r.events);
+    assert!(r.events.iter().all(|e| e.kind != "planner_late"), "{:?}", r.events);
+    let behind = r.timing.wall_seconds - (sc.vehicle.hover_time + r.flight_time);
+    assert!(behind < 0.4, "wall time {} s for {} s of hover and flight", r.timing.wall_seconds, sc.vehicle.hover_time + r.flight_time);
 }
 
 #[test]
