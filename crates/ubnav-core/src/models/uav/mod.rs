@@ -373,14 +373,16 @@ impl Pomdp for UavModel {
     /// or leaving the region (all collision-free ones when none gets closer).
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         out.clear();
-        let distance = |p: Vec3| (state.target[0] - p[0]).hypot(state.target[1] - p[1]);
-        let now = distance(state.position);
+        // Squared horizontal distances (this runs at every rollout step; `hypot` cost a tenth of
+        // a rollout): closer by more than 1 µm means below `(now − 1e-6)²`.
+        let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
+        let closer = squared(state.position).sqrt() - 1e-6;
         let mut safe = 0u64;
         for a in 0..self.num_actions() {
             let (next, event) = self.fly(state, a, 0.0);
             if event == Event::None {
                 safe |= 1 << a.min(63);
-                if distance(next.position) < now - 1e-6 {
+                if closer > 0.0 && squared(next.position) < closer * closer {
                     out.push(a);
                 }
             }
