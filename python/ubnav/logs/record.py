@@ -50,22 +50,20 @@ def _whole(v, field: str) -> int:
     return v
 
 
-def _text(v, field: str) -> str:
-    if not isinstance(v, str):
-        raise _Bad(field, f"must be a string, got {_show(v)}")
-    return v
+def _typed(kind: type, name: str):
+    """The check that a value is a `kind` (`name` in the error)."""
+
+    def check(v, field: str):
+        if not isinstance(v, kind):
+            raise _Bad(field, f"must be {name}, got {_show(v)}")
+        return v
+
+    return check
 
 
-def _list(v, field: str) -> list:
-    if not isinstance(v, list):
-        raise _Bad(field, f"must be a list, got {_show(v)}")
-    return v
-
-
-def _object(v, field: str) -> dict:
-    if not isinstance(v, dict):
-        raise _Bad(field, f"must be an object, got {_show(v)}")
-    return v
+_text = _typed(str, "a string")
+_list = _typed(list, "a list")
+_object = _typed(dict, "an object")
 
 
 def _vector(v, field: str, n: int) -> list:
