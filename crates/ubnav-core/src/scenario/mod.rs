@@ -11,6 +11,7 @@ mod validate;
 
 pub use format::*;
 pub(crate) use validate::{apply_change, target_location, validate_step_intervals};
+pub use validate::{MAX_ACTION_SPEED, MAX_HEADING_DEG, MAX_HEADING_SD_DEG, MAX_RATE};
 
 use crate::error::ScenarioError;
 

@@ -333,3 +333,94 @@ fn changes_must_leave_the_start_and_the_target_possible() {
     assert_eq!(e.field, "changes[1]");
     assert!(e.problem.contains("without spread"), "{e}");
 }
+
+const START: &str = "start = [1.0, 1.0, 0.7]";
+const TARGET: &str = "locations = [[5.0, 5.0, 0.15]]";
+
+/// MINIMAL with the line `line` of its `[uav]` or `[target]` table replaced by `keys`.
+fn uav_and(line: &str, keys: &str) -> String {
+    assert!(MINIMAL.contains(line));
+    MINIMAL.replace(line, keys)
+}
+
+#[test]
+fn spreads_are_at_most_the_regions_size() {
+    // 1e9 m passed once and failed only when the run drew 1000 targets outside the region.
+    let e = error_of(&uav_and(TARGET, "locations = [[5.0, 5.0, 0.15]]\nsd = [1e9, 1e9, 0.0]"));
+    assert_eq!(e.field, "target.sd[x]");
+    assert!(e.problem.contains("at most the region's size along x (6 m)"), "{}", e.problem);
+    let e = error_of(&uav_and(START, "start = [1.0, 1.0, 0.7]\nstart_sd = [0.1, 0.1, 2.5]"));
+    assert_eq!(e.field, "uav.start_sd[z]");
+    // The region's size itself is still accepted, and so is a prior's in a change.
+    Scenario::from_toml(&uav_and(START, "start = [1.0, 1.0, 0.7]\nstart_sd = [6.0, 6.0, 2.0]"), "t").unwrap();
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"target_prior\"\nmean = [5.0, 5.0, 0.15]\nsd = [1e6, 0.0, 0.0]"));
+    assert_eq!(e.field, "changes[0].sd[x]");
+}
+
+#[test]
+fn the_safety_margin_must_leave_the_planners_start_free() {
+    let five = builtin("paper-five-obstacles").unwrap();
+    let e = error_of(&format!("{five}\n[planner]\nsafety_margin = 50.0"));
+    assert_eq!(e.field, "planner.safety_margin");
+    assert!(e.problem.contains("into obstacle"), "{}", e.problem);
+    // MINIMAL's start is 1.41 m from its box: 0.3 + 1.0 clears it, 0.3 + 1.2 does not.
+    Scenario::from_toml(&with("[planner]\nsafety_margin = 1.0"), "t").unwrap();
+    assert_eq!(error_of(&with("[planner]\nsafety_margin = 1.2")).field, "planner.safety_margin");
+}
+
+#[test]
+fn the_start_sphere_lies_inside_the_region() {
+    let start = |p: &str| uav_and(START, &format!("start = {p}"));
+    let e = error_of(&start("[0.0, 0.0, 0.0]"));
+    assert_eq!(e.field, "uav.start");
+    assert!(e.problem.contains("within the collision radius 0.3 m of the flying region's faces"), "{}", e.problem);
+    assert_eq!(error_of(&start("[1.0, 1.0, 1.8]")).field, "uav.start", "near the ceiling");
+    Scenario::from_toml(&start("[0.3, 0.3, 0.3]"), "t").unwrap();
+}
+
+#[test]
+fn a_target_at_the_regions_top_is_refused() {
+    let e = error_of(&uav_and(TARGET, "locations = [[5.0, 5.0, 2.0]]"));
+    assert_eq!(e.field, "target.locations[0]");
+    assert!(e.problem.contains("can never see it"), "{}", e.problem);
+}
+
+#[test]
+fn rates_have_a_maximum() {
+    // 1e9 Hz passed and a run at it never ended.
+    for (table, key) in [("runtime", "rate"), ("control", "rate"), ("mavlink", "setpoint_rate")] {
+        let e = error_of(&with(&format!("[{table}]\n{key} = 1e9")));
+        assert_eq!(e.field, format!("{table}.{key}"));
+        assert!(e.problem.contains("at most 1000 Hz"), "{}", e.problem);
+        Scenario::from_toml(&with(&format!("[{table}]\n{key} = 1000.0")), "t").unwrap();
+    }
+}
+
+#[test]
+fn angles_and_action_references_have_limits() {
+    for (extra, field) in [
+        (uav_and(START, "start = [1.0, 1.0, 0.7]\nheading_deg = 720.0"), "uav.heading_deg"),
+        (uav_and(START, "start = [1.0, 1.0, 0.7]\nheading_deg = -1e300"), "uav.heading_deg"),
+        (uav_and(START, "start = [1.0, 1.0, 0.7]\nheading_sd_deg = 1e6"), "uav.heading_sd_deg"),
+        (with("[sensors]\nheading_bias_sd_deg = 181.0"), "sensors.heading_bias_sd_deg"),
+        (with("[motion]\nheading_deviation_sd_deg = 1e6"), "motion.heading_deviation_sd_deg"),
+    ] {
+        assert_eq!(error_of(&extra).field, field, "{extra}");
+    }
+    Scenario::from_toml(&uav_and(START, "start = [1.0, 1.0, 0.7]\nheading_deg = -360.0\nheading_sd_deg = 180.0"), "t").unwrap();
+    let action = |keys: &str| with(&format!("[[actions.list]]\nname = \"a\"\nforward = 0.0\nlateral = 0.0\nclimb = 0.0\nheading_deg = 90.0\n{keys}"));
+    for (key, value, field) in [("forward", "1e6", "forward"), ("lateral", "-31.0", "lateral"), ("climb", "2.5", "climb"), ("heading_deg", "400.0", "heading_deg")] {
+        let text = action("").replace(&format!("{key} = {}", if key == "heading_deg" { "90.0" } else { "0.0" }), &format!("{key} = {value}"));
+        let e = error_of(&text);
+        assert_eq!(e.field, format!("actions.list[0].{field}"), "{text}");
+    }
+    Scenario::from_toml(&action("").replace("forward = 0.0", "forward = 30.0"), "t").unwrap();
+}
+
+#[test]
+fn blank_obstacle_names_are_refused_like_other_names() {
+    let e = error_of(&with("[[obstacles]]\nname = \" \"\nmin = [4.0, 1.0, 0.0]\nmax = [5.0, 2.0, 1.0]"));
+    assert_eq!((e.field.as_str(), e.problem.as_str()), ("obstacles[1].name", "must not be empty or blank"));
+    let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"add_obstacle\"\nname = \"\"\nmin = [4.0, 1.0, 0.0]\nmax = [5.0, 2.0, 1.0]"));
+    assert_eq!(e.field, "changes[0].name");
+}

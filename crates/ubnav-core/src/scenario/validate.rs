@@ -71,14 +71,65 @@ fn boxed(field: &str, b: &Aabb) -> Check {
     Ok(())
 }
 
+/// Names (of the scenario, its obstacles and actions) identify things in messages and records:
+/// a blank one identifies nothing.
+fn named(field: &str, name: &str) -> Check {
+    if name.trim().is_empty() { fail(field, "must not be empty or blank") } else { Ok(()) }
+}
+
+/// The largest rate of a loop or stream (`control.rate`, `runtime.rate`,
+/// `mavlink.setpoint_rate`), Hz: ten times the paper's 100 Hz. Every tick is simulated or sent,
+/// so a typo like `1e9` would otherwise make a mission that never ends.
+pub const MAX_RATE: f64 = 1000.0;
+
+/// The largest heading in files, degrees either way: a full turn each way. Beyond it a value is
+/// a typo, and a huge one loses the angle's precision entirely.
+pub const MAX_HEADING_DEG: f64 = 360.0;
+
+/// The largest standard deviation of a heading, degrees: at 180° the heading is already spread
+/// over the whole circle.
+pub const MAX_HEADING_SD_DEG: f64 = 180.0;
+
+/// The largest forward or lateral velocity reference of an action (m/s): beyond any multirotor
+/// ubnav models (the AR.Drone 2.0 flies at most about 11 m/s).
+pub const MAX_ACTION_SPEED: f64 = 30.0;
+
+fn heading_deg(field: &str, v: f64) -> Check {
+    finite(field, v)?;
+    if v.abs() <= MAX_HEADING_DEG { Ok(()) } else { fail(field, format!("must be between -{MAX_HEADING_DEG} and {MAX_HEADING_DEG} degrees, got {v}")) }
+}
+
+fn heading_sd_deg(field: &str, v: f64) -> Check {
+    non_negative(field, v)?;
+    if v <= MAX_HEADING_SD_DEG { Ok(()) } else { fail(field, format!("must be at most {MAX_HEADING_SD_DEG} degrees (the whole circle), got {v}")) }
+}
+
+fn rate(field: &str, v: f64) -> Check {
+    positive(field, v)?;
+    if v <= MAX_RATE { Ok(()) } else { fail(field, format!("must be at most {MAX_RATE} Hz, got {v}")) }
+}
+
+/// A Gaussian spread around a point in the region: at most the region's size on each axis, so
+/// that even around a point on the region's face a draw lands inside with probability about a
+/// third per axis, and redrawing (up to 1000 times) finds one. A wider spread is flat over the
+/// region anyway.
+fn spread(field: &str, sd: &Vec3, region: &Aabb) -> Check {
+    each(field, sd, non_negative)?;
+    for i in 0..3 {
+        let size = region.max[i] - region.min[i];
+        if sd[i] > size {
+            return fail(format!("{field}[{}]", AXES[i]), format!("must be at most the region's size along {} ({size} m), got {}", AXES[i], sd[i]));
+        }
+    }
+    Ok(())
+}
+
 fn inside_region(field: &str, p: &Vec3, region: &Aabb) -> Check {
     if region.contains(*p) { Ok(()) } else { fail(field, format!("{p:?} lies outside the flying region {:?}..{:?}", region.min, region.max)) }
 }
 
 pub(super) fn check(s: &Scenario) -> Check {
-    if s.scenario.name.trim().is_empty() {
-        return fail("scenario.name", "must not be empty");
-    }
+    named("scenario.name", &s.scenario.name)?;
     boxed("region", &s.region)?;
     obstacles(s)?;
     uav(s)?;
@@ -86,7 +137,7 @@ pub(super) fn check(s: &Scenario) -> Check {
     actions(s)?;
     step_response(s)?;
     observation(&s.observation)?;
-    non_negative("motion.heading_deviation_sd_deg", s.motion.heading_deviation_sd_deg)?;
+    heading_sd_deg("motion.heading_deviation_sd_deg", s.motion.heading_deviation_sd_deg)?;
     within("motion.heading_deviation_limit_deg", s.motion.heading_deviation_limit_deg, 0.0, 180.0)?;
     let r = &s.rewards;
     for (field, v) in [("detection", r.detection), ("collision", r.collision), ("out_of_region", r.out_of_region), ("move", r.move_cost)] {
@@ -95,6 +146,7 @@ pub(super) fn check(s: &Scenario) -> Check {
     within("rewards.discount", r.discount, 0.0, 1.0)?;
     seconds("planner.planning_time", s.planner.planning_time)?;
     non_negative("planner.safety_margin", s.planner.safety_margin)?;
+    start_clear_for_the_planner(s)?;
     if let Some(problem) = crate::belief::particle_count_problem(s.planner.particles) {
         return fail("planner.particles", problem);
     }
@@ -123,13 +175,13 @@ fn flight_system(s: &Scenario) -> Check {
     for (field, x) in [
         ("velocity_sd", n.velocity_sd),
         ("velocity_bias_sd", n.velocity_bias_sd),
-        ("heading_sd_deg", n.heading_sd_deg),
-        ("heading_bias_sd_deg", n.heading_bias_sd_deg),
         ("altitude_sd", n.altitude_sd),
     ] {
         non_negative(&format!("sensors.{field}"), x)?;
     }
-    positive("control.rate", s.control.rate)?;
+    heading_sd_deg("sensors.heading_sd_deg", n.heading_sd_deg)?;
+    heading_sd_deg("sensors.heading_bias_sd_deg", n.heading_bias_sd_deg)?;
+    rate("control.rate", s.control.rate)?;
     for (name, g) in [("velocity", &s.control.velocity), ("heading", &s.control.heading), ("altitude", &s.control.altitude)] {
         for (field, x) in [("kp", g.kp), ("ki", g.ki), ("kd", g.kd), ("integral_limit", g.integral_limit), ("derivative_filter", g.derivative_filter)] {
             non_negative(&format!("control.{name}.{field}"), x)?;
@@ -137,7 +189,7 @@ fn flight_system(s: &Scenario) -> Check {
         positive(&format!("control.{name}.output_limit"), g.output_limit)?;
     }
     let r = &s.runtime;
-    positive("runtime.rate", r.rate)?;
+    rate("runtime.rate", r.rate)?;
     seconds("runtime.time_limit", r.time_limit)?;
     for (field, rate) in [("runtime.rate", r.rate), ("control.rate", s.control.rate)] {
         if validate_step_intervals(s.actions.duration, 1.0 / rate).is_none() {
@@ -159,6 +211,7 @@ fn mavlink(m: &Mavlink) -> Check {
     if m.setpoint_rate < 20.0 {
         return fail("mavlink.setpoint_rate", format!("must be at least 20 Hz (autopilots drop out of offboard control on slower streams), got {}", m.setpoint_rate));
     }
+    rate("mavlink.setpoint_rate", m.setpoint_rate)?;
     for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_timeout", m.takeoff_timeout)] {
         seconds(&format!("mavlink.{field}"), x)?;
     }
@@ -263,7 +316,7 @@ pub(crate) fn apply_change(s: &mut Scenario, change: &Change) -> Check {
             finite3("mean", mean)?;
             inside_region("mean", mean, &s.region)?;
             if let Some(sd) = sd {
-                each("sd", sd, non_negative)?;
+                spread("sd", sd, &s.region)?;
                 next.target.sd = *sd;
             }
         }
@@ -282,6 +335,7 @@ fn obstacles(s: &Scenario) -> Check {
     let mut tag_ids = HashSet::new();
     for (i, o) in s.obstacles.iter().enumerate() {
         let field = format!("obstacles[{i}]");
+        named(&format!("{field}.name"), &o.name)?;
         if !names.insert(o.name.as_str()) {
             return fail(format!("{field}.name"), format!("`{}` names two obstacles", o.name));
         }
@@ -316,11 +370,16 @@ fn on_face(b: &Aabb, face: Face, p: Vec3) -> bool {
 fn uav(s: &Scenario) -> Check {
     let u = &s.uav;
     finite3("uav.start", &u.start)?;
-    each("uav.start_sd", &u.start_sd, non_negative)?;
-    finite("uav.heading_deg", u.heading_deg)?;
-    non_negative("uav.heading_sd_deg", u.heading_sd_deg)?;
+    spread("uav.start_sd", &u.start_sd, &s.region)?;
+    heading_deg("uav.heading_deg", u.heading_deg)?;
+    heading_sd_deg("uav.heading_sd_deg", u.heading_sd_deg)?;
     positive("uav.collision_radius", u.collision_radius)?;
     inside_region("uav.start", &u.start, &s.region)?;
+    // The model takes the UAV for a sphere: one that sticks out through a face of the region
+    // is already touching the floor, a wall or the ceiling.
+    if !s.region.inflated(-u.collision_radius).contains(u.start) {
+        return fail("uav.start", format!("{:?} is within the collision radius {} m of the flying region's faces {:?}..{:?}", u.start, u.collision_radius, s.region.min, s.region.max));
+    }
     if let Some(o) = obstacle_at_start(s) {
         return fail("uav.start", format!("{:?} is inside obstacle `{}` or within the collision radius {} m of it", u.start, o.name, u.collision_radius));
     }
@@ -334,7 +393,17 @@ fn target(s: &Scenario) -> Check {
     for (i, p) in s.target.locations.iter().enumerate() {
         target_location(s, &format!("target.locations[{i}]"), p)?;
     }
-    each("target.sd", &s.target.sd, non_negative)
+    spread("target.sd", &s.target.sd, &s.region)
+}
+
+/// The planner's model grows the UAV by `planner.safety_margin`, and its initial belief is drawn
+/// clear of the obstacles with that radius: the grown UAV at `uav.start` must be clear already.
+fn start_clear_for_the_planner(s: &Scenario) -> Check {
+    let radius = s.uav.collision_radius + s.planner.safety_margin;
+    match s.obstacles.iter().find(|o| o.aabb().distance_squared(s.uav.start) < radius * radius) {
+        Some(o) => fail("planner.safety_margin", format!("{} m grows the UAV (collision radius {} m) into obstacle `{}` at uav.start {:?}: the planner's UAV cannot start there", s.planner.safety_margin, s.uav.collision_radius, o.name, s.uav.start)),
+        None => Ok(()),
+    }
 }
 
 /// A place the target can be: finite, in the flying region and not inside an obstacle. The
@@ -345,6 +414,10 @@ pub(crate) fn target_location(s: &Scenario, field: &str, p: &Vec3) -> Check {
     inside_region(field, p, &s.region)?;
     if let Some(o) = s.obstacles.iter().find(|o| o.aabb().inflated(-1e-9).contains(*p)) {
         return fail(field, format!("{p:?} is inside obstacle `{}`", o.name));
+    }
+    // The downward camera sees only what is below the UAV, and the UAV stays in the region.
+    if p[2] >= s.region.max[2] {
+        return fail(field, format!("{p:?} is at the flying region's top (z = {}): the downward camera, below the UAV, can never see it", s.region.max[2]));
     }
     Ok(())
 }
@@ -357,15 +430,23 @@ fn actions(s: &Scenario) -> Check {
     let mut names = HashSet::new();
     for (i, a) in s.actions.list.iter().enumerate() {
         let field = format!("actions.list[{i}]");
-        if a.name.trim().is_empty() {
-            return fail(format!("{field}.name"), "must not be empty");
-        }
+        named(&format!("{field}.name"), &a.name)?;
         if !names.insert(a.name.as_str()) {
             return fail(format!("{field}.name"), format!("`{}` names two actions", a.name));
         }
-        for (key, v) in [("forward", a.forward), ("lateral", a.lateral), ("climb", a.climb), ("heading_deg", a.heading_deg)] {
+        for (key, v) in [("forward", a.forward), ("lateral", a.lateral)] {
             finite(&format!("{field}.{key}"), v)?;
+            if v.abs() > MAX_ACTION_SPEED {
+                return fail(format!("{field}.{key}"), format!("must be between -{MAX_ACTION_SPEED} and {MAX_ACTION_SPEED} m/s, got {v}"));
+            }
         }
+        finite(&format!("{field}.climb"), a.climb)?;
+        // A larger altitude change leaves the region whatever the start.
+        let height = s.region.max[2] - s.region.min[2];
+        if a.climb.abs() > height {
+            return fail(format!("{field}.climb"), format!("must be at most the region's height ({height} m) either way, got {}", a.climb));
+        }
+        heading_deg(&format!("{field}.heading_deg"), a.heading_deg)?;
     }
     Ok(())
 }

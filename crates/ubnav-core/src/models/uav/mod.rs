@@ -229,7 +229,7 @@ impl UavModel {
         let sd = self.sensing.odometry_sd();
         let mut particles = Vec::with_capacity(n);
         for _ in 0..n {
-            let position = self.sample_free("a UAV position around the estimate", rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.in_region(p) && !self.collides(p))?;
+            let position = self.sample_free("a UAV position around the estimate (observation.odometry_sd)", rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.in_region(p) && !self.collides(p))?;
             let target = match targets.len() {
                 0 => self.sample_initial_state(rng)?.target,
                 k => targets[rng::index(rng, k)],
@@ -327,9 +327,9 @@ impl Pomdp for UavModel {
     /// believed location; draws inside obstacles or outside the region are redrawn.
     fn sample_initial_state(&self, rng: &mut Rng) -> Result<UavState, ModelError> {
         let gaussian = |mean: Vec3, sd: Vec3| move |rng: &mut Rng| std::array::from_fn(|i| mean[i] + sd[i] * rng::standard_normal(rng));
-        let position = self.sample_free("the UAV's start", rng, gaussian(self.start, self.start_sd), |p| self.in_region(p) && !self.collides(p))?;
+        let position = self.sample_free("the UAV's start (uav.start, uav.start_sd, uav.collision_radius, planner.safety_margin)", rng, gaussian(self.start, self.start_sd), |p| self.in_region(p) && !self.collides(p))?;
         let inside_obstacle = |p: Vec3| self.airspace.obstacles().iter().any(|o| o.contains(p));
-        let target = self.sample_free("the target", rng, gaussian(self.target_mean, self.target_sd), |p| self.in_region(p) && !inside_obstacle(p))?;
+        let target = self.sample_free("the target (target.locations, target.sd)", rng, gaussian(self.target_mean, self.target_sd), |p| self.in_region(p) && !inside_obstacle(p))?;
         let heading = self.heading + self.heading_sd * rng::standard_normal(rng);
         Ok(UavState::at_rest(position, heading, target))
     }

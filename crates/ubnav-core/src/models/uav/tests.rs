@@ -400,3 +400,15 @@ fn every_action_is_legal_everywhere() {
         assert_eq!(legal, (0..m.num_actions()).collect::<Vec<_>>());
     }
 }
+
+#[test]
+fn a_start_that_cannot_be_sampled_names_its_fields() {
+    // Validation keeps a scenario from this; a model changed by hand (or a belief sampled
+    // around a pose in an obstacle) can still fail, and the message must say what to change.
+    let mut sc = scenario("paper-five-obstacles");
+    sc.uav.start = [3.0, 2.4, 0.7]; // inside B-pillar, without spread
+    sc.uav.start_sd = [0.0; 3];
+    let m = UavModel::centred_on(&sc, [5.0, 6.0, 0.15]).unwrap();
+    let e = m.sample_initial_state(&mut seeded(1)).unwrap_err().to_string();
+    assert!(e.contains("uav.start_sd") && e.contains("planner.safety_margin"), "{e}");
+}
