@@ -78,6 +78,17 @@ BROKEN = [
     ("start in obstacle", GOOD.replace("[1.0, 1.0, 0.7]", "[2.5, 2.5, 0.5]"), "uav.start", "inside obstacle `box`"),
     ("unknown key", GOOD.replace("[uav]", "[uav]\nspeed = 3.0"), "uav.speed", "unknown field `speed`"),
     ("syntax", GOOD.replace("[uav]", "[uav"), "(syntax)", "line"),
+    # These passed check and failed (or never ended) only when run.
+    ("target spread", GOOD.replace("locations = [[5.0, 5.0, 0.15]]", "locations = [[5.0, 5.0, 0.15]]\nsd = [1e9, 1e9, 0.0]"), "target.sd[x]", "at most the region's size along x"),
+    ("start spread", GOOD.replace("[uav]", "[uav]\nstart_sd = [1e6, 1e6, 1e6]"), "uav.start_sd[x]", "at most the region's size"),
+    ("safety margin", GOOD + "[planner]\nsafety_margin = 50.0\n", "planner.safety_margin", "into obstacle `box`"),
+    ("start on the floor", GOOD.replace("[1.0, 1.0, 0.7]", "[0.0, 0.0, 0.0]"), "uav.start", "within the collision radius 0.3 m of the flying region's faces"),
+    ("target at the ceiling", GOOD.replace("[[5.0, 5.0, 0.15]]", "[[5.0, 5.0, 2.0]]"), "target.locations[0]", "can never see it"),
+    ("runtime rate", GOOD + "[runtime]\nrate = 1e9\n", "runtime.rate", "at most 1000 Hz"),
+    ("heading", GOOD.replace("[uav]", "[uav]\nheading_deg = -1e300"), "uav.heading_deg", "between -360 and 360 degrees"),
+    ("heading sd", GOOD.replace("[uav]", "[uav]\nheading_sd_deg = 1e6"), "uav.heading_sd_deg", "at most 180 degrees"),
+    ("action speed", GOOD + '[[actions.list]]\nname = "warp"\nforward = 1e6\nlateral = 0.0\nclimb = 0.0\nheading_deg = 90.0\n', "actions.list[0].forward", "between -30 and 30 m/s"),
+    ("blank obstacle name", GOOD.replace('name = "box"', 'name = ""'), "obstacles[0].name", "must not be empty or blank"),
 ]
 
 

@@ -96,17 +96,17 @@ pub const MAX_ACTION_SPEED: f64 = 30.0;
 
 fn heading_deg(field: &str, v: f64) -> Check {
     finite(field, v)?;
-    if v.abs() <= MAX_HEADING_DEG { Ok(()) } else { fail(field, format!("must be between -{MAX_HEADING_DEG} and {MAX_HEADING_DEG} degrees, got {v}")) }
+    if v.abs() <= MAX_HEADING_DEG { Ok(()) } else { fail(field, format!("must be between -{MAX_HEADING_DEG} and {MAX_HEADING_DEG} degrees, got {v:?}")) }
 }
 
 fn heading_sd_deg(field: &str, v: f64) -> Check {
     non_negative(field, v)?;
-    if v <= MAX_HEADING_SD_DEG { Ok(()) } else { fail(field, format!("must be at most {MAX_HEADING_SD_DEG} degrees (the whole circle), got {v}")) }
+    if v <= MAX_HEADING_SD_DEG { Ok(()) } else { fail(field, format!("must be at most {MAX_HEADING_SD_DEG} degrees (the whole circle), got {v:?}")) }
 }
 
 fn rate(field: &str, v: f64) -> Check {
     positive(field, v)?;
-    if v <= MAX_RATE { Ok(()) } else { fail(field, format!("must be at most {MAX_RATE} Hz, got {v}")) }
+    if v <= MAX_RATE { Ok(()) } else { fail(field, format!("must be at most {MAX_RATE} Hz, got {v:?}")) }
 }
 
 /// A Gaussian spread around a point in the region: at most the region's size on each axis, so
@@ -118,7 +118,7 @@ fn spread(field: &str, sd: &Vec3, region: &Aabb) -> Check {
     for i in 0..3 {
         let size = region.max[i] - region.min[i];
         if sd[i] > size {
-            return fail(format!("{field}[{}]", AXES[i]), format!("must be at most the region's size along {} ({size} m), got {}", AXES[i], sd[i]));
+            return fail(format!("{field}[{}]", AXES[i]), format!("must be at most the region's size along {} ({size} m), got {:?}", AXES[i], sd[i]));
         }
     }
     Ok(())
@@ -437,14 +437,14 @@ fn actions(s: &Scenario) -> Check {
         for (key, v) in [("forward", a.forward), ("lateral", a.lateral)] {
             finite(&format!("{field}.{key}"), v)?;
             if v.abs() > MAX_ACTION_SPEED {
-                return fail(format!("{field}.{key}"), format!("must be between -{MAX_ACTION_SPEED} and {MAX_ACTION_SPEED} m/s, got {v}"));
+                return fail(format!("{field}.{key}"), format!("must be between -{MAX_ACTION_SPEED} and {MAX_ACTION_SPEED} m/s, got {v:?}"));
             }
         }
         finite(&format!("{field}.climb"), a.climb)?;
         // A larger altitude change leaves the region whatever the start.
         let height = s.region.max[2] - s.region.min[2];
         if a.climb.abs() > height {
-            return fail(format!("{field}.climb"), format!("must be at most the region's height ({height} m) either way, got {}", a.climb));
+            return fail(format!("{field}.climb"), format!("must be at most the region's height ({height} m) either way, got {:?}", a.climb));
         }
         heading_deg(&format!("{field}.heading_deg"), a.heading_deg)?;
     }
