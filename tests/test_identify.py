@@ -48,3 +48,17 @@ def test_broken_logs_are_clear_errors(tmp_path: Path):
     flat.write_text("time,reference,measured\n0,1,0\n1,1,0\n2,1,0\n")
     out = subprocess.run([sys.executable, "-m", "ubnav", "identify", "paper-five-obstacles", "--log", str(flat), "--loop", "velocity"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "never changes" in out.stderr and "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_log_values_are_errors_naming_row_and_column(tmp_path: Path, value: str):
+    # NaN and inf parse as floats; the table came out as nan with exit status 0.
+    log = tmp_path / "log.csv"
+    rows = ["time,reference,measured"] + [f"{i * 0.1},{1 if i >= 2 else 0},{value if i == 4 else 0.1 * i}" for i in range(30)]
+    log.write_text("\n".join(rows))
+    out = subprocess.run([sys.executable, "-m", "ubnav", "identify", "paper-five-obstacles", "--log", str(log), "--loop", "velocity"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2, out.stdout
+    message = " ".join(out.stderr.split())
+    assert f"{log}: row 5 (not counting the header): measured is" in message and "not a finite number" in message, message
+    with pytest.raises(ValueError, match="row 2 .*: time is NaN"):
+        ubnav._core.response_from_log([0.0, math.nan, 2.0], [0.0, 1.0, 1.0], [0.0, 0.5, 1.0], 0.1, 1.0)

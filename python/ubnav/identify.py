@@ -40,7 +40,12 @@ def identify(scenario: Scenario, log: Path | None = None, loop: str | None = Non
         raise ValueError(f"--loop must be one of {', '.join(LOOPS)} with --log")
     tables = json.loads(scenario.to_json())["step_response"]
     duration = json.loads(scenario.to_json())["actions"]["duration"]
-    tables[loop] = _core.response_from_log(*read_log(log), tables["dt"], duration)
+    columns = read_log(log)
+    try:
+        tables[loop] = _core.response_from_log(*columns, tables["dt"], duration)
+    except ValueError as e:
+        # The core's message names the row and column; the path names the log.
+        raise ValueError(f"{log}: {e}") from None
     return tables
 
 

@@ -39,11 +39,12 @@ pub struct LogSample {
 
 /// The normalised response `(y(t) − y₀) / (r₁ − y₀)` after the first reference change of the
 /// log, sampled every `dt` from the change for `duration` (linear interpolation). Errors name
-/// what is missing (no step, a log too short).
+/// what is missing (no step, a log too short) or wrong (a value that is not a finite number).
 pub fn response_from_log(log: &[LogSample], dt: f64, duration: f64) -> Result<Vec<f64>, String> {
     if log.len() < 2 {
         return Err("the log needs at least two samples".into());
     }
+    finite_log(log)?;
     if let Some(w) = log.windows(2).find(|w| !(w[1].time > w[0].time)) {
         return Err(format!("times must increase: {} then {}", w[0].time, w[1].time));
     }
@@ -65,6 +66,20 @@ pub fn response_from_log(log: &[LogSample], dt: f64, duration: f64) -> Result<Ve
     let mut table: Vec<f64> = (0..=n).map(|k| (at(t0 + k as f64 * dt) - y0) / (r1 - y0)).collect();
     table[0] = 0.0;
     Ok(table)
+}
+
+/// Every value of the log is a finite number: a NaN passes every comparison below unnoticed
+/// and turns the table into NaNs. The error names the row (from 1, not counting a header) and
+/// the column.
+fn finite_log(log: &[LogSample]) -> Result<(), String> {
+    for (i, s) in log.iter().enumerate() {
+        for (column, v) in [("time", s.time), ("reference", s.reference), ("measured", s.measured)] {
+            if !v.is_finite() {
+                return Err(format!("row {} (not counting the header): {column} is {v}, not a finite number", i + 1));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A step of `size` on `which` flown by the built-in simulator under the motion controller,
@@ -160,6 +175,17 @@ mod tests {
         assert!(response_from_log(&short, 0.1, 1.0).unwrap_err().contains("ends before"));
         let backwards = vec![LogSample { time: 1.0, reference: 0.0, measured: 0.0 }, LogSample { time: 0.5, reference: 1.0, measured: 0.0 }];
         assert!(response_from_log(&backwards, 0.1, 1.0).unwrap_err().contains("must increase"));
+    }
+
+    #[test]
+    fn non_finite_values_are_errors_naming_row_and_column() {
+        // A NaN measurement once passed and gave a table of NaNs.
+        let mut log: Vec<LogSample> = (0..30).map(|i| LogSample { time: i as f64 * 0.1, reference: if i >= 5 { 1.0 } else { 0.0 }, measured: 0.0 }).collect();
+        log[7].measured = f64::NAN;
+        assert_eq!(response_from_log(&log, 0.1, 1.0).unwrap_err(), "row 8 (not counting the header): measured is NaN, not a finite number");
+        log[7].measured = 0.5;
+        log[2].reference = f64::INFINITY;
+        assert!(response_from_log(&log, 0.1, 1.0).unwrap_err().starts_with("row 3 (not counting the header): reference is inf"));
     }
 
     #[test]
