@@ -96,7 +96,8 @@ def test_core_errors_arrive_as_exceptions(five):
         UavModel(Scenario.builtin("paper-five-obstacles"), 7)
     with pytest.raises(ScenarioError, match=r"<string>: rewards.discount: must be in \(0, 1\]"):
         Scenario.from_toml(Scenario.builtin("paper-five-obstacles").to_toml().replace("discount = 0.97", "discount = 2.0"))
-    with pytest.raises(KeyError, match="no built-in scenario"):
+    # A KeyError once, while the docs promise ScenarioError.
+    with pytest.raises(ScenarioError, match="Scenario.builtin: name: no built-in scenario `nope`"):
         Scenario.builtin("nope")
 
 
@@ -195,3 +196,57 @@ def test_python_model_errors_are_named():
 def test_impossible_observation_is_an_error_not_a_crash():
     with pytest.raises(ModelError, match="the belief has no particles"):
         ParticleBelief.initial(PythonTiger(), 50, Rng(1)).update(0, ("never", 7), Rng(1), max_attempts=200)
+
+
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda m: Rng(-1), "seed"),
+        (lambda m: Rng(1).integer(-1), "n"),
+        (lambda m: ParticleBelief.initial(m, -1, Rng(1)), "n"),
+        (lambda m: ParticleBelief.initial(m, 10, Rng(1)).update(-1, UavObservation((0, 0, 0)), Rng(1)), "action"),
+        (lambda m: m.tag_center(-1), "id"),
+        (lambda m: m.tag_center(2**40), "id"),
+        (lambda m: m.image_cell_angles((-1, 0)), r"cell\[0\]"),
+        (lambda m: m.step(at(3.0, 0.55, 0.7), -1, Rng(1)), "action"),
+        (lambda m: UavObservation((0, 0, 0), tag=-5), "tag"),
+        (lambda m: UavObservation((0, 0, 0), target=(0, 70000)), r"target\[1\]"),
+        (lambda m: ubnav._core.run_episode("tiger", particles=-1), "particles"),
+        (lambda m: ubnav._core.run_episode("tiger", seed=-1), "seed"),
+        (lambda m: ubnav._core.simulate_mission(Scenario.builtin("paper-five-obstacles"), (5.0, 1.0, 0.15), threads=-1), "threads"),
+    ],
+)
+def test_negative_or_huge_ints_are_errors_naming_the_argument(five, call, name):
+    # These raised a bare "OverflowError: can't convert negative int to unsigned".
+    with pytest.raises(ValueError, match=rf"^{name} must be an integer from"):
+        call(five)
+
+
+def test_wrong_values_of_the_api_are_refused(five):
+    for sd in (-1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match="sd must be a finite number >= 0"):
+            Rng(1).normal(0.0, sd)
+    with pytest.raises(ValueError, match="mean must be a finite number"):
+        Rng(1).normal(math.nan, 1.0)
+    with pytest.raises(ValueError, match="n must be at least 1"):
+        ParticleBelief.initial(five, 0, Rng(1))
+    with pytest.raises(ValueError, match=r"cell \[99, 99\] is outside the 3 × 3 image grid"):
+        five.image_cell_angles((99, 99))
+    with pytest.raises(TypeError, match="seed must be an integer, got 1.5"):
+        Rng(1.5)
+    assert UavModel(Scenario.builtin("paper-five-obstacles"), 3).target_mean == (5.0, 6.0, 0.15)
+    with pytest.raises(ValueError, match="target must be an integer from 0"):
+        UavModel(Scenario.builtin("paper-five-obstacles"), -1)
+
+
+def test_the_simulated_vehicle_refuses_bad_starts_ticks_and_commands():
+    scenario = Scenario.builtin("paper-five-obstacles")
+    with pytest.raises(ValueError, match="outside the flying region"):
+        ubnav._core.SimVehicle(scenario, (-5.0, 0.55, 0.7), 1.57, (5.0, 6.0, 0.15), 1)
+    v = ubnav._core.SimVehicle(scenario, (3.0, 0.55, 0.7), 1.57, (5.0, 6.0, 0.15), 1)
+    for dt in (-1.0, math.nan):
+        with pytest.raises(ubnav.VehicleError, match="tick dt must be a positive number of seconds"):
+            v.tick(dt)
+    with pytest.raises(ubnav.VehicleError, match="command pitch_rate must be a finite number"):
+        v.send(math.nan, 0.0, 0.0, 0.0)
+    assert all(math.isfinite(x) for x in v.truth())

@@ -22,6 +22,18 @@ pub fn standard_normal(rng: &mut Rng) -> f64 {
 
 /// A uniform deviate in `[0, 1)`.
 #[inline]
+/// What is wrong with the parameters of a normal distribution, if anything: a mean that is not
+/// finite or a standard deviation that is negative or not finite would give NaN or ±inf draws.
+pub fn normal_problem(mean: f64, sd: f64) -> Option<String> {
+    if !mean.is_finite() {
+        Some(format!("mean must be a finite number, got {mean}"))
+    } else if !(sd.is_finite() && sd >= 0.0) {
+        Some(format!("sd must be a finite number >= 0, got {sd}"))
+    } else {
+        None
+    }
+}
+
 pub fn uniform(rng: &mut Rng) -> f64 {
     rng.random::<f64>()
 }

@@ -4,6 +4,7 @@ use pyo3::prelude::*;
 use ubnav_core::belief::{ParticleBelief, UpdateStats};
 use ubnav_core::models::uav::UavState;
 
+use crate::args::{int, opt_int};
 use crate::errors::model_error;
 use crate::models::AnyModel;
 use crate::pymodel::{PyObj, PyObservation};
@@ -26,7 +27,12 @@ pub struct PyParticleBelief {
 impl PyParticleBelief {
     /// `n` samples of the model's initial belief.
     #[staticmethod]
-    fn initial(model: &Bound<'_, PyAny>, n: usize, rng: &PyRng) -> PyResult<Self> {
+    fn initial(model: &Bound<'_, PyAny>, n: &Bound<'_, PyAny>, rng: &PyRng) -> PyResult<Self> {
+        let n: usize = int("n", n)?;
+        // An empty belief cannot be updated or planned from.
+        if let Some(problem) = ubnav_core::belief::particle_count_problem(n) {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!("n {problem}")));
+        }
         let model = AnyModel::from_py(model)?;
         let particles = match &model {
             AnyModel::Uav(m) => rng.with(|r| ParticleBelief::initial(m.as_ref(), n, r)).map(Particles::Uav),
@@ -43,7 +49,9 @@ impl PyParticleBelief {
     /// "importance" (needs the model's observation_probability). Returns (belief, stats) with
     /// stats = {"attempts", "accepted"}. Raises ModelError when no particle is consistent.
     #[pyo3(signature = (action, observation, rng, n = None, method = "rejection", max_attempts = None))]
-    fn update(&self, py: Python<'_>, action: usize, observation: &Bound<'_, PyAny>, rng: &PyRng, n: Option<usize>, method: &str, max_attempts: Option<usize>) -> PyResult<(Self, Py<PyAny>)> {
+    fn update(&self, py: Python<'_>, action: &Bound<'_, PyAny>, observation: &Bound<'_, PyAny>, rng: &PyRng, n: Option<&Bound<'_, PyAny>>, method: &str, max_attempts: Option<&Bound<'_, PyAny>>) -> PyResult<(Self, Py<PyAny>)> {
+        let action: usize = int("action", action)?;
+        let (n, max_attempts): (Option<usize>, Option<usize>) = (opt_int("n", n)?, opt_int("max_attempts", max_attempts)?);
         let target = n.unwrap_or_else(|| self.len());
         let max_attempts = max_attempts.unwrap_or(target.saturating_mul(1000).max(1000));
         let importance = match method {

@@ -2,6 +2,7 @@
 //! in `errors.rs`; models of every kind (core or Python-defined) meet the generic core
 //! components through the one dispatch in `models.rs`.
 
+mod args;
 mod belief;
 mod errors;
 mod identify;

@@ -3,6 +3,7 @@
 use pyo3::prelude::*;
 use ubnav_core::runtime::{self, Clock, MissionObserver, RuntimeError, SimulationOptions, SolverKind};
 
+use crate::args::{fit, opt_int};
 use crate::errors::{model_error, scenario_error};
 use crate::observer::PyObserver;
 use crate::scenario::PyScenario;
@@ -24,7 +25,8 @@ pub fn runtime_error(e: RuntimeError) -> PyErr {
 #[pyfunction]
 #[pyo3(signature = (scenario, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, realtime = false, observer = None))]
 #[allow(clippy::too_many_arguments)]
-pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64, f64), solver: &str, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, realtime: bool, observer: Option<Py<PyAny>>) -> PyResult<String> {
+pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64, f64), solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, realtime: bool, observer: Option<Py<PyAny>>) -> PyResult<String> {
+    let (seed, simulations, threads): (u64, Option<u64>, usize) = (fit("seed", seed)?, opt_int("simulations", simulations)?, fit("threads", threads)?);
     let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
     let budget = if planning_time.is_none() && simulations.is_none() { None } else { Some(budget_from(planning_time, simulations)?) };
     if let Some(problem) = ubnav_core::solvers::search::threads_problem(threads) {

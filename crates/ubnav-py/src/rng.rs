@@ -5,6 +5,8 @@ use std::sync::Mutex;
 use pyo3::prelude::*;
 use ubnav_core::rng::{self, Rng};
 
+use crate::args::int;
+
 /// A seeded random-number generator (Xoshiro256++). The same seed gives the same stream.
 #[pyclass(name = "Rng", module = "ubnav._core", frozen)]
 pub struct PyRng {
@@ -26,8 +28,8 @@ impl PyRng {
 #[pymethods]
 impl PyRng {
     #[new]
-    fn new(seed: u64) -> Self {
-        Self::from_seed(seed)
+    fn new(seed: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self::from_seed(int("seed", seed)?))
     }
 
     /// A uniform deviate in [0, 1).
@@ -37,12 +39,16 @@ impl PyRng {
 
     /// A normal deviate N(mean, sd²).
     #[pyo3(signature = (mean = 0.0, sd = 1.0))]
-    fn normal(&self, mean: f64, sd: f64) -> f64 {
-        mean + sd * self.with(rng::standard_normal)
+    fn normal(&self, mean: f64, sd: f64) -> PyResult<f64> {
+        if let Some(problem) = rng::normal_problem(mean, sd) {
+            return Err(pyo3::exceptions::PyValueError::new_err(problem));
+        }
+        Ok(mean + sd * self.with(rng::standard_normal))
     }
 
     /// A uniform integer in 0..n (n > 0).
-    fn integer(&self, n: usize) -> PyResult<usize> {
+    fn integer(&self, n: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let n: usize = int("n", n)?;
         if n == 0 {
             return Err(pyo3::exceptions::PyValueError::new_err("integer(n) needs n > 0"));
         }

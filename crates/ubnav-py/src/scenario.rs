@@ -1,6 +1,7 @@
 //! Scenario files from Python.
 
 use pyo3::prelude::*;
+use ubnav_core::ScenarioError;
 use ubnav_core::scenario::{self, Scenario};
 
 use crate::errors::scenario_error;
@@ -31,7 +32,7 @@ impl PyScenario {
     fn builtin(name: &str) -> PyResult<Self> {
         let text = scenario::builtin(name).ok_or_else(|| {
             let names: Vec<&str> = scenario::BUILTIN.iter().map(|(n, _)| *n).collect();
-            pyo3::exceptions::PyKeyError::new_err(format!("no built-in scenario `{name}`; the built-in scenarios are {}", names.join(", ")))
+            scenario_error(ScenarioError::new("Scenario.builtin", "name", format!("no built-in scenario `{name}`; the built-in scenarios are {}", names.join(", "))))
         })?;
         Self::from_toml(text, name)
     }

@@ -8,6 +8,7 @@ use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, LeafValue, Throughp
 use ubnav_core::runtime::SolverKind;
 use ubnav_core::solvers::{AbtConfig, Budget, PomcpConfig, SolverError};
 
+use crate::args::{fit, opt_int};
 use crate::errors::model_error;
 use crate::models::{AnyModel, with_any_model};
 
@@ -89,7 +90,9 @@ fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
 #[pyfunction]
 #[pyo3(signature = (model, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = "legal", leaf = None, exploration = None, particles = 1000))]
 #[allow(clippy::too_many_arguments)]
-pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, max_steps: usize, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: usize) -> PyResult<Py<PyAny>> {
+pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, max_steps: i128, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: i128) -> PyResult<Py<PyAny>> {
+    let (seed, simulations): (u64, Option<u64>) = (fit("seed", seed)?, opt_int("simulations", simulations)?);
+    let (threads, max_steps, particles): (usize, usize, usize) = (fit("threads", threads)?, fit("max_steps", max_steps)?, fit("particles", particles)?);
     let model = AnyModel::from_py(model)?;
     if let Some(problem) = ubnav_core::belief::particle_count_problem(particles) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!("particles {problem}")));
@@ -108,7 +111,8 @@ pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed:
 /// initial belief.
 #[pyfunction]
 #[pyo3(signature = (model, *, solver = "pomcp", seconds = 1.0, threads = 1, knowledge = "legal", seed = 0))]
-pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seconds: f64, threads: usize, knowledge: &str, seed: u64) -> PyResult<Py<PyAny>> {
+pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seconds: f64, threads: i128, knowledge: &str, seed: i128) -> PyResult<Py<PyAny>> {
+    let (threads, seed): (usize, u64) = (fit("threads", threads)?, fit("seed", seed)?);
     let model = AnyModel::from_py(model)?;
     let duration = duration_arg("seconds", seconds)?;
     let config = solver_config(solver, Budget::time(duration), threads, knowledge, None, None, 1000, seed)?;
@@ -124,7 +128,8 @@ pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, se
 /// Generative-model steps per second with uniformly random legal actions.
 #[pyfunction]
 #[pyo3(signature = (model, *, steps = 1_000_000, seed = 0))]
-pub fn measure_model_steps(py: Python<'_>, model: &Bound<'_, PyAny>, steps: u64, seed: u64) -> PyResult<Py<PyAny>> {
+pub fn measure_model_steps(py: Python<'_>, model: &Bound<'_, PyAny>, steps: i128, seed: i128) -> PyResult<Py<PyAny>> {
+    let (steps, seed): (u64, u64) = (fit("steps", steps)?, fit("seed", seed)?);
     let model = AnyModel::from_py(model)?;
     let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_model_steps(m, steps, seed))).map_err(model_error)?;
     throughput_dict(py, &t)

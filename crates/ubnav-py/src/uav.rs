@@ -7,6 +7,7 @@ use pyo3::types::PyDict;
 use ubnav_core::models::uav::{Event, UavModel, UavObservation, UavState};
 use ubnav_core::{Pomdp, geometry::Vec3};
 
+use crate::args::{int, ints, opt_int};
 use crate::errors::{model_error, scenario_error};
 use crate::rng::PyRng;
 use crate::scenario::PyScenario;
@@ -96,8 +97,10 @@ impl From<&PyUavObservation> for UavObservation {
 impl PyUavObservation {
     #[new]
     #[pyo3(signature = (cell, tag = None, target = None))]
-    fn new(cell: (i32, i32, i32), tag: Option<u32>, target: Option<(u16, u16)>) -> Self {
-        Self { cell, tag, target }
+    fn new(cell: &Bound<'_, PyAny>, tag: Option<&Bound<'_, PyAny>>, target: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let [x, y, z] = ints::<i32, 3>("cell", cell)?;
+        let target = target.filter(|t| !t.is_none()).map(|t| ints::<u16, 2>("target", t)).transpose()?;
+        Ok(Self { cell: (x, y, z), tag: opt_int("tag", tag)?, target: target.map(|[c, r]| (c, r)) })
     }
 
     fn __eq__(&self, other: &Self) -> bool {
@@ -125,10 +128,8 @@ impl PyUavModel {
     fn new(scenario: &PyScenario, target: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let model = match target {
             None => UavModel::new(&scenario.inner, 0),
-            Some(t) => match t.extract::<usize>() {
-                Ok(index) => UavModel::new(&scenario.inner, index),
-                Err(_) => UavModel::with_target(&scenario.inner, vec3(t.extract::<Triple>()?)),
-            },
+            Some(t) if t.is_instance_of::<pyo3::types::PyInt>() => UavModel::new(&scenario.inner, int("target", t)?),
+            Some(t) => UavModel::with_target(&scenario.inner, vec3(t.extract::<Triple>()?)),
         }
         .map_err(scenario_error)?;
         Ok(Self { inner: Arc::new(model) })
@@ -171,7 +172,8 @@ impl PyUavModel {
     }
 
     /// One generative step: (next_state, observation, reward, terminal).
-    fn step(&self, state: PyRef<'_, PyUavState>, action: usize, rng: &PyRng) -> PyResult<(PyUavState, PyUavObservation, f64, bool)> {
+    fn step(&self, state: PyRef<'_, PyUavState>, action: &Bound<'_, PyAny>, rng: &PyRng) -> PyResult<(PyUavState, PyUavObservation, f64, bool)> {
+        let action: usize = int("action", action)?;
         let step = rng.with(|r| self.inner.step(&UavState::from(&*state), action, r)).map_err(model_error)?;
         Ok((step.state.into(), step.observation.into(), step.reward, step.terminal))
     }
@@ -179,7 +181,8 @@ impl PyUavModel {
     /// The noiseless transition with heading deviation `deviation` (rad): (next_state, event)
     /// with event one of "none", "collision", "out_of_region".
     #[pyo3(signature = (state, action, deviation = 0.0))]
-    fn fly(&self, state: PyRef<'_, PyUavState>, action: usize, deviation: f64) -> PyResult<(PyUavState, &'static str)> {
+    fn fly(&self, state: PyRef<'_, PyUavState>, action: &Bound<'_, PyAny>, deviation: f64) -> PyResult<(PyUavState, &'static str)> {
+        let action: usize = int("action", action)?;
         self.inner.check_action(action).map_err(model_error)?;
         let (next, event) = self.inner.fly(&UavState::from(&*state), action, deviation);
         let name = match event {
@@ -191,7 +194,8 @@ impl PyUavModel {
     }
 
     /// p(o | s', a).
-    fn observation_probability(&self, next_state: PyRef<'_, PyUavState>, action: usize, observation: PyRef<'_, PyUavObservation>) -> PyResult<f64> {
+    fn observation_probability(&self, next_state: PyRef<'_, PyUavState>, action: &Bound<'_, PyAny>, observation: PyRef<'_, PyUavObservation>) -> PyResult<f64> {
+        let action: usize = int("action", action)?;
         let p = self.inner.observation_probability(&UavState::from(&*next_state), action, &UavObservation::from(&*observation)).map_err(model_error)?;
         Ok(p.expect("the UAV model has a likelihood"))
     }
@@ -224,15 +228,15 @@ impl PyUavModel {
     }
 
     /// The world position of AR tag `id`'s centre, or None.
-    fn tag_center(&self, id: u32) -> Option<Triple> {
-        self.inner.tag_center(id).map(triple)
+    fn tag_center(&self, id: &Bound<'_, PyAny>) -> PyResult<Option<Triple>> {
+        Ok(self.inner.tag_center(int("id", id)?).map(triple))
     }
 
     /// The camera angles (angle_x towards the body's right, angle_y towards its back, rad) of
     /// the centre of image cell (column, row): how a `LANDING_TARGET` reports a detection.
-    fn image_cell_angles(&self, cell: (u16, u16)) -> (f64, f64) {
-        let [x, y] = self.inner.image_cell_angles([cell.0, cell.1]);
-        (x, y)
+    fn image_cell_angles(&self, cell: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        let [x, y] = self.inner.image_cell_angles(ints("cell", cell)?).map_err(pyo3::exceptions::PyValueError::new_err)?;
+        Ok((x, y))
     }
 
     fn __repr__(&self) -> String {

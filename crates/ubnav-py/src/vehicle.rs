@@ -14,6 +14,7 @@ use ubnav_core::vehicle::sim::SimVehicle;
 use ubnav_core::vehicle::{Command, VehicleDriver, VehicleEvent};
 use ubnav_mavlink::FlightError;
 
+use crate::args::{fit, opt_int};
 use crate::errors::{UbnavVehicleError, scenario_error};
 use crate::mission::runtime_error;
 use crate::observer::PyObserver;
@@ -32,9 +33,13 @@ impl PySimVehicle {
     /// A vehicle at rest at `start` with `heading` (rad), the true target at `target`; `seed`
     /// drives the disturbances and sensor noise.
     #[new]
-    fn new(scenario: &PyScenario, start: Triple, heading: f64, target: Triple, seed: u64) -> PyResult<Self> {
+    fn new(scenario: &PyScenario, start: Triple, heading: f64, target: Triple, seed: i128) -> PyResult<Self> {
         let world = Arc::new(UavModel::with_target(&scenario.inner, vec3(target)).map_err(scenario_error)?);
-        Ok(Self { inner: SimVehicle::new(&scenario.inner, world, vec3(start), heading, vec3(target), seed) })
+        let inner = SimVehicle::new(&scenario.inner, world, vec3(start), heading, vec3(target), fit("seed", seed)?);
+        if let Some(problem) = inner.start_problem() {
+            return Err(pyo3::exceptions::PyValueError::new_err(problem));
+        }
+        Ok(Self { inner })
     }
 
     /// Holds these commands (rad/s, m/s; the simulator's sign conventions) until the next.
@@ -105,7 +110,8 @@ const SIGNAL_POLL: Duration = Duration::from_millis(50);
 #[pyfunction]
 #[pyo3(signature = (scenario, connection, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, abort = None, observer = None))]
 #[allow(clippy::too_many_arguments)]
-pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, target: Triple, solver: &str, seed: u64, planning_time: Option<f64>, simulations: Option<u64>, threads: usize, abort: Option<&PyMissionAbort>, observer: Option<Py<PyAny>>) -> PyResult<String> {
+pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, target: Triple, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, abort: Option<&PyMissionAbort>, observer: Option<Py<PyAny>>) -> PyResult<String> {
+    let (seed, simulations, threads): (u64, Option<u64>, usize) = (fit("seed", seed)?, opt_int("simulations", simulations)?, fit("threads", threads)?);
     let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
     let budget = if planning_time.is_none() && simulations.is_none() { None } else { Some(budget_from(planning_time, simulations)?) };
     if let Some(problem) = ubnav_core::solvers::search::threads_problem(threads) {

@@ -89,6 +89,19 @@ impl SimVehicle {
         UavState { position: p.position, heading: p.heading, forward_velocity: p.forward_velocity, lateral_velocity: p.lateral_velocity, target: self.target }
     }
 
+    /// What is wrong with the vehicle's pose as a place to start from, if anything: the runtime
+    /// starts it at a validated `uav.start`, a caller placing it by hand may not.
+    pub fn start_problem(&self) -> Option<String> {
+        let p = &self.pose;
+        if !(p.position.iter().all(|v| v.is_finite()) && p.heading.is_finite()) {
+            return Some(format!("the start {:?} and heading {} must be finite numbers", p.position, p.heading));
+        }
+        if !self.model.in_region(p.position) {
+            return Some(format!("the start {:?} lies outside the flying region {:?}..{:?}", p.position, self.model.region().min, self.model.region().max));
+        }
+        self.model.collides(p.position).then(|| format!("the start {:?} is inside an obstacle or within the collision radius {} m of one", p.position, self.model.collision_radius()))
+    }
+
     fn integrate(&mut self, dt: f64) {
         let (l, v, u) = (&self.limits, &self.vehicle, &self.command);
         let tilt_step = |tilt: f64, rate: f64| (tilt + rate.clamp(-l.max_tilt_rate, l.max_tilt_rate) * dt).clamp(-l.max_tilt, l.max_tilt);
@@ -140,11 +153,21 @@ impl SimVehicle {
 
 impl VehicleDriver for SimVehicle {
     fn send(&mut self, command: &Command) -> Result<(), DriverError> {
+        let o = &command.output;
+        // A NaN rate would pass every clamp and make the pose NaN for the rest of the flight.
+        for (name, v) in [("pitch_rate", o.pitch_rate), ("roll_rate", o.roll_rate), ("yaw_rate", o.yaw_rate), ("climb_rate", o.climb_rate)] {
+            if !v.is_finite() {
+                return Err(DriverError::Failed(format!("command {name} must be a finite number, got {v}")));
+            }
+        }
         self.command = command.output;
         Ok(())
     }
 
     fn tick(&mut self, dt: f64) -> Result<SensorReadings, DriverError> {
+        if let Some(problem) = crate::seconds::seconds_problem(dt) {
+            return Err(DriverError::Failed(format!("tick dt {problem}")));
+        }
         if self.event.is_none() {
             self.integrate(dt);
             let p = self.pose.position;
@@ -271,5 +294,20 @@ mod tests {
         assert_eq!(fix.tag, 1);
         assert!((fix.position[1] - 1.15).abs() < 0.2);
         assert_eq!(r.target_in_image, Some([1, 1]));
+    }
+
+    #[test]
+    fn bad_ticks_commands_and_starts_are_errors() {
+        // tick(nan) and send(nan) once left the pose NaN for the rest of the flight.
+        let mut v = sim(quiet);
+        assert_eq!(v.start_problem(), None);
+        for dt in [-1.0, 0.0, f64::NAN, f64::INFINITY] {
+            assert!(v.tick(dt).unwrap_err().to_string().contains("tick dt must be a positive number of seconds"), "{dt}");
+        }
+        let nan = ControlOutput { pitch_rate: f64::NAN, ..Default::default() };
+        assert!(v.send(&rates(nan)).unwrap_err().to_string().contains("command pitch_rate must be a finite number"));
+        assert!(v.truth().unwrap().position.iter().all(|x| x.is_finite()));
+        assert!(sim_at([-5.0, 0.55, 0.7], quiet).start_problem().unwrap().contains("outside the flying region"));
+        assert!(sim_at([3.0, 2.4, 0.7], quiet).start_problem().unwrap().contains("inside an obstacle"));
     }
 }

@@ -179,9 +179,14 @@ impl UavModel {
         self.sensing.image_cell_of_angles(angles)
     }
 
-    /// The camera angles of the centre of image cell `[column, row]`.
-    pub fn image_cell_angles(&self, cell: [u16; 2]) -> [f64; 2] {
-        self.sensing.image_cell_angles(cell)
+    /// The camera angles of the centre of image cell `[column, row]`; an error for a cell
+    /// outside the image grid (its angles would point outside the image).
+    pub fn image_cell_angles(&self, cell: [u16; 2]) -> Result<[f64; 2], String> {
+        let [columns, rows] = self.sensing.image_cells();
+        if u32::from(cell[0]) >= columns || u32::from(cell[1]) >= rows {
+            return Err(format!("cell {cell:?} is outside the {columns} × {rows} image grid (columns 0 to {}, rows 0 to {})", columns - 1, rows - 1));
+        }
+        Ok(self.sensing.image_cell_angles(cell))
     }
 
     /// The world position of the centre of AR tag `id`.

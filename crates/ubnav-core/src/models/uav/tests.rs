@@ -152,11 +152,13 @@ fn camera_angles_and_image_cells() {
     assert_eq!(m.image_cell_of_angles([0.0, 0.0]), Some([1, 1]));
     assert_eq!(m.image_cell_of_angles([0.5f64.atan(), 0.0]), None, "beyond the right edge (0.48)");
     // Cell [0, 2]'s centre: (1/6 − 1/2)·0.96 = −0.32 across, (5/6 − 1/2)·0.56 = 0.18667 along.
-    let [ax, ay] = m.image_cell_angles([0, 2]);
+    let [ax, ay] = m.image_cell_angles([0, 2]).unwrap();
     assert!(close(ax.tan(), -0.32, 1e-12) && close(ay.tan(), 0.56 / 3.0, 1e-12));
     for cell in [[0, 0], [1, 2], [2, 1]] {
-        assert_eq!(m.image_cell_of_angles(m.image_cell_angles(cell)), Some(cell));
+        assert_eq!(m.image_cell_of_angles(m.image_cell_angles(cell).unwrap()), Some(cell));
     }
+    assert!(m.image_cell_angles([3, 0]).unwrap_err().contains("outside the 3 × 3 image grid"));
+    assert!(m.image_cell_angles([0, 99]).is_err());
 }
 
 #[test]
