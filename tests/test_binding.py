@@ -245,8 +245,9 @@ def test_the_simulated_vehicle_refuses_bad_starts_ticks_and_commands():
         ubnav._core.SimVehicle(scenario, (-5.0, 0.55, 0.7), 1.57, (5.0, 6.0, 0.15), 1)
     v = ubnav._core.SimVehicle(scenario, (3.0, 0.55, 0.7), 1.57, (5.0, 6.0, 0.15), 1)
     for dt in (-1.0, math.nan):
-        with pytest.raises(ubnav.VehicleError, match="tick dt must be a positive number of seconds"):
+        with pytest.raises(ubnav.VehicleError, match="tick dt must be 0 or else it must be a positive number of seconds"):
             v.tick(dt)
     with pytest.raises(ubnav.VehicleError, match="command pitch_rate must be a finite number"):
         v.send(math.nan, 0.0, 0.0, 0.0)
     assert all(math.isfinite(x) for x in v.truth())
+    v.tick(0.0)  # reads the sensors, as the fake PX4 does at connection

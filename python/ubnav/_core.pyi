@@ -20,7 +20,11 @@ class VehicleError(RuntimeError):
     failed take-off."""
 
 class Rng:
-    """A seeded random-number generator (Xoshiro256++); the same seed gives the same stream."""
+    """A seeded random-number generator (Xoshiro256++); the same seed gives the same stream.
+
+    Integer arguments here and throughout ``_core`` (seeds, counts, ids, actions, cells) outside
+    their type's range raise ``ValueError`` naming the argument; ``normal`` needs a finite mean
+    and a finite ``sd >= 0``."""
     def __init__(self, seed: int) -> None: ...
     def uniform(self) -> float: ...
     def normal(self, mean: float = 0.0, sd: float = 1.0) -> float: ...

@@ -165,8 +165,11 @@ impl VehicleDriver for SimVehicle {
     }
 
     fn tick(&mut self, dt: f64) -> Result<SensorReadings, DriverError> {
-        if let Some(problem) = crate::seconds::seconds_problem(dt) {
-            return Err(DriverError::Failed(format!("tick dt {problem}")));
+        // dt = 0 reads the sensors without time passing (the fake PX4 does at connection).
+        if dt != 0.0
+            && let Some(problem) = crate::seconds::seconds_problem(dt)
+        {
+            return Err(DriverError::Failed(format!("tick dt must be 0 or else it {problem}")));
         }
         if self.event.is_none() {
             self.integrate(dt);
@@ -301,9 +304,10 @@ mod tests {
         // tick(nan) and send(nan) once left the pose NaN for the rest of the flight.
         let mut v = sim(quiet);
         assert_eq!(v.start_problem(), None);
-        for dt in [-1.0, 0.0, f64::NAN, f64::INFINITY] {
-            assert!(v.tick(dt).unwrap_err().to_string().contains("tick dt must be a positive number of seconds"), "{dt}");
+        for dt in [-1.0, f64::NAN, f64::INFINITY] {
+            assert!(v.tick(dt).unwrap_err().to_string().contains("tick dt must be 0 or else it must be a positive number of seconds"), "{dt}");
         }
+        v.tick(0.0).unwrap();
         let nan = ControlOutput { pitch_rate: f64::NAN, ..Default::default() };
         assert!(v.send(&rates(nan)).unwrap_err().to_string().contains("command pitch_rate must be a finite number"));
         assert!(v.truth().unwrap().position.iter().all(|x| x.is_finite()));
