@@ -383,6 +383,9 @@ fn a_target_at_the_regions_top_is_refused() {
     let e = error_of(&uav_and(TARGET, "locations = [[5.0, 5.0, 2.0]]"));
     assert_eq!(e.field, "target.locations[0]");
     assert!(e.problem.contains("can never see it"), "{}", e.problem);
+    let prior = |sd: &str| with(&format!("[[changes]]\ntime = 1.0\nkind = \"target_prior\"\nmean = [5.0, 5.0, 2.0]\nsd = {sd}"));
+    assert_eq!(error_of(&prior("[0.1, 0.1, 0.0]")).field, "changes[0].mean");
+    Scenario::from_toml(&prior("[0.1, 0.1, 0.5]"), "t").unwrap();
 }
 
 #[test]

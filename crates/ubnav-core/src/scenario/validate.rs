@@ -319,6 +319,10 @@ pub(crate) fn apply_change(s: &mut Scenario, change: &Change) -> Check {
                 spread("sd", sd, &s.region)?;
                 next.target.sd = *sd;
             }
+            // As for target.locations; with a vertical spread, draws below the top can be seen.
+            if mean[2] >= s.region.max[2] && next.target.sd[2] == 0.0 {
+                return fail("mean", format!("{mean:?} is at the flying region's top (z = {}) without vertical spread: the downward camera, below the UAV, can never see it", s.region.max[2]));
+            }
         }
     }
     if let Err((field, problem)) = obstacles(&next) {
