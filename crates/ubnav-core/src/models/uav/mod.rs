@@ -179,9 +179,14 @@ impl UavModel {
         self.sensing.image_cell_of_angles(angles)
     }
 
-    /// The camera angles of the centre of image cell `[column, row]`.
-    pub fn image_cell_angles(&self, cell: [u16; 2]) -> [f64; 2] {
-        self.sensing.image_cell_angles(cell)
+    /// The camera angles of the centre of image cell `[column, row]`; an error for a cell
+    /// outside the image grid (its angles would point outside the image).
+    pub fn image_cell_angles(&self, cell: [u16; 2]) -> Result<[f64; 2], String> {
+        let [columns, rows] = self.sensing.image_cells();
+        if u32::from(cell[0]) >= columns || u32::from(cell[1]) >= rows {
+            return Err(format!("cell {cell:?} is outside the {columns} × {rows} image grid (columns 0 to {}, rows 0 to {})", columns - 1, rows - 1));
+        }
+        Ok(self.sensing.image_cell_angles(cell))
     }
 
     /// The world position of the centre of AR tag `id`.
@@ -229,7 +234,7 @@ impl UavModel {
         let sd = self.sensing.odometry_sd();
         let mut particles = Vec::with_capacity(n);
         for _ in 0..n {
-            let position = self.sample_free("a UAV position around the estimate", rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.in_region(p) && !self.collides(p))?;
+            let position = self.sample_free("a UAV position around the estimate (observation.odometry_sd)", rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.in_region(p) && !self.collides(p))?;
             let target = match targets.len() {
                 0 => self.sample_initial_state(rng)?.target,
                 k => targets[rng::index(rng, k)],
@@ -327,9 +332,9 @@ impl Pomdp for UavModel {
     /// believed location; draws inside obstacles or outside the region are redrawn.
     fn sample_initial_state(&self, rng: &mut Rng) -> Result<UavState, ModelError> {
         let gaussian = |mean: Vec3, sd: Vec3| move |rng: &mut Rng| std::array::from_fn(|i| mean[i] + sd[i] * rng::standard_normal(rng));
-        let position = self.sample_free("the UAV's start", rng, gaussian(self.start, self.start_sd), |p| self.in_region(p) && !self.collides(p))?;
+        let position = self.sample_free("the UAV's start (uav.start, uav.start_sd, uav.collision_radius, planner.safety_margin)", rng, gaussian(self.start, self.start_sd), |p| self.in_region(p) && !self.collides(p))?;
         let inside_obstacle = |p: Vec3| self.airspace.obstacles().iter().any(|o| o.contains(p));
-        let target = self.sample_free("the target", rng, gaussian(self.target_mean, self.target_sd), |p| self.in_region(p) && !inside_obstacle(p))?;
+        let target = self.sample_free("the target (target.locations, target.sd)", rng, gaussian(self.target_mean, self.target_sd), |p| self.in_region(p) && !inside_obstacle(p))?;
         let heading = self.heading + self.heading_sd * rng::standard_normal(rng);
         Ok(UavState::at_rest(position, heading, target))
     }

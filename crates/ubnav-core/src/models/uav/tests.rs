@@ -152,11 +152,13 @@ fn camera_angles_and_image_cells() {
     assert_eq!(m.image_cell_of_angles([0.0, 0.0]), Some([1, 1]));
     assert_eq!(m.image_cell_of_angles([0.5f64.atan(), 0.0]), None, "beyond the right edge (0.48)");
     // Cell [0, 2]'s centre: (1/6 − 1/2)·0.96 = −0.32 across, (5/6 − 1/2)·0.56 = 0.18667 along.
-    let [ax, ay] = m.image_cell_angles([0, 2]);
+    let [ax, ay] = m.image_cell_angles([0, 2]).unwrap();
     assert!(close(ax.tan(), -0.32, 1e-12) && close(ay.tan(), 0.56 / 3.0, 1e-12));
     for cell in [[0, 0], [1, 2], [2, 1]] {
-        assert_eq!(m.image_cell_of_angles(m.image_cell_angles(cell)), Some(cell));
+        assert_eq!(m.image_cell_of_angles(m.image_cell_angles(cell).unwrap()), Some(cell));
     }
+    assert!(m.image_cell_angles([3, 0]).unwrap_err().contains("outside the 3 × 3 image grid"));
+    assert!(m.image_cell_angles([0, 99]).is_err());
 }
 
 #[test]
@@ -399,4 +401,16 @@ fn every_action_is_legal_everywhere() {
         m.legal_actions(&s, &mut legal).unwrap();
         assert_eq!(legal, (0..m.num_actions()).collect::<Vec<_>>());
     }
+}
+
+#[test]
+fn a_start_that_cannot_be_sampled_names_its_fields() {
+    // Validation keeps a scenario from this; a model changed by hand (or a belief sampled
+    // around a pose in an obstacle) can still fail, and the message must say what to change.
+    let mut sc = scenario("paper-five-obstacles");
+    sc.uav.start = [3.0, 2.4, 0.7]; // inside B-pillar, without spread
+    sc.uav.start_sd = [0.0; 3];
+    let m = UavModel::centred_on(&sc, [5.0, 6.0, 0.15]).unwrap();
+    let e = m.sample_initial_state(&mut seeded(1)).unwrap_err().to_string();
+    assert!(e.contains("uav.start_sd") && e.contains("planner.safety_margin"), "{e}");
 }
