@@ -350,8 +350,8 @@ pub fn uav_change(args: &[String]) -> Result<(), Error> {
             }
             if name != "reset" {
                 println!(
-                    "seed {seed} {name}: revision flagged {} entries ({} affected), revised {} and deleted {} sequences in {:.3} s ({} model steps), index {} points; root visits kept {}",
-                    report.flagged_entries, report.affected_entries, report.revised_sequences, report.deleted_sequences, trace.change_seconds, report.model_steps, report.indexed_entries, trace.kept_visits
+                    "seed {seed} {name}: revision flagged {} entries ({} affected) and {} crossed rollouts, revised {} and deleted {} sequences in {:.3} s ({} model steps), index {} points; root visits kept {}",
+                    report.flagged_entries, report.affected_entries, report.reached_rollouts, report.revised_sequences, report.deleted_sequences, trace.change_seconds, report.model_steps, report.indexed_entries, trace.kept_visits
                 );
             }
             traces.push(trace);
