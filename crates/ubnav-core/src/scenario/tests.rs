@@ -306,6 +306,11 @@ fn particle_counts_have_a_maximum() {
     assert!(e.problem.contains("at most 1000000"), "{e}");
     assert_eq!(error_of(&with("[planner]\nparticles = 0")).field, "planner.particles");
     assert!(Scenario::from_toml(&with("[planner]\nparticles = 1000000"), "t.toml").is_ok());
+    // The recorded ones too; none is a choice.
+    let e = error_of(&with("[runtime]\nrecord_particles = 100000000"));
+    assert_eq!(e.field, "runtime.record_particles");
+    assert!(e.problem.contains("at most 1000000"), "{e}");
+    assert!(Scenario::from_toml(&with("[runtime]\nrecord_particles = 0"), "t.toml").is_ok());
 }
 
 #[test]

@@ -191,6 +191,9 @@ fn flight_system(s: &Scenario) -> Check {
     let r = &s.runtime;
     rate("runtime.rate", r.rate)?;
     seconds("runtime.time_limit", r.time_limit)?;
+    if r.record_particles > crate::belief::MAX_PARTICLES {
+        return fail("runtime.record_particles", format!("must be at most {}, got {}", crate::belief::MAX_PARTICLES, r.record_particles));
+    }
     for (field, rate) in [("runtime.rate", r.rate), ("control.rate", s.control.rate)] {
         if validate_step_intervals(s.actions.duration, 1.0 / rate).is_none() {
             return fail(field, format!("{rate} Hz must give a whole number of ticks per action of {} s", s.actions.duration));
