@@ -392,9 +392,12 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
         if roots.is_empty() || samples == 0 {
             return 0.0;
         }
+        // Drawn from a copy of the generator: the tree then searches on as the handling that
+        // `Auto` picks would (a reset or a revision without the estimate).
+        let mut rng = self.rng.clone();
         let mut affected = 0;
         for _ in 0..samples {
-            let r = roots[crate::rng::index(&mut self.rng, roots.len())];
+            let r = roots[crate::rng::index(&mut rng, roots.len())];
             let (mut first, mut delete) = (u32::MAX, false);
             let end = self.histories.sequence_end(r);
             for e in r..=end {

@@ -654,6 +654,13 @@ fn auto_resets_for_a_change_across_the_tree_and_revises_a_local_one() {
         assert_eq!(report.reset, expect_reset, "{change:?}: share {share}");
         assert_eq!(report.revised_sequences == 0, expect_reset, "{change:?}");
         assert_eq!(auto.root_visits() == 0, expect_reset);
-        auto.plan().unwrap();
+        // Then it searches exactly as the handling it picked.
+        let mut picked = if expect_reset { Abt::new(Corridor::default(), AbtConfig { changes: ChangeHandling::Reset, ..corridor_config(3000, 5) }).unwrap() } else { revise };
+        if expect_reset {
+            picked.plan().unwrap();
+            picked.apply_change(&change).unwrap();
+        }
+        let (a, b) = (auto.plan().unwrap(), picked.plan().unwrap());
+        assert_eq!((a.action, a.stats.model_steps, auto.root_actions()), (b.action, b.stats.model_steps, picked.root_actions()), "{change:?}");
     }
 }
