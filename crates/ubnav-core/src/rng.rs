@@ -20,8 +20,6 @@ pub fn standard_normal(rng: &mut Rng) -> f64 {
     StandardNormal.sample(rng)
 }
 
-/// A uniform deviate in `[0, 1)`.
-#[inline]
 /// What is wrong with the parameters of a normal distribution, if anything: a mean that is not
 /// finite or a standard deviation that is negative or not finite would give NaN or ±inf draws.
 pub fn normal_problem(mean: f64, sd: f64) -> Option<String> {
@@ -34,6 +32,8 @@ pub fn normal_problem(mean: f64, sd: f64) -> Option<String> {
     }
 }
 
+/// A uniform deviate in `[0, 1)`.
+#[inline]
 pub fn uniform(rng: &mut Rng) -> f64 {
     rng.random::<f64>()
 }
