@@ -256,7 +256,7 @@ fn changes(s: &Scenario) -> Check {
 /// The error's field is relative to the change, as in [`apply_change`].
 fn still_possible(world: &Scenario, c: &ScheduledChange, prior_mean: Option<Vec3>) -> Check {
     if c.time <= 1e-9
-        && let Some(o) = obstacle_at_start(world)
+        && let Some(o) = obstacle_at_start(world, world.uav.collision_radius)
     {
         return fail("", format!("obstacle `{}` covers uav.start {:?} (or comes within the collision radius {} m of it) before the first action", o.name, world.uav.start, world.uav.collision_radius));
     }
@@ -273,10 +273,9 @@ fn still_possible(world: &Scenario, c: &ScheduledChange, prior_mean: Option<Vec3
     Ok(())
 }
 
-/// An obstacle the UAV at `uav.start` is inside or within its collision radius of.
-fn obstacle_at_start(s: &Scenario) -> Option<&Obstacle> {
-    let r2 = s.uav.collision_radius * s.uav.collision_radius;
-    s.obstacles.iter().find(|o| o.aabb().distance_squared(s.uav.start) < r2)
+/// An obstacle the UAV at `uav.start`, a sphere of `radius`, is inside or touches.
+fn obstacle_at_start(s: &Scenario, radius: f64) -> Option<&Obstacle> {
+    s.obstacles.iter().find(|o| o.aabb().distance_squared(s.uav.start) < radius * radius)
 }
 
 /// Applies `change` to the scenario's obstacles or target prior and checks the result. The
@@ -387,7 +386,7 @@ fn uav(s: &Scenario) -> Check {
     if !s.region.inflated(-u.collision_radius).contains(u.start) {
         return fail("uav.start", format!("{:?} is within the collision radius {} m of the flying region's faces {:?}..{:?}", u.start, u.collision_radius, s.region.min, s.region.max));
     }
-    if let Some(o) = obstacle_at_start(s) {
+    if let Some(o) = obstacle_at_start(s, u.collision_radius) {
         return fail("uav.start", format!("{:?} is inside obstacle `{}` or within the collision radius {} m of it", u.start, o.name, u.collision_radius));
     }
     Ok(())
@@ -406,8 +405,7 @@ fn target(s: &Scenario) -> Check {
 /// The planner's model grows the UAV by `planner.safety_margin`, and its initial belief is drawn
 /// clear of the obstacles with that radius: the grown UAV at `uav.start` must be clear already.
 fn start_clear_for_the_planner(s: &Scenario) -> Check {
-    let radius = s.uav.collision_radius + s.planner.safety_margin;
-    match s.obstacles.iter().find(|o| o.aabb().distance_squared(s.uav.start) < radius * radius) {
+    match obstacle_at_start(s, s.uav.collision_radius + s.planner.safety_margin) {
         Some(o) => fail("planner.safety_margin", format!("{} m grows the UAV (collision radius {} m) into obstacle `{}` at uav.start {:?}: the planner's UAV cannot start there", s.planner.safety_margin, s.uav.collision_radius, o.name, s.uav.start)),
         None => Ok(()),
     }
