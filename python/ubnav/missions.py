@@ -16,6 +16,7 @@ from ubnav import _core
 from ubnav._core import Scenario
 from ubnav.files import make_dir, read_json, write_text
 from ubnav.logs.mission_log import LogError, MissionLog
+from ubnav.logs.record import is_finite_number
 
 Target = tuple[float, float, float]
 
@@ -231,8 +232,7 @@ def _run_problem(run) -> str | None:
     if not isinstance(run.get("outcome"), str):
         return "'outcome' is missing or not a string"
     for key in ("flight_time", "discounted_return"):
-        v = run.get(key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if not is_finite_number(run.get(key)):
             return f"'{key}' is missing or not a finite number"
     return None
 
@@ -274,13 +274,15 @@ def evaluate(
         _check_target(scenario, target)
     runs_dir = make_dir(out_dir / "runs", "evaluation directory")
     _check_settings(out_dir, runs_dir, _settings(scenario, targets, seed, planning_time, simulations))
+    # Runs kept from an earlier evaluation, checked before anything flies.
+    finished: dict[Path, dict] = {}
     todo = []
     for solver in solvers:
         for ti, target in enumerate(targets):
             for run in range(runs):
                 path = runs_dir / f"{_run_key(solver, ti, run)}.json"
                 if path.exists():
-                    _read_run(path)
+                    finished[path] = _read_run(path)
                     if on_run:
                         on_run()
                     continue
@@ -307,7 +309,10 @@ def evaluate(
             # resume; the ones not started are dropped instead of flown before the exit.
             pool.shutdown(cancel_futures=True)
             raise
-    rows = [_summarise(solver, target, [_read_run(runs_dir / f"{_run_key(solver, ti, r)}.json") for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
+    def run_summary(path: Path) -> dict:
+        return finished[path] if path in finished else _read_run(path)
+
+    rows = [_summarise(solver, target, [run_summary(runs_dir / f"{_run_key(solver, ti, r)}.json") for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
     write_text(out_dir / "summary.json", json.dumps(rows, indent=2), "evaluation summary")
     table = io.StringIO(newline="")
     w = csv.DictWriter(table, fieldnames=SUMMARY_FIELDS)

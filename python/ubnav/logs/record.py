@@ -37,9 +37,14 @@ def _get(obj: dict, key: str, field: str):
     return obj[key]
 
 
+def is_finite_number(v) -> bool:
+    """Whether a parsed JSON value is a finite number (bool is an int in Python, but true is not
+    a time)."""
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+
+
 def _number(v, field: str) -> float:
-    # bool is an int in Python, but true is not a time.
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not is_finite_number(v):
         raise _Bad(field, f"must be a finite number, got {_show(v)}")
     return v
 
