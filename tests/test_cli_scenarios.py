@@ -108,3 +108,21 @@ def test_missing_file_is_a_clear_error(tmp_path: Path):
     out = ubnav("scenario", "check", str(tmp_path / "nope.toml"))
     assert out.returncode == 2
     assert "no such scenario file" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_an_error_is_one_line_with_stderr_piped(tmp_path: Path):
+    """Piped, rich assumed 80 columns and hard-wrapped a long error into two lines."""
+    long_name = tmp_path / ("a-scenario-file-with-a-long-name-" * 3 + ".toml")
+    out = ubnav("scenario", "check", str(long_name))
+    assert out.returncode == 2
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and len(lines[0]) > 80, out.stderr
+    assert lines[0].startswith("error: ") and "no such scenario file" in lines[0]
+
+
+def test_check_prints_one_table_listing_every_target(scenarios_dir):
+    out = ubnav("scenario", "check", str(scenarios_dir / "paper-five-obstacles.toml"))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.count("flying region") == 1
+    assert out.stdout.count("target locations") == 1
+    assert all(t in out.stdout for t in ("(1, 3, 0.15)", "(1, 6.5, 0.15)", "(5, 1, 0.15)", "(5, 6, 0.15)"))

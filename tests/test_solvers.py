@@ -36,7 +36,7 @@ def test_pomcp_plans_for_a_python_model():
 
 
 def test_bad_budgets_and_names_are_clear_errors():
-    with pytest.raises(ValueError, match="needs a time or a simulation count"):
+    with pytest.raises(ValueError, match="give a planning time or a number of simulations"):
         _core.run_episode("tiger")
     with pytest.raises(ValueError, match="planning_time must be a positive"):
         _core.run_episode("tiger", planning_time=-1.0)

@@ -1,10 +1,13 @@
 """ubnav: UAV navigation under uncertainty with on-line POMDP planning.
 
 The Rust core (``ubnav._core``) holds the models, beliefs and solvers; this package adds the
-command line, scenario handling and reports.
+command line, scenario handling, reports and the Python API: :class:`Planner` (plan step by
+step), :func:`run_episode` (whole episodes with their history), numpy arrays in and out.
+``docs/python.md`` is the tutorial.
 """
 
 from ubnav._core import (
+    BenchmarkModel,
     ModelError,
     ParticleBelief,
     Rng,
@@ -18,10 +21,15 @@ from ubnav._core import (
     builtin_scenarios,
     defaults_toml,
 )
+from ubnav.planning import UAV_STATE_FIELDS, Episode, Planner, run_episode
 from ubnav.scenarios import load_scenario
 
 __all__ = [
+    "BenchmarkModel",
+    "Episode",
     "ModelError",
+    "Planner",
+    "UAV_STATE_FIELDS",
     "ParticleBelief",
     "Rng",
     "Scenario",
@@ -34,4 +42,5 @@ __all__ = [
     "builtin_scenarios",
     "defaults_toml",
     "load_scenario",
+    "run_episode",
 ]

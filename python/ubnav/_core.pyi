@@ -8,6 +8,11 @@ __version__: str
 MAX_THREADS: int
 
 Triple = tuple[float, float, float]
+Point = Sequence[float]
+"""Three numbers (x, y, z): a tuple, a list or a numpy array."""
+
+UAV_STATE_FIELDS: tuple[str, ...]
+"""The columns of a UAV state as a row of numbers (Planner.belief, Episode.states)."""
 
 class ScenarioError(ValueError):
     """A scenario file or text is invalid; the message is ``source: field: problem``."""
@@ -26,6 +31,10 @@ class Rng:
     their type's range raise ``ValueError`` naming the argument; ``normal`` needs a finite mean
     and a finite ``sd >= 0``."""
     def __init__(self, seed: int) -> None: ...
+    @staticmethod
+    def world(seed: int) -> Rng:
+        """The world's generator in ``run_episode(model, seed=seed)``: stepping the model with it
+        while ``Planner(model, seed=seed)`` plans repeats that episode."""
     def uniform(self) -> float: ...
     def normal(self, mean: float = 0.0, sd: float = 1.0) -> float: ...
     def integer(self, n: int) -> int: ...
@@ -55,12 +64,18 @@ def defaults_toml() -> str:
     """The defaults every scenario is laid over (the paper's numbers), as TOML."""
 
 class UavState:
-    position: Triple
+    @property
+    def position(self) -> Triple: ...
+    @position.setter
+    def position(self, value: Point) -> None: ...
     heading: float
     forward_velocity: float
     lateral_velocity: float
-    target: Triple
-    def __init__(self, position: Triple, heading: float, target: Triple, forward_velocity: float = 0.0, lateral_velocity: float = 0.0) -> None: ...
+    @property
+    def target(self) -> Triple: ...
+    @target.setter
+    def target(self, value: Point) -> None: ...
+    def __init__(self, position: Point, heading: float, target: Point, forward_velocity: float = 0.0, lateral_velocity: float = 0.0) -> None: ...
 
 class UavObservation:
     """Observed position cell, AR tag read (or None), target (column, row) in the image (or None)."""
@@ -75,7 +90,7 @@ class UavObservation:
 
 class UavModel:
     """The paper's navigation and target-finding POMDP for one scenario and target belief."""
-    def __init__(self, scenario: Scenario, target: int | Triple | None = None) -> None: ...
+    def __init__(self, scenario: Scenario, target: int | Point | None = None) -> None: ...
     @property
     def num_actions(self) -> int: ...
     @property
@@ -94,7 +109,7 @@ class UavModel:
     def footprint(self, state: UavState) -> dict[str, Any]: ...
     def target_image_cell(self, state: UavState) -> tuple[int, int] | None: ...
     def visible_tag(self, state: UavState) -> int | None: ...
-    def collides(self, position: Triple) -> bool: ...
+    def collides(self, position: Point) -> bool: ...
     def tag_center(self, id: int) -> Triple | None: ...
     def image_cell_angles(self, cell: tuple[int, int]) -> tuple[float, float]: ...
 
@@ -128,9 +143,65 @@ class ParticleBelief:
     def particles(self) -> Sequence[Any]: ...
     def __len__(self) -> int: ...
 
-ModelLike = UavModel | str | PythonModel[Any, Any]
+class BenchmarkState:
+    """A state of a benchmark problem (opaque: compares, hashes, prints)."""
+    def __hash__(self) -> int: ...
+
+class BenchmarkObservation:
+    """An observation of a benchmark problem (opaque: compares, hashes, prints)."""
+    def __hash__(self) -> int: ...
+
+class BenchmarkModel:
+    """A benchmark problem by its command-line name: ``tiger``, ``rocksample-N-K`` or ``tag``."""
+    def __init__(self, name: str) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def num_actions(self) -> int: ...
+    @property
+    def action_names(self) -> list[str]: ...
+    @property
+    def discount(self) -> float: ...
+    @property
+    def reward_range(self) -> tuple[float, float]: ...
+    def sample_initial_state(self, rng: Rng) -> BenchmarkState: ...
+    def step(self, state: BenchmarkState, action: int, rng: Rng) -> tuple[BenchmarkState, BenchmarkObservation, float, bool]: ...
+
+ModelLike = UavModel | BenchmarkModel | str | PythonModel[Any, Any]
 """A core model, a benchmark problem name (``tiger``, ``rocksample-N-K``, ``tag``,
 ``uav:SCENARIO[#T]``), or a Python-defined model."""
+
+class Planner:
+    """A solver planning step by step on a model (``ubnav.Planner`` wraps it). ``seed`` is the
+    episode's seed (the solver draws from its stream 1, as in ``run_episode``); what is None
+    is the model's default: a UAV model's scenario ``[planner]`` settings, else the solver's
+    (a budget is then needed)."""
+    def __init__(
+        self,
+        model: ModelLike,
+        *,
+        solver: Literal["pomcp", "abt"] = "pomcp",
+        seed: int = 0,
+        planning_time: float | None = None,
+        simulations: int | None = None,
+        threads: int = 1,
+        knowledge: Literal["legal", "smart"] | None = None,
+        leaf: Literal["rollout", "heuristic"] | None = None,
+        exploration: float | None = None,
+        particles: int | None = None,
+    ) -> None: ...
+    def plan(self) -> int: ...
+    def update(self, action: int, observation: Any) -> dict[str, Any]: ...
+    def reset(self, rng: Rng, particles: int | None = None) -> None: ...
+    def set_budget(self, *, planning_time: float | None = None, simulations: int | None = None) -> None: ...
+    def belief_particles(self) -> tuple[list[Any], list[list[float]] | None]: ...
+    @property
+    def stats(self) -> dict[str, Any] | None: ...
+    @property
+    def solver(self) -> str: ...
+    @property
+    def num_actions(self) -> int: ...
+    def action_name(self, action: int) -> str: ...
 
 def run_episode(
     model: ModelLike,
@@ -141,13 +212,16 @@ def run_episode(
     simulations: int | None = None,
     threads: int = 1,
     max_steps: int = 200,
-    knowledge: Literal["legal", "smart"] = "legal",
+    knowledge: Literal["legal", "smart"] | None = None,
     leaf: Literal["rollout", "heuristic"] | None = None,
     exploration: float | None = None,
-    particles: int = 1000,
+    particles: int | None = None,
+    history: bool = False,
 ) -> dict[str, Any]:
-    """One closed-loop POMCP episode: discounted_return, undiscounted_return, steps, terminal,
-    simulations, model_steps, belief_resets, and wall-clock figures under "timing"."""
+    """One closed-loop episode: discounted_return, undiscounted_return, steps, terminal,
+    simulations, model_steps, belief_resets, wall-clock figures under "timing", and with
+    ``history`` the states, actions, observations and rewards under "history". A UAV model
+    plans with its scenario's ``[planner]`` settings unless told otherwise."""
 
 def measure_search(model: ModelLike, *, solver: Literal["pomcp", "abt"] = "pomcp", seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float | None]:
     """simulations_per_second (ABT: episodes), model_steps_per_second, simulations and seconds of
@@ -164,7 +238,7 @@ def seconds_problem(seconds: float) -> str | None:
 
 def simulate_mission(
     scenario: Scenario,
-    target: Triple,
+    target: Point,
     *,
     solver: Literal["pomcp", "abt"] = "pomcp",
     seed: int = 0,
@@ -193,7 +267,7 @@ class SimVehicle:
     """The built-in multirotor simulator, stepped by hand: rate and climb commands in (the
     simulator's signs: positive pitch rate accelerates forward, positive roll rate to the left),
     sensor readings and the true pose out."""
-    def __init__(self, scenario: Scenario, start: Triple, heading: float, target: Triple, seed: int) -> None: ...
+    def __init__(self, scenario: Scenario, start: Point, heading: float, target: Point, seed: int) -> None: ...
     def send(self, pitch_rate: float, roll_rate: float, yaw_rate: float, climb_rate: float) -> None: ...
     def tick(self, dt: float) -> dict[str, Any]: ...
     def truth(self) -> tuple[float, float, float, float, float, float]: ...
@@ -209,7 +283,7 @@ class MissionAbort:
 def fly_vehicle(
     scenario: Scenario,
     connection: str,
-    target: Triple,
+    target: Point,
     *,
     solver: Literal["pomcp", "abt"] = "pomcp",
     seed: int = 0,

@@ -23,7 +23,7 @@ class BenchmarkSummary:
     mean_steps: float
     simulations_per_step: float
     terminal_rate: float
-    knowledge: str
+    knowledge: str | None
     leaf: str | None
     planning_time: float | None
     simulations: int | None
@@ -43,14 +43,20 @@ def run_benchmark(
     planning_time: float | None = None,
     simulations: int | None = None,
     threads: int = 1,
-    knowledge: str = "legal",
+    knowledge: str | None = None,
     leaf: str | None = None,
     max_steps: int = 200,
     on_episode: Callable[[dict], None] | None = None,
 ) -> BenchmarkSummary:
     """Runs ``runs`` episodes (seeds ``seed``, ``seed + 1``, ...) and summarises the
     discounted return as mean ± standard error. ``leaf``: ``"rollout"`` or ``"heuristic"``
-    (the model's value estimate at new leaves); ``None``: the solver's default."""
+    (the model's value estimate at new leaves); ``knowledge``: ``"legal"`` or ``"smart"``.
+    What is ``None`` is the problem's default: a UAV problem's scenario ``[planner]`` settings
+    (its planning time too), else the solver's.
+
+    >>> run_benchmark("tiger", runs=2, simulations=200, max_steps=5).runs
+    2
+    """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; available: {', '.join(SOLVERS)}")
     if runs < 1:

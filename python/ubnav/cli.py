@@ -22,8 +22,10 @@ from ubnav.identify import LOOPS, as_toml, identify
 from ubnav.missions import evaluate, fly_logged, outcome_line, parse_solvers, parse_target, parse_targets
 from ubnav.scenarios import builtin_names, load_scenario
 
-console = Console()
-errors = Console(stderr=True)
+# Lines are not hard-wrapped at the console's width: piped into a log, where rich assumes 80
+# columns, a one-line message stays one line.
+console = Console(soft_wrap=True)
+errors = Console(stderr=True, soft_wrap=True)
 
 
 
@@ -98,8 +100,8 @@ def cmd_scenario_check(args: argparse.Namespace) -> int:
         print(json.dumps({"valid": True, "name": scenario.name, "models": summaries}, indent=2))
         return 0
     console.print(Text.assemble(("✓ ", "green"), f"{args.file}: valid scenario ", (scenario.name, "bold"), f" — {scenario.description}"))
-    for summary in summaries:
-        console.print(_summary_table(summary))
+    # The models differ only in the target prior's centre: one table lists the locations.
+    console.print(_summary_table(summaries[0], scenario.target_locations))
     return 0
 
 
@@ -227,8 +229,6 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
-    if args.planning_time is None and args.simulations is None:
-        raise ValueError("give --planning-time S or --simulations N")
     with Progress(console=errors, transient=True, disable=args.json) as progress:
         task = progress.add_task(f"{args.problem} ({args.solver})", total=args.runs)
         summary = run_benchmark(
@@ -248,7 +248,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         print(json.dumps(summary.as_dict()))
     else:
         console.print(
-            f"{summary.problem} {summary.solver} ({summary.knowledge}{', ' + summary.leaf + ' leaves' if summary.leaf else ''}): discounted return "
+            f"{summary.problem} {summary.solver} ({summary.knowledge or 'default knowledge'}{', ' + summary.leaf + ' leaves' if summary.leaf else ''}): discounted return "
             f"{summary.mean:.2f} ± {summary.stderr:.2f} over {summary.runs} runs, "
             f"{summary.mean_steps:.1f} steps, {summary.simulations_per_step:.0f} simulations/step",
             highlight=False,
@@ -345,14 +345,14 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--out", metavar="DIR", help="the bag directory to create; default: mission.rosbag2 beside the record")
     ex.set_defaults(run=cmd_export)
 
-    bm = sub.add_parser("benchmark", help="mean discounted return of a solver on a problem (tiger, rocksample-N-K, tag, uav:SCENARIO[#T])")
+    bm = sub.add_parser("benchmark", help="mean discounted return of a solver on a problem (tiger, rocksample-N-K, tag, uav:SCENARIO[#T]); a UAV problem plans with its scenario's [planner] settings unless told otherwise, the others need --planning-time or --simulations")
     bm.add_argument("problem")
     bm.add_argument("--solver", default="pomcp", choices=SOLVERS)
     _add_budget(bm)
     bm.add_argument("--runs", type=SIZE, default=20)
     bm.add_argument("--seed", type=SEED, default=0)
     bm.add_argument("--threads", type=THREADS, default=1)
-    bm.add_argument("--knowledge", default="legal", choices=["legal", "smart"], help="legal: uniform random legal rollouts; smart: the model's preferred actions in rollouts and as tree priors")
+    bm.add_argument("--knowledge", choices=["legal", "smart"], help="legal: uniform random legal rollouts; smart: the model's preferred actions in rollouts and as tree priors; default: a UAV problem's scenario [planner] settings, else legal")
     bm.add_argument("--leaf", choices=["rollout", "heuristic"], help="how new leaves are valued: a rollout, or the model's heuristic value (RockSample, Tag: the fully observed MDP's); default: the solver's (POMCP rollout, ABT heuristic)")
     bm.add_argument("--max-steps", type=SIZE, default=200, help="steps per episode before it is cut off (at least 1)")
     bm.add_argument("--json", action="store_true")

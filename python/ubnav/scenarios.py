@@ -4,18 +4,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ubnav._core import Scenario, builtin_scenarios
+from ubnav._core import Scenario, ScenarioError, builtin_scenarios
 
 
 def builtin_names() -> list[str]:
+    """The names of the scenarios shipped with ubnav.
+
+    >>> "paper-five-obstacles" in builtin_names()
+    True
+    """
     return [name for name, _ in builtin_scenarios()]
 
 
 def load_scenario(spec: str | Path) -> Scenario:
     """Loads ``spec``: an existing file, or a built-in scenario name (with or without ``.toml``).
 
-    Raises ``ScenarioError`` for an invalid file and ``FileNotFoundError`` when ``spec`` is
-    neither a file nor a built-in name.
+    Raises ``ScenarioError`` for an invalid file and when ``spec`` is neither a file nor a
+    built-in name, as ``Scenario.load`` does for a missing file.
+
+    >>> load_scenario("paper-five-obstacles").name
+    'paper-five-obstacles'
     """
     path = Path(spec)
     if path.is_file():
@@ -23,7 +31,7 @@ def load_scenario(spec: str | Path) -> Scenario:
     name = path.name.removesuffix(".toml")
     if len(path.parts) == 1 and name in builtin_names():
         return Scenario.builtin(name)
-    raise FileNotFoundError(
+    raise ScenarioError(
         f"{spec}: no such scenario file, and not a built-in scenario "
         f"(built-in: {', '.join(builtin_names())})"
     )

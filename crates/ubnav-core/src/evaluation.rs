@@ -13,7 +13,7 @@ use crate::models::rocksample::{RockSample, RockSampleConfig};
 use crate::models::tag::{Tag, TagConfig};
 use crate::models::tiger::{Tiger, TigerConfig};
 use crate::models::uav::UavModel;
-use crate::pomdp::Pomdp;
+use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{self, Scenario};
 use crate::solvers::search::derive_seed;
@@ -54,6 +54,16 @@ impl Problem {
             return UavModel::new(&scenario, target).map(Problem::Uav);
         }
         Err(bad("unknown problem; expected tiger, rocksample-N-K, tag or uav:SCENARIO[#TARGET]".into()))
+    }
+}
+
+impl Problem {
+    /// The scenario of a UAV problem (whose `[planner]` section its solvers follow), else None.
+    pub fn scenario(&self) -> Option<&Scenario> {
+        match self {
+            Problem::Uav(m) => Some(m.scenario()),
+            _ => None,
+        }
     }
 }
 
@@ -133,6 +143,72 @@ impl LeafValue {
     }
 }
 
+/// What a caller sets of a solver; what it leaves `None` is the problem's default. A UAV
+/// problem (one with a scenario) plans as its scenario's `[planner]` section says: the planning
+/// time, the rollouts, the leaf values and the particles, as its missions do. Other problems
+/// take the solvers' defaults (uniform rollouts, no priors) and need a budget.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    pub budget: Option<Budget>,
+    pub threads: usize,
+    pub knowledge: Option<Knowledge>,
+    pub leaf: Option<LeafValue>,
+    pub exploration: Option<f64>,
+    pub particles: Option<usize>,
+    pub seed: u64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self { budget: None, threads: 1, knowledge: None, leaf: None, exploration: None, particles: None, seed: 0 }
+    }
+}
+
+impl SolverSettings {
+    /// POMCP for a problem with `scenario` (or none).
+    pub fn pomcp(&self, scenario: Option<&Scenario>) -> Result<PomcpConfig, SolverError> {
+        let budget = self.budget(scenario)?;
+        let mut c = match scenario {
+            Some(s) => crate::runtime::pomcp_config(s, budget, self.threads, self.seed),
+            None => PomcpConfig { budget, threads: self.threads, seed: self.seed, ..PomcpConfig::default() },
+        };
+        if let Some(k) = self.knowledge {
+            k.apply(&mut c);
+        }
+        c.use_heuristic = self.leaf.map_or(c.use_heuristic, LeafValue::uses_heuristic);
+        c.exploration = self.exploration.or(c.exploration);
+        c.initial_particles = self.particles.unwrap_or(c.initial_particles);
+        Ok(c)
+    }
+
+    /// ABT for a problem with `scenario` (or none), as [`Self::pomcp`].
+    pub fn abt(&self, scenario: Option<&Scenario>) -> Result<AbtConfig, SolverError> {
+        let budget = self.budget(scenario)?;
+        let mut c = match scenario {
+            Some(s) => crate::runtime::abt_config(s, budget, self.threads, self.seed),
+            None => AbtConfig { budget, threads: self.threads, seed: self.seed, ..AbtConfig::default() },
+        };
+        if let Some(k) = self.knowledge {
+            k.apply_abt(&mut c);
+        }
+        c.use_heuristic = self.leaf.map_or(c.use_heuristic, LeafValue::uses_heuristic);
+        c.exploration = self.exploration.or(c.exploration);
+        c.initial_particles = self.particles.unwrap_or(c.initial_particles);
+        Ok(c)
+    }
+
+    /// The budget given, else the scenario's planning time.
+    fn budget(&self, scenario: Option<&Scenario>) -> Result<Budget, SolverError> {
+        let budget = match (self.budget, scenario) {
+            (Some(b), _) => b,
+            (None, Some(s)) => Budget::time(crate::seconds::duration("planner.planning_time", s.planner.planning_time).map_err(|e| SolverError::InvalidConfig(e.to_string()))?),
+            (None, None) => return Err(SolverError::InvalidConfig("this problem has no scenario planning time: give a planning time or a number of simulations".into())),
+        };
+        budget.validate()?;
+        Ok(budget)
+    }
+}
+
 /// One episode's result.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct EpisodeResult {
@@ -158,7 +234,7 @@ where
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    config.seed = derive_seed(seed, 1);
+    config.seed = solver_seed(seed);
     let mut solver = Pomcp::new(model, config)?;
     run_episode(&mut solver, config.initial_particles, max_steps, seed)
 }
@@ -170,7 +246,7 @@ where
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    config.seed = derive_seed(seed, 1);
+    config.seed = solver_seed(seed);
     let mut solver = Abt::new(model, config)?;
     run_episode(&mut solver, config.initial_particles, max_steps, seed)
 }
@@ -191,13 +267,85 @@ pub fn run_episode_with<S: OnlineSolver>(
     particles: usize,
     max_steps: usize,
     seed: u64,
-    mut before_plan: impl FnMut(usize, &mut S, &<S::Model as Pomdp>::State) -> Result<(), SolverError>,
+    before_plan: impl FnMut(usize, &mut S, &<S::Model as Pomdp>::State) -> Result<(), SolverError>,
 ) -> Result<EpisodeResult, SolverError> {
-    let mut world = rng::seeded(derive_seed(seed, 2));
+    episode_loop(solver, particles, max_steps, seed, before_plan, None)
+}
+
+/// What happened in an episode: the states (the initial one, then one after each action), the
+/// actions, the observations and the rewards that followed them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeHistory<S, O> {
+    pub states: Vec<S>,
+    pub actions: Vec<ActionId>,
+    pub observations: Vec<O>,
+    pub rewards: Vec<f64>,
+}
+
+impl<S, O> Default for EpisodeHistory<S, O> {
+    fn default() -> Self {
+        Self { states: Vec::new(), actions: Vec::new(), observations: Vec::new(), rewards: Vec::new() }
+    }
+}
+
+/// [`run_episode`] keeping the episode's history.
+pub fn run_recorded_episode<S: OnlineSolver>(solver: &mut S, particles: usize, max_steps: usize, seed: u64) -> Result<(EpisodeResult, EpisodeHistory<<S::Model as Pomdp>::State, <S::Model as Pomdp>::Observation>), SolverError> {
+    let mut history = EpisodeHistory::default();
+    let result = episode_loop(solver, particles, max_steps, seed, |_, _, _| Ok(()), Some(&mut history))?;
+    Ok((result, history))
+}
+
+/// The closed loop of the solver `kind` set up by `settings` (its seed replaced by the
+/// episode's solver stream, as in [`run_pomcp_episode`]) on `model`, whose scenario (if any)
+/// gives the defaults, with the episode's history.
+pub fn record_episode<M>(model: &M, kind: crate::runtime::SolverKind, settings: &SolverSettings, scenario: Option<&Scenario>, max_steps: usize, seed: u64) -> Result<(EpisodeResult, EpisodeHistory<M::State, M::Observation>), SolverError>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    let settings = SolverSettings { seed: solver_seed(seed), ..*settings };
+    match kind {
+        crate::runtime::SolverKind::Pomcp => {
+            let config = settings.pomcp(scenario)?;
+            run_recorded_episode(&mut Pomcp::new(model, config)?, config.initial_particles, max_steps, seed)
+        }
+        crate::runtime::SolverKind::Abt => {
+            let config = settings.abt(scenario)?;
+            run_recorded_episode(&mut Abt::new(model, config)?, config.initial_particles, max_steps, seed)
+        }
+    }
+}
+
+/// The seed of the solver in the episode of `seed` (its initial belief and search).
+pub fn solver_seed(seed: u64) -> u64 {
+    derive_seed(seed, 1)
+}
+
+/// The seed of the simulated world in the episode of `seed` (its true state and the model's
+/// draws when it acts), which is also the stream a depleted belief is drawn again from.
+pub fn world_seed(seed: u64) -> u64 {
+    derive_seed(seed, 2)
+}
+
+type History<S> = EpisodeHistory<<<S as OnlineSolver>::Model as Pomdp>::State, <<S as OnlineSolver>::Model as Pomdp>::Observation>;
+
+fn episode_loop<S: OnlineSolver>(
+    solver: &mut S,
+    particles: usize,
+    max_steps: usize,
+    seed: u64,
+    mut before_plan: impl FnMut(usize, &mut S, &<S::Model as Pomdp>::State) -> Result<(), SolverError>,
+    mut history: Option<&mut History<S>>,
+) -> Result<EpisodeResult, SolverError> {
+    let mut world = rng::seeded(world_seed(seed));
     let mut state = solver.model().sample_initial_state(&mut world)?;
     let gamma = solver.model().discount();
     let mut result = EpisodeResult::default();
     let mut weight = 1.0;
+    if let Some(h) = history.as_deref_mut() {
+        h.states.push(state.clone());
+    }
     while result.steps < max_steps {
         before_plan(result.steps, solver, &state)?;
         let plan = solver.plan()?;
@@ -209,6 +357,12 @@ pub fn run_episode_with<S: OnlineSolver>(
         result.discounted_return += weight * step.reward;
         result.undiscounted_return += step.reward;
         weight *= gamma;
+        if let Some(h) = history.as_deref_mut() {
+            h.states.push(step.state.clone());
+            h.actions.push(plan.action);
+            h.observations.push(step.observation.clone());
+            h.rewards.push(step.reward);
+        }
         if step.terminal {
             result.terminal = true;
             break;

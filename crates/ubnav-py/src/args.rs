@@ -57,3 +57,14 @@ pub fn ints<T: IntArg, const N: usize>(name: &str, value: &Bound<'_, PyAny>) -> 
     }
     Ok(out.try_into().unwrap_or_else(|_| unreachable!("N items")))
 }
+
+/// A point (x, y, z) from any sequence of three numbers: a tuple, a list or a numpy array.
+pub fn point(name: &str, value: &Bound<'_, PyAny>) -> PyResult<(f64, f64, f64)> {
+    let bad = || PyTypeError::new_err(format!("{name} must be three numbers (x, y, z): a tuple, a list or an array"));
+    let items: Vec<Bound<'_, PyAny>> = value.try_iter().and_then(|it| it.collect()).map_err(|_| bad())?;
+    let [x, y, z] = items.as_slice() else {
+        return Err(PyValueError::new_err(format!("{name} must be three numbers (x, y, z), got {} items", items.len())));
+    };
+    let number = |v: &Bound<'_, PyAny>| v.extract::<f64>().map_err(|_| bad());
+    Ok((number(x)?, number(y)?, number(z)?))
+}

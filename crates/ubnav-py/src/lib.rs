@@ -4,11 +4,13 @@
 
 mod args;
 mod belief;
+mod benchmark;
 mod errors;
 mod identify;
 mod mission;
 mod models;
 mod observer;
+mod planner;
 mod pymodel;
 mod rng;
 mod scenario;
@@ -31,6 +33,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<uav::PyUavState>()?;
     m.add_class::<uav::PyUavObservation>()?;
     m.add_class::<belief::PyParticleBelief>()?;
+    m.add_class::<benchmark::PyBenchmarkModel>()?;
+    m.add_class::<benchmark::PyBenchmarkState>()?;
+    m.add_class::<benchmark::PyBenchmarkObservation>()?;
+    m.add_class::<planner::PyPlanner>()?;
+    m.add("UAV_STATE_FIELDS", planner::UAV_STATE_FIELDS)?;
     m.add_function(wrap_pyfunction!(solver::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_search, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;

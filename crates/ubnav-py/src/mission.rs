@@ -25,8 +25,9 @@ pub fn runtime_error(e: RuntimeError) -> PyErr {
 #[pyfunction]
 #[pyo3(signature = (scenario, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, realtime = false, observer = None))]
 #[allow(clippy::too_many_arguments)]
-pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64, f64), solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, realtime: bool, observer: Option<Py<PyAny>>) -> PyResult<String> {
+pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, realtime: bool, observer: Option<Py<PyAny>>) -> PyResult<String> {
     let (seed, simulations, threads): (u64, Option<u64>, usize) = (fit("seed", seed)?, opt_int("simulations", simulations)?, fit("threads", threads)?);
+    let target = crate::args::point("target", target)?;
     let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
     let budget = if planning_time.is_none() && simulations.is_none() { None } else { Some(budget_from(planning_time, simulations)?) };
     if let Some(problem) = ubnav_core::solvers::search::threads_problem(threads) {
@@ -35,7 +36,7 @@ pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64
     let options = SimulationOptions { solver, budget, threads, seed, clock: if realtime { Clock::Realtime } else { Clock::Lockstep } };
     let sc = &scenario.inner;
     let mut observer = observer.map(PyObserver::new);
-    let flown = py.detach(|| runtime::simulate_observed(sc, [target.0, target.1, target.2], &options, observer.as_mut().map(|o| o as &mut dyn MissionObserver)));
+    let flown = py.detach(|| runtime::simulate_observed(sc, crate::uav::vec3(target), &options, observer.as_mut().map(|o| o as &mut dyn MissionObserver)));
     if let Some(interrupt) = observer.and_then(PyObserver::into_interrupt) {
         return Err(interrupt);
     }

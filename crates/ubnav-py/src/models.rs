@@ -8,6 +8,9 @@ use pyo3::prelude::*;
 use ubnav_core::evaluation::Problem;
 use ubnav_core::models::uav::UavModel;
 
+use ubnav_core::scenario::Scenario;
+
+use crate::benchmark::PyBenchmarkModel;
 use crate::errors::scenario_error;
 use crate::pymodel::PythonModel;
 use crate::uav::PyUavModel;
@@ -24,10 +27,25 @@ impl AnyModel {
         if let Ok(m) = obj.cast::<PyUavModel>() {
             return Ok(AnyModel::Uav(m.get().inner.clone()));
         }
+        if let Ok(m) = obj.cast::<PyBenchmarkModel>() {
+            return Ok(AnyModel::Benchmark(m.get().inner.clone()));
+        }
         if let Ok(name) = obj.extract::<String>() {
-            return Ok(AnyModel::Benchmark(Arc::new(Problem::parse(&name).map_err(scenario_error)?)));
+            return Ok(match Problem::parse(&name).map_err(scenario_error)? {
+                Problem::Uav(m) => AnyModel::Uav(Arc::new(m)),
+                problem => AnyModel::Benchmark(Arc::new(problem)),
+            });
         }
         Ok(AnyModel::Python(Arc::new(PythonModel::new(obj)?)))
+    }
+
+    /// The scenario whose `[planner]` section a UAV model's solvers follow by default.
+    pub fn scenario(&self) -> Option<&Scenario> {
+        match self {
+            AnyModel::Uav(m) => Some(m.scenario()),
+            AnyModel::Benchmark(p) => p.scenario(),
+            AnyModel::Python(_) => None,
+        }
     }
 }
 

@@ -32,6 +32,13 @@ impl PyRng {
         Ok(Self::from_seed(int("seed", seed)?))
     }
 
+    /// The generator of the simulated world in `run_episode(model, seed=seed)`: a loop that
+    /// steps the model with it and plans with `Planner(model, seed=seed)` repeats that episode.
+    #[staticmethod]
+    fn world(seed: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self::from_seed(ubnav_core::evaluation::world_seed(int("seed", seed)?)))
+    }
+
     /// A uniform deviate in [0, 1).
     fn uniform(&self) -> f64 {
         self.with(rng::uniform)

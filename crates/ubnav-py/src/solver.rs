@@ -4,9 +4,9 @@ use std::time::Duration;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, LeafValue, Throughput};
+use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, LeafValue, SolverSettings, Throughput};
 use ubnav_core::runtime::SolverKind;
-use ubnav_core::solvers::{AbtConfig, Budget, PomcpConfig, SolverError};
+use ubnav_core::solvers::{Budget, SolverError};
 
 use crate::args::{fit, opt_int};
 use crate::errors::model_error;
@@ -16,7 +16,7 @@ pub fn solver_error(e: SolverError) -> PyErr {
     match e {
         SolverError::Model(m) => model_error(m),
         SolverError::InvalidConfig(msg) => pyo3::exceptions::PyValueError::new_err(msg),
-        other => crate::errors::UbnavModelError::new_err(other.to_string()),
+        other => crate::errors::ModelError::new_err(other.to_string()),
     }
 }
 
@@ -31,32 +31,28 @@ pub fn budget_from(planning_time: Option<f64>, simulations: Option<u64>) -> PyRe
     Ok(b)
 }
 
-/// A solver's settings for the benchmark problems: POMCP's or ABT's with the knowledge level.
-enum SolverConfig {
-    Pomcp(PomcpConfig),
-    Abt(AbtConfig),
+/// The solver settings of the Python arguments; `None` keeps the model's default (a UAV
+/// model's scenario `[planner]` section, else the solver's).
+pub fn settings_from(planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, knowledge: Option<&str>, leaf: Option<&str>, exploration: Option<f64>, particles: Option<&Bound<'_, PyAny>>) -> PyResult<SolverSettings> {
+    let simulations: Option<u64> = opt_int("simulations", simulations)?;
+    let particles: Option<usize> = opt_int("particles", particles)?;
+    if let Some(problem) = particles.and_then(ubnav_core::belief::particle_count_problem) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!("particles {problem}")));
+    }
+    let budget = (planning_time.is_some() || simulations.is_some()).then(|| budget_from(planning_time, simulations)).transpose()?;
+    Ok(SolverSettings {
+        budget,
+        threads: fit("threads", threads)?,
+        knowledge: knowledge.map(Knowledge::parse).transpose().map_err(pyo3::exceptions::PyValueError::new_err)?,
+        leaf: leaf.map(LeafValue::parse).transpose().map_err(pyo3::exceptions::PyValueError::new_err)?,
+        exploration,
+        particles,
+        seed: 0,
+    })
 }
 
-/// `leaf`: "rollout" or "heuristic"; `None` keeps the solver's default (POMCP rollouts, ABT the
-/// model's heuristic).
-#[allow(clippy::too_many_arguments)]
-fn solver_config(solver: &str, budget: Budget, threads: usize, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: usize, seed: u64) -> PyResult<SolverConfig> {
-    let knowledge = Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?;
-    let leaf = leaf.map(LeafValue::parse).transpose().map_err(pyo3::exceptions::PyValueError::new_err)?;
-    match SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)? {
-        SolverKind::Pomcp => {
-            let mut c = PomcpConfig { budget, threads, exploration, initial_particles: particles, seed, ..PomcpConfig::default() };
-            knowledge.apply(&mut c);
-            c.use_heuristic = leaf.map_or(c.use_heuristic, LeafValue::uses_heuristic);
-            Ok(SolverConfig::Pomcp(c))
-        }
-        SolverKind::Abt => {
-            let mut c = AbtConfig { budget, threads, exploration, initial_particles: particles, seed, ..AbtConfig::default() };
-            knowledge.apply_abt(&mut c);
-            c.use_heuristic = leaf.map_or(c.use_heuristic, LeafValue::uses_heuristic);
-            Ok(SolverConfig::Abt(c))
-        }
-    }
+fn solver_kind(solver: &str) -> PyResult<SolverKind> {
+    SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)
 }
 
 fn episode_dict(py: Python<'_>, r: &EpisodeResult) -> PyResult<Py<PyAny>> {
@@ -84,27 +80,28 @@ fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
     Ok(d.into_any().unbind())
 }
 
-/// One closed-loop episode with POMCP: plan, act in the simulated world, follow the
-/// observation, until terminal or `max_steps`. Give `planning_time` (s) and/or `simulations`.
-/// Returns a dict (wall-clock figures under "timing").
+/// One closed-loop episode: plan, act in the world simulated by the model, follow the
+/// observation, until terminal or `max_steps`. A UAV model plans with its scenario's
+/// `[planner]` settings unless told otherwise; other models need `planning_time` (s) or
+/// `simulations`. Returns a dict (wall-clock figures under "timing"; with `history`, the
+/// episode's states, actions, observations and rewards under "history").
 #[pyfunction]
-#[pyo3(signature = (model, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = "legal", leaf = None, exploration = None, particles = 1000))]
+#[pyo3(signature = (model, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = None, leaf = None, exploration = None, particles = None, history = false))]
 #[allow(clippy::too_many_arguments)]
-pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, max_steps: i128, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: i128) -> PyResult<Py<PyAny>> {
-    let (seed, simulations): (u64, Option<u64>) = (fit("seed", seed)?, opt_int("simulations", simulations)?);
-    let (threads, max_steps, particles): (usize, usize, usize) = (fit("threads", threads)?, fit("max_steps", max_steps)?, fit("particles", particles)?);
+pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, max_steps: i128, knowledge: Option<&str>, leaf: Option<&str>, exploration: Option<f64>, particles: Option<&Bound<'_, PyAny>>, history: bool) -> PyResult<Py<PyAny>> {
+    let (seed, max_steps): (u64, usize) = (fit("seed", seed)?, fit("max_steps", max_steps)?);
     let model = AnyModel::from_py(model)?;
-    if let Some(problem) = ubnav_core::belief::particle_count_problem(particles) {
-        return Err(pyo3::exceptions::PyValueError::new_err(format!("particles {problem}")));
-    }
-    let config = solver_config(solver, budget_from(planning_time, simulations)?, threads, knowledge, leaf, exploration, particles, 0)?;
-    let result = py
-        .detach(|| match config {
-            SolverConfig::Pomcp(c) => with_any_model!(&model, m => evaluation::run_pomcp_episode(m, c, max_steps, seed)),
-            SolverConfig::Abt(c) => with_any_model!(&model, m => evaluation::run_abt_episode(m, c, max_steps, seed)),
-        })
-        .map_err(solver_error)?;
-    episode_dict(py, &result)
+    let kind = solver_kind(solver)?;
+    let settings = settings_from(planning_time, simulations, threads, knowledge, leaf, exploration, particles)?;
+    let scenario = model.scenario();
+    with_any_model!(&model, m => {
+        let (result, h) = py.detach(|| evaluation::record_episode(m, kind, &settings, scenario, max_steps, seed)).map_err(solver_error)?;
+        let d = episode_dict(py, &result)?;
+        if history {
+            d.bind(py).set_item("history", crate::planner::history_dict(py, m, &h)?)?;
+        }
+        Ok(d)
+    })
 }
 
 /// Simulations (ABT: episodes) and model steps per second of one search of `seconds` from the
@@ -115,11 +112,12 @@ pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, se
     let (threads, seed): (usize, u64) = (fit("threads", threads)?, fit("seed", seed)?);
     let model = AnyModel::from_py(model)?;
     let duration = duration_arg("seconds", seconds)?;
-    let config = solver_config(solver, Budget::time(duration), threads, knowledge, None, None, 1000, seed)?;
+    let settings = SolverSettings { budget: Some(Budget::time(duration)), threads, knowledge: Some(Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?), seed, ..SolverSettings::default() };
+    let (scenario, kind) = (model.scenario(), solver_kind(solver)?);
     let t = py
-        .detach(|| match config {
-            SolverConfig::Pomcp(c) => with_any_model!(&model, m => evaluation::measure_pomcp(m, c, duration)),
-            SolverConfig::Abt(c) => with_any_model!(&model, m => evaluation::measure_abt(m, c, duration)),
+        .detach(|| match kind {
+            SolverKind::Pomcp => with_any_model!(&model, m => evaluation::measure_pomcp(m, settings.pomcp(scenario)?, duration)),
+            SolverKind::Abt => with_any_model!(&model, m => evaluation::measure_abt(m, settings.abt(scenario)?, duration)),
         })
         .map_err(solver_error)?;
     throughput_dict(py, &t)

@@ -7,7 +7,7 @@ use pyo3::types::PyDict;
 use ubnav_core::models::uav::{Event, UavModel, UavObservation, UavState};
 use ubnav_core::{Pomdp, geometry::Vec3};
 
-use crate::args::{int, ints, opt_int};
+use crate::args::{int, ints, opt_int, point};
 use crate::errors::{model_error, scenario_error};
 use crate::rng::PyRng;
 use crate::scenario::PyScenario;
@@ -29,13 +29,18 @@ pub struct PyUavModel {
 }
 
 /// A state: UAV position (m), heading (rad), body velocities (m/s) and target position (m).
-#[pyclass(name = "UavState", module = "ubnav._core", get_all, set_all)]
+#[pyclass(name = "UavState", module = "ubnav._core")]
 #[derive(Clone)]
 pub struct PyUavState {
+    #[pyo3(get)]
     pub position: Triple,
+    #[pyo3(get, set)]
     pub heading: f64,
+    #[pyo3(get, set)]
     pub forward_velocity: f64,
+    #[pyo3(get, set)]
     pub lateral_velocity: f64,
+    #[pyo3(get)]
     pub target: Triple,
 }
 
@@ -55,8 +60,20 @@ impl From<&PyUavState> for UavState {
 impl PyUavState {
     #[new]
     #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0))]
-    fn new(position: Triple, heading: f64, target: Triple, forward_velocity: f64, lateral_velocity: f64) -> Self {
-        Self { position, heading, forward_velocity, lateral_velocity, target }
+    fn new(position: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, forward_velocity: f64, lateral_velocity: f64) -> PyResult<Self> {
+        Ok(Self { position: point("position", position)?, heading, forward_velocity, lateral_velocity, target: point("target", target)? })
+    }
+
+    #[setter]
+    fn set_position(&mut self, position: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.position = point("position", position)?;
+        Ok(())
+    }
+
+    #[setter]
+    fn set_target(&mut self, target: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.target = point("target", target)?;
+        Ok(())
     }
 
     fn __repr__(&self) -> String {
@@ -129,7 +146,7 @@ impl PyUavModel {
         let model = match target {
             None => UavModel::new(&scenario.inner, 0),
             Some(t) if t.is_instance_of::<pyo3::types::PyInt>() => UavModel::new(&scenario.inner, int("target", t)?),
-            Some(t) => UavModel::with_target(&scenario.inner, vec3(t.extract::<Triple>()?)),
+            Some(t) => UavModel::with_target(&scenario.inner, vec3(point("target", t)?)),
         }
         .map_err(scenario_error)?;
         Ok(Self { inner: Arc::new(model) })
@@ -223,8 +240,8 @@ impl PyUavModel {
     }
 
     /// Whether a UAV centred at `position` touches an obstacle.
-    fn collides(&self, position: Triple) -> bool {
-        self.inner.collides(vec3(position))
+    fn collides(&self, position: &Bound<'_, PyAny>) -> PyResult<bool> {
+        Ok(self.inner.collides(vec3(point("position", position)?)))
     }
 
     /// The world position of AR tag `id`'s centre, or None.

@@ -14,13 +14,13 @@ use ubnav_core::vehicle::sim::SimVehicle;
 use ubnav_core::vehicle::{Command, VehicleDriver, VehicleEvent};
 use ubnav_mavlink::FlightError;
 
-use crate::args::{fit, opt_int};
-use crate::errors::{UbnavVehicleError, scenario_error};
+use crate::args::{fit, opt_int, point};
+use crate::errors::{VehicleError, scenario_error};
 use crate::mission::runtime_error;
 use crate::observer::PyObserver;
 use crate::scenario::PyScenario;
 use crate::solver::budget_from;
-use crate::uav::{Triple, vec3};
+use crate::uav::vec3;
 
 /// The built-in multirotor simulator: rate and climb commands in, sensors and true pose out.
 #[pyclass(name = "SimVehicle", module = "ubnav._core")]
@@ -33,7 +33,8 @@ impl PySimVehicle {
     /// A vehicle at rest at `start` with `heading` (rad), the true target at `target`; `seed`
     /// drives the disturbances and sensor noise.
     #[new]
-    fn new(scenario: &PyScenario, start: Triple, heading: f64, target: Triple, seed: i128) -> PyResult<Self> {
+    fn new(scenario: &PyScenario, start: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, seed: i128) -> PyResult<Self> {
+        let (start, target) = (point("start", start)?, point("target", target)?);
         let world = Arc::new(UavModel::with_target(&scenario.inner, vec3(target)).map_err(scenario_error)?);
         let inner = SimVehicle::new(&scenario.inner, world, vec3(start), heading, vec3(target), fit("seed", seed)?);
         if let Some(problem) = inner.start_problem() {
@@ -45,12 +46,12 @@ impl PySimVehicle {
     /// Holds these commands (rad/s, m/s; the simulator's sign conventions) until the next.
     fn send(&mut self, pitch_rate: f64, roll_rate: f64, yaw_rate: f64, climb_rate: f64) -> PyResult<()> {
         let output = ControlOutput { pitch_rate, roll_rate, yaw_rate, climb_rate };
-        self.inner.send(&Command { output, ..Default::default() }).map_err(|e| UbnavVehicleError::new_err(e.to_string()))
+        self.inner.send(&Command { output, ..Default::default() }).map_err(|e| VehicleError::new_err(e.to_string()))
     }
 
     /// Integrates `dt` seconds; returns the sensor readings as a dict.
     fn tick<'py>(&mut self, py: Python<'py>, dt: f64) -> PyResult<Bound<'py, PyDict>> {
-        let r = self.inner.tick(dt).map_err(|e| UbnavVehicleError::new_err(e.to_string()))?;
+        let r = self.inner.tick(dt).map_err(|e| VehicleError::new_err(e.to_string()))?;
         let d = PyDict::new(py);
         d.set_item("forward_velocity", r.forward_velocity)?;
         d.set_item("lateral_velocity", r.lateral_velocity)?;
@@ -110,8 +111,9 @@ const SIGNAL_POLL: Duration = Duration::from_millis(50);
 #[pyfunction]
 #[pyo3(signature = (scenario, connection, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, abort = None, observer = None))]
 #[allow(clippy::too_many_arguments)]
-pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, target: Triple, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, abort: Option<&PyMissionAbort>, observer: Option<Py<PyAny>>) -> PyResult<String> {
+pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, target: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, abort: Option<&PyMissionAbort>, observer: Option<Py<PyAny>>) -> PyResult<String> {
     let (seed, simulations, threads): (u64, Option<u64>, usize) = (fit("seed", seed)?, opt_int("simulations", simulations)?, fit("threads", threads)?);
+    let target = point("target", target)?;
     let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
     let budget = if planning_time.is_none() && simulations.is_none() { None } else { Some(budget_from(planning_time, simulations)?) };
     if let Some(problem) = ubnav_core::solvers::search::threads_problem(threads) {
@@ -133,13 +135,13 @@ pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, targ
         }
         py.detach(|| std::thread::sleep(SIGNAL_POLL));
     }
-    let (flown, observer) = flight.join().map_err(|_| UbnavVehicleError::new_err("the flight thread panicked; the vehicle's own failsafe takes over as setpoints stop"))?;
+    let (flown, observer) = flight.join().map_err(|_| VehicleError::new_err("the flight thread panicked; the vehicle's own failsafe takes over as setpoints stop"))?;
     if let Some(interrupt) = observer.and_then(PyObserver::into_interrupt) {
         return Err(interrupt);
     }
     match flown {
         Ok(record) => Ok(record.to_json()),
-        Err(FlightError::Vehicle(e)) => Err(UbnavVehicleError::new_err(e.to_string())),
+        Err(FlightError::Vehicle(e)) => Err(VehicleError::new_err(e.to_string())),
         Err(FlightError::Runtime(e)) => Err(runtime_error(e)),
     }
 }
@@ -148,5 +150,5 @@ pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, targ
 /// naming the problem, so that `ubnav run --vehicle` refuses a bad one before writing anything.
 #[pyfunction]
 pub fn check_connection(connection: &str) -> PyResult<()> {
-    ubnav_mavlink::mavlink_address(connection).map(|_| ()).map_err(|e| UbnavVehicleError::new_err(e.to_string()))
+    ubnav_mavlink::mavlink_address(connection).map(|_| ()).map_err(|e| VehicleError::new_err(e.to_string()))
 }

@@ -257,7 +257,7 @@ impl RockSampleState {
 }
 
 /// The RockSample POMDP. See the module documentation for the rules and the choices made.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct RockSample {
     config: RockSampleConfig,
     layout: RockSampleLayout,

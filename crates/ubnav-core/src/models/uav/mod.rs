@@ -121,6 +121,11 @@ impl UavModel {
         &self.name
     }
 
+    /// The scenario the model was built from, with the changes applied so far.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
     pub fn region(&self) -> &Aabb {
         self.airspace.region()
     }
