@@ -1,6 +1,7 @@
 # The two commands of the README: `make demo` (set up, then fly the paper's scenario) and
 # `make test` (every test). Both create the virtual environment and build the package first.
 
+SHELL := /bin/bash
 VENV ?= .venv
 PYTHON ?= python3
 BIN := $(VENV)/bin
@@ -18,11 +19,14 @@ test: $(STAMP)
 
 install: $(STAMP)
 
-# `pip install .` builds the Rust core and its binding with maturin, as a user would.
+# `pip install .` builds the Rust core and its binding with maturin, as a user would. The build
+# takes minutes the first time: cargo's "Compiling …" lines show how far it is (pip's own
+# chatter is filtered out; pipefail keeps pip's exit status).
 $(STAMP): $(SOURCES)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@echo "ubnav: installing the Python dependencies and building the Rust core (a few minutes the first time)"
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet ".[test]"
+	set -o pipefail; $(BIN)/python -m pip install --verbose ".[test]" 2>&1 | { grep --line-buffered -E "^ *(Compiling|Finished|Downloading|Successfully installed)|[Ee]rror" || true; }
 	touch $@
 
 clean:

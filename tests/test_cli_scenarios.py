@@ -126,3 +126,39 @@ def test_check_prints_one_table_listing_every_target(scenarios_dir):
     assert out.stdout.count("flying region") == 1
     assert out.stdout.count("target locations") == 1
     assert all(t in out.stdout for t in ("(1, 3, 0.15)", "(1, 6.5, 0.15)", "(5, 1, 0.15)", "(5, 6, 0.15)"))
+
+
+def test_draw_shows_a_scenario_before_it_flies(tmp_path: Path):
+    import numpy as np
+    from PIL import Image
+
+    f = tmp_path / "mine.toml"
+    f.write_text(GOOD)
+    out = ubnav("scenario", "draw", str(f), "--out", str(tmp_path / "mine.png"))
+    assert out.returncode == 0, out.stderr
+    image = np.asarray(Image.open(tmp_path / "mine.png").convert("RGB"), dtype=int)
+    assert image.shape[0] > 300 and (image.std(axis=(0, 1)) > 10).all(), "not a blank picture"
+    page = ubnav("scenario", "draw", str(f), "--out", str(tmp_path / "mine.html"))
+    assert page.returncode == 0, page.stderr
+    import html
+
+    text = html.unescape((tmp_path / "mine.html").read_text())
+    assert "data:image/png;base64," in text and 'name = "box"' in text
+    bad = ubnav("scenario", "draw", str(f), "--out", str(tmp_path / "mine.gif"))
+    assert bad.returncode == 2 and "a .png or an .html file" in bad.stderr
+
+
+def test_version():
+    import ubnav as package
+
+    out = ubnav("--version")
+    assert out.returncode == 0 and out.stdout.strip() == f"ubnav {package.__version__}"
+
+
+@pytest.mark.parametrize("command", [["run", "paper-five-obstacles"], ["eval", "paper-five-obstacles"], ["benchmark", "tiger"]])
+@pytest.mark.parametrize("spelling", ["--solver", "--solvers"])
+def test_solver_and_solvers_are_the_same_option(command, spelling):
+    """`run --solver` but `eval --solvers`: each command takes both spellings."""
+    out = ubnav(*command, spelling, "nosuch", "--simulations", "1", "--out" if command[0] != "benchmark" else "--runs", "/nonexistent/x" if command[0] != "benchmark" else "1")
+    assert out.returncode == 2, out.stderr
+    assert "nosuch" in out.stderr and "unrecognized arguments" not in out.stderr

@@ -27,3 +27,55 @@ def test_every_scenario_key_is_documented():
     all_keys = keys(json.loads(Scenario.builtin("paper-four-obstacles-tags").to_json()), set())
     missing = sorted(all_keys - documented)
     assert not missing, f"undocumented scenario keys: {missing}"
+
+
+def python_snippets(doc: str) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", doc, flags=re.S)
+
+
+def test_the_python_tutorial_runs(tmp_path, monkeypatch):
+    """docs/python.md: every snippet, in order, as one session (they build on each other)."""
+    snippets = python_snippets((ROOT / "docs" / "python.md").read_text())
+    assert len(snippets) >= 6
+    monkeypatch.chdir(tmp_path)
+    session: dict = {}
+    for i, code in enumerate(snippets):
+        exec(compile(code, f"docs/python.md snippet {i + 1}", "exec"), session)
+    assert (tmp_path / "beacon-belief.png").stat().st_size > 1000
+
+
+def test_the_readme_python_snippet_runs():
+    for code in python_snippets((ROOT / "README.md").read_text()):
+        exec(compile(code, "README.md", "exec"), {})
+
+
+def test_every_public_function_has_a_docstring_with_an_example():
+    import doctest
+    import inspect
+
+    import ubnav
+    from ubnav import planning, scenarios
+
+    for module in (planning, scenarios):
+        for name, obj in vars(module).items():
+            if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
+                continue
+            members = [obj] + ([m for n, m in vars(obj).items() if not n.startswith("_") and (inspect.isfunction(m) or isinstance(m, property))] if inspect.isclass(obj) else [])
+            for m in members:
+                doc = (m.fget if isinstance(m, property) else m).__doc__ or ""
+                assert ">>>" in doc, f"{module.__name__}.{name}: no example in the docstring of {m}"
+    finder = doctest.DocTestFinder()
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    for module in (planning, scenarios):
+        for test in finder.find(module, extraglobs={"ubnav": ubnav}):
+            runner.run(test)
+    assert runner.failures == 0
+
+
+def test_the_stubs_name_everything_the_core_has():
+    import ubnav._core as core
+
+    stubs = (ROOT / "python" / "ubnav" / "_core.pyi").read_text()
+    names = [n for n in dir(core) if not n.startswith("_")]
+    missing = [n for n in names if not re.search(rf"^(class |def )?{n}\b", stubs, flags=re.M)]
+    assert not missing, f"python/ubnav/_core.pyi lacks {missing}"

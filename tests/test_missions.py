@@ -142,3 +142,49 @@ def test_evaluate_refuses_empty_or_repeated_lists(tmp_path: Path):
     with pytest.raises(ValueError, match="targets names"):
         evaluate(scenario, solvers=["pomcp"], targets=[(5.0, 1.0, 0.15), [5.0, 1.0, 0.15]], **kw)
     assert not (tmp_path / "runs").exists()
+
+
+def _restore_sigint():
+    """The child Python installs its KeyboardInterrupt handler only if SIGINT is not ignored,
+    as it is under a CI shell's background job."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def test_an_interrupted_eval_keeps_its_runs_and_can_be_reported(tmp_path: Path):
+    import signal
+    import time
+
+    out = tmp_path / "ev"
+    cmd = [sys.executable, "-m", "ubnav", "eval", "paper-five-obstacles", "--targets", "5,1,0.15", "--runs", "40", "--simulations", "100", "--no-report", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_restore_sigint)
+    runs = out / "runs"
+    deadline = time.monotonic() + 240
+    while len([p for p in runs.glob("*-run*.json") if ".mission." not in p.name]) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=240)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and f"ubnav report {out}" in stderr
+    kept = [p for p in runs.glob("*-run*.json") if ".mission." not in p.name]
+    assert 2 <= len(kept) < 40
+    rows = json.loads((out / "summary.json").read_text())
+    assert [r["runs"] for r in rows] == [len(kept)]
+    report = ubnav_cli("report", str(out), "--animation", "none")
+    assert report.returncode == 0, report.stderr
+    assert (out / "report" / "report.html").exists()
+    # The same command resumes and flies only what is missing.
+    resumed = ubnav_cli(*cmd[3:6], "--targets", "5,1,0.15", "--runs", str(len(kept) + 1), "--simulations", "100", "--no-report", "--out", str(out))
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads((out / "summary.json").read_text())[0]["runs"] == len(kept) + 1
+
+
+def test_a_resume_with_fewer_solvers_keeps_the_others_rows(tmp_path: Path):
+    scenario = ubnav.load_scenario("paper-five-obstacles")
+    targets = [(5.0, 1.0, 0.15)]
+    both = evaluate(scenario, solvers=["pomcp", "abt"], targets=targets, runs=2, out_dir=tmp_path, simulations=200)
+    again = evaluate(scenario, solvers=["pomcp"], targets=targets, runs=2, out_dir=tmp_path, simulations=200)
+    assert [r["solver"] for r in again] == ["pomcp", "abt"]
+    assert again == both
+    assert [r["solver"] for r in json.loads((tmp_path / "summary.json").read_text())] == ["pomcp", "abt"]

@@ -47,6 +47,31 @@ def test_a_uav_episode_step_by_step_is_run_episode():
     assert episode.terminal and episode.rewards[-1] > 0, "the UAV finds the target"
 
 
+def test_a_python_model_draws_from_the_world_stream_as_when_python_steps_it():
+    """The core hands a Python model a generator continuing its stream and takes the stream
+    back after the call: a Python loop with Rng.world(seed) is run_episode's episode."""
+
+    class Walk:
+        num_actions, discount, reward_range = 2, 0.9, (-1.0, 1.0)
+
+        def initial_state(self, rng):
+            return rng.integer(5)
+
+        def step(self, state, action, rng):
+            nxt = state + (1 if action else -1) * (1 + rng.integer(2))
+            return nxt, nxt % 3, (1.0 if nxt % 3 == 0 else -0.1) + 0.01 * rng.uniform(), abs(nxt) > 6
+
+        # The core's step-by-step loop needs the same entry point name as core models.
+        sample_initial_state = initial_state
+
+    model = Walk()
+    for seed in (0, 5):
+        actions, rewards, discounted = step_by_step(model, seed, 15, simulations=200)
+        episode = ubnav.run_episode(model, seed=seed, max_steps=15, simulations=200)
+        assert actions == episode.actions.tolist() and rewards == episode.rewards.tolist()
+        assert discounted == pytest.approx(episode.discounted_return)
+
+
 def test_a_uav_model_plans_with_its_scenarios_settings_by_default():
     """The issue's hovering defaults: run_episode(model) hovered for 60 steps (return -55.9).
     With the scenario's planner settings (preferred rollouts) it finds the target; the budget

@@ -375,3 +375,23 @@ def test_run_from_a_scenario_file_reports_without_lookup(tmp_path):
     assert (tmp_path / "run" / "report" / "report.html").exists()
     record = json.loads((tmp_path / "run" / "mission.json").read_text())
     assert record["scenario"] == "tag-corridor"
+
+
+def test_the_record_keeps_the_scenario_flown_and_report_warns_about_an_edited_file(tmp_path):
+    """Edited after the flight, the file would have drawn the path through a new wall."""
+    scenario_file = tmp_path / "corridor.toml"
+    scenario_file.write_text(CORRIDOR)
+    flown = ubnav_cli("run", str(scenario_file), "--simulations", str(SIMS), "--no-report", "--out", str(tmp_path / "m"))
+    assert flown.returncode == 0, flown.stderr
+    record = json.loads((tmp_path / "m" / "mission.json").read_text())
+    assert ubnav.Scenario.from_toml(record["scenario_toml"]).to_toml() == ubnav.load_scenario(scenario_file).to_toml()
+    # Without the file, the report draws the scenario as flown.
+    plain = ubnav_cli("report", str(tmp_path / "m"), "--animation", "none")
+    assert plain.returncode == 0 and "warning" not in plain.stderr, plain.stderr
+    scenario_file.write_text(CORRIDOR.replace('max = [5.0, 3.6, 0.8]', 'max = [5.0, 3.6, 2.2]'))
+    edited = ubnav_cli("report", str(tmp_path / "m"), "--scenario", str(scenario_file), "--animation", "none", "--out", str(tmp_path / "r"))
+    assert edited.returncode == 0, edited.stderr
+    warning = [line for line in edited.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warning) == 1 and "differs from the one the mission flew" in warning[0], edited.stderr
+    # It drew the one flown: the crate is as low as when it flew.
+    assert load(tmp_path / "m", str(scenario_file)).scene.obstacles[1].max[2] == 0.8

@@ -7,15 +7,16 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from rich.progress import Progress
+from rich.progress import Progress, SpinnerColumn, TextColumn
 
-from ubnav._core import MAX_THREADS, ModelError, ScenarioError, UavModel, VehicleError, seconds_problem
+from ubnav._core import MAX_THREADS, ModelError, ScenarioError, UavModel, VehicleError, __version__, seconds_problem
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
@@ -116,6 +117,14 @@ def cmd_scenario_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_scenario_draw(args: argparse.Namespace) -> int:
+    from ubnav.report.draw import draw_scenario
+
+    out = draw_scenario(load_scenario(args.file), Path(args.out) if args.out else None)
+    console.print(Text(f"scenario drawing: {out}"))
+    return 0
+
+
 DEMO_SCENARIO = "paper-five-obstacles"
 DEMO_TARGET = (5.0, 6.0, 0.15)  # Table 3's five-obstacle row
 
@@ -130,7 +139,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     target = parse_target(args.target) if args.target is not None else scenario.target_locations[0]
     # A real vehicle always flies in real time.
     clock = {} if args.vehicle is not None else {"realtime": args.realtime}
-    record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), solver=args.solver, seed=args.seed, threads=args.threads, **clock, **_budget(args))
+    with _flight_progress() as on_step:
+        record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), on_step=on_step, solver=args.solver, seed=args.seed, threads=args.threads, **clock, **_budget(args))
     _print_mission(record, path)
     _report(args, path, scenario)
     return 0
@@ -141,11 +151,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
     targets = parse_targets(args.targets) if args.targets is not None else scenario.target_locations
     solvers = parse_solvers(args.solvers, SOLVERS)
     total = len(solvers) * len(targets) * args.runs
-    with Progress(console=errors) as progress:
+    with Progress(console=errors, disable=not errors.is_terminal) as progress:
         task = progress.add_task(f"{scenario.name}: {total} missions", total=total)
         rows = evaluate(scenario, solvers=solvers, targets=targets, runs=args.runs, out_dir=Path(args.out), jobs=args.jobs, seed=args.seed, on_run=lambda: progress.advance(task), **_budget(args))
     t = Table(title=Text(f"{scenario.name}: {args.runs} runs per solver and target"))
-    for col in ("solver", "target", "success", "collision", "out", "timeout", "flight time (s)", "return"):
+    for col in ("solver", "target", "success", "collision", "out", "timeout", "flight time (s, mean ± SD)", "return (mean ± s.e.)"):
         t.add_column(col)
     for r in rows:
         ft = f"{r['flight_time_mean']:.1f} ± {r['flight_time_sd']:.1f}" if r["flight_time_mean"] is not None else "—"
@@ -160,10 +170,23 @@ def cmd_demo(args: argparse.Namespace) -> int:
     console.rule("ubnav demo: the paper's five-obstacle scenario, POMCP, target at (5.0, 6.0, 0.15)")
     scenario = load_scenario(DEMO_SCENARIO)
     console.print(_summary_table(UavModel(scenario, DEMO_TARGET).summary(), scenario.target_locations))
-    record, path = fly_logged(scenario, DEMO_TARGET, Path(args.out), **_live(args), solver="pomcp", seed=args.seed)
+    with _flight_progress() as on_step:
+        record, path = fly_logged(scenario, DEMO_TARGET, Path(args.out), **_live(args), on_step=on_step, solver="pomcp", seed=args.seed)
     _print_mission(record, path)
     _report(args, path, scenario)
     return 0 if record["outcome"] == "detected" else 1
+
+
+@contextmanager
+def _flight_progress():
+    """A status line on stderr while a mission flies: the actions flown so far and the last one."""
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), console=errors, transient=True, disable=not errors.is_terminal) as progress:
+        task = progress.add_task("flying: taking off", total=None)
+
+        def on_step(step: dict) -> None:
+            progress.update(task, description=f"flying: {step['index'] + 1} actions, the last {step['action_name']} at {step['time']:.1f} s")
+
+        yield on_step
 
 
 def _live(args: argparse.Namespace) -> dict:
@@ -195,13 +218,19 @@ def _report(args: argparse.Namespace, out: Path, scenario=None) -> None:
         return
     from ubnav.report import make_report
 
-    console.print(Text(str(make_report(out, scenario=scenario))))
+    _print_report(make_report(out, scenario=scenario))
+
+
+def _print_report(report) -> None:
+    for warning in report.warnings:
+        errors.print(Text.assemble(("warning: ", "bold yellow"), warning))
+    console.print(Text(str(report)))
 
 
 def cmd_report(args: argparse.Namespace) -> int:
     from ubnav.report import make_report
 
-    console.print(Text(str(make_report(args.path, scenario=args.scenario, out_dir=args.out, animation=args.animation))))
+    _print_report(make_report(args.path, scenario=args.scenario, out_dir=args.out, animation=args.animation))
     return 0
 
 
@@ -229,7 +258,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
-    with Progress(console=errors, transient=True, disable=args.json) as progress:
+    if args.planning_time is None and args.simulations is None and not args.problem.startswith("uav:"):
+        raise ValueError("give --planning-time S or --simulations N (a uav: problem plans with its scenario's planning time by default)")
+    with Progress(console=errors, transient=True, disable=args.json or not errors.is_terminal) as progress:
         task = progress.add_task(f"{args.problem} ({args.solver})", total=args.runs)
         summary = run_benchmark(
             args.problem,
@@ -272,6 +303,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_solver(p: argparse.ArgumentParser) -> None:
+    # Spelt as eval's --solvers too: the commands take the same option name either way.
+    p.add_argument("--solver", "--solvers", dest="solver", default="pomcp", choices=SOLVERS, help="the solver (default pomcp); --solvers is the same option")
+
+
 def _add_budget(p: argparse.ArgumentParser) -> None:
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--planning-time", type=_seconds, metavar="S", help="planning time per step (s, at most a day); default: the scenario's")
@@ -280,6 +316,7 @@ def _add_budget(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ubnav", description="UAV navigation under uncertainty with on-line POMDP planning.")
+    parser.add_argument("--version", action="version", version=f"ubnav {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     scenario = sub.add_parser("scenario", help="validate, list and show scenario files")
@@ -292,10 +329,14 @@ def build_parser() -> argparse.ArgumentParser:
     show = ssub.add_parser("show", help="print a scenario as TOML with every default filled in")
     show.add_argument("file", help="scenario file, or the name of a built-in scenario")
     show.set_defaults(run=cmd_scenario_show)
+    draw = ssub.add_parser("draw", help="draw a scenario before flying it: room, obstacles, AR tags, start and target priors (PNG or HTML)")
+    draw.add_argument("file", help="scenario file, or the name of a built-in scenario")
+    draw.add_argument("--out", metavar="FILE", help="FILE.png, or FILE.html (a page with the drawing and the scenario's TOML); default: NAME.png in the current directory")
+    draw.set_defaults(run=cmd_scenario_draw)
 
     run = sub.add_parser("run", help="fly one mission (simulated, or a real vehicle with --vehicle) and write DIR/mission.json and DIR/mission.mcap")
     run.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
-    run.add_argument("--solver", default="pomcp", choices=SOLVERS)
+    _add_solver(run)
     run.add_argument("--target", metavar="X,Y,Z", help="the true target (and the prior's centre); default: the scenario's first target location")
     run.add_argument("--vehicle", metavar="CONNECTION", help="fly a MAVLink vehicle in real time instead of the simulator: udp:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD (docs/vehicles.md)")
     run.add_argument("--seed", type=SEED, default=0)
@@ -309,7 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable with the same settings)")
     ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
-    ev.add_argument("--solvers", default="pomcp", help="comma-separated, e.g. pomcp,abt")
+    ev.add_argument("--solvers", "--solver", dest="solvers", default="pomcp", metavar="NAMES", help=f"comma-separated, from {', '.join(SOLVERS)} (default pomcp); --solver is the same option")
     ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
     ev.add_argument("--runs", type=SIZE, default=100)
     ev.add_argument("--jobs", type=SIZE, default=1, help="missions flown in parallel")
@@ -335,7 +376,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("report", help="figures, animation, tables and an interactive HTML page of a mission or an evaluation")
     rep.add_argument("path", metavar="MISSION_OR_EVAL_DIR", help="a mission.json, the directory holding one, or an evaluation directory (summary.json, runs/)")
-    rep.add_argument("--scenario", metavar="FILE", help="the scenario file the missions flew (needed when it is not a built-in scenario)")
+    rep.add_argument("--scenario", metavar="FILE", help="the scenario file the missions flew: the records keep the scenario as flown and the report draws that one, warning when FILE differs (needed only for records made before ubnav kept it, of a scenario that is not built in)")
     rep.add_argument("--out", metavar="DIR", help="where to write the report; default: PATH/report/")
     rep.add_argument("--animation", default="gif", choices=["gif", "mp4", "none"], help="mp4 needs ffmpeg on PATH")
     rep.set_defaults(run=cmd_report)
@@ -347,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bm = sub.add_parser("benchmark", help="mean discounted return of a solver on a problem (tiger, rocksample-N-K, tag, uav:SCENARIO[#T]); a UAV problem plans with its scenario's [planner] settings unless told otherwise, the others need --planning-time or --simulations")
     bm.add_argument("problem")
-    bm.add_argument("--solver", default="pomcp", choices=SOLVERS)
+    _add_solver(bm)
     _add_budget(bm)
     bm.add_argument("--runs", type=SIZE, default=20)
     bm.add_argument("--seed", type=SEED, default=0)
@@ -376,7 +417,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         errors.print(Text.assemble(("error: ", "bold red"), str(e)))
         return 2
     except KeyboardInterrupt:
-        resume = " (the finished runs are kept: the same command resumes)" if args.command == "eval" else ""
+        resume = f" (the finished runs are kept and summarised: `ubnav report {args.out}` reports them, the same command resumes)" if args.command == "eval" else ""
         errors.print(Text(f"interrupted{resume}"))
         return 130
     except BrokenPipeError:

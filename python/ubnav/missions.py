@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import math
+import re
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
@@ -133,10 +134,11 @@ def fly_mission(
     return json.loads(text)
 
 
-def fly_logged(scenario: Scenario, target: Target, out_dir: Path, *, vehicle: str | None = None, live_port: int | None = None, on_live: Callable[[MissionLog], None] | None = None, **options) -> tuple[dict, Path]:
+def fly_logged(scenario: Scenario, target: Target, out_dir: Path, *, vehicle: str | None = None, live_port: int | None = None, on_live: Callable[[MissionLog], None] | None = None, on_step: Callable[[dict], None] | None = None, **options) -> tuple[dict, Path]:
     """One mission, simulated or on the MAVLink ``vehicle``, streamed to ``out_dir/mission.mcap``
-    while it flies (and served live on ``live_port``, ``on_live`` called before take-off);
-    writes ``out_dir/mission.json`` and returns the record and its path."""
+    while it flies (and served live on ``live_port``, ``on_live`` called before take-off;
+    ``on_step(step)`` after each action with its record); writes ``out_dir/mission.json`` and
+    returns the record and its path."""
     _check_target(scenario, target)
     if vehicle is not None:
         _core.check_connection(vehicle)
@@ -144,8 +146,22 @@ def fly_logged(scenario: Scenario, target: Target, out_dir: Path, *, vehicle: st
     with MissionLog(scenario, target, out_dir / "mission.mcap", live_port=live_port) as log:
         if on_live is not None and live_port is not None:
             on_live(log)
-        record = fly_mission(scenario, vehicle, target, observer=log, **options) if vehicle is not None else run_mission(scenario, target, observer=log, **options)
+        observer = _with_steps(log, on_step)
+        record = fly_mission(scenario, vehicle, target, observer=observer, **options) if vehicle is not None else run_mission(scenario, target, observer=observer, **options)
     return record, write_mission(record, out_dir)
+
+
+def _with_steps(log: MissionLog, on_step: Callable[[dict], None] | None) -> Callable[[str, str], None]:
+    """``log`` as the mission's observer, telling ``on_step`` of each finished action too."""
+    if on_step is None:
+        return log
+
+    def observe(kind: str, payload: str) -> None:
+        log(kind, payload)
+        if kind == "step_ended":
+            on_step(json.loads(payload)["step"])
+
+    return observe
 
 
 def _check_target(scenario: Scenario, target: Target) -> None:
@@ -258,7 +274,10 @@ def evaluate(
     for every solver and target). Each finished run is kept under ``out_dir/runs``, so an
     interrupted evaluation resumes where it stopped; the first run of each solver and target
     keeps its full mission record and flight log (``.mission.json``, ``.mission.mcap``).
-    Returns the summary rows, also written as ``summary.json`` and ``summary.csv``."""
+    Returns the summary rows, also written as ``summary.json`` and ``summary.csv``; rows of
+    other solvers whose runs an earlier evaluation left in ``out_dir`` are kept. Interrupted
+    (Ctrl-C), it summarises the runs finished so far before the ``KeyboardInterrupt`` goes on,
+    so that the directory can be reported."""
     if runs < 1:
         raise ValueError("runs must be at least 1")
     if jobs < 1:
@@ -300,19 +319,42 @@ def evaluate(
         if on_run:
             on_run()
 
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        try:
-            for _ in pool.map(one, todo):
-                pass
-        except BaseException:
-            # Ctrl-C (or a failed run): the missions in flight finish and are kept for the
-            # resume; the ones not started are dropped instead of flown before the exit.
-            pool.shutdown(cancel_futures=True)
-            raise
+    try:
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            try:
+                for _ in pool.map(one, todo):
+                    pass
+            except BaseException:
+                # Ctrl-C (or a failed run): the missions in flight finish and are kept for the
+                # resume; the ones not started are dropped instead of flown before the exit.
+                pool.shutdown(cancel_futures=True)
+                raise
+    except KeyboardInterrupt:
+        # What finished is summarised, so that `ubnav report` works on it; then the interrupt
+        # goes on (the same command resumes).
+        _write_summary(out_dir, runs_dir, solvers, targets, runs, finished, complete=False)
+        raise
+    return _write_summary(out_dir, runs_dir, solvers, targets, runs, finished, complete=True)
+
+
+def _write_summary(out_dir: Path, runs_dir: Path, solvers: Sequence[str], targets: Sequence[Target], runs: int, finished: dict[Path, dict], complete: bool) -> list[dict]:
+    """Writes ``summary.json`` and ``summary.csv`` of the runs on disk: of ``solvers``, runs
+    0 .. ``runs`` − 1 (all of them when ``complete``, else those finished), then the rows of
+    other solvers whose runs of these targets an earlier evaluation left in ``runs_dir``."""
+
     def run_summary(path: Path) -> dict:
         return finished[path] if path in finished else _read_run(path)
 
-    rows = [_summarise(solver, target, [run_summary(runs_dir / f"{_run_key(solver, ti, r)}.json") for r in range(runs)]) for solver in solvers for ti, target in enumerate(targets)]
+    def summary_paths(solver: str, ti: int) -> list[Path]:
+        paths = [runs_dir / f"{_run_key(solver, ti, r)}.json" for r in range(runs)]
+        return paths if complete else [p for p in paths if p.exists()]
+
+    rows = []
+    for solver in [*solvers, *_other_solvers(runs_dir, solvers)]:
+        for ti, target in enumerate(targets):
+            paths = summary_paths(solver, ti) if solver in solvers else _runs_on_disk(runs_dir, solver, ti)
+            if paths:
+                rows.append(_summarise(solver, target, [run_summary(p) for p in paths]))
     write_text(out_dir / "summary.json", json.dumps(rows, indent=2), "evaluation summary")
     table = io.StringIO(newline="")
     w = csv.DictWriter(table, fieldnames=SUMMARY_FIELDS)
@@ -321,6 +363,20 @@ def evaluate(
         w.writerow(row | {"target": " ".join(f"{v:g}" for v in row["target"])})
     write_text(out_dir / "summary.csv", table.getvalue(), "evaluation summary")
     return rows
+
+
+RUN_FILE = re.compile(r"^(?P<solver>.+)-target(?P<target>\d+)-run(?P<run>\d+)\.json$")
+
+
+def _other_solvers(runs_dir: Path, solvers: Sequence[str]) -> list[str]:
+    """Solvers with runs in ``runs_dir`` besides ``solvers`` (an earlier evaluation's)."""
+    found = {m["solver"] for p in runs_dir.glob("*.json") if (m := RUN_FILE.match(p.name))}
+    return sorted(found - set(solvers))
+
+
+def _runs_on_disk(runs_dir: Path, solver: str, target_index: int) -> list[Path]:
+    paths = [p for p in runs_dir.glob(f"{solver}-target{target_index}-run*.json") if (m := RUN_FILE.match(p.name)) and m["solver"] == solver]
+    return sorted(paths, key=lambda p: int(RUN_FILE.match(p.name)["run"]))
 
 
 def _mean_sd(values: list[float]) -> tuple[float | None, float | None]:

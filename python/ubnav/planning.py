@@ -162,7 +162,7 @@ class Planner:
 
         >>> planner = Planner("tiger", simulations=300)
         >>> _ = planner.plan()
-        >>> planner.stats["simulations"], planner.stats["visits"].sum() >= 300
+        >>> planner.stats["simulations"], int(planner.stats["visits"].sum()) >= 300
         (300, True)
         """
         stats = self._core.stats

@@ -11,7 +11,7 @@
 use std::hash::{Hash, Hasher};
 
 use pyo3::prelude::*;
-use ubnav_core::rng::{self, Rng};
+use ubnav_core::rng::Rng;
 use ubnav_core::{ActionId, ModelError, Pomdp, Step};
 
 use crate::rng::PyRng;
@@ -108,13 +108,16 @@ impl PythonModel {
         Ok(Self { obj: obj.clone().unbind(), num_actions, discount, reward_range, hooks })
     }
 
-    /// Calls `method` with a fresh `Rng` seeded from the core's stream, so that Python draws
-    /// are reproducible from the caller's seed.
+    /// Calls `method` with an `Rng` that continues the core's stream, which goes on from where
+    /// the Python draws left it: the model draws as it would if Python called it with that
+    /// generator (so a Python loop stepping the model with `Rng.world(seed)` is the core's
+    /// episode of `seed`).
     fn call_with_rng<T>(&self, callback: &'static str, rng: &mut Rng, args: impl FnOnce(Python<'_>, Py<PyRng>) -> PyResult<Bound<'_, PyAny>>, convert: impl FnOnce(&Bound<'_, PyAny>) -> PyResult<T>) -> Result<T, ModelError> {
-        let seed = rng::next_u64(rng);
         Python::attach(|py| {
-            let prng = Py::new(py, PyRng::from_seed(seed))?;
-            convert(&args(py, prng)?)
+            let prng = Py::new(py, PyRng::from_rng(rng.clone()))?;
+            let out = convert(&args(py, prng.clone_ref(py))?);
+            *rng = prng.get().snapshot();
+            out
         })
         .map_err(|e| callback_error(callback, e))
     }

@@ -15,7 +15,17 @@ pub struct PyRng {
 
 impl PyRng {
     pub fn from_seed(seed: u64) -> Self {
-        Self { inner: Mutex::new(rng::seeded(seed)) }
+        Self::from_rng(rng::seeded(seed))
+    }
+
+    /// A generator continuing `rng`'s stream.
+    pub fn from_rng(rng: Rng) -> Self {
+        Self { inner: Mutex::new(rng) }
+    }
+
+    /// Where the stream is now (to continue it elsewhere).
+    pub fn snapshot(&self) -> Rng {
+        self.with(|r| r.clone())
     }
 
     /// Runs `f` with exclusive access to the generator.

@@ -3,8 +3,10 @@ paper's Table 3, and one self-contained interactive HTML page.
 
 ``make_report(path)`` takes a mission (``mission.json`` or the directory holding it) or an
 evaluation directory (``summary.json`` and ``runs/``) and writes everything into
-``path/report/`` (or ``out_dir``). The scenario's geometry is not in the records: it is the
-built-in scenario a record names, or ``scenario`` (a :class:`ubnav.Scenario`, a file or a name).
+``path/report/`` (or ``out_dir``). The scenario drawn is the one flown, which the records keep;
+a ``scenario`` given (a :class:`ubnav.Scenario`, a file or a name) that differs from it gets a
+warning. Records made before the scenario was kept need ``scenario`` unless they name a
+built-in one.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ class Report:
     html: Path | None
     files: list[Path] = field(default_factory=list)
     seconds: float = 0.0
+    warnings: list[str] = field(default_factory=list)
 
     def __str__(self) -> str:
         main = self.html or (self.files[0] if self.files else self.out_dir)
@@ -52,7 +55,8 @@ def make_report(source, *, scenario=None, out_dir=None, animation: str = "gif", 
     if max_frames < 2:
         raise ReportError("max_frames must be at least 2")
     source = Path(source)
-    data = load(source, scenario)
+    warnings: list[str] = []
+    data = load(source, scenario, warnings)
     out = _out_dir(source, out_dir)
     make_dir(out, "report directory", ReportError)
     if isinstance(data, Mission):
@@ -60,6 +64,7 @@ def make_report(source, *, scenario=None, out_dir=None, animation: str = "gif", 
     else:
         report = _evaluation_report(data, out, animation, html, max_frames)
     report.seconds = time.perf_counter() - started
+    report.warnings = warnings
     return report
 
 
@@ -92,7 +97,7 @@ def _mission_report(m: Mission, out: Path, animation: str, html: bool, max_frame
     figs = [(f"Trajectory in 3D and from above (paper Figures 6, 7, 9, 10) — {m.label}.", figures.trajectories(scene, [(m.target, [m])], out / "trajectory.png", title))]
     figs += _mission_figures(m, out, animation, max_frames)
     summary = tables.mission_summary(m.record, _final_error(m))
-    comparison = tables.comparison([tables.mission_result(m.record)], len(scene.obstacles))
+    comparison = tables.comparison([tables.mission_result(m.record)], len(scene.obstacles), scene.name)
     written = _write_tables(out, title, [("Mission", ["item", "value"], summary)], comparison, [p for _, p in figs])
     page = None
     if html:
@@ -122,7 +127,7 @@ def _evaluation_report(ev: Evaluation, out: Path, animation: str, html: bool, ma
     first = ev.first_mission
     if first is not None:
         figs += _mission_figures(first, out, animation, max_frames)
-    comparison = tables.comparison(ev.rows, len(scene.obstacles))
+    comparison = tables.comparison(ev.rows, len(scene.obstacles), scene.name)
     per_run = [[r["solver"], tables._pt(ev.targets[r["target"]]), str(r["run"]), r["outcome"], f"{r['flight_time']:.1f}"] for r in ev.runs]
     written = _write_tables(out, title, [], comparison, [p for _, p in figs])
     page = None

@@ -317,35 +317,61 @@ class Evaluation:
 # --------------------------------------------------------------------------- loading
 
 
-def scene_for(record_scenario: str | None, scenario: Scenario | str | Path | None, where: Path) -> Scene:
-    """The scene of a record: ``scenario`` when given (checked against the record's name), else
-    the built-in scenario the record names."""
-    if scenario is not None:
-        if not isinstance(scenario, Scenario):
-            try:
-                scenario = load_scenario(scenario)
-            except (ScenarioError, FileNotFoundError) as e:
-                raise ReportError(str(e)) from None
-        if record_scenario is not None and scenario.name != record_scenario:
-            raise ReportError(f"{where}: the mission flew scenario {record_scenario!r}, but the scenario given is {scenario.name!r}")
-        return Scene.of(scenario)
+def scene_for(record_scenario: str | None, scenario: Scenario | str | Path | None, where: Path, flown: str | None = None, warnings: list[str] | None = None) -> Scene:
+    """The scene of a record: the scenario as flown (``flown``, the TOML the record keeps) when
+    there is one, with a warning in ``warnings`` when a given ``scenario`` differs from it; else
+    ``scenario`` when given (checked against the record's name), else the built-in scenario the
+    record names (records made before the scenario was kept)."""
+    given = _given_scenario(scenario)
+    if flown is not None:
+        try:
+            as_flown = Scenario.from_toml(flown, f"{where} (the scenario as flown)")
+        except ScenarioError as e:
+            raise ReportError(str(e)) from None
+        if given is not None and given.to_toml() != as_flown.to_toml() and warnings is not None:
+            warnings.append(
+                f"{where}: the scenario given ({given.name}) differs from the one the mission flew, "
+                "which the record keeps; the report draws the one flown"
+            )
+        return Scene.of(as_flown)
+    if given is not None:
+        if record_scenario is not None and given.name != record_scenario:
+            raise ReportError(f"{where}: the mission flew scenario {record_scenario!r}, but the scenario given is {given.name!r}")
+        return Scene.of(given)
     if record_scenario is None:
         raise ReportError(f"{where}: no mission record names the scenario; pass --scenario FILE")
     try:
         return Scene.of(load_scenario(record_scenario))
-    except FileNotFoundError:
+    except ScenarioError:
         raise ReportError(
             f"{where}: the mission flew scenario {record_scenario!r}, which is not a built-in scenario; "
             "pass the scenario file it flew with --scenario FILE"
         ) from None
 
 
-def load_mission(path: Path, scenario=None) -> Mission:
+def _given_scenario(scenario: Scenario | str | Path | None) -> Scenario | None:
+    if scenario is None or isinstance(scenario, Scenario):
+        return scenario
+    try:
+        return load_scenario(scenario)
+    except ScenarioError as e:
+        raise ReportError(str(e)) from None
+
+
+def _flown(record: dict, path: Path) -> str | None:
+    """The scenario TOML a record keeps (None in records made before it was kept)."""
+    flown = record.get("scenario_toml")
+    if flown is not None and not isinstance(flown, str):
+        raise ReportError(f"{path}: damaged mission record: scenario_toml: must be the scenario's TOML text")
+    return flown
+
+
+def load_mission(path: Path, scenario=None, warnings: list[str] | None = None) -> Mission:
     record = read_mission_record(path)
-    return Mission(record, path, scene_for(record["scenario"], scenario, path))
+    return Mission(record, path, scene_for(record["scenario"], scenario, path, _flown(record, path), warnings))
 
 
-def load_evaluation(path: Path, scenario=None) -> Evaluation:
+def load_evaluation(path: Path, scenario=None, warnings: list[str] | None = None) -> Evaluation:
     summary_path = path / "summary.json"
     rows = _read_json(summary_path, "evaluation summary")
     if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) and {"solver", "target", "runs", "success_rate"} <= r.keys() for r in rows):
@@ -373,11 +399,13 @@ def load_evaluation(path: Path, scenario=None) -> Evaluation:
     names = {rec["scenario"] for _, rec in records.values()}
     if len(names) > 1:
         raise ReportError(f"{runs_dir}: the mission records name different scenarios: {', '.join(sorted(names))}")
-    scene = scene_for(next(iter(names)) if names else None, scenario, runs_dir)
+    flown = _evaluation_scenario(path, records)
+    scene = scene_for(next(iter(names)) if names else None, scenario, runs_dir, flown, warnings)
     # Only what summary.json covers (a directory reused with other solvers or targets keeps
     # older files): its (solver, target) pairs, its run counts, records with its targets.
+    # An interrupted evaluation's rows count the runs finished, which need not be the first.
     wanted = {(r["solver"], targets.index(tuple(r["target"]))): r["runs"] for r in rows}
-    runs = [r for r in runs if r["run"] < wanted.get((r["solver"], r["target"]), 0)]
+    runs = _first_runs(runs, wanted)
     if not runs:
         raise ReportError(f"{runs_dir}: none of the run summaries belongs to the solvers and targets of summary.json")
     missions = {}
@@ -387,18 +415,44 @@ def load_evaluation(path: Path, scenario=None) -> Evaluation:
     return Evaluation(path, scene, rows, runs, missions)
 
 
-def load(source: str | Path, scenario=None) -> Mission | Evaluation:
+def _evaluation_scenario(path: Path, records: dict) -> str | None:
+    """The scenario an evaluation flew: its settings.json keeps it, as do its full records."""
+    settings = path / "settings.json"
+    if settings.exists():
+        stored = _read_json(settings, "evaluation settings")
+        if isinstance(stored, dict) and isinstance(stored.get("scenario"), str):
+            return stored["scenario"]
+    for p, record in records.values():
+        flown = _flown(record, p)
+        if flown is not None:
+            return flown
+    return None
+
+
+def _first_runs(runs: list[dict], wanted: dict) -> list[dict]:
+    """Per (solver, target), the ``wanted`` runs of lowest run number."""
+    kept, counts = [], {}
+    for r in sorted(runs, key=lambda r: r["run"]):
+        key = (r["solver"], r["target"])
+        if counts.get(key, 0) < wanted.get(key, 0):
+            counts[key] = counts.get(key, 0) + 1
+            kept.append(r)
+    return kept
+
+
+def load(source: str | Path, scenario=None, warnings: list[str] | None = None) -> Mission | Evaluation:
     """A mission (a ``mission.json`` or a directory holding one) or an evaluation directory
-    (``summary.json`` and ``runs/``)."""
+    (``summary.json`` and ``runs/``). What the report should tell its reader (a ``scenario``
+    that differs from the one flown) is appended to ``warnings``."""
     path = Path(source)
     if not path.exists():
         raise ReportError(f"{path}: no such file or directory")
     if path.is_file():
-        return load_mission(path, scenario)
+        return load_mission(path, scenario, warnings)
     if (path / "summary.json").exists():
-        return load_evaluation(path, scenario)
+        return load_evaluation(path, scenario, warnings)
     if (path / "mission.json").exists():
-        return load_mission(path / "mission.json", scenario)
+        return load_mission(path / "mission.json", scenario, warnings)
     contents = sorted(p.name for p in path.iterdir())
     shown = ", ".join(contents[:6]) + (", …" if len(contents) > 6 else "")
     raise ReportError(

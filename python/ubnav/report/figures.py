@@ -3,16 +3,20 @@
 - :func:`trajectories` — paths in 3D and from above (paper Figures 6, 7, 9, 10);
 - :func:`belief_evolution` — UAV and target particles at chosen steps (Figure 5);
 - :func:`estimate_vs_truth` — on-board estimate against the true path, tag fixes marked (Figure 8);
-- :func:`outcome_rates`, :func:`flight_times` — an evaluation's results per solver and target.
+- :func:`outcome_rates`, :func:`flight_times` — an evaluation's results per solver and target;
+- :func:`scenario_figure` — a scenario before it is flown (``ubnav scenario draw``).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch
@@ -45,8 +49,19 @@ def _end_marks_top(ax, scene: Scene, m: Mission, colour: str) -> None:
         ax.plot(end[0], end[1], marker="X", ms=10, color=colour, mec="white", zorder=7)
 
 
-def _path_top(ax, m: Mission, colour: str, lw: float = 1.8, **kw) -> None:
-    ax.plot(m.true[:, 0], m.true[:, 1], color=colour, lw=lw, zorder=5, **kw)
+ALTITUDE_CMAP = "viridis"
+
+
+def _path_top(ax, scene: Scene, m: Mission, colour: str) -> LineCollection:
+    """The path from above, coloured by altitude (a low box overflown is not a crossing), with
+    a thin line in the solver's colour along it."""
+    xy = m.true[:, :2]
+    segments = np.stack([xy[:-1], xy[1:]], axis=1)
+    altitude = LineCollection(segments, cmap=ALTITUDE_CMAP, norm=Normalize(scene.region_min[2], scene.region_max[2]), lw=3.6, zorder=5, capstyle="round")
+    altitude.set_array(0.5 * (m.true[:-1, 2] + m.true[1:, 2]))
+    ax.add_collection(altitude)
+    ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.9, zorder=5.5)
+    return altitude
 
 
 def _path_3d(ax, scene: Scene, m: Mission, colour: str) -> None:
@@ -101,13 +116,15 @@ def trajectories(scene: Scene, groups: Sequence[tuple[tuple, Sequence[Mission]]]
         ax = fig.add_subplot(ctop)
         style.draw_top(ax, scene, labels=True, tag_labels=True)
         _markers_top(ax, scene, [target])
-        lines = []
+        lines, altitude = [], None
         for m in missions:
             c = style.solver_colour(m.solver, solvers)
             _path_3d(ax3, scene, m, c)
-            _path_top(ax, m, c)
+            altitude = _path_top(ax, scene, m, c)
             _end_marks_top(ax, scene, m, c)
             lines.append(f"{m.solver}: {OUTCOME_WORDS.get(m.outcome, m.outcome)} at {m.record['flight_time']:.1f} s")
+        if altitude is not None:
+            fig.colorbar(altitude, ax=ax, shrink=0.8, pad=0.02).set_label("altitude (m)", fontsize=8)
         letter = f"({LETTERS[i]}) " if n > 1 else ""
         head = f"{letter}target {style.fmt_point(target)}"
         ax3.set_title("3D view" if n == 1 else head, fontsize=10)
@@ -125,13 +142,18 @@ def trajectories(scene: Scene, groups: Sequence[tuple[tuple, Sequence[Mission]]]
 
 
 def _window(scene: Scene, pts: np.ndarray, pad: float = 0.6, min_size: float = 2.5) -> tuple[tuple[float, float], tuple[float, float]]:
-    """x and y limits around ``pts`` (padded, at least ``min_size`` wide), within the region."""
-    lo = pts.min(axis=0) - pad
-    hi = pts.max(axis=0) + pad
+    """x and y limits around ``pts`` (padded, at least ``min_size`` wide, widened to show every
+    obstacle it cuts whole), within the region."""
+    lo = pts[:, :2].min(axis=0) - pad
+    hi = pts[:, :2].max(axis=0) + pad
     for d in range(2):
         if hi[d] - lo[d] < min_size:
             c = (hi[d] + lo[d]) / 2
             lo[d], hi[d] = c - min_size / 2, c + min_size / 2
+    for o in scene.obstacles:
+        if all(o.min[d] < hi[d] and o.max[d] > lo[d] for d in range(2)):
+            lo = np.minimum(lo, np.asarray(o.min[:2]) - 0.1)
+            hi = np.maximum(hi, np.asarray(o.max[:2]) + 0.1)
     rlo, rhi = scene.region_min, scene.region_max
     return (max(lo[0], rlo[0] - 0.2), min(hi[0], rhi[0] + 0.2)), (max(lo[1], rlo[1] - 0.2), min(hi[1], rhi[1] + 0.2))
 
@@ -368,4 +390,30 @@ def flight_times(ev: Evaluation, path: Path) -> Path:
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.set_title(f"Flight time to the target (successful runs) — {ev.scene.name}", fontsize=11)
     fig.subplots_adjust(left=0.08, right=0.78, top=0.9, bottom=0.14)
+    return save(fig, path)
+
+
+def scenario_figure(scene: Scene, path: Path) -> Path:
+    """A scenario before it is flown (``ubnav scenario draw``): the room in 3D and from above,
+    obstacles, AR tags, the start and each target location with its prior's 2σ ellipse."""
+    d = json.loads(scene.scenario.to_json())
+    sd = d["target"]["sd"]
+    fig = _figure(12.5, 6.6)
+    gs = fig.add_gridspec(1, 2, width_ratios=[1.45, 1.0], left=0.01, right=0.98, top=0.88, bottom=0.2, wspace=0.05)
+    ax3 = fig.add_subplot(gs[0, 0], projection="3d")
+    style.draw_3d(ax3, scene)
+    _markers_3d(ax3, scene, scene.target_locations)
+    ax = fig.add_subplot(gs[0, 1])
+    style.draw_top(ax, scene)
+    _markers_top(ax, scene, scene.target_locations)
+    for i, t in enumerate(scene.target_locations):
+        ax.add_patch(Ellipse(t[:2], 4 * sd[0], 4 * sd[1], fill=False, ec=style.TARGET, lw=1.0, ls="--", zorder=7))
+        ax.annotate(f"T{i}", t[:2], xytext=(6, 6), textcoords="offset points", fontsize=8, zorder=8)
+    ax3.set_title("3D view", fontsize=10)
+    ax.set_title("top view", fontsize=10)
+    handles = [h for h in style.scene_legend_handles(scene, footprint=False) if h.get_label() != "target (true)"]
+    handles.append(Line2D([], [], marker="*", color=style.TARGET, ls="none", ms=12, mec="black", label="target locations T0, T1, …"))
+    handles.append(Patch(fill=False, ec=style.TARGET, ls="--", label=f"target prior (2σ: ±{2 * sd[0]:g} m × ±{2 * sd[1]:g} m)"))
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 4), fontsize=8.5, frameon=False)
+    fig.suptitle(f"{scene.name} — {d['scenario'].get('description', '')}".rstrip(" —"), fontsize=12)
     return save(fig, path)

@@ -17,6 +17,9 @@ PAPER_TABLE3 = (
     {"solver": "abt", "obstacles": 4, "target": (2.65, -2.33, 0.15), "time_sim": 19.0, "time_real": 27.0, "success_real": 80.0},
 )
 
+# The scenarios Table 3 was flown in (its rows are compared only in these).
+PAPER_SCENARIOS = ("paper-five-obstacles", "paper-four-obstacles-tags")
+
 COMPARISON_HEADERS = (
     "solver",
     "obstacles",
@@ -24,7 +27,7 @@ COMPARISON_HEADERS = (
     "runs",
     "success",
     "collision",
-    "flight time (s)",
+    "flight time (s, mean ± SD)",
     "paper: flight time, simulation (s)",
     "paper: flight time, real (s)",
     "paper: success, real",
@@ -57,12 +60,19 @@ def _time(mean, sd, n_success: int | None = None) -> str:
     return f"{mean:.1f}" if sd is None or (n_success is not None and n_success < 2) else f"{mean:.1f} ± {sd:.1f}"
 
 
-def comparison(results: Sequence[dict], obstacles: int) -> list[list[str]]:
+def comparison(results: Sequence[dict], obstacles: int, scenario: str | None = None) -> list[list[str]]:
     """Rows of :data:`COMPARISON_HEADERS`: every result row (``summary.json`` rows, or one built
-    from a mission) with Table 3's numbers beside it, then Table 3's rows that were not run."""
+    from a mission), and when ``scenario`` is one of the paper's (:data:`PAPER_SCENARIOS`, or
+    not given) Table 3's numbers beside it, then Table 3's rows that were not run.
+
+    >>> row = {"solver": "pomcp", "target": [5, 1, 0.15], "runs": 1, "success_rate": 1.0, "collision_rate": 0.0, "flight_time_mean": 9.0, "flight_time_sd": None}
+    >>> len(comparison([row], 5, "my-room")), len(comparison([row], 5, "paper-five-obstacles"))
+    (1, 5)
+    """
+    paper = scenario is None or scenario in PAPER_SCENARIOS
     rows, used = [], set()
     for r in results:
-        ref = paper_row(r["solver"], r["target"], obstacles)
+        ref = paper_row(r["solver"], r["target"], obstacles) if paper else None
         if ref:
             used.add(PAPER_TABLE3.index(ref))
         n_success = round(r["success_rate"] * r["runs"])
@@ -81,7 +91,7 @@ def comparison(results: Sequence[dict], obstacles: int) -> list[list[str]]:
             ]
         )
     for i, ref in enumerate(PAPER_TABLE3):
-        if i not in used:
+        if paper and i not in used:
             rows.append([ref["solver"].upper(), str(ref["obstacles"]), _pt(ref["target"]), "not run here", "", "", "", f"{ref['time_sim']:g}", f"{ref['time_real']:g}", f"{ref['success_real']:g}%"])
     return rows
 

@@ -119,6 +119,8 @@ pub struct Timing {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MissionRecord {
     pub scenario: String,
+    /// The whole scenario as flown (TOML with every default filled in): reports draw from it.
+    pub scenario_toml: String,
     pub solver: String,
     pub seed: u64,
     pub clock: &'static str,
@@ -169,6 +171,7 @@ impl MissionRecord {
     pub(crate) fn new(scenario: &Scenario, model: &UavModel, solver: &str, seed: u64, clock: Clock) -> Self {
         Self {
             scenario: scenario.scenario.name.clone(),
+            scenario_toml: scenario.to_toml(),
             solver: solver.to_owned(),
             seed,
             clock: match clock {
