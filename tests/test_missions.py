@@ -175,7 +175,7 @@ def test_an_interrupted_eval_keeps_its_runs_and_can_be_reported(tmp_path: Path):
     assert report.returncode == 0, report.stderr
     assert (out / "report" / "report.html").exists()
     # The same command resumes and flies only what is missing.
-    resumed = ubnav_cli(*cmd[3:6], "--targets", "5,1,0.15", "--runs", str(len(kept) + 1), "--simulations", "100", "--no-report", "--out", str(out))
+    resumed = ubnav_cli(*cmd[3:5], "--targets", "5,1,0.15", "--runs", str(len(kept) + 1), "--simulations", "100", "--no-report", "--out", str(out))
     assert resumed.returncode == 0, resumed.stderr
     assert json.loads((out / "summary.json").read_text())[0]["runs"] == len(kept) + 1
 

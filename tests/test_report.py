@@ -301,8 +301,17 @@ def test_bad_input_is_a_clear_error(tmp_path, mission_dir):
     (broken / "mission.json").write_text('{"scenario": "paper-five-obstacles"}')
     with pytest.raises(ReportError, match="missing 'solver'"):
         make_report(broken)
+    # A record without the scenario as flown (made before records kept it) is checked against
+    # the name of the scenario given.
+    old = json.loads((mission_dir / "mission.json").read_text())
+    del old["scenario_toml"]
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "mission.json").write_text(json.dumps(old))
     with pytest.raises(ReportError, match="the scenario given is 'paper-four-obstacles-tags'"):
-        make_report(mission_dir, scenario="paper-four-obstacles-tags", out_dir=tmp_path / "x")
+        make_report(tmp_path / "old", scenario="paper-four-obstacles-tags", out_dir=tmp_path / "x")
+    # One that keeps it draws it and warns.
+    report = make_report(mission_dir, scenario="paper-four-obstacles-tags", out_dir=tmp_path / "y", animation="none")
+    assert len(report.warnings) == 1 and "differs from the one the mission flew" in report.warnings[0]
 
 
 DAMAGE = [
@@ -340,10 +349,15 @@ def test_a_mission_without_steps_is_refused_by_the_report(tmp_path, mission_dir)
 
 def test_report_command_errors(tmp_path, tag_mission):
     (tmp_path / "empty").mkdir()
+    # A record of a custom scenario made before records kept the scenario as flown.
+    old = json.loads((tag_mission[0] / "mission.json").read_text())
+    del old["scenario_toml"]
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "mission.json").write_text(json.dumps(old))
     for args, words in (
         (["report", str(tmp_path / "empty")], "the directory is empty"),
         (["report", str(tmp_path / "nowhere")], "no such file or directory"),
-        (["report", str(tag_mission[0])], "pass the scenario file it flew with --scenario FILE"),
+        (["report", str(tmp_path / "old")], "pass the scenario file it flew with --scenario FILE"),
     ):
         out = ubnav_cli(*args)
         message = " ".join(out.stderr.split())
@@ -395,3 +409,40 @@ def test_the_record_keeps_the_scenario_flown_and_report_warns_about_an_edited_fi
     assert len(warning) == 1 and "differs from the one the mission flew" in warning[0], edited.stderr
     # It drew the one flown: the crate is as low as when it flew.
     assert load(tmp_path / "m", str(scenario_file)).scene.obstacles[1].max[2] == 0.8
+
+
+def test_table_3_rows_only_for_the_papers_scenarios(tmp_path, tag_mission, mission_report, mission_dir):
+    """A custom scenario's report listed the paper's four Table 3 rows as "not run here"."""
+    report = make_report(tag_mission[0], out_dir=tmp_path / "r", animation="none")
+    custom = (report.out_dir / "table3.csv").read_text()
+    assert "not run here" not in custom and len(custom.strip().splitlines()) == 2
+    paper = (mission_dir / "report" / "table3.csv").read_text()
+    assert paper.count("not run here") == 3
+
+
+def test_the_top_view_colours_the_path_by_altitude(mission_dir):
+    from matplotlib.figure import Figure
+
+    from ubnav.report import figures
+
+    m = load(mission_dir)
+    ax = Figure().add_subplot()
+    line = figures._path_top(ax, m.scene, m, "#ff0000")
+    colours = np.asarray(line.get_array())
+    assert np.allclose(colours, 0.5 * (m.true[:-1, 2] + m.true[1:, 2]))
+    assert colours.max() - colours.min() > 0.3, "the take-off climb is in the colours"
+    assert line.norm.vmin == m.scene.region_min[2] and line.norm.vmax == m.scene.region_max[2]
+
+
+def test_a_zoomed_view_shows_the_obstacles_it_cuts_whole(mission_dir):
+    """The belief panels cropped obstacles at the window's edge."""
+    from ubnav.report import figures
+
+    scene = load(mission_dir).scene
+    o = scene.obstacles[0]
+    # A window around a point just inside the obstacle's corner.
+    corner = np.array([[o.min[0] + 0.05, o.min[1] + 0.05]])
+    (x0, x1), (y0, y1) = figures._window(scene, corner, pad=0.1, min_size=0.2)
+    rlo, rhi = scene.region_min, scene.region_max
+    assert x0 <= max(o.min[0], rlo[0] - 0.2) and x1 >= min(o.max[0], rhi[0] + 0.2)
+    assert y0 <= max(o.min[1], rlo[1] - 0.2) and y1 >= min(o.max[1], rhi[1] + 0.2)
