@@ -8,7 +8,7 @@
 //!   origin, which sits at `origin` in world coordinates. Yaw is measured from North towards East.
 //! - **Body** (ours): forward, lateral (positive to the left, as in `models/uav/dynamics.rs` and
 //!   `vehicle/sim.rs`), up. **Body FRD** (MAVLink `MAV_FRAME_BODY_FRD`): forward, right, down.
-//! - **Rates** (ours, `control::ControlOutput`): a positive pitch rate tilts the vehicle so it
+//! - **Rates** (ours, `vehicle::ControlOutput`): a positive pitch rate tilts the vehicle so it
 //!   accelerates forward (nose down), a positive roll rate so it accelerates to the left, a
 //!   positive yaw rate turns the heading towards +y (counter-clockwise seen from above). FRD body
 //!   rates are right-handed about forward, right and down, so all three change sign.
@@ -16,7 +16,7 @@
 use std::f64::consts::FRAC_PI_2;
 
 use crate::geometry::Vec3;
-use crate::models::uav::dynamics::wrap_angle;
+use crate::geometry::wrap_angle;
 
 /// A world position as local NED relative to the autopilot's origin (at `origin` in the world).
 pub fn world_to_ned(p: Vec3, origin: Vec3) -> Vec3 {

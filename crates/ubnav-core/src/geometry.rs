@@ -1,4 +1,5 @@
-//! Axis-aligned boxes and points in the paper's world frame (x, y on the floor, z up; metres).
+//! Axis-aligned boxes and points in the paper's world frame (x, y on the floor, z up; metres), and
+//! angles.
 
 use serde::{Deserialize, Serialize};
 
@@ -92,6 +93,16 @@ pub(crate) fn greater(a: f64, b: f64) -> f64 {
     if a > b { a } else { b }
 }
 
+/// The angle in (−π, π] equal to `a` modulo 2π.
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if a > -PI && a <= PI {
+        return a;
+    }
+    let w = (a + PI).rem_euclid(TAU) - PI;
+    if w == -PI { PI } else { w }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,5 +137,13 @@ mod tests {
         assert!(!unit().encloses(&region));
         assert!(unit().intersects(&Aabb::new([0.5; 3], [3.0; 3])));
         assert!(!unit().intersects(&Aabb::new([1.5; 3], [3.0; 3])));
+    }
+
+    #[test]
+    fn angles_wrap_into_half_open_interval() {
+        use std::f64::consts::PI;
+        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(0.1) - 0.1).abs() < 1e-12);
     }
 }

@@ -6,11 +6,13 @@
 //! the declarative scenario files those models are built from ([`scenario`]).
 
 pub mod belief;
+pub mod changes;
 pub mod control;
 pub mod error;
 pub mod evaluation;
 pub mod frames;
 pub mod geometry;
+pub mod identify;
 pub mod models;
 pub mod observation;
 pub mod pomdp;

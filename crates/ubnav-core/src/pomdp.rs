@@ -90,10 +90,10 @@ pub trait Pomdp {
     ) -> Result<Option<ActionId>, ModelError> {
         // The same draw either way: the list would be `0..num_actions()`.
         if self.every_action_legal() {
-            return Ok(Some(crate::solvers::search::uniform_index(rng, self.num_actions())));
+            return Ok(Some(crate::rng::uniform_index(rng, self.num_actions())));
         }
         self.legal_actions(state, scratch)?;
-        Ok((!scratch.is_empty()).then(|| scratch[crate::solvers::search::uniform_index(rng, scratch.len())]))
+        Ok((!scratch.is_empty()).then(|| scratch[crate::rng::uniform_index(rng, scratch.len())]))
     }
 
     /// Domain knowledge for rollouts and tree priors: the actions worth trying first in
@@ -114,7 +114,7 @@ pub trait Pomdp {
     /// [`MAX_PLACE_DIMS`]); returns how many, 0 (the default) when states have no place. A
     /// solver that keeps its simulations across model changes (ABT) records the box the states
     /// of each rollout span, so that a change re-values the rollouts it reaches: a
-    /// [`crate::solvers::abt::changes::ChangeableModel`] writes its spatial key here, dimension
+    /// [`crate::changes::ChangeableModel`] writes its spatial key here, dimension
     /// by dimension (without it every rollout counts as reached by every change).
     fn place(&self, _state: &Self::State, _out: &mut [f64]) -> usize {
         0

@@ -4,7 +4,7 @@
 //! Xoshiro256++ is fast, statistically strong and, unlike `rand::rngs::SmallRng`, guaranteed to
 //! produce the same stream across crate versions, which seeded reproducibility needs.
 
-use rand::{RngExt, SeedableRng};
+use rand::{Rng as _, RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 
 pub type Rng = rand_xoshiro::Xoshiro256PlusPlus;
@@ -48,6 +48,25 @@ pub fn next_u64(rng: &mut Rng) -> u64 {
 #[inline]
 pub fn index(rng: &mut Rng, n: usize) -> usize {
     rng.random_range(0..n)
+}
+
+/// A uniform index in `0..n` (`n > 0`), exact (Lemire's multiply-and-reject on 32 bits), with
+/// one 64-bit draw in all but a vanishing fraction of calls: about three times cheaper than
+/// [`index`] (rand's `random_range`), which matters in rollouts where it runs every step.
+#[inline(always)]
+pub fn uniform_index(rng: &mut Rng, n: usize) -> usize {
+    if n > u32::MAX as usize {
+        return index(rng, n);
+    }
+    let n = n as u32;
+    let mut m = u64::from(rng.next_u32()) * u64::from(n);
+    if (m as u32) < n {
+        let threshold = n.wrapping_neg() % n;
+        while (m as u32) < threshold {
+            m = u64::from(rng.next_u32()) * u64::from(n);
+        }
+    }
+    (m >> 32) as usize
 }
 
 /// A normal deviate with mean 0 and standard deviation `sd`, restricted to `(-limit, limit)` by
@@ -95,5 +114,20 @@ mod tests {
         // Variance of N(0,1) truncated to (-2, 2): 1 - 2·2·φ(2)/(2Φ(2)-1) = 0.7737.
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 0.7737).abs() < 0.01, "variance {var}");
+    }
+
+    #[test]
+    fn uniform_index_is_uniform() {
+        let mut rng = seeded(3);
+        for n in [1usize, 2, 3, 7, 13] {
+            let mut counts = vec![0usize; n];
+            let draws = 13_000 * n;
+            for _ in 0..draws {
+                counts[uniform_index(&mut rng, n)] += 1;
+            }
+            // Each count is Binomial(draws, 1/n): within 5 standard deviations.
+            let sd = (draws as f64 * (1.0 / n as f64) * (1.0 - 1.0 / n as f64)).sqrt();
+            assert!(counts.iter().all(|&c| (c as f64 - 13_000.0).abs() <= 5.0 * sd + 1e-9), "{n}: {counts:?}");
+        }
     }
 }

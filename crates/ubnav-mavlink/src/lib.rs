@@ -16,13 +16,13 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use mavlink::dialects::common::MavCmd;
-use ubnav_core::control::{Measured, MotionController, Reference};
+use ubnav_core::control::{Measured, MotionController};
 use ubnav_core::geometry::Vec3;
 use ubnav_core::models::uav::UavModel;
 use ubnav_core::runtime::{self, MissionObserver, MissionRecord, RuntimeError, SimulationOptions};
 use ubnav_core::scenario::{Mavlink, Scenario};
 use ubnav_core::seconds::{self, SecondsError};
-use ubnav_core::vehicle::{Command, DriverError, SensorReadings, TruePose, VehicleDriver, VehicleEvent};
+use ubnav_core::vehicle::{Command, DriverError, Reference, SensorReadings, TruePose, VehicleDriver, VehicleEvent};
 
 pub use address::mavlink_address;
 pub use protocol::{Autopilot, SEARCH_TARGET_NUM};

@@ -123,7 +123,7 @@ fn rates_setpoint(config: &Mavlink, command: &Command, (system, component): (u8,
 /// commands stop coming: zero body velocities, or a level attitude at hover thrust.
 pub fn hold_setpoint(config: &Mavlink, yaw: f64, (system, component): (u8, u8)) -> MavMessage {
     match config.command {
-        CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::control::Reference { heading: frames::yaw_to_heading(yaw), ..Default::default() }, ..Default::default() }, (system, component)),
+        CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::vehicle::Reference { heading: frames::yaw_to_heading(yaw), ..Default::default() }, ..Default::default() }, (system, component)),
         CommandPath::Rates => {
             let (sin, cos) = (yaw / 2.0).sin_cos();
             let ignore_rates = AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE;
@@ -219,8 +219,8 @@ mod tests {
     use std::f64::consts::FRAC_PI_2;
 
     use super::*;
-    use ubnav_core::control::{ControlOutput, Reference};
     use ubnav_core::scenario::{Scenario, builtin};
+    use ubnav_core::vehicle::{ControlOutput, Reference};
 
     fn scenario() -> Scenario {
         Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap()

@@ -1,7 +1,7 @@
 //! System identification from Python: the closed-loop step-response tables.
 
 use pyo3::prelude::*;
-use ubnav_core::control::identify::{self, LogSample};
+use ubnav_core::identify::{self, LogSample};
 
 use crate::scenario::PyScenario;
 

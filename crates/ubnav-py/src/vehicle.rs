@@ -7,11 +7,10 @@ use std::time::Duration;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use ubnav_core::control::ControlOutput;
 use ubnav_core::models::uav::UavModel;
 use ubnav_core::runtime::{Clock, MissionObserver, SimulationOptions, SolverKind};
 use ubnav_core::vehicle::sim::SimVehicle;
-use ubnav_core::vehicle::{Command, VehicleDriver, VehicleEvent};
+use ubnav_core::vehicle::{Command, ControlOutput, VehicleDriver, VehicleEvent};
 use ubnav_mavlink::FlightError;
 
 use crate::args::{fit, opt_int};

@@ -3,10 +3,9 @@
 //! references `a = (V_f*, V_l*, Ψ_a*, z_a*)` of the planner's action and output
 //! `u = (pitch rate, roll rate, yaw rate, climb rate)` for the vehicle driver.
 
-pub mod identify;
-
-use crate::models::uav::dynamics::wrap_angle;
+use crate::geometry::wrap_angle;
 use crate::scenario::{Control, PidGains};
+use crate::vehicle::{Command, ControlOutput, Reference};
 
 /// A PID loop with output limits, integral clamping (anti-windup: the integral also stops
 /// growing while the output saturates in the same direction) and a low-pass filtered
@@ -65,15 +64,6 @@ impl Pid {
     }
 }
 
-/// The references of the four loops (radians for the heading).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Reference {
-    pub forward_velocity: f64,
-    pub lateral_velocity: f64,
-    pub heading: f64,
-    pub altitude: f64,
-}
-
 /// The measured states the loops close on: `ā = (V_f, V_l, Ψ_a, z_a)`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Measured {
@@ -81,15 +71,6 @@ pub struct Measured {
     pub lateral_velocity: f64,
     pub heading: f64,
     pub altitude: f64,
-}
-
-/// The control vector `u` (rad/s for the rates, m/s for the climb rate).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ControlOutput {
-    pub pitch_rate: f64,
-    pub roll_rate: f64,
-    pub yaw_rate: f64,
-    pub climb_rate: f64,
 }
 
 /// The four loops.
@@ -126,8 +107,8 @@ impl MotionController {
     }
 
     /// One control period, with its reference: what the vehicle driver is sent.
-    pub fn command(&mut self, r: &Reference, m: &Measured, dt: f64) -> crate::vehicle::Command {
-        crate::vehicle::Command { reference: *r, output: self.update(r, m, dt) }
+    pub fn command(&mut self, r: &Reference, m: &Measured, dt: f64) -> Command {
+        Command { reference: *r, output: self.update(r, m, dt) }
     }
 
     pub fn reset(&mut self) {

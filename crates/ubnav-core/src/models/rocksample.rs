@@ -550,7 +550,7 @@ impl Pomdp for RockSample {
     fn sample_legal_action(&self, state: &RockSampleState, rng: &mut Rng, _scratch: &mut Vec<ActionId>) -> Result<Option<ActionId>, ModelError> {
         let mask = self.legal_mask(state);
         loop {
-            let a = crate::solvers::search::uniform_index(rng, self.num_actions());
+            let a = crate::rng::uniform_index(rng, self.num_actions());
             if mask >> a & 1 == 1 {
                 return Ok(Some(a));
             }

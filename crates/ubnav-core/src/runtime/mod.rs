@@ -30,7 +30,7 @@ pub use record::*;
 pub use simulate::{SimulationOptions, SolverKind, abt_config, fly, pomcp_config, simulate, simulate_observed};
 
 use crate::belief::ParticleBelief;
-use crate::control::{Measured, MotionController, Reference};
+use crate::control::{Measured, MotionController};
 use crate::geometry::{Aabb, Vec3};
 use crate::models::uav::{UavModel, UavObservation, UavState};
 use crate::observation::{Estimate, ObservationModule};
@@ -39,7 +39,7 @@ use crate::rng;
 use crate::scenario::{Change, Scenario, ScheduledChange};
 use crate::solvers::search::derive_seed;
 use crate::solvers::{AdaptiveSolver, OnlineSolver, Plan, SolverError, UpdateReport};
-use crate::vehicle::{DriverError, SensorReadings, VehicleDriver, VehicleEvent};
+use crate::vehicle::{DriverError, Reference, SensorReadings, VehicleDriver, VehicleEvent};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Clock {

@@ -166,7 +166,7 @@ fn realtime_plans_arrive_by_the_deadline_or_the_vehicle_hovers() {
 /// Flies the vehicle under the controller toward `reference` for `seconds`, with the
 /// observation module following the sensors; returns the largest horizontal estimation error
 /// and the error at the end.
-fn fly_open_loop(sc: &Scenario, reference: crate::control::Reference, seconds: f64, seed: u64) -> (f64, f64, usize) {
+fn fly_open_loop(sc: &Scenario, reference: crate::vehicle::Reference, seconds: f64, seed: u64) -> (f64, f64, usize) {
     let target = [0.5, -2.5, 0.15];
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let heading = sc.uav.heading_deg.to_radians();
@@ -199,13 +199,13 @@ fn dead_reckoning_follows_the_true_path_within_the_sensor_drift() {
     // 8 s of hover then drift-free reckoning errors come from the optical-flow bias (sd 0.01 m/s)
     // and white noise (sd 0.05 m/s per 10 ms sample): over 8 s, a few centimetres.
     for seed in 0..5 {
-        let hold = crate::control::Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: 0.7 };
+        let hold = crate::vehicle::Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: 0.7 };
         let (worst, _, _) = fly_open_loop(&sc, hold, 8.0, seed);
         assert!(worst < 0.4, "seed {seed}: {worst} m");
     }
     let mut noiseless = sc.clone();
     noiseless.sensors = crate::scenario::Sensors::perfect();
-    let fly = crate::control::Reference { forward_velocity: 0.0, lateral_velocity: -0.4, heading, altitude: 0.7 };
+    let fly = crate::vehicle::Reference { forward_velocity: 0.0, lateral_velocity: -0.4, heading, altitude: 0.7 };
     let (worst, _, _) = fly_open_loop(&noiseless, fly, 3.0, 1);
     assert!(worst < 1e-2, "perfect sensors: Eq. (4) tracks the truth to the integration error, {worst} m");
 }
@@ -218,7 +218,7 @@ fn tag_fixes_correct_the_drift() {
     let heading = sc.uav.heading_deg.to_radians();
     // Creep towards T1's tag (3.0, 1.9, 0.8) at 0.2 m/s for 4 s from (3.0, 0.55): in range at
     // y ≈ 0.9, and the vehicle stops short of the obstacle's face.
-    let creep = crate::control::Reference { forward_velocity: 0.2, lateral_velocity: 0.0, heading, altitude: 0.7 };
+    let creep = crate::vehicle::Reference { forward_velocity: 0.2, lateral_velocity: 0.0, heading, altitude: 0.7 };
     let (worst, last, fixes) = fly_open_loop(&sc, creep, 4.0, 3);
     assert!(fixes > 0, "the tag was read");
     assert!(last < 0.1, "after the fix the error is the tag's (sd 0.03 m): {last}");

@@ -18,9 +18,10 @@ pub use solver::Solver;
 use thiserror::Error;
 
 use crate::error::ModelError;
+use crate::changes::ChangeableModel;
 use crate::pomdp::ActionId;
 
-pub use abt::{Abt, AbtConfig, AbtSearch, ChangeFlags, ChangeHandling, ChangeImpact, ChangeReport, ChangeableModel};
+pub use abt::{Abt, AbtConfig, AbtSearch, ChangeHandling, ChangeReport};
 pub use pomcp::{Pomcp, PomcpConfig, PomcpSearch, Reinvigoration, UpdateReport};
 
 use crate::belief::ParticleBelief;

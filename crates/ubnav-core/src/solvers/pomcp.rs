@@ -289,7 +289,7 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
         belief: &[S],
         counters: &mut Counters,
     ) -> Result<(), ModelError> {
-        let mut state = belief[search::uniform_index(&mut self.rng, belief.len())].clone();
+        let mut state = belief[rng::uniform_index(&mut self.rng, belief.len())].clone();
         self.path.clear();
         let mut node = ROOT;
         let mut depth = 0;
@@ -518,14 +518,14 @@ impl Search for PomcpSearch {
 
 search_config!(PomcpConfig);
 
-impl<M: super::ChangeableModel> Pomcp<M> {
+impl<M: crate::changes::ChangeableModel> Pomcp<M> {
     /// POMCP keeps no histories to revise: the model changes, the trees are discarded, and the
     /// search restarts from the particles the change leaves possible (all of them when it
     /// leaves none, so that the belief never empties).
     pub fn apply_change(&mut self, change: &M::Change) -> Result<(), SolverError> {
         let impact = self.model.apply_change(change)?;
-        let deleted = super::ChangeFlags::DELETED;
-        let kept: Vec<M::State> = self.belief.particles().iter().filter(|s| !super::abt::changes::flags_of(&self.model, &impact, s).contains(deleted)).cloned().collect();
+        let deleted = crate::changes::ChangeFlags::DELETED;
+        let kept: Vec<M::State> = self.belief.particles().iter().filter(|s| !crate::changes::flags_of(&self.model, &impact, s).contains(deleted)).cloned().collect();
         let belief = if kept.is_empty() { self.belief.clone() } else { ParticleBelief::new(kept) };
         self.reset(belief)
     }

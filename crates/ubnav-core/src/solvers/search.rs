@@ -8,30 +8,10 @@ use std::time::{Duration, Instant};
 use crate::belief::ParticleBelief;
 use crate::error::ModelError;
 use crate::pomdp::{ActionId, Pomdp};
-use rand::Rng as _;
 
-use crate::rng::{self, Rng};
+use crate::rng::{self, Rng, uniform_index};
 
 use super::SolverError;
-
-/// A uniform index in `0..n` (`n > 0`), exact (Lemire's multiply-and-reject on 32 bits), with
-/// one 64-bit draw in all but a vanishing fraction of calls: about three times cheaper than
-/// `rng::index` (rand's `random_range`), which matters in rollouts where it runs every step.
-#[inline(always)]
-pub fn uniform_index(rng: &mut Rng, n: usize) -> usize {
-    if n > u32::MAX as usize {
-        return rng::index(rng, n);
-    }
-    let n = n as u32;
-    let mut m = u64::from(rng.next_u32()) * u64::from(n);
-    if (m as u32) < n {
-        let threshold = n.wrapping_neg() % n;
-        while (m as u32) < threshold {
-            m = u64::from(rng.next_u32()) * u64::from(n);
-        }
-    }
-    (m >> 32) as usize
-}
 
 /// How much a call to `plan` may spend. At least one limit must be set; the search stops at
 /// whichever is reached first. A plan always runs at least one simulation.
@@ -728,21 +708,6 @@ mod tests {
         assert_eq!(best_action(&[a(0, 3, 1.0), a(1, 5, 2.0), a(2, 0, 9.0)]), Some(1));
         assert_eq!(best_action(&[a(0, 3, 2.0), a(1, 5, 2.0)]), Some(1));
         assert_eq!(best_action(&[a(0, 0, 2.0)]), None);
-    }
-
-    #[test]
-    fn uniform_index_is_uniform() {
-        let mut rng = rng::seeded(3);
-        for n in [1usize, 2, 3, 7, 13] {
-            let mut counts = vec![0usize; n];
-            let draws = 13_000 * n;
-            for _ in 0..draws {
-                counts[uniform_index(&mut rng, n)] += 1;
-            }
-            // Each count is Binomial(draws, 1/n): within 5 standard deviations.
-            let sd = (draws as f64 * (1.0 / n as f64) * (1.0 - 1.0 / n as f64)).sqrt();
-            assert!(counts.iter().all(|&c| (c as f64 - 13_000.0).abs() <= 5.0 * sd + 1e-9), "{n}: {counts:?}");
-        }
     }
 
     /// Action a gives reward a; actions 0..3 are legal, only action 2 preferred (when `prefer`).

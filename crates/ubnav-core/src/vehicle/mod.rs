@@ -7,8 +7,27 @@ pub mod sim;
 
 use thiserror::Error;
 
-use crate::control::{ControlOutput, Reference};
 use crate::geometry::Vec3;
+
+/// The references of the motion control module's four loops, `a = (V_f*, V_l*, Ψ_a*, z_a*)`
+/// (radians for the heading).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reference {
+    pub forward_velocity: f64,
+    pub lateral_velocity: f64,
+    pub heading: f64,
+    pub altitude: f64,
+}
+
+/// The motion control module's output, the control vector `u` (rad/s for the rates, m/s for
+/// the climb rate).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControlOutput {
+    pub pitch_rate: f64,
+    pub roll_rate: f64,
+    pub yaw_rate: f64,
+    pub climb_rate: f64,
+}
 
 /// What the runtime hands the driver every control period: the action's references and the
 /// motion control module's output for them. A driver that flies rates (the simulator) uses the

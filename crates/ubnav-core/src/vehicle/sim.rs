@@ -10,8 +10,7 @@
 
 use std::sync::Arc;
 
-use super::{Command, DriverError, SensorReadings, TagFix, TruePose, VehicleDriver, VehicleEvent};
-use crate::control::ControlOutput;
+use super::{Command, ControlOutput, DriverError, SensorReadings, TagFix, TruePose, VehicleDriver, VehicleEvent};
 use crate::geometry::Vec3;
 use crate::models::uav::{UavModel, UavState};
 use crate::rng::{self, Rng};

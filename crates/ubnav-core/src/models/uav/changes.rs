@@ -1,5 +1,5 @@
-//! Changes of the UAV's environment during a mission, and what they do to stored states (for
-//! ABT's policy revision, [`crate::solvers::abt::changes`]).
+//! Changes of the UAV's environment during a mission, and what they do to stored states (the
+//! model's [`crate::changes::ChangeableModel`], for the solvers' policy revision).
 //!
 //! A change ([`UavChange`], the scenario file's `[[changes]]` entries) adds, moves or removes an
 //! obstacle, replaces an obstacle's AR tags, or moves the target prior. The model applies it to
@@ -23,9 +23,9 @@ use crate::error::{ModelError, ScenarioError};
 use crate::geometry::{Aabb, Vec3};
 use crate::rng::{self, Rng};
 use crate::scenario::{self, Scenario};
-use crate::solvers::abt::{AffectedRegion, ChangeFlags, ChangeImpact, ChangeableModel};
+use crate::changes::{AffectedRegion, ChangeFlags, ChangeImpact, ChangeableModel};
 
-use super::dynamics::wrap_angle;
+use crate::geometry::wrap_angle;
 use super::{Event, UavModel, UavObservation, UavState};
 use crate::pomdp::{ActionId, Pomdp};
 
@@ -283,7 +283,7 @@ mod tests {
     }
 
     fn flags(m: &UavModel, impact: &ChangeImpact<UavKey>, s: &UavState) -> ChangeFlags {
-        crate::solvers::abt::changes::flags_of(m, impact, s)
+        crate::changes::flags_of(m, impact, s)
     }
 
     /// A box across the gap between T2 and T3, on the way from the start to the target.

@@ -8,7 +8,7 @@
 //! command does not change, the responses act on a zero difference and Equation (2) is recovered
 //! exactly. The flight stops at the first interval end that collides or leaves the region.
 
-use crate::geometry::{Aabb, Vec3, greater, lesser};
+use crate::geometry::{Aabb, Vec3, greater, lesser, wrap_angle};
 use crate::pomdp::ActionId;
 use crate::rng::{self, Rng};
 use crate::scenario::{Scenario, validate_step_intervals};
@@ -330,16 +330,6 @@ fn rotated(sin0: f64, cos0: f64, base: f64, delta: f64) -> (f64, f64) {
     }
 }
 
-/// The angle in (−π, π] equal to `a` modulo 2π.
-pub fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    if a > -PI && a <= PI {
-        return a;
-    }
-    let w = (a + PI).rem_euclid(TAU) - PI;
-    if w == -PI { PI } else { w }
-}
-
 /// The obstacles an action's swept volume can touch, chosen once per action so that the
 /// per-interval collision test skips the rest. Allocation-free; falls back to all obstacles when
 /// more than `NEARBY_CAPACITY` are close.
@@ -449,13 +439,5 @@ mod tests {
             let direct: f64 = d.velocity_mid.iter().map(|m| (a + b * m).abs()).sum();
             assert!((d.abs_sum(a, b) - direct).abs() < 1e-13, "a {a} b {b}: {} vs {direct}", d.abs_sum(a, b));
         }
-    }
-
-    #[test]
-    fn angles_wrap_into_half_open_interval() {
-        use std::f64::consts::PI;
-        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
-        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(0.1) - 0.1).abs() < 1e-12);
     }
 }

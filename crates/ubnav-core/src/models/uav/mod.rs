@@ -369,7 +369,7 @@ impl Pomdp for UavModel {
     /// The spatial key of the model's changes (position and target), for ABT's record of where
     /// rollouts went.
     fn place(&self, state: &UavState, out: &mut [f64]) -> usize {
-        let key = crate::solvers::abt::changes::ChangeableModel::spatial_key(self, state);
+        let key = crate::changes::ChangeableModel::spatial_key(self, state);
         out[..key.len()].copy_from_slice(&key);
         key.len()
     }

@@ -8,6 +8,7 @@
 //! same walk with the opposite sign.
 
 use crate::error::ModelError;
+use crate::rng;
 use crate::pomdp::{ActionId, Pomdp};
 use crate::solvers::SolverError;
 use crate::solvers::search::{self, BudgetClock};
@@ -27,7 +28,7 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
             return Err(ModelError::EmptyBelief("the root belief has no particles".into()).into());
         }
         if self.nodes[self.root as usize].first_child == NONE {
-            let state = belief[search::uniform_index(&mut self.rng, belief.len())].clone();
+            let state = belief[rng::uniform_index(&mut self.rng, belief.len())].clone();
             self.expand(model, p, self.root, &state)?;
         }
         if self.nodes[self.root as usize].num_children == 0 {
@@ -50,7 +51,7 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
     /// One episode: a new sequence from a root particle, extended and backed up.
     #[inline]
     pub fn episode<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, p: &Params, belief: &[S], counters: &mut Counters) -> Result<(), ModelError> {
-        let state = belief[search::uniform_index(&mut self.rng, belief.len())].clone();
+        let state = belief[rng::uniform_index(&mut self.rng, belief.len())].clone();
         let first = self.push_entry(self.root, state, START);
         self.extend(model, p, first, None, counters)?;
         let last = (self.histories.len() - 1) as u32;

@@ -66,9 +66,10 @@ mod tree;
 use std::time::{Duration, Instant};
 
 use crate::belief::ParticleBelief;
+use crate::changes::{ChangeFlags, ChangeableModel, flags_of};
 use crate::pomdp::{ActionId, Pomdp};
 
-pub use changes::{AffectedRegion, ChangeFlags, ChangeImpact, ChangeableModel, StateIndex};
+pub use changes::StateIndex;
 
 use super::SolverError;
 use super::search::{self, Budget, DepthRule, Prior, Reinvigoration, RolloutPolicy, UpdateReport};
@@ -342,7 +343,7 @@ where
         // The root belief first: drop the impossible particles, remap the others if asked.
         let mut kept = Vec::with_capacity(self.belief.len());
         for s in self.belief.particles() {
-            if changes::flags_of(&self.model, &impact, s).contains(ChangeFlags::DELETED) {
+            if flags_of(&self.model, &impact, s).contains(ChangeFlags::DELETED) {
                 report.removed_particles += 1;
                 continue;
             }

@@ -8,7 +8,7 @@
 
 use crate::pomdp::{MAX_PLACE_DIMS, Pomdp};
 
-use super::changes::AffectedRegion;
+use crate::changes::AffectedRegion;
 
 /// The box a rollout's places span, grown while it runs.
 #[derive(Debug, Clone, Copy)]
@@ -128,7 +128,7 @@ impl RolloutPaths {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solvers::abt::changes::ChangeFlags;
+    use crate::changes::ChangeFlags;
 
     fn region(min: [f64; 2], max: [f64; 2]) -> AffectedRegion<[f64; 2]> {
         AffectedRegion { min, max, flags: ChangeFlags::TRANSITION }

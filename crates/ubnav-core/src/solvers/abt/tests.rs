@@ -2,6 +2,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use super::histories::{NONE, START, TERMINAL};
 use super::*;
+use crate::changes::{AffectedRegion, ChangeImpact};
 use crate::error::ModelError;
 use crate::pomdp::Step;
 use crate::rng::{self, Rng};

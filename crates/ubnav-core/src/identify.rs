@@ -4,11 +4,11 @@
 
 use std::sync::Arc;
 
-use super::{Measured, MotionController, Reference};
+use crate::control::{Measured, MotionController};
 use crate::models::uav::UavModel;
 use crate::scenario::{Scenario, StepResponse};
 use crate::vehicle::sim::SimVehicle;
-use crate::vehicle::{DriverError, VehicleDriver};
+use crate::vehicle::{DriverError, Reference, VehicleDriver};
 
 /// The loop a step is applied to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
