@@ -79,3 +79,25 @@ def test_the_stubs_name_everything_the_core_has():
     names = [n for n in dir(core) if not n.startswith("_")]
     missing = [n for n in names if not re.search(rf"^(class |def )?{n}\b", stubs, flags=re.M)]
     assert not missing, f"python/ubnav/_core.pyi lacks {missing}"
+
+
+def test_the_cores_classes_and_functions_have_examples_that_run():
+    import doctest
+
+    import ubnav
+    import ubnav._core as core
+
+    public = [getattr(core, n) for n in dir(core) if not n.startswith("_") and (isinstance(getattr(core, n), type) or callable(getattr(core, n)))]
+    # Exceptions and the opaque benchmark values document themselves by their name.
+    documented = [o for o in public if not (isinstance(o, type) and issubclass(o, BaseException))]
+    lacking = [o.__name__ for o in documented if ">>>" not in (o.__doc__ or "") and o.__name__ not in NO_EXAMPLE]
+    assert not lacking, f"no example in the docstring of {lacking}"
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    for obj in documented:
+        for test in doctest.DocTestFinder(recurse=False).find(obj, obj.__name__, globs={"ubnav": ubnav}):
+            runner.run(test)
+    assert runner.failures == 0
+
+
+# Internal helpers of the CLI and of the flight tools, documented in the stubs.
+NO_EXAMPLE = {"check_connection", "seconds_problem", "measure_search", "measure_model_steps", "simulate_mission", "fly_vehicle", "identify_simulated", "response_from_log", "SimVehicle", "MissionAbort"}

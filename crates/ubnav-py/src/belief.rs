@@ -17,6 +17,12 @@ enum Particles {
 }
 
 /// An unweighted particle belief tied to its model.
+///
+/// >>> import ubnav
+/// >>> model = ubnav.UavModel(ubnav.load_scenario("paper-five-obstacles"), 3)
+/// >>> b = ubnav.ParticleBelief.initial(model, 200, ubnav.Rng(0))
+/// >>> b.array().shape
+/// (200, 9)
 #[pyclass(name = "ParticleBelief", module = "ubnav._core", frozen)]
 pub struct PyParticleBelief {
     model: AnyModel,
@@ -86,6 +92,16 @@ impl PyParticleBelief {
         match &self.particles {
             Particles::Uav(b) => b.particles().iter().map(|s| Ok(Py::new(py, PyUavState::from(*s))?.into_any())).collect(),
             Particles::Python(b) => Ok(b.particles().iter().map(|s| s.0.clone_ref(py)).collect()),
+        }
+    }
+
+    /// The particles as a numpy array: `(n, 9)` floats for the UAV model (columns
+    /// `UAV_STATE_FIELDS`), else the array numpy makes of the model's states.
+    fn array<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let np = py.import("numpy")?;
+        match &self.particles {
+            Particles::Uav(b) => np.call_method1("asarray", (b.particles().iter().map(crate::planner::uav_row).collect::<Vec<_>>(),)),
+            Particles::Python(_) => np.call_method1("asarray", (self.particles(py)?,)),
         }
     }
 

@@ -27,11 +27,22 @@ pub type StateValue = BenchmarkValue<Door, RockSampleState, TagState>;
 pub type ObservationValue = BenchmarkValue<TigerObservation, RockObservation, TagObservation>;
 
 /// A state of a benchmark problem (opaque: compare, hash, print).
+///
+/// >>> import ubnav
+/// >>> tiger = ubnav.BenchmarkModel("tiger")
+/// >>> tiger.sample_initial_state(ubnav.Rng(0)) == tiger.sample_initial_state(ubnav.Rng(0))
+/// True
 #[pyclass(name = "BenchmarkState", module = "ubnav._core", frozen, eq, hash)]
 #[derive(Clone, PartialEq, Eq, Hash)]
 pub struct PyBenchmarkState(pub StateValue);
 
 /// An observation of a benchmark problem (opaque: compare, hash, print).
+///
+/// >>> import ubnav
+/// >>> tiger, rng = ubnav.BenchmarkModel("tiger"), ubnav.Rng(0)
+/// >>> _, observation, _, _ = tiger.step(tiger.sample_initial_state(rng), 0, rng)
+/// >>> repr(observation).startswith("BenchmarkObservation(Heard")
+/// True
 #[pyclass(name = "BenchmarkObservation", module = "ubnav._core", frozen, eq, hash)]
 #[derive(Clone, PartialEq, Eq, Hash)]
 pub struct PyBenchmarkObservation(pub ObservationValue);
@@ -59,6 +70,13 @@ impl PyBenchmarkObservation {
 }
 
 /// A benchmark problem by its command-line name: `tiger`, `rocksample-N-K` or `tag`.
+///
+/// >>> import ubnav
+/// >>> tiger = ubnav.BenchmarkModel("tiger")
+/// >>> rng = ubnav.Rng(0)
+/// >>> state, observation, reward, terminal = tiger.step(tiger.sample_initial_state(rng), 0, rng)
+/// >>> tiger.action_names[0], reward, terminal
+/// ('listen', -1.0, False)
 #[pyclass(name = "BenchmarkModel", module = "ubnav._core", frozen)]
 pub struct PyBenchmarkModel {
     pub name: String,

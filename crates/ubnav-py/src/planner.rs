@@ -84,7 +84,7 @@ impl PyTypes for UavModel {
 /// The columns of a UAV state row (`UavState.FIELDS` in Python).
 pub const UAV_STATE_FIELDS: [&str; 9] = ["x", "y", "z", "heading", "forward_velocity", "lateral_velocity", "target_x", "target_y", "target_z"];
 
-fn uav_row(s: &UavState) -> Vec<f64> {
+pub fn uav_row(s: &UavState) -> Vec<f64> {
     let [x, y, z] = s.position;
     let [tx, ty, tz] = s.target;
     vec![x, y, z, s.heading, s.forward_velocity, s.lateral_velocity, tx, ty, tz]
@@ -210,8 +210,12 @@ fn build(model: &AnyModel, kind: SolverKind, settings: &SolverSettings) -> Resul
     }
 }
 
-/// A solver (POMCP or ABT) planning step by step on a model; see ``ubnav.Planner``, which
-/// wraps it.
+/// A solver (POMCP or ABT) planning step by step on a model; `ubnav.Planner` wraps it.
+///
+/// >>> from ubnav import _core
+/// >>> p = _core.Planner("tiger", simulations=200)
+/// >>> p.plan() in (0, 1, 2), p.stats["simulations"]
+/// (True, 200)
 #[pyclass(name = "Planner", module = "ubnav._core")]
 pub struct PyPlanner {
     inner: Box<dyn DynPlanner>,

@@ -8,6 +8,11 @@ use ubnav_core::rng::{self, Rng};
 use crate::args::int;
 
 /// A seeded random-number generator (Xoshiro256++). The same seed gives the same stream.
+///
+/// >>> import ubnav
+/// >>> a, b = ubnav.Rng(7), ubnav.Rng(7)
+/// >>> a.uniform() == b.uniform(), 0 <= a.integer(10) < 10
+/// (True, True)
 #[pyclass(name = "Rng", module = "ubnav._core", frozen)]
 pub struct PyRng {
     inner: Mutex<Rng>,

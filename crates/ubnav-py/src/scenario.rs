@@ -7,6 +7,13 @@ use ubnav_core::scenario::{self, Scenario};
 use crate::errors::scenario_error;
 
 /// A validated scenario: a file laid over the paper's defaults.
+///
+/// >>> import ubnav
+/// >>> s = ubnav.Scenario.builtin("paper-five-obstacles")
+/// >>> s.name, len(s.target_locations)
+/// ('paper-five-obstacles', 4)
+/// >>> ubnav.Scenario.from_toml(s.to_toml()).to_toml() == s.to_toml()
+/// True
 #[pyclass(name = "Scenario", module = "ubnav._core", frozen)]
 pub struct PyScenario {
     pub inner: Scenario,
@@ -69,12 +76,20 @@ impl PyScenario {
 }
 
 /// The built-in scenarios as (name, TOML text) pairs.
+///
+/// >>> import ubnav
+/// >>> [name for name, _ in ubnav.builtin_scenarios()]
+/// ['paper-five-obstacles', 'paper-four-obstacles-tags']
 #[pyfunction]
 pub fn builtin_scenarios() -> Vec<(&'static str, &'static str)> {
     scenario::BUILTIN.to_vec()
 }
 
 /// The defaults every scenario is laid over (the paper's numbers), as TOML text.
+///
+/// >>> import ubnav
+/// >>> "planning_time = 1.0" in ubnav.defaults_toml()
+/// True
 #[pyfunction]
 pub fn defaults_toml() -> &'static str {
     scenario::DEFAULTS_TOML

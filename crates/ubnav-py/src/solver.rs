@@ -84,7 +84,13 @@ fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
 /// observation, until terminal or `max_steps`. A UAV model plans with its scenario's
 /// `[planner]` settings unless told otherwise; other models need `planning_time` (s) or
 /// `simulations`. Returns a dict (wall-clock figures under "timing"; with `history`, the
-/// episode's states, actions, observations and rewards under "history").
+/// episode's states, actions, observations and rewards under "history"). `ubnav.run_episode`
+/// wraps it, with the history as arrays.
+///
+/// >>> from ubnav import _core
+/// >>> r = _core.run_episode("tiger", simulations=500, seed=0, max_steps=5, history=True)
+/// >>> len(r["history"]["actions"]) == r["steps"]
+/// True
 #[pyfunction]
 #[pyo3(signature = (model, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = None, leaf = None, exploration = None, particles = None, history = false))]
 #[allow(clippy::too_many_arguments)]

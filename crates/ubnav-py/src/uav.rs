@@ -22,13 +22,28 @@ pub fn vec3(t: Triple) -> Vec3 {
     [t.0, t.1, t.2]
 }
 
-/// The paper's navigation and target-finding POMDP for one scenario and target belief.
+/// The paper's navigation and target-finding POMDP for one scenario and target belief: the
+/// target prior is centred on location number `target` of the scenario, or on a point (a
+/// tuple or a numpy array).
+///
+/// >>> import numpy as np, ubnav
+/// >>> model = ubnav.UavModel(ubnav.load_scenario("paper-five-obstacles"), np.array([5.0, 6.0, 0.15]))
+/// >>> rng = ubnav.Rng(1)
+/// >>> state = model.sample_initial_state(rng)
+/// >>> state, observation, reward, terminal = model.step(state, model.action_names.index("forward"), rng)
+/// >>> reward < 0, terminal
+/// (True, False)
 #[pyclass(name = "UavModel", module = "ubnav._core", frozen)]
 pub struct PyUavModel {
     pub inner: Arc<UavModel>,
 }
 
 /// A state: UAV position (m), heading (rad), body velocities (m/s) and target position (m).
+///
+/// >>> import numpy as np, ubnav
+/// >>> s = ubnav.UavState(np.array([1.0, 2.0, 0.7]), 0.0, (5.0, 6.0, 0.15))
+/// >>> s.position
+/// (1.0, 2.0, 0.7)
 #[pyclass(name = "UavState", module = "ubnav._core")]
 #[derive(Clone)]
 pub struct PyUavState {
@@ -90,6 +105,10 @@ impl PyUavState {
 
 /// A discrete observation: the observed position's cell, the AR tag read (if any) and the
 /// target's [column, row] in the downward image (if in view).
+///
+/// >>> import ubnav
+/// >>> ubnav.UavObservation((3, 1, 2), tag=None, target=(1, 1)) == ubnav.UavObservation((3, 1, 2), None, (1, 1))
+/// True
 #[pyclass(name = "UavObservation", module = "ubnav._core", frozen, get_all)]
 #[derive(Clone)]
 pub struct PyUavObservation {
