@@ -164,6 +164,19 @@ impl Default for SolverSettings {
     }
 }
 
+/// What `settings` set overrides in the configuration `c` (POMCP's and ABT's have these
+/// fields alike); `apply` is the knowledge's method for that configuration.
+macro_rules! overrides {
+    ($settings:expr, $c:ident, $apply:ident) => {
+        if let Some(k) = $settings.knowledge {
+            k.$apply(&mut $c);
+        }
+        $c.use_heuristic = $settings.leaf.map_or($c.use_heuristic, LeafValue::uses_heuristic);
+        $c.exploration = $settings.exploration.or($c.exploration);
+        $c.initial_particles = $settings.particles.unwrap_or($c.initial_particles);
+    };
+}
+
 impl SolverSettings {
     /// POMCP for a problem with `scenario` (or none).
     pub fn pomcp(&self, scenario: Option<&Scenario>) -> Result<PomcpConfig, SolverError> {
@@ -172,12 +185,7 @@ impl SolverSettings {
             Some(s) => crate::runtime::pomcp_config(s, budget, self.threads, self.seed),
             None => PomcpConfig { budget, threads: self.threads, seed: self.seed, ..PomcpConfig::default() },
         };
-        if let Some(k) = self.knowledge {
-            k.apply(&mut c);
-        }
-        c.use_heuristic = self.leaf.map_or(c.use_heuristic, LeafValue::uses_heuristic);
-        c.exploration = self.exploration.or(c.exploration);
-        c.initial_particles = self.particles.unwrap_or(c.initial_particles);
+        overrides!(self, c, apply);
         Ok(c)
     }
 
@@ -188,12 +196,7 @@ impl SolverSettings {
             Some(s) => crate::runtime::abt_config(s, budget, self.threads, self.seed),
             None => AbtConfig { budget, threads: self.threads, seed: self.seed, ..AbtConfig::default() },
         };
-        if let Some(k) = self.knowledge {
-            k.apply_abt(&mut c);
-        }
-        c.use_heuristic = self.leaf.map_or(c.use_heuristic, LeafValue::uses_heuristic);
-        c.exploration = self.exploration.or(c.exploration);
-        c.initial_particles = self.particles.unwrap_or(c.initial_particles);
+        overrides!(self, c, apply_abt);
         Ok(c)
     }
 

@@ -35,35 +35,26 @@ pub trait PyTypes: Pomdp {
     }
 }
 
-impl<M: PyTypes + ?Sized> PyTypes for Arc<M> {
-    fn observation_from(&self, obs: &Bound<'_, PyAny>) -> PyResult<Self::Observation> {
-        (**self).observation_from(obs)
-    }
-    fn observation_to(&self, py: Python<'_>, obs: &Self::Observation) -> PyResult<Py<PyAny>> {
-        (**self).observation_to(py, obs)
-    }
-    fn state_to(&self, py: Python<'_>, state: &Self::State) -> PyResult<Py<PyAny>> {
-        (**self).state_to(py, state)
-    }
-    fn state_row(&self, state: &Self::State) -> Option<Vec<f64>> {
-        (**self).state_row(state)
-    }
+/// Shared and borrowed models cross as the model does.
+macro_rules! forward_py_types {
+    ($($wrapper:ty),*) => {$(
+        impl<M: PyTypes + ?Sized> PyTypes for $wrapper {
+            fn observation_from(&self, obs: &Bound<'_, PyAny>) -> PyResult<Self::Observation> {
+                (**self).observation_from(obs)
+            }
+            fn observation_to(&self, py: Python<'_>, obs: &Self::Observation) -> PyResult<Py<PyAny>> {
+                (**self).observation_to(py, obs)
+            }
+            fn state_to(&self, py: Python<'_>, state: &Self::State) -> PyResult<Py<PyAny>> {
+                (**self).state_to(py, state)
+            }
+            fn state_row(&self, state: &Self::State) -> Option<Vec<f64>> {
+                (**self).state_row(state)
+            }
+        }
+    )*};
 }
-
-impl<M: PyTypes + ?Sized> PyTypes for &M {
-    fn observation_from(&self, obs: &Bound<'_, PyAny>) -> PyResult<Self::Observation> {
-        (**self).observation_from(obs)
-    }
-    fn observation_to(&self, py: Python<'_>, obs: &Self::Observation) -> PyResult<Py<PyAny>> {
-        (**self).observation_to(py, obs)
-    }
-    fn state_to(&self, py: Python<'_>, state: &Self::State) -> PyResult<Py<PyAny>> {
-        (**self).state_to(py, state)
-    }
-    fn state_row(&self, state: &Self::State) -> Option<Vec<f64>> {
-        (**self).state_row(state)
-    }
-}
+forward_py_types!(Arc<M>, &M);
 
 impl PyTypes for UavModel {
     fn observation_from(&self, obs: &Bound<'_, PyAny>) -> PyResult<UavObservation> {
