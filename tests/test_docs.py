@@ -54,11 +54,11 @@ def test_every_public_function_has_a_docstring_with_an_example():
     import inspect
 
     import ubnav
-    from ubnav import planning, scenarios
+    from ubnav import missions, planning, scenarios
 
-    for module in (planning, scenarios):
+    for module in (planning, scenarios, missions):
         for name, obj in vars(module).items():
-            if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
+            if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__ or name in VEHICLE_ONLY:
                 continue
             members = [obj] + ([m for n, m in vars(obj).items() if not n.startswith("_") and (inspect.isfunction(m) or isinstance(m, property))] if inspect.isclass(obj) else [])
             for m in members:
@@ -66,10 +66,14 @@ def test_every_public_function_has_a_docstring_with_an_example():
                 assert ">>>" in doc, f"{module.__name__}.{name}: no example in the docstring of {m}"
     finder = doctest.DocTestFinder()
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
-    for module in (planning, scenarios):
+    for module in (planning, scenarios, missions):
         for test in finder.find(module, extraglobs={"ubnav": ubnav}):
             runner.run(test)
     assert runner.failures == 0
+
+
+# They fly a MAVLink vehicle (tests/test_vehicles.py flies them against a fake PX4).
+VEHICLE_ONLY = {"fly_mission", "fly_logged"}
 
 
 def test_the_stubs_name_everything_the_core_has():

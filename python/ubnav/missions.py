@@ -40,7 +40,11 @@ SUMMARY_FIELDS = (
 
 
 def parse_target(text: str) -> Target:
-    """``"X,Y,Z"`` → a point; raises ValueError naming the problem."""
+    """``"X,Y,Z"`` → a point; raises ValueError naming the problem.
+
+    >>> parse_target("5, 6, 0.15")
+    (5.0, 6.0, 0.15)
+    """
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != 3:
         raise ValueError(f"target {text!r} must be X,Y,Z (three numbers separated by commas)")
@@ -53,14 +57,22 @@ def parse_target(text: str) -> Target:
 
 def parse_targets(text: str) -> list[Target]:
     """``"X,Y,Z;X,Y,Z"`` → the points; an empty list, an empty entry or a point given twice
-    (which would fly and count the same missions twice) is a ValueError."""
+    (which would fly and count the same missions twice) is a ValueError.
+
+    >>> parse_targets("5,1,0.15;5,6,0.15")
+    [(5.0, 1.0, 0.15), (5.0, 6.0, 0.15)]
+    """
     targets = [parse_target(t) for t in _entries(text, "--targets", ";", "X,Y,Z")]
     _no_duplicates(targets, "--targets", lambda t: f"({t[0]:g}, {t[1]:g}, {t[2]:g})")
     return targets
 
 
 def parse_solvers(text: str, known: Sequence[str]) -> list[str]:
-    """``"pomcp,abt"`` → the names, each one of ``known``, none twice."""
+    """``"pomcp,abt"`` → the names, each one of ``known``, none twice.
+
+    >>> parse_solvers("pomcp, abt", ["pomcp", "abt"])
+    ['pomcp', 'abt']
+    """
     solvers = _entries(text, "--solvers", ",", "NAME")
     unknown = [s for s in solvers if s not in known]
     if unknown:
@@ -99,7 +111,14 @@ def run_mission(
     observer: Callable[[str, str], None] | None = None,
 ) -> dict:
     """One simulated mission; returns its record (the content of ``mission.json``).
-    ``observer(kind, payload_json)`` sees it while it flies (a :class:`MissionLog`)."""
+    ``observer(kind, payload_json)`` sees it while it flies (a :class:`MissionLog`). The
+    target is any three numbers (a tuple, a list, a numpy array).
+
+    >>> import ubnav
+    >>> record = run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), simulations=200)
+    >>> record["outcome"] in ("detected", "collision", "out_of_region", "timeout")
+    True
+    """
     text = _core.simulate_mission(
         scenario,
         target,
@@ -175,6 +194,14 @@ def _mission_log(scenario: Scenario, target: Target, path: Path | None):
 
 
 def write_mission(record: dict, out_dir: Path) -> Path:
+    """Writes ``record`` as ``out_dir/mission.json`` (the directory made as needed).
+
+    >>> import tempfile, ubnav
+    >>> record = run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), simulations=100)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_mission(record, Path(d) / "m").name
+    'mission.json'
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "mission.json"
     path.write_text(json.dumps(record))
@@ -182,6 +209,12 @@ def write_mission(record: dict, out_dir: Path) -> Path:
 
 
 def outcome_line(record: dict) -> str:
+    """One line saying how the mission ended.
+
+    >>> import ubnav
+    >>> outcome_line(run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), simulations=100)).startswith("paper-five-obstacles pomcp seed 0: ")
+    True
+    """
     return (
         f"{record['scenario']} {record['solver']} seed {record['seed']}: {record['outcome']} after "
         f"{record['flight_time']:.1f} s ({record['steps']} actions), discounted return "
@@ -277,7 +310,14 @@ def evaluate(
     Returns the summary rows, also written as ``summary.json`` and ``summary.csv``; rows of
     other solvers whose runs an earlier evaluation left in ``out_dir`` are kept. Interrupted
     (Ctrl-C), it summarises the runs finished so far before the ``KeyboardInterrupt`` goes on,
-    so that the directory can be reported."""
+    so that the directory can be reported.
+
+    >>> import tempfile, ubnav
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     rows = evaluate(ubnav.load_scenario("paper-five-obstacles"), solvers=["pomcp"], targets=[(5.0, 1.0, 0.15)], runs=2, out_dir=Path(d), simulations=100)
+    >>> rows[0]["runs"], 0.0 <= rows[0]["success_rate"] <= 1.0
+    (2, True)
+    """
     if runs < 1:
         raise ValueError("runs must be at least 1")
     if jobs < 1:
