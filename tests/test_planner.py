@@ -157,8 +157,18 @@ def test_points_are_accepted_as_numpy_arrays():
 
 
 def test_errors_print_as_ubnav_classes_and_load_scenario_raises_scenario_error(tmp_path):
+    from ubnav.logs.mission_log import LogError
+    from ubnav.report import ReportError
+
     assert repr(ubnav.ScenarioError) == "<class 'ubnav.ScenarioError'>"
     assert ubnav.ModelError.__module__ == "ubnav"
+    # One family, each also the built-in kind it was.
+    assert issubclass(ubnav.ScenarioError, ubnav.Error) and issubclass(ubnav.ScenarioError, ValueError)
+    assert issubclass(ubnav.ModelError, ubnav.Error) and issubclass(ubnav.ModelError, RuntimeError)
+    assert issubclass(ubnav.VehicleError, ubnav.Error) and issubclass(ubnav.VehicleError, RuntimeError)
+    assert issubclass(ReportError, ubnav.Error) and issubclass(LogError, ubnav.Error)
+    with pytest.raises(ubnav.Error, match="no state|action"):
+        ubnav.Planner("tiger", simulations=10).update(99, None)
     missing = tmp_path / "nope.toml"
     with pytest.raises(ubnav.ScenarioError):
         ubnav.Scenario.load(missing)

@@ -8,6 +8,7 @@ step), :func:`run_episode` (whole episodes with their history), numpy arrays in 
 
 from ubnav._core import (
     BenchmarkModel,
+    Error,
     ModelError,
     ParticleBelief,
     Rng,
@@ -27,6 +28,7 @@ from ubnav.scenarios import load_scenario
 __all__ = [
     "BenchmarkModel",
     "Episode",
+    "Error",
     "ModelError",
     "Planner",
     "UAV_STATE_FIELDS",

@@ -14,13 +14,16 @@ Point = Sequence[float]
 UAV_STATE_FIELDS: tuple[str, ...]
 """The columns of a UAV state as a row of numbers (Planner.belief, Episode.states)."""
 
-class ScenarioError(ValueError):
+class Error(Exception):
+    """The base of every ubnav exception (ubnav.Error)."""
+
+class ScenarioError(Error, ValueError):
     """A scenario file or text is invalid; the message is ``source: field: problem``."""
 
-class ModelError(RuntimeError):
+class ModelError(Error, RuntimeError):
     """A model could not answer: invalid action, a failing Python callback, or an empty belief."""
 
-class VehicleError(RuntimeError):
+class VehicleError(Error, RuntimeError):
     """A vehicle could not be flown: a bad connection string, no heartbeat, a denied command, a
     failed take-off."""
 

@@ -16,7 +16,7 @@ from rich.text import Text
 
 from rich.progress import Progress, SpinnerColumn, TextColumn
 
-from ubnav._core import MAX_THREADS, ModelError, ScenarioError, UavModel, VehicleError, __version__, seconds_problem
+from ubnav._core import MAX_THREADS, Error, UavModel, __version__, seconds_problem
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
@@ -413,7 +413,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Inside the try: a reader that has gone shows up on this flush at the latest.
         sys.stdout.flush()
         return code
-    except (ScenarioError, FileNotFoundError, ModelError, VehicleError, ValueError) as e:
+    except (Error, FileNotFoundError, ValueError) as e:
         errors.print(Text.assemble(("error: ", "bold red"), str(e)))
         return 2
     except KeyboardInterrupt:

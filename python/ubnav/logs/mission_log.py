@@ -19,12 +19,12 @@ from foxglove import channels as fc
 from foxglove import messages as fm
 from foxglove.websocket import ServerListener
 
-from ubnav._core import Scenario
+from ubnav._core import Error, Scenario
 from ubnav.logs.frames import BODY_FRAME, ESTIMATE_FRAME, WORLD_FRAME, log_origin_ns, stamp_ns, yaw_quaternion
 from ubnav.report.data import Scene
 
 
-class LogError(ValueError):
+class LogError(Error, ValueError):
     """A flight log or live view cannot be written or served; the message says why."""
 
 

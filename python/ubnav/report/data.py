@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ubnav._core import Scenario, ScenarioError, UavModel, UavState
+from ubnav._core import Error, Scenario, ScenarioError, UavModel, UavState
 from ubnav.files import read_json
 from ubnav.logs.record import check_mission_record
 from ubnav.scenarios import load_scenario
@@ -24,7 +24,7 @@ from ubnav.scenarios import load_scenario
 RUN_KEY = re.compile(r"^(?P<solver>.+)-target(?P<target>\d+)-run(?P<run>\d+)$")
 
 
-class ReportError(ValueError):
+class ReportError(Error, ValueError):
     """The input of a report is missing, unreadable or not a mission or evaluation."""
 
 
