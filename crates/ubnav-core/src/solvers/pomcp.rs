@@ -520,12 +520,12 @@ search_config!(PomcpConfig);
 
 impl<M: super::ChangeableModel> Pomcp<M> {
     /// POMCP keeps no histories to revise: the model changes, the trees are discarded, and the
-    /// search restarts from the particles the change leaves possible (all of them when it
-    /// leaves none, so that the belief never empties).
+    /// search restarts from the particles the change leaves possible, remapped when the change
+    /// redraws the hidden state (a new target prior), as ABT's are. When the change leaves no
+    /// particle the old ones are kept, so that the belief never empties.
     pub fn apply_change(&mut self, change: &M::Change) -> Result<(), SolverError> {
         let impact = self.model.apply_change(change)?;
-        let deleted = super::ChangeFlags::DELETED;
-        let kept: Vec<M::State> = self.belief.particles().iter().filter(|s| !super::abt::changes::flags_of(&self.model, &impact, s).contains(deleted)).cloned().collect();
+        let (kept, _, _) = super::abt::changed_particles(&self.model, &impact, self.belief.particles(), &mut self.rng)?;
         let belief = if kept.is_empty() { self.belief.clone() } else { ParticleBelief::new(kept) };
         self.reset(belief)
     }

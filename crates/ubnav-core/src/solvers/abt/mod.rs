@@ -339,25 +339,9 @@ where
         let start = Instant::now();
         let impact = self.model.apply_change(change)?;
         let mut report = ChangeReport::default();
-        // The root belief first: drop the impossible particles, remap the others if asked.
-        let mut kept = Vec::with_capacity(self.belief.len());
-        for s in self.belief.particles() {
-            if changes::flags_of(&self.model, &impact, s).contains(ChangeFlags::DELETED) {
-                report.removed_particles += 1;
-                continue;
-            }
-            if impact.remap {
-                match self.model.remap_state(s, &mut self.rng)? {
-                    Some(s) => {
-                        report.remapped_particles += 1;
-                        kept.push(s);
-                    }
-                    None => report.removed_particles += 1,
-                }
-            } else {
-                kept.push(s.clone());
-            }
-        }
+        let (kept, removed, remapped) = changed_particles(&self.model, &impact, self.belief.particles(), &mut self.rng)?;
+        report.removed_particles = removed;
+        report.remapped_particles = remapped;
         if kept.is_empty() {
             self.trees.iter_mut().for_each(Tree::reset);
             return Err(crate::ModelError::EmptyBelief("the change makes every particle of the root belief impossible".into()).into());
@@ -390,6 +374,28 @@ where
         report.elapsed = start.elapsed();
         Ok(report)
     }
+}
+
+/// The root particles after a change described by `impact` (the model is the changed one):
+/// those it makes impossible dropped, the others passed through
+/// [`ChangeableModel::remap_state`] when the change redraws the hidden state; with the numbers
+/// removed and remapped. Both solvers' `apply_change` start from it.
+pub(crate) fn changed_particles<M: ChangeableModel>(model: &M, impact: &changes::ChangeImpact<M::SpatialKey>, particles: &[M::State], rng: &mut crate::rng::Rng) -> Result<(Vec<M::State>, usize, usize), crate::ModelError> {
+    let mut kept = Vec::with_capacity(particles.len());
+    let (mut removed, mut remapped) = (0, 0);
+    for s in particles {
+        if changes::flags_of(model, impact, s).contains(ChangeFlags::DELETED) {
+            removed += 1;
+        } else if !impact.remap {
+            kept.push(s.clone());
+        } else if let Some(s) = model.remap_state(s, rng)? {
+            remapped += 1;
+            kept.push(s);
+        } else {
+            removed += 1;
+        }
+    }
+    Ok((kept, removed, remapped))
 }
 
 #[cfg(test)]

@@ -527,3 +527,23 @@ fn quality_on_rocksample_and_tag() {
     assert!(rs > 8.0, "RockSample {rs}");
     assert!(tag > -15.0, "Tag {tag}");
 }
+
+#[test]
+fn a_new_target_prior_remaps_the_belief() {
+    use crate::models::uav::{UavChange, UavModel};
+    use crate::scenario::{Scenario, builtin};
+    let name = "paper-four-obstacles-tags";
+    let model = UavModel::new(&Scenario::from_toml(builtin(name).unwrap(), name).unwrap(), 0).unwrap();
+    let mut solver = Pomcp::new(model, PomcpConfig { initial_particles: 200, ..config(100, 3) }).unwrap();
+    let uav = |s: &crate::models::uav::UavState| (s.position, s.heading);
+    let before: Vec<_> = solver.belief().particles().iter().map(uav).collect();
+    let mean = [5.0, 5.0, 0.15];
+    solver.apply_change(&UavChange::TargetPrior { mean, sd: Some([0.1, 0.1, 0.0]) }).unwrap();
+    let particles = solver.belief().particles();
+    assert_eq!(particles.len(), 200);
+    // Every target redrawn from the new prior (within 6 sd), the UAV's part of each state kept.
+    let far = particles.iter().find(|s| (s.target[0] - mean[0]).hypot(s.target[1] - mean[1]) > 0.6);
+    assert!(far.is_none(), "a target of the old prior survives: {far:?}");
+    assert_eq!(particles.iter().map(uav).collect::<Vec<_>>(), before);
+    assert!(solver.plan().is_ok());
+}
