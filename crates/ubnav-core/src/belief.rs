@@ -70,6 +70,10 @@ impl<S: Clone> ParticleBelief<S> {
     /// particles drawn from `self` and keep the successors whose sampled observation equals `o`,
     /// until `target` are kept or `max_attempts` simulations were spent. Works with any
     /// generative model; an empty result is an error, never a silent empty belief.
+    ///
+    /// The update follows a real step that did not end the episode, so a successor whose step
+    /// was terminal (a collision, say) is no possible state: it is dropped, as the search trees
+    /// drop it.
     pub fn update_by_rejection<M: Pomdp<State = S>>(
         &self,
         model: &M,
@@ -86,14 +90,14 @@ impl<S: Clone> ParticleBelief<S> {
             let Some(state) = self.sample(rng) else { break };
             attempts += 1;
             let step = model.step(state, action, rng)?;
-            if step.observation == *observation {
+            if !step.terminal && step.observation == *observation {
                 kept.push(step.state);
             }
         }
         let stats = UpdateStats { attempts, accepted: kept.len() };
         if kept.is_empty() {
             return Err(ModelError::EmptyBelief(format!(
-                "no successor of {} particles matched the observation in {attempts} simulations",
+                "no successor of {} particles matched the observation without ending the episode in {attempts} simulations",
                 self.len()
             )));
         }
@@ -102,7 +106,8 @@ impl<S: Clone> ParticleBelief<S> {
 
     /// The sequential-importance-resampling update with the model's likelihood `p(o | s', a)`:
     /// every particle is propagated once, weighted, and `target` particles are drawn by
-    /// systematic resampling. Needs `Pomdp::observation_probability`.
+    /// systematic resampling. Needs `Pomdp::observation_probability`. A successor whose step was
+    /// terminal has weight 0 (see [`ParticleBelief::update_by_rejection`]).
     pub fn update_by_importance<M: Pomdp<State = S>>(
         &self,
         model: &M,
@@ -115,18 +120,19 @@ impl<S: Clone> ParticleBelief<S> {
         let mut successors = Vec::with_capacity(self.len());
         let mut weights = Vec::with_capacity(self.len());
         for state in &self.particles {
-            let next = model.step(state, action, rng)?.state;
+            let step = model.step(state, action, rng)?;
             let w = model
-                .observation_probability(&next, action, observation)?
+                .observation_probability(&step.state, action, observation)?
                 .ok_or(ModelError::NoObservationLikelihood)?;
-            successors.push(next);
+            successors.push(step.state);
+            let w = if step.terminal { 0.0 } else { w };
             weights.push(w);
         }
         let accepted = weights.iter().filter(|w| **w > 0.0).count();
         let stats = UpdateStats { attempts: self.len(), accepted };
         if accepted == 0 {
             return Err(ModelError::EmptyBelief(format!(
-                "all {} propagated particles have zero likelihood for the observation",
+                "all {} propagated particles have zero likelihood for the observation or ended the episode",
                 self.len()
             )));
         }
@@ -212,6 +218,51 @@ mod tests {
         let b = ParticleBelief::new(vec![Door::Left]);
         let err = b.update_by_rejection(&tiger(), 7, &TigerObservation::HeardLeft, 1, 10, &mut rng).unwrap_err();
         assert_eq!(err, ModelError::InvalidAction { action: 7, num_actions: 3 });
+    }
+
+    /// State 0 or 1, both observed as `()`: from 0 every action ends the episode (a collision),
+    /// from 1 it goes on. Only state 1 can follow a step that did not end the episode.
+    struct Cliff;
+
+    impl Pomdp for Cliff {
+        type State = u8;
+        type Observation = ();
+        fn num_actions(&self) -> usize {
+            1
+        }
+        fn discount(&self) -> f64 {
+            0.9
+        }
+        fn reward_range(&self) -> (f64, f64) {
+            (-1.0, 0.0)
+        }
+        fn sample_initial_state(&self, rng: &mut Rng) -> Result<u8, ModelError> {
+            Ok(u8::from(rng::uniform(rng) < 0.5))
+        }
+        fn step(&self, s: &u8, _a: ActionId, _rng: &mut Rng) -> Result<crate::pomdp::Step<u8, ()>, ModelError> {
+            Ok(crate::pomdp::Step { state: *s, observation: (), reward: -f64::from(1 - *s), terminal: *s == 0 })
+        }
+        fn observation_probability(&self, _s: &u8, _a: ActionId, _o: &()) -> Result<Option<f64>, ModelError> {
+            Ok(Some(1.0))
+        }
+    }
+
+    #[test]
+    fn updates_drop_successors_that_ended_the_episode() {
+        let mut rng = rng::seeded(9);
+        let b0 = ParticleBelief::initial(&Cliff, 2000, &mut rng).unwrap();
+        let (b1, stats) = b0.update_by_rejection(&Cliff, 0, &(), 1000, 100_000, &mut rng).unwrap();
+        assert!(b1.particles().iter().all(|s| *s == 1), "a successor that ended the episode survived");
+        // Half the candidates end the episode: about 2000 attempts for 1000 kept.
+        assert_eq!(stats.accepted, 1000);
+        assert!((stats.attempts as f64 / 2000.0 - 1.0).abs() < 0.1, "{stats:?}");
+        let (b1, stats) = b0.update_by_importance(&Cliff, 0, &(), 1000, &mut rng).unwrap();
+        assert!(b1.particles().iter().all(|s| *s == 1), "a successor that ended the episode survived");
+        assert_eq!(stats.accepted, b0.particles().iter().filter(|s| **s == 1).count());
+        // Only terminal successors: nothing can follow.
+        let doomed = ParticleBelief::new(vec![0u8; 10]);
+        assert!(matches!(doomed.update_by_rejection(&Cliff, 0, &(), 10, 100, &mut rng), Err(ModelError::EmptyBelief(_))));
+        assert!(matches!(doomed.update_by_importance(&Cliff, 0, &(), 10, &mut rng), Err(ModelError::EmptyBelief(_))));
     }
 
     #[test]
