@@ -382,18 +382,22 @@ impl Pomdp for UavModel {
         // a rollout): closer by more than 1 µm means below `(now − 1e-6)²`.
         let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
         let closer = squared(state.position).sqrt() - 1e-6;
-        let mut safe = 0u64;
+        // `out` holds the collision-free actions, those that get closer first (in action order)
+        // and the others after them; the others are dropped when any gets closer.
+        let mut closing = 0;
         for a in 0..self.num_actions() {
             let (next, event) = self.fly(state, a, 0.0);
             if event == Event::None {
-                safe |= 1 << a.min(63);
+                out.push(a);
                 if closer > 0.0 && squared(next.position) < closer * closer {
-                    out.push(a);
+                    let last = out.len() - 1;
+                    out.swap(closing, last);
+                    closing += 1;
                 }
             }
         }
-        if out.is_empty() {
-            out.extend((0..self.num_actions()).filter(|a| safe >> a.min(&63) & 1 == 1));
+        if closing > 0 {
+            out.truncate(closing);
         }
         Ok(())
     }

@@ -389,6 +389,28 @@ fn preferred_actions_close_in_without_hitting_anything() {
     assert_eq!(out, vec![3]);
 }
 
+/// With more actions than a 64-bit mask holds, the fallback (no action gets closer) still lists
+/// exactly the collision-free ones.
+#[test]
+fn preferred_actions_fall_back_to_the_safe_ones_among_many_actions() {
+    // 70 actions: `k` flies backward (−y) when k is even, forward (+y) when it is odd.
+    let list: String = (0..70)
+        .map(|k| format!("[[actions.list]]\nname = \"a{k}\"\nforward = {}\nlateral = 0.0\nclimb = 0.0\nheading_deg = 90.0\n", if k % 2 == 0 { -0.6 } else { 0.6 }))
+        .collect();
+    let text = format!("{}\n[actions]\nduration = 1.0\n{list}", builtin("paper-four-obstacles-tags").unwrap());
+    let m = UavModel::new(&Scenario::from_toml(&text, "many").unwrap(), 0).unwrap();
+    assert_eq!(m.num_actions(), 70);
+    // Just short of T1's face (y = 1.9): forward collides, backward is free; the target lies
+    // ahead, beyond T1, so no collision-free action gets closer.
+    let mut s = at([3.0, 1.15, 0.7]);
+    s.target = [3.0, 3.0, 0.15];
+    assert_eq!(m.fly(&s, 1, 0.0).1, Event::Collision);
+    assert_eq!(m.fly(&s, 0, 0.0).1, Event::None);
+    let mut out = vec![];
+    m.preferred_actions(&s, &mut out).unwrap();
+    assert_eq!(out, (0..70).step_by(2).collect::<Vec<_>>());
+}
+
 /// The promise that lets callers skip `legal_actions`: it lists every action wherever the UAV is.
 #[test]
 fn every_action_is_legal_everywhere() {
