@@ -26,13 +26,15 @@
 //!
 //! # State and the evidence carried for domain knowledge
 //!
-//! [`RockSampleState`] is 22 bytes, `Copy`: position as two `u8`, the good-rock and sampled-rock
-//! bitmasks as `u16` (so k ≤ 16, which covers every standard instance), and one byte of
-//! *evidence* per rock. Silver's preferred actions decide from the history of check results
-//! (how many checks of each rock said good minus said bad, how many checks were made, and whether
-//! a check was certain); since the solvers here see states, not histories, every state carries
-//! that summary: `step` updates the checked rock's byte, which costs one byte write on check
-//! actions and nothing on moves and samples. Because all particles of a belief share the real
+//! [`RockSampleState`] is `Copy`: position as two `u8`, the good-rock and sampled-rock bitmasks
+//! as `u16` (so k ≤ 16, which covers every standard instance), and per rock one byte of
+//! *evidence* and the log-likelihood ratio of its checks. Silver's preferred actions decide from
+//! the history of check results (how many checks of each rock said good minus said bad, how many
+//! checks were made, and whether a check was certain); the local transforms need the posterior
+//! of a rock's quality given all its checks, which is the prior ½ times that ratio (the checks
+//! of one rock depend on that rock only, and the rover's positions are known). Since the solvers
+//! here see states, not histories, every state carries both summaries: `step` updates the
+//! checked rock's, on check actions only. Because all particles of a belief share the real
 //! history and rejection-based belief updates keep only successors whose observation equals the
 //! real one, the evidence of every particle equals the real history's. An importance-weighted
 //! update (`ParticleBelief::update_by_importance`) does not give that guarantee: a successor keeps
@@ -209,7 +211,7 @@ pub struct RockEvidence {
 }
 
 /// A RockSample state: rover position, rock qualities, sampled rocks and per-rock evidence.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RockSampleState {
     x: u8,
     y: u8,
@@ -217,6 +219,8 @@ pub struct RockSampleState {
     sampled: u16,
     /// Per rock: high nibble = count (two's complement), low nibble = measured.
     evidence: [u8; MAX_ROCKS],
+    /// Per rock: ln P(its checks | good) / P(its checks | bad), ±∞ after a certain check.
+    log_odds: [f32; MAX_ROCKS],
 }
 
 impl RockSampleState {
@@ -247,8 +251,17 @@ impl RockSampleState {
         RockEvidence { count: (byte as i8) >> 4, measured: byte & 0x0f }
     }
 
+    /// ln P(rock's checks so far | good) / P(… | bad): the log posterior odds of `rock` being
+    /// good (the prior is ½).
+    pub fn log_odds(&self, rock: usize) -> f64 {
+        f64::from(self.log_odds[rock])
+    }
+
+    /// Records a check of `rock` whose reading is right with log odds `log_odds` (ln η/(1 − η)).
     #[inline]
-    fn record_check(&mut self, rock: usize, said_good: bool, certain: bool) {
+    fn record_check(&mut self, rock: usize, said_good: bool, log_odds: f32) {
+        let certain = log_odds == f32::INFINITY;
+        self.log_odds[rock] += if said_good { log_odds } else { -log_odds };
         let RockEvidence { count, measured } = self.evidence(rock);
         let count = if said_good { (count + 1).min(7) } else { (count - 1).max(-8) };
         let measured = if certain { 15 } else { (measured + 1).min(15) };
@@ -266,6 +279,8 @@ pub struct RockSample {
     rock_at: Vec<i8>,
     /// η at cell `c` for rock `r`, at `c·k + r`.
     efficiency: Vec<f64>,
+    /// ln η/(1 − η) at the same index: a reading's weight of evidence (+∞ for η = 1).
+    log_odds: Vec<f32>,
     /// All-rocks mask.
     all: u16,
     /// The fully observed MDP's optimal values, built on first use.
@@ -334,8 +349,9 @@ impl RockSample {
                 }
             }
         }
+        let log_odds = efficiency.iter().map(|&eta| (eta / (1.0 - eta)).ln() as f32).collect();
         let all = if k == 16 { u16::MAX } else { (1u16 << k) - 1 };
-        Ok(Self { config, layout, n: n as u8, rock_at, efficiency, all, mdp_values: OnceLock::new() })
+        Ok(Self { config, layout, n: n as u8, rock_at, efficiency, log_odds, all, mdp_values: OnceLock::new() })
     }
 
     pub fn config(&self) -> &RockSampleConfig {
@@ -357,7 +373,7 @@ impl RockSample {
 
     /// A state at `(x, y)` with the given good-rock mask, nothing sampled and no evidence.
     pub fn state_at(&self, x: u8, y: u8, good: u16) -> RockSampleState {
-        RockSampleState { x, y, good: good & self.all, sampled: 0, evidence: [0; MAX_ROCKS] }
+        RockSampleState { x, y, good: good & self.all, sampled: 0, evidence: [0; MAX_ROCKS], log_odds: [0.0; MAX_ROCKS] }
     }
 
     #[inline]
@@ -520,15 +536,16 @@ impl Pomdp for RockSample {
                     }
                     s.good &= !bit;
                     s.sampled |= bit;
+                    s.log_odds[r] = f32::NEG_INFINITY;
                 }
             }
             a if a < self.num_actions() => {
                 let rock = a - CHECK_0;
-                let eta = self.efficiency(s.x, s.y, rock);
-                let correct = rng::uniform(rng) < eta;
+                let at = self.cell(s.x, s.y) * self.num_rocks() + rock;
+                let correct = rng::uniform(rng) < self.efficiency[at];
                 let said_good = s.is_good(rock) == correct;
                 observation = if said_good { RockObservation::Good } else { RockObservation::Bad };
-                s.record_check(rock, said_good, eta >= 1.0);
+                s.record_check(rock, said_good, self.log_odds[at]);
             }
             _ => return Err(ModelError::InvalidAction { action, num_actions: self.num_actions() }),
         }
@@ -625,19 +642,20 @@ impl Pomdp for RockSample {
         Ok(Some(self.mdp_values()[state.good as usize * cells + self.cell(state.x, state.y)]))
     }
 
-    /// Silver's `LocalMove`: flip the quality of one random unsampled rock. When the last action
-    /// checked that very rock, the flip is accepted with the Metropolis–Hastings ratio
-    /// min(1, p(o | flipped) / p(o | state)) of the real observation o, so a flip that makes o
-    /// impossible (a check at distance 0) is always refused and the posterior given o is left
-    /// invariant. (Silver redraws the observation and accepts when it matches, i.e. with
-    /// probability p(o | flipped), and does so whichever rock was flipped.) `None` when refused
-    /// or when no rock is left to flip. The evidence is left as it is: it summarises the real
-    /// history, which the flip does not change.
+    /// Silver's `LocalMove`: flip the quality of one random unsampled rock, accepted with the
+    /// Metropolis–Hastings ratio min(1, P(flipped | h) / P(state | h)) of the posterior given the
+    /// whole history h of that rock's checks, `exp(±log_odds)` (see [`RockSampleState::log_odds`]).
+    /// A flip against a certain check (distance 0) is always refused, and the posterior of every
+    /// rock is left invariant, so that repeated transforms do not wash earlier checks out.
+    /// (Silver redraws the last observation only and accepts when it matches.) `None` when
+    /// refused or when no rock is left to flip. The evidence is left as it is: it summarises the
+    /// real history, which the flip does not change; so are `action` and `observation`, which
+    /// the state's evidence already holds.
     fn local_transform(
         &self,
         state: &RockSampleState,
         action: ActionId,
-        observation: &RockObservation,
+        _observation: &RockObservation,
         rng: &mut Rng,
     ) -> Result<Option<RockSampleState>, ModelError> {
         self.check_action(action)?;
@@ -654,12 +672,9 @@ impl Pomdp for RockSample {
         let rock = bits.trailing_zeros() as usize;
         let mut flipped = *state;
         flipped.good ^= 1 << rock;
-        if action == check(rock) {
-            let before = self.observation_probability(state, action, observation)?.unwrap_or(0.0);
-            let after = self.observation_probability(&flipped, action, observation)?.unwrap_or(0.0);
-            if after == 0.0 || (after < before && rng::uniform(rng) * before >= after) {
-                return Ok(None);
-            }
+        let towards = if flipped.is_good(rock) { state.log_odds(rock) } else { -state.log_odds(rock) };
+        if towards < 0.0 && rng::uniform(rng) >= towards.exp() {
+            return Ok(None);
         }
         Ok(Some(flipped))
     }
@@ -919,37 +934,38 @@ mod tests {
         assert_eq!(out, vec![NORTH, SOUTH, EAST, 5, 6, 7, 8, 9, 10, 11, 12]);
         // On rock 1 at (0, 1) after two "good" checks: sample.
         let mut s = m.state_at(0, 1, 0b10);
-        s.record_check(1, true, false);
-        s.record_check(1, true, false);
+        s.record_check(1, true, 1.0);
+        s.record_check(1, true, 1.0);
         m.preferred_actions(&s, &mut out).unwrap();
         assert_eq!(out, vec![SAMPLE]);
         // All rocks believed bad (negative counts): head east.
         let mut s = m.state_at(3, 3, 0);
         for r in 0..8 {
-            s.record_check(r, false, false);
+            s.record_check(r, false, 1.0);
         }
         m.preferred_actions(&s, &mut out).unwrap();
         assert_eq!(out, vec![EAST]);
         // Only rock 6 at (5, 5) left plausible, once said good: move north and east towards it,
         // check only it (the others have count −1 but are still "uncertain": |count| < 2).
         s.evidence[6] = 0;
-        s.record_check(6, true, false);
+        s.record_check(6, true, 1.0);
         m.preferred_actions(&s, &mut out).unwrap();
         assert_eq!(out, vec![NORTH, EAST, 5, 6, 7, 8, 9, 10, 11, 12]);
         // Checked at distance 0: never checked again.
         let mut s = m.state_at(2, 0, 1);
-        s.record_check(0, false, true);
+        s.record_check(0, false, f32::INFINITY);
         m.preferred_actions(&s, &mut out).unwrap();
         assert!(!out.contains(&check(0)) && !out.contains(&SAMPLE));
     }
 
     #[test]
-    fn local_transform_respects_the_last_observation() {
+    fn local_transform_never_contradicts_a_certain_check() {
         let m = rs(7, 8);
         let mut rng = rng::seeded(4);
         // On rock 0 (2, 0) a check is always right: flipping rock 0 is always refused; flipping
-        // another rock is accepted.
-        let s = m.state_at(2, 0, 1);
+        // another (never checked) rock is accepted.
+        let s = m.step(&m.state_at(2, 0, 1), check(0), &mut rng).unwrap().state;
+        assert_eq!(s.log_odds(0), f64::INFINITY);
         let (mut refused, mut flipped_others) = (0, 0);
         for _ in 0..1000 {
             match m.local_transform(&s, check(0), &RockObservation::Good, &mut rng).unwrap() {
@@ -972,6 +988,43 @@ mod tests {
                 assert!(!t.is_good(0));
             }
         }
+    }
+
+    /// The state after checking `rock` from `(x, y)` with the reading `said` (redrawn until it
+    /// says so).
+    fn checked(m: &RockSample, s: RockSampleState, (x, y): (u8, u8), rock: usize, said: RockObservation, rng: &mut Rng) -> RockSampleState {
+        let from = RockSampleState { x, y, ..s };
+        loop {
+            let step = m.step(&from, check(rock), rng).unwrap();
+            if step.observation == said {
+                return step.state;
+            }
+        }
+    }
+
+    #[test]
+    fn local_transforms_leave_the_posterior_of_every_check_invariant() {
+        let m = rs(7, 8);
+        let mut rng = rng::seeded(6);
+        // Rock 3 at (6, 3): checked from (2, 6) (d = 5, η₁ = 0.920448) it said good, then from
+        // (0, 0) (d = √45, η₂ = 0.896279) bad. Bayes with the prior ½:
+        // P(good) = η₁(1 − η₂) / (η₁(1 − η₂) + (1 − η₁)η₂) = 0.572462; the last reading alone
+        // would give 1 − η₂ = 0.103721.
+        let s = checked(&m, m.state_at(2, 6, 1 << 3), (2, 6), 3, RockObservation::Good, &mut rng);
+        let mut s = checked(&m, s, (0, 0), 3, RockObservation::Bad, &mut rng);
+        let (mut good, mut unchecked_good, n) = (0usize, 0usize, 400_000);
+        for _ in 0..n {
+            if let Some(t) = m.local_transform(&s, check(3), &RockObservation::Bad, &mut rng).unwrap() {
+                s = t;
+            }
+            good += usize::from(s.is_good(3));
+            unchecked_good += usize::from(s.is_good(0));
+        }
+        let (p, p0) = (good as f64 / n as f64, unchecked_good as f64 / n as f64);
+        // A rock is proposed once in 8 moves; the chain's standard error here is about 0.005.
+        assert!((p - 0.572_462).abs() < 0.03, "P(rock 3 good) = {p}");
+        // A rock never checked keeps its prior.
+        assert!((p0 - 0.5).abs() < 0.03, "P(rock 0 good) = {p0}");
     }
 
     #[test]
