@@ -203,6 +203,18 @@ pub struct DownCamera {
     pub alpha_s: f64,
     /// Columns (across the width) and rows (along the height) of the image grid.
     pub image_cells: [u32; 2],
+    /// The height the footprint's size and shift are taken from.
+    pub footprint_height: FootprintHeight,
+}
+
+/// What multiplies the camera's α's: the paper's `z_a` (the UAV's altitude, the footprint on
+/// the floor), or the UAV's height above the target, `z_a − z_t` (the footprint at the target's
+/// plane, the geometry of a pinhole camera whose α's were measured on the floor).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FootprintHeight {
+    Altitude,
+    AboveTarget,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

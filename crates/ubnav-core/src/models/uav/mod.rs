@@ -163,7 +163,8 @@ impl UavModel {
         self.dynamics.fly(state, action, 0.0, &Airspace::unbounded(), self.collision_radius).0
     }
 
-    /// The downward camera's footprint on the floor.
+    /// The downward camera's footprint (on the floor, or on the target's plane with
+    /// `footprint_height = "above_target"`).
     pub fn footprint(&self, state: &UavState) -> Footprint {
         self.sensing.footprint(state, state.heading.sin_cos())
     }
@@ -358,7 +359,7 @@ impl Pomdp for UavModel {
     /// until then and the detection reward on arrival.
     fn heuristic_value(&self, state: &UavState) -> Result<Option<f64>, ModelError> {
         let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
-        let reach = self.sensing.footprint_reach(state.position[2]);
+        let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));
         let gap = ((dx * dx + dy * dy).sqrt() - reach).max(0.0);
         let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);
         let gamma = self.rewards.discount;

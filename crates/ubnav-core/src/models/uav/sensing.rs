@@ -8,10 +8,12 @@
 //! Downward camera (Figure 4): at altitude `z_a` the footprint is `w_c = z_a·α_w` wide (across
 //! the UAV, along its body y axis) and `h_c = z_a·α_h` high (along the heading), centred
 //! `z_a·α_s` ahead of the UAV. Image column 0 is the footprint's left edge, row 0 its front edge.
+//! With `footprint_height = "above_target"` the height above the target, `z_a − z_t`, takes
+//! `z_a`'s place and the footprint lies on the target's plane instead of the floor.
 
 use crate::geometry::{Aabb, Vec3};
 use crate::rng::{self, Rng};
-use crate::scenario::{Face, Scenario};
+use crate::scenario::{Face, FootprintHeight, Scenario};
 
 use super::state::UavState;
 
@@ -71,6 +73,8 @@ pub(crate) struct Sensing {
     alpha_w: f64,
     alpha_h: f64,
     alpha_s: f64,
+    /// The footprint is sized from the height above the target, not the altitude.
+    above_target: bool,
     /// Distance per metre of altitude from the UAV to the footprint's farthest corner.
     footprint_reach: f64,
     image_cells: [u32; 2],
@@ -99,6 +103,7 @@ impl Sensing {
             alpha_w: d.alpha_w,
             alpha_h: d.alpha_h,
             alpha_s: d.alpha_s,
+            above_target: d.footprint_height == FootprintHeight::AboveTarget,
             footprint_reach: d.alpha_s.abs() + 0.5 * d.alpha_w.hypot(d.alpha_h),
             image_cells: d.image_cells,
         }
@@ -116,9 +121,16 @@ impl Sensing {
         self.image_cells
     }
 
-    /// The distance from the UAV to the footprint's farthest corner at altitude `z`.
-    pub(crate) fn footprint_reach(&self, z: f64) -> f64 {
-        z.max(0.0) * self.footprint_reach
+    /// The distance from the UAV to the footprint's farthest corner at camera height `h`
+    /// ([`Sensing::camera_height`]).
+    pub(crate) fn footprint_reach(&self, h: f64) -> f64 {
+        h.max(0.0) * self.footprint_reach
+    }
+
+    /// The height that sizes the footprint of `s`: its altitude, or its height above the target.
+    #[inline]
+    pub(crate) fn camera_height(&self, s: &UavState) -> f64 {
+        if self.above_target { s.position[2] - s.target[2] } else { s.position[2] }
     }
 
     pub(crate) fn odometry_sd(&self) -> Vec3 {
@@ -129,17 +141,19 @@ impl Sensing {
         std::array::from_fn(|i| floor_i32(p[i] / self.cell_size[i]))
     }
 
-    /// The floor point under the centre of image cell `[column, row]`.
+    /// The point of the footprint's plane (the floor, or the target's plane) under the centre
+    /// of image cell `[column, row]`.
     pub(crate) fn image_cell_center(&self, s: &UavState, trig: Trig, cell: [u16; 2]) -> Vec3 {
         let fp = self.footprint(s, trig);
         let offset = |c: u16, n: u32, half: f64| (0.5 - (c as f64 + 0.5) / n as f64) * 2.0 * half;
         let (across, along) = (offset(cell[0], self.image_cells[0], fp.half_width), offset(cell[1], self.image_cells[1], fp.half_height));
         let [fx, fy] = fp.forward;
-        [fp.center[0] + along * fx - across * fy, fp.center[1] + along * fy + across * fx, 0.0]
+        let plane = if self.above_target { s.target[2] } else { 0.0 };
+        [fp.center[0] + along * fx - across * fy, fp.center[1] + along * fy + across * fx, plane]
     }
 
     pub(crate) fn footprint(&self, s: &UavState, (sin, cos): Trig) -> Footprint {
-        let z = s.position[2];
+        let z = self.camera_height(s);
         let shift = z * self.alpha_s;
         Footprint {
             center: [s.position[0] + shift * cos, s.position[1] + shift * sin],
@@ -158,7 +172,7 @@ impl Sensing {
             return None;
         }
         // Cheap rejection before any trigonometry: the footprint lies within this radius.
-        let reach = self.footprint_reach(z);
+        let reach = self.footprint_reach(self.camera_height(s));
         let (dx, dy) = (s.target[0] - s.position[0], s.target[1] - s.position[1]);
         if dx * dx + dy * dy > reach * reach {
             return None;

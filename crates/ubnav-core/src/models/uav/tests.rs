@@ -125,6 +125,32 @@ fn camera_footprint_at_several_altitudes() {
     assert!(close(corners[0][0], -0.48, 1e-12) && close(corners[0][1], 0.5056, 1e-12));
 }
 
+/// `footprint_height = "above_target"`: the footprint at the target's plane, sized from the
+/// UAV's height above the target, (z_a − z_t)·α.
+#[test]
+fn camera_footprint_above_the_target() {
+    let mut sc = scenario("paper-five-obstacles");
+    assert_eq!(sc.observation.down_camera.footprint_height, crate::scenario::FootprintHeight::Altitude);
+    sc.observation.down_camera.footprint_height = crate::scenario::FootprintHeight::AboveTarget;
+    let m = UavModel::new(&sc, 3).unwrap();
+    // Target at z = 0.15: at z_a = 1.0 the height is 0.85: 0.85·0.96 = 0.816 wide,
+    // 0.85·0.56 = 0.476 high, centred 0.85·0.2256 = 0.19176 ahead.
+    let mut s = at([3.0, 1.0, 1.0]);
+    s.target[2] = 0.15;
+    let fp = m.footprint(&s);
+    assert!(close(2.0 * fp.half_width, 0.816, 1e-12) && close(2.0 * fp.half_height, 0.476, 1e-12), "{fp:?}");
+    assert!(close(fp.center[0], 3.0, 1e-12) && close(fp.center[1], 1.19176, 1e-12), "{fp:?}");
+    // The front edge is at 1.19176 + 0.238 = 1.42976: a target at y = 1.45 is out of view, in
+    // view with the altitude's footprint (front edge 1.5056).
+    s.target = [3.0, 1.45, 0.15];
+    assert_eq!(m.target_image_cell(&s), None);
+    assert_eq!(five().target_image_cell(&s), Some([1, 0]));
+    s.target = [3.0, 1.42, 0.15];
+    assert_eq!(m.target_image_cell(&s), Some([1, 0]));
+    // The centre of image cell [1, 1] lies on the target's plane.
+    assert!(close(m.image_cell_center(&s, [1, 1])[2], 0.15, 1e-12));
+}
+
 #[test]
 fn target_in_view_and_its_image_cell() {
     let m = five();
