@@ -120,3 +120,27 @@ def test_episode_arguments_beyond_the_limits_are_value_errors(kwargs, message):
 def test_search_measurement_time_is_bounded():
     with pytest.raises(ValueError, match="seconds must be a positive number of seconds, at most 86400"):
         _core.measure_search("tiger", seconds=1e300)
+
+
+def test_the_stubs_solver_names_are_the_cores():
+    # The stub cannot import the binding, so it spells the names out; this keeps them equal.
+    import ast
+    import typing
+    from pathlib import Path
+
+    stub = ast.parse((Path(ubnav.__file__).parent / "_core.pyi").read_text())
+    alias = next(n.value for n in stub.body if isinstance(n, ast.Assign) and [t.id for t in n.targets] == ["SolverName"])
+    literal = eval(compile(ast.Expression(alias), "_core.pyi", "eval"), {"Literal": typing.Literal})
+    assert typing.get_args(literal) == _core.SOLVERS
+    assert [s["name"] for s in _core.solver_catalog()] == list(_core.SOLVERS)
+    assert {s["name"]: s["leaf"] for s in _core.solver_catalog()} == {"pomcp": "rollout", "abt": "heuristic"}
+
+
+def test_the_cli_offers_the_cores_solvers(capsys):
+    from ubnav.cli import build_parser
+
+    for name in _core.SOLVERS:
+        assert build_parser().parse_args(["run", "paper-five-obstacles", "--solver", name]).solver == name
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["run", "--help"])
+    assert "{" + ",".join(_core.SOLVERS) + "}" in capsys.readouterr().out

@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use ubnav_core::evaluation::run_episode;
-use ubnav_core::solvers::{Abt, AbtConfig, Budget};
+use ubnav_core::solvers::{Abt, AbtConfig, Budget, FromSettings};
 
 use crate::{rocksample_7_8, tag};
 
@@ -155,7 +155,7 @@ pub fn setup_change(name: &str) -> Result<(&'static str, usize, ubnav_core::mode
 pub fn uav(scenario: &str, target: usize, budget: Budget, seed: u64) -> Result<(ubnav_core::models::uav::UavModel, AbtConfig), Error> {
     let text = ubnav_core::scenario::builtin(scenario).ok_or_else(|| format!("no built-in scenario `{scenario}`"))?;
     let s = ubnav_core::scenario::Scenario::from_toml(text, scenario)?;
-    Ok((ubnav_core::models::uav::UavModel::new(&s, target)?, ubnav_core::runtime::abt_config(&s, budget, 1, seed)))
+    Ok((ubnav_core::models::uav::UavModel::new(&s, target)?, AbtConfig::from_settings(&ubnav_core::runtime::planner_settings(&s, budget, 1, seed))))
 }
 
 /// `uav-mission [scenario] [target] [seconds] [seed]`: one closed-loop mission, step by step.

@@ -7,6 +7,14 @@ from typing import Any, Literal, Protocol, TypeVar
 __version__: str
 MAX_THREADS: int
 
+SolverName = Literal["pomcp", "abt"]
+"""A registered solver's name (the core's list, ``SOLVERS``; a test keeps the two equal)."""
+SOLVERS: tuple[SolverName, ...]
+
+def solver_catalog() -> list[dict[str, str]]:
+    """Each registered solver's ``name``, one-line ``summary`` and default ``leaf`` value
+    (``"rollout"`` or ``"heuristic"``)."""
+
 Triple = tuple[float, float, float]
 
 class ScenarioError(ValueError):
@@ -135,7 +143,7 @@ ModelLike = UavModel | str | PythonModel[Any, Any]
 def run_episode(
     model: ModelLike,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,
@@ -149,7 +157,7 @@ def run_episode(
     """One closed-loop POMCP episode: discounted_return, undiscounted_return, steps, terminal,
     simulations, model_steps, belief_resets, and wall-clock figures under "timing"."""
 
-def measure_search(model: ModelLike, *, solver: Literal["pomcp", "abt"] = "pomcp", seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float | None]:
+def measure_search(model: ModelLike, *, solver: SolverName = "pomcp", seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float | None]:
     """simulations_per_second (ABT: episodes), model_steps_per_second, simulations and seconds of
     one search, and bytes_per_entry (ABT: its stored policy per history entry; POMCP: None)."""
 
@@ -166,7 +174,7 @@ def simulate_mission(
     scenario: Scenario,
     target: Triple,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,
@@ -211,7 +219,7 @@ def fly_vehicle(
     connection: str,
     target: Triple,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,

@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass
 
 from ubnav import _core
 
-SOLVERS = ("pomcp", "abt")
+SOLVERS = _core.SOLVERS
 BENCH_PROBLEMS = ("rocksample-7-8", "tag", "uav:paper-five-obstacles#3")
 
 

@@ -15,7 +15,7 @@ from rich.text import Text
 
 from rich.progress import Progress
 
-from ubnav._core import MAX_THREADS, ModelError, ScenarioError, UavModel, VehicleError, seconds_problem
+from ubnav._core import MAX_THREADS, ModelError, ScenarioError, UavModel, VehicleError, seconds_problem, solver_catalog
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
@@ -278,6 +278,11 @@ def _add_budget(p: argparse.ArgumentParser) -> None:
     budget.add_argument("--simulations", type=COUNT, metavar="N", help="simulations per step (reproducible runs)")
 
 
+def _solver_help() -> str:
+    """The registered solvers, one line each, from the core's list."""
+    return "; ".join(f"{s['name']}: {s['summary']}" for s in solver_catalog())
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ubnav", description="UAV navigation under uncertainty with on-line POMDP planning.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -295,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="fly one mission (simulated, or a real vehicle with --vehicle) and write DIR/mission.json and DIR/mission.mcap")
     run.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
-    run.add_argument("--solver", default="pomcp", choices=SOLVERS)
+    run.add_argument("--solver", default="pomcp", choices=SOLVERS, help=_solver_help())
     run.add_argument("--target", metavar="X,Y,Z", help="the true target (and the prior's centre); default: the scenario's first target location")
     run.add_argument("--vehicle", metavar="CONNECTION", help="fly a MAVLink vehicle in real time instead of the simulator: udp:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD (docs/vehicles.md)")
     run.add_argument("--seed", type=SEED, default=0)
@@ -309,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable with the same settings)")
     ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
-    ev.add_argument("--solvers", default="pomcp", help="comma-separated, e.g. pomcp,abt")
+    ev.add_argument("--solvers", default="pomcp", help=f"comma-separated, from {','.join(SOLVERS)}")
     ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
     ev.add_argument("--runs", type=SIZE, default=100)
     ev.add_argument("--jobs", type=SIZE, default=1, help="missions flown in parallel")
@@ -347,13 +352,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     bm = sub.add_parser("benchmark", help="mean discounted return of a solver on a problem (tiger, rocksample-N-K, tag, uav:SCENARIO[#T])")
     bm.add_argument("problem")
-    bm.add_argument("--solver", default="pomcp", choices=SOLVERS)
+    bm.add_argument("--solver", default="pomcp", choices=SOLVERS, help=_solver_help())
     _add_budget(bm)
     bm.add_argument("--runs", type=SIZE, default=20)
     bm.add_argument("--seed", type=SEED, default=0)
     bm.add_argument("--threads", type=THREADS, default=1)
     bm.add_argument("--knowledge", default="legal", choices=["legal", "smart"], help="legal: uniform random legal rollouts; smart: the model's preferred actions in rollouts and as tree priors")
-    bm.add_argument("--leaf", choices=["rollout", "heuristic"], help="how new leaves are valued: a rollout, or the model's heuristic value (RockSample, Tag: the fully observed MDP's); default: the solver's (POMCP rollout, ABT heuristic)")
+    leaf_defaults = ", ".join(f"{s['name']} {s['leaf']}" for s in solver_catalog())
+    bm.add_argument("--leaf", choices=["rollout", "heuristic"], help=f"how new leaves are valued: a rollout, or the model's heuristic value (RockSample, Tag: the fully observed MDP's); default: the solver's ({leaf_defaults})")
     bm.add_argument("--max-steps", type=SIZE, default=200, help="steps per episode before it is cut off (at least 1)")
     bm.add_argument("--json", action="store_true")
     bm.set_defaults(run=cmd_benchmark)

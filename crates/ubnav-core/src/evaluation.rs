@@ -17,7 +17,7 @@ use crate::pomdp::Pomdp;
 use crate::rng;
 use crate::scenario::{self, Scenario};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{Abt, AbtConfig, Budget, OnlineSolver, Pomcp, PomcpConfig, Prior, RolloutPolicy, SolverError};
+use crate::solvers::{AnySolver, Budget, OnlineSolver, Prior, RolloutPolicy, SolverError, SolverKind, SolverSettings};
 
 /// A benchmark problem built from its name.
 #[derive(Debug)]
@@ -92,14 +92,9 @@ impl Knowledge {
         }
     }
 
-    pub fn apply(self, config: &mut PomcpConfig) {
-        (config.rollout, config.preferred_prior) = self.settings();
-    }
-
-    /// The same for ABT (its rollouts only run where the model has no heuristic or
-    /// `use_heuristic` is off).
-    pub fn apply_abt(self, config: &mut AbtConfig) {
-        (config.rollout, config.preferred_prior) = self.settings();
+    /// Sets the rollout policy and the preferred actions' prior of `settings`.
+    pub fn apply(self, settings: &mut SolverSettings) {
+        (settings.rollout, settings.preferred_prior) = self.settings();
     }
 
     fn settings(self) -> (RolloutPolicy, Option<Prior>) {
@@ -149,30 +144,19 @@ pub struct EpisodeResult {
     pub belief_resets: usize,
 }
 
-/// Plans with POMCP at every step, acts in a world simulated by the same model, and follows
-/// the real observation, until a terminal state or `max_steps`. The world and the solver draw
-/// from streams derived from `seed`, so a simulation budget makes the episode reproducible.
-pub fn run_pomcp_episode<M>(model: &M, mut config: PomcpConfig, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
+/// Plans with the solver `kind` at every step, acts in a world simulated by the same model,
+/// and follows the real observation, until a terminal state or `max_steps`. The world and the
+/// solver draw from streams derived from `seed` (the settings' seed is replaced), so a
+/// simulation budget makes the episode reproducible.
+pub fn run_solver_episode<M>(kind: SolverKind, model: &M, settings: &SolverSettings, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
 where
     M: Pomdp + Sync,
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    config.seed = derive_seed(seed, 1);
-    let mut solver = Pomcp::new(model, config)?;
-    run_episode(&mut solver, config.initial_particles, max_steps, seed)
-}
-
-/// Plans with ABT at every step, as [`run_pomcp_episode`] does with POMCP.
-pub fn run_abt_episode<M>(model: &M, mut config: AbtConfig, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
-where
-    M: Pomdp + Sync,
-    M::State: Send + Sync,
-    M::Observation: Send + Sync,
-{
-    config.seed = derive_seed(seed, 1);
-    let mut solver = Abt::new(model, config)?;
-    run_episode(&mut solver, config.initial_particles, max_steps, seed)
+    let settings = SolverSettings { seed: derive_seed(seed, 1), ..*settings };
+    let mut solver = AnySolver::new(kind, model, &settings)?;
+    run_episode(&mut solver, settings.initial_particles, max_steps, seed)
 }
 
 /// The closed loop with any on-line solver: plan, act in the world simulated by the solver's
@@ -238,29 +222,20 @@ pub struct Throughput {
     pub bytes_per_entry: Option<f64>,
 }
 
-/// One POMCP search of `duration` from the model's initial belief.
-pub fn measure_pomcp<M>(model: &M, mut config: PomcpConfig, duration: Duration) -> Result<Throughput, SolverError>
+/// One search of `duration` by the solver `kind` from the model's initial belief.
+pub fn measure_search<M>(kind: SolverKind, model: &M, settings: &SolverSettings, duration: Duration) -> Result<Throughput, SolverError>
 where
     M: Pomdp + Sync,
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    config.budget = Budget::time(duration);
-    let mut solver = Pomcp::new(model, config)?;
-    Ok(throughput(&solver.plan()?.stats))
-}
-
-/// One ABT search of `duration` from the model's initial belief.
-pub fn measure_abt<M>(model: &M, mut config: AbtConfig, duration: Duration) -> Result<Throughput, SolverError>
-where
-    M: Pomdp + Sync,
-    M::State: Send + Sync,
-    M::Observation: Send + Sync,
-{
-    config.budget = Budget::time(duration);
-    let mut solver = Abt::new(model, config)?;
+    let mut solver = AnySolver::new(kind, model, &SolverSettings { budget: Budget::time(duration), ..*settings })?;
     let stats = solver.plan()?.stats;
-    Ok(Throughput { bytes_per_entry: Some(solver.tree_stats().bytes_per_entry()), ..throughput(&stats) })
+    let bytes_per_entry = match &solver {
+        AnySolver::Abt(abt) => Some(abt.tree_stats().bytes_per_entry()),
+        _ => None,
+    };
+    Ok(Throughput { bytes_per_entry, ..throughput(&stats) })
 }
 
 fn throughput(stats: &crate::solvers::PlanStats) -> Throughput {
@@ -320,15 +295,15 @@ mod tests {
         assert!(Problem::parse("uav:/no/such/file.toml").unwrap_err().problem.contains("cannot be read"));
     }
 
-    fn tiger_config() -> PomcpConfig {
-        PomcpConfig { budget: Budget::simulations(2000), ..PomcpConfig::default() }
+    fn settings(simulations: u64) -> SolverSettings {
+        SolverSettings::new(Budget::simulations(simulations), 1, 0, 1000)
     }
 
     #[test]
     fn episodes_are_reproducible_with_a_simulation_budget() {
         let tiger = Tiger::new(TigerConfig::default()).unwrap();
-        let a = run_pomcp_episode(&tiger, tiger_config(), 20, 5).unwrap();
-        let b = run_pomcp_episode(&tiger, tiger_config(), 20, 5).unwrap();
+        let a = run_solver_episode(SolverKind::Pomcp, &tiger, &settings(2000), 20, 5).unwrap();
+        let b = run_solver_episode(SolverKind::Pomcp, &tiger, &settings(2000), 20, 5).unwrap();
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.steps, 20, "Tiger never ends: the episode runs to the step limit");
         assert!(!a.terminal);
@@ -337,13 +312,15 @@ mod tests {
     #[test]
     fn abt_episodes_are_reproducible_and_throughput_is_measured() {
         let tiger = Tiger::new(TigerConfig::default()).unwrap();
-        let config = AbtConfig { budget: Budget::simulations(1000), ..AbtConfig::default() };
-        let a = run_abt_episode(&tiger, config, 8, 5).unwrap();
-        let b = run_abt_episode(&tiger, config, 8, 5).unwrap();
+        let a = run_solver_episode(SolverKind::Abt, &tiger, &settings(1000), 8, 5).unwrap();
+        let b = run_solver_episode(SolverKind::Abt, &tiger, &settings(1000), 8, 5).unwrap();
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.simulations, 1000 * a.steps as u64);
-        let t = measure_abt(&tiger, config, Duration::from_millis(20)).unwrap();
+        let t = measure_search(SolverKind::Abt, &tiger, &settings(1000), Duration::from_millis(20)).unwrap();
         assert!(t.simulations > 0 && t.simulations_per_second > 0.0);
+        assert!(t.bytes_per_entry.is_some(), "ABT reports its policy's memory");
+        let t = measure_search(SolverKind::Pomcp, &tiger, &settings(1000), Duration::from_millis(20)).unwrap();
+        assert!(t.simulations > 0 && t.bytes_per_entry.is_none());
     }
 
     #[test]
@@ -352,8 +329,7 @@ mod tests {
             Problem::RockSample(m) => m,
             _ => unreachable!(),
         };
-        let config = PomcpConfig { budget: Budget::simulations(3000), ..PomcpConfig::default() };
-        let r = run_pomcp_episode(&m, config, 200, 1).unwrap();
+        let r = run_solver_episode(SolverKind::Pomcp, &m, &settings(3000), 200, 1).unwrap();
         // With a few thousand simulations a step POMCP samples and exits well within 200 steps.
         assert!(r.terminal && r.steps < 100, "{r:?}");
         assert!(r.discounted_return > 5.0, "{r:?}");

@@ -22,6 +22,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_THREADS", ubnav_core::solvers::search::MAX_THREADS)?;
+    m.add("SOLVERS", pyo3::types::PyTuple::new(m.py(), ubnav_core::solvers::SolverKind::names())?)?;
     errors::register(m)?;
     m.add_class::<rng::PyRng>()?;
     m.add_class::<scenario::PyScenario>()?;
@@ -31,6 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<uav::PyUavState>()?;
     m.add_class::<uav::PyUavObservation>()?;
     m.add_class::<belief::PyParticleBelief>()?;
+    m.add_function(wrap_pyfunction!(solver::solver_catalog, m)?)?;
     m.add_function(wrap_pyfunction!(solver::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_search, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;

@@ -1,7 +1,8 @@
 //! Missions from Python: one simulated flight, returned as its JSON record.
 
 use pyo3::prelude::*;
-use ubnav_core::runtime::{self, Clock, MissionObserver, RuntimeError, SimulationOptions, SolverKind};
+use ubnav_core::runtime::{self, Clock, MissionObserver, RuntimeError, SimulationOptions};
+use ubnav_core::solvers::SolverKind;
 
 use crate::args::{fit, opt_int};
 use crate::errors::{model_error, scenario_error};

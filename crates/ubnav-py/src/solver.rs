@@ -5,8 +5,7 @@ use std::time::Duration;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, LeafValue, Throughput};
-use ubnav_core::runtime::SolverKind;
-use ubnav_core::solvers::{AbtConfig, Budget, PomcpConfig, SolverError};
+use ubnav_core::solvers::{Budget, SolverError, SolverKind, SolverSettings};
 
 use crate::args::{fit, opt_int};
 use crate::errors::model_error;
@@ -31,32 +30,32 @@ pub fn budget_from(planning_time: Option<f64>, simulations: Option<u64>) -> PyRe
     Ok(b)
 }
 
-/// A solver's settings for the benchmark problems: POMCP's or ABT's with the knowledge level.
-enum SolverConfig {
-    Pomcp(PomcpConfig),
-    Abt(AbtConfig),
-}
-
-/// `leaf`: "rollout" or "heuristic"; `None` keeps the solver's default (POMCP rollouts, ABT the
-/// model's heuristic).
+/// The solver and its settings for the benchmark problems, with the knowledge level. `leaf`:
+/// "rollout" or "heuristic"; `None` keeps the solver's default.
 #[allow(clippy::too_many_arguments)]
-fn solver_config(solver: &str, budget: Budget, threads: usize, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: usize, seed: u64) -> PyResult<SolverConfig> {
+fn solver_settings(solver: &str, budget: Budget, threads: usize, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: usize, seed: u64) -> PyResult<(SolverKind, SolverSettings)> {
+    let kind = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
     let knowledge = Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?;
     let leaf = leaf.map(LeafValue::parse).transpose().map_err(pyo3::exceptions::PyValueError::new_err)?;
-    match SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)? {
-        SolverKind::Pomcp => {
-            let mut c = PomcpConfig { budget, threads, exploration, initial_particles: particles, seed, ..PomcpConfig::default() };
-            knowledge.apply(&mut c);
-            c.use_heuristic = leaf.map_or(c.use_heuristic, LeafValue::uses_heuristic);
-            Ok(SolverConfig::Pomcp(c))
-        }
-        SolverKind::Abt => {
-            let mut c = AbtConfig { budget, threads, exploration, initial_particles: particles, seed, ..AbtConfig::default() };
-            knowledge.apply_abt(&mut c);
-            c.use_heuristic = leaf.map_or(c.use_heuristic, LeafValue::uses_heuristic);
-            Ok(SolverConfig::Abt(c))
-        }
-    }
+    let mut settings = SolverSettings { exploration, use_heuristic: leaf.map(LeafValue::uses_heuristic), ..SolverSettings::new(budget, threads, seed, particles) };
+    knowledge.apply(&mut settings);
+    Ok((kind, settings))
+}
+
+/// The registered solvers, for the CLI's choices and help: name, summary and the leaf value
+/// each uses by default.
+#[pyfunction]
+pub fn solver_catalog(py: Python<'_>) -> PyResult<Vec<Py<PyAny>>> {
+    SolverKind::ALL
+        .iter()
+        .map(|&kind| {
+            let d = PyDict::new(py);
+            d.set_item("name", kind.name())?;
+            d.set_item("summary", kind.summary())?;
+            d.set_item("leaf", if kind.heuristic_leaves_by_default() { "heuristic" } else { "rollout" })?;
+            Ok(d.into_any().unbind())
+        })
+        .collect()
 }
 
 fn episode_dict(py: Python<'_>, r: &EpisodeResult) -> PyResult<Py<PyAny>> {
@@ -84,7 +83,7 @@ fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
     Ok(d.into_any().unbind())
 }
 
-/// One closed-loop episode with POMCP: plan, act in the simulated world, follow the
+/// One closed-loop episode with the chosen solver: plan, act in the simulated world, follow the
 /// observation, until terminal or `max_steps`. Give `planning_time` (s) and/or `simulations`.
 /// Returns a dict (wall-clock figures under "timing").
 #[pyfunction]
@@ -97,13 +96,8 @@ pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed:
     if let Some(problem) = ubnav_core::belief::particle_count_problem(particles) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!("particles {problem}")));
     }
-    let config = solver_config(solver, budget_from(planning_time, simulations)?, threads, knowledge, leaf, exploration, particles, 0)?;
-    let result = py
-        .detach(|| match config {
-            SolverConfig::Pomcp(c) => with_any_model!(&model, m => evaluation::run_pomcp_episode(m, c, max_steps, seed)),
-            SolverConfig::Abt(c) => with_any_model!(&model, m => evaluation::run_abt_episode(m, c, max_steps, seed)),
-        })
-        .map_err(solver_error)?;
+    let (kind, settings) = solver_settings(solver, budget_from(planning_time, simulations)?, threads, knowledge, leaf, exploration, particles, 0)?;
+    let result = py.detach(|| with_any_model!(&model, m => evaluation::run_solver_episode(kind, m, &settings, max_steps, seed))).map_err(solver_error)?;
     episode_dict(py, &result)
 }
 
@@ -115,13 +109,8 @@ pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, se
     let (threads, seed): (usize, u64) = (fit("threads", threads)?, fit("seed", seed)?);
     let model = AnyModel::from_py(model)?;
     let duration = duration_arg("seconds", seconds)?;
-    let config = solver_config(solver, Budget::time(duration), threads, knowledge, None, None, 1000, seed)?;
-    let t = py
-        .detach(|| match config {
-            SolverConfig::Pomcp(c) => with_any_model!(&model, m => evaluation::measure_pomcp(m, c, duration)),
-            SolverConfig::Abt(c) => with_any_model!(&model, m => evaluation::measure_abt(m, c, duration)),
-        })
-        .map_err(solver_error)?;
+    let (kind, settings) = solver_settings(solver, Budget::time(duration), threads, knowledge, None, None, 1000, seed)?;
+    let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_search(kind, m, &settings, duration))).map_err(solver_error)?;
     throughput_dict(py, &t)
 }
 

@@ -27,7 +27,7 @@ use std::time::Instant;
 
 pub use observer::{EventAt, MissionObserver, MissionStart, ObserverError, Sample, StepEnded, StepStarted, WorldChanged};
 pub use record::*;
-pub use simulate::{SimulationOptions, SolverKind, abt_config, fly, pomcp_config, simulate, simulate_observed};
+pub use simulate::{SimulationOptions, fly, planner_settings, simulate, simulate_observed};
 
 use crate::belief::ParticleBelief;
 use crate::control::{Measured, MotionController};

@@ -209,9 +209,9 @@ impl<'a> Hook<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runtime::{Clock, Outcome, SimulationOptions, SolverKind, simulate, simulate_observed};
+    use crate::runtime::{Clock, Outcome, SimulationOptions, simulate, simulate_observed};
     use crate::scenario::{ScheduledChange, builtin};
-    use crate::solvers::Budget;
+    use crate::solvers::{Budget, SolverKind};
 
     /// Keeps what it is told, in order; fails on the `fail_at`-th sample.
     #[derive(Default)]

@@ -9,32 +9,9 @@ use crate::geometry::Vec3;
 use crate::models::uav::UavModel;
 use crate::scenario::{OnChange, Rollout, Scenario};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{Abt, AbtConfig, Budget, ChangeHandling, Pomcp, PomcpConfig, Reinvigoration, RolloutPolicy};
+use crate::solvers::{AnySolver, Budget, ChangeHandling, Reinvigoration, RolloutPolicy, SolverKind, SolverSettings};
 use crate::vehicle::VehicleDriver;
 use crate::vehicle::sim::SimVehicle;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SolverKind {
-    Pomcp,
-    Abt,
-}
-
-impl SolverKind {
-    pub fn parse(name: &str) -> Result<Self, String> {
-        match name {
-            "pomcp" => Ok(SolverKind::Pomcp),
-            "abt" => Ok(SolverKind::Abt),
-            other => Err(format!("unknown solver `{other}`; available: pomcp, abt")),
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            SolverKind::Pomcp => "pomcp",
-            SolverKind::Abt => "abt",
-        }
-    }
-}
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimulationOptions {
@@ -46,49 +23,22 @@ pub struct SimulationOptions {
     pub clock: Clock,
 }
 
-fn rollout_policy(scenario: &Scenario) -> RolloutPolicy {
-    match scenario.planner.rollout {
-        Rollout::Uniform => RolloutPolicy::Uniform,
-        Rollout::Preferred => RolloutPolicy::Preferred,
-    }
-}
-
-fn reinvigoration(scenario: &Scenario) -> Reinvigoration {
-    Reinvigoration { min_particles: scenario.planner.particles, ..Reinvigoration::default() }
-}
-
-/// POMCP configured by the scenario's `[planner]` section.
-pub fn pomcp_config(scenario: &Scenario, budget: Budget, threads: usize, seed: u64) -> PomcpConfig {
+/// The solver settings of the scenario's `[planner]` section.
+pub fn planner_settings(scenario: &Scenario, budget: Budget, threads: usize, seed: u64) -> SolverSettings {
     let p = &scenario.planner;
-    PomcpConfig {
-        budget,
-        threads,
-        seed,
-        rollout: rollout_policy(scenario),
-        use_heuristic: p.heuristic,
-        initial_particles: p.particles,
-        reinvigoration: reinvigoration(scenario),
-        ..PomcpConfig::default()
-    }
-}
-
-/// ABT configured by the scenario's `[planner]` section.
-pub fn abt_config(scenario: &Scenario, budget: Budget, threads: usize, seed: u64) -> AbtConfig {
-    let p = &scenario.planner;
-    AbtConfig {
-        budget,
-        threads,
-        seed,
-        rollout: rollout_policy(scenario),
-        use_heuristic: p.heuristic,
-        initial_particles: p.particles,
-        reinvigoration: reinvigoration(scenario),
-        changes: match p.on_change {
+    SolverSettings {
+        rollout: match p.rollout {
+            Rollout::Uniform => RolloutPolicy::Uniform,
+            Rollout::Preferred => RolloutPolicy::Preferred,
+        },
+        use_heuristic: Some(p.heuristic),
+        reinvigoration: Some(Reinvigoration { min_particles: p.particles, ..Reinvigoration::default() }),
+        on_change: Some(match p.on_change {
             OnChange::Revise => ChangeHandling::Revise,
             OnChange::Reset => ChangeHandling::Reset,
             OnChange::Auto => ChangeHandling::Auto,
-        },
-        ..AbtConfig::default()
+        }),
+        ..SolverSettings::new(budget, threads, seed, p.particles)
     }
 }
 
@@ -118,14 +68,6 @@ pub fn fly<D: VehicleDriver>(scenario: &Scenario, model: Arc<UavModel>, driver: 
     let mission = Mission::new(scenario, model.clone(), driver, options.clock, options.seed, options.solver.name(), true_target).with_abort(abort);
     // The mission borrows the observer for less long than the caller lends it.
     let mission = mission.with_observer(observer.map(|o| o as &mut dyn MissionObserver));
-    match options.solver {
-        SolverKind::Pomcp => {
-            let mut solver = Pomcp::new(model, pomcp_config(scenario, budget, options.threads, derive_seed(options.seed, 11)))?;
-            mission.fly(&mut solver)
-        }
-        SolverKind::Abt => {
-            let mut solver = Abt::new(model, abt_config(scenario, budget, options.threads, derive_seed(options.seed, 11)))?;
-            mission.fly(&mut solver)
-        }
-    }
+    let settings = planner_settings(scenario, budget, options.threads, derive_seed(options.seed, 11));
+    mission.fly(&mut AnySolver::new(options.solver, model, &settings)?)
 }

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use super::*;
 use crate::scenario::builtin;
-use crate::solvers::{Budget, Pomcp};
+use crate::solvers::{AbtConfig, Budget, FromSettings, Pomcp, PomcpConfig, SolverKind};
 use crate::vehicle::sim::SimVehicle;
 use crate::vehicle::VehicleDriver;
 
@@ -110,7 +110,7 @@ fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: 
     let target = [5.0, 6.0, 0.15];
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
-    let inner = Pomcp::new(model.clone(), pomcp_config(sc, budget, 1, 2)).unwrap();
+    let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, budget, 1, 2))).unwrap();
     let mut solver = Faulty { inner, calls: 0, fail_on, sleep, change_sleep };
     Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).fly(&mut solver).unwrap()
 }
@@ -252,7 +252,7 @@ fn the_scenario_chooses_how_abt_meets_a_change() {
     use crate::solvers::ChangeHandling;
     let handling = |extra: &str| {
         let sc = Scenario::from_toml(&format!("{}\n{extra}", builtin("paper-five-obstacles").unwrap()), "t").unwrap();
-        abt_config(&sc, Budget::simulations(10), 1, 0).changes
+        AbtConfig::from_settings(&planner_settings(&sc, Budget::simulations(10), 1, 0)).changes
     };
     assert_eq!(handling(""), ChangeHandling::Auto);
     assert_eq!(handling("[planner]\non_change = \"reset\""), ChangeHandling::Reset);
@@ -321,7 +321,7 @@ fn failsafe_mission(sc: &Scenario, edit: impl FnOnce(&mut FaultyLink)) -> (Missi
     let mut link = FaultyLink::new(sim);
     edit(&mut link);
     let flag = link.abort.as_ref().map_or_else(|| Arc::new(AtomicBool::new(false)), |(_, f)| f.clone());
-    let mut solver = Pomcp::new(model.clone(), pomcp_config(sc, Budget::simulations(300), 1, 2)).unwrap();
+    let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, Budget::simulations(300), 1, 2))).unwrap();
     let r = Mission::new(sc, model, &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).with_abort(flag).fly(&mut solver).unwrap();
     (r, link.landed)
 }

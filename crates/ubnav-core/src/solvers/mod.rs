@@ -5,9 +5,12 @@
 //!   steps and model changes.
 //! - [`search`]: the pieces tree solvers share (UCB1, rollouts, depth rule, budget, statistics).
 //! - [`solver`]: the [`Solver`] shell both are, over their own [`solver::Search`].
+//! - [`registry`]: the one list of solvers users choose from by name ([`SolverKind`]), the
+//!   settings they are built from and [`AnySolver`], whichever was chosen.
 
 pub mod abt;
 pub mod pomcp;
+pub mod registry;
 pub mod search;
 pub mod solver;
 #[cfg(test)]
@@ -18,11 +21,11 @@ pub use solver::Solver;
 use thiserror::Error;
 
 use crate::error::ModelError;
-use crate::changes::ChangeableModel;
 use crate::pomdp::ActionId;
 
 pub use abt::{Abt, AbtConfig, AbtSearch, ChangeHandling, ChangeReport};
 pub use pomcp::{Pomcp, PomcpConfig, PomcpSearch, Reinvigoration, UpdateReport};
+pub use registry::{AnySolver, FromSettings, SolverKind, SolverSettings};
 
 use crate::belief::ParticleBelief;
 use crate::pomdp::Pomdp;
@@ -49,60 +52,6 @@ pub trait OnlineSolver {
 
     fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError>;
 }
-
-/// Both tree solvers implement [`OnlineSolver`] and [`AdaptiveSolver`] with their inherent
-/// methods of the same names.
-macro_rules! online_solver {
-    ($solver:ident) => {
-        impl<M> OnlineSolver for $solver<M>
-        where
-            M: Pomdp + Sync,
-            M::State: Send + Sync,
-            M::Observation: Send + Sync,
-        {
-            type Model = M;
-
-            fn model(&self) -> &M {
-                $solver::model(self)
-            }
-
-            fn plan(&mut self) -> Result<Plan, SolverError> {
-                $solver::plan(self)
-            }
-
-            fn update(&mut self, action: ActionId, observation: &M::Observation) -> Result<UpdateReport, SolverError> {
-                $solver::update(self, action, observation)
-            }
-
-            fn reset(&mut self, belief: ParticleBelief<M::State>) -> Result<(), SolverError> {
-                $solver::reset(self, belief)
-            }
-
-            fn belief(&self) -> &ParticleBelief<M::State> {
-                $solver::belief(self)
-            }
-
-            fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError> {
-                $solver::set_budget(self, budget)
-            }
-        }
-
-        impl<M> AdaptiveSolver<M::Change> for $solver<M>
-        where
-            M: ChangeableModel + Sync,
-            M::State: Send + Sync,
-            M::Observation: Send + Sync,
-        {
-            fn apply_change(&mut self, change: &M::Change) -> Result<(), SolverError> {
-                // ABT also reports what it revised; the runtime needs only the success.
-                $solver::apply_change(self, change).map(drop)
-            }
-        }
-    };
-}
-
-online_solver!(Pomcp);
-online_solver!(Abt);
 
 pub use search::{ActionStats, Budget, DepthRule, Plan, PlanStats, Prior, RolloutPolicy};
 
