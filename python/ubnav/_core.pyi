@@ -7,6 +7,14 @@ from typing import Any, Literal, Protocol, TypeVar
 __version__: str
 MAX_THREADS: int
 
+SolverName = Literal["pomcp", "abt"]
+"""A registered solver's name (the core's list, ``SOLVERS``; a test keeps the two equal)."""
+SOLVERS: tuple[SolverName, ...]
+
+def solver_catalog() -> list[dict[str, str]]:
+    """Each registered solver's ``name``, one-line ``summary`` and default ``leaf`` value
+    (``"rollout"`` or ``"heuristic"``)."""
+
 Triple = tuple[float, float, float]
 Point = Sequence[float]
 """Three numbers (x, y, z): a tuple, a list or a numpy array."""
@@ -149,8 +157,7 @@ class ParticleBelief:
     def __len__(self) -> int: ...
 
 class BenchmarkState:
-    """A state of a benchmark problem (opaque: compares, hashes, prints)."""
-    def __hash__(self) -> int: ...
+    """A state of a benchmark problem (opaque: compares, prints)."""
 
 class BenchmarkObservation:
     """An observation of a benchmark problem (opaque: compares, hashes, prints)."""
@@ -185,7 +192,7 @@ class Planner:
         self,
         model: ModelLike,
         *,
-        solver: Literal["pomcp", "abt"] = "pomcp",
+        solver: SolverName = "pomcp",
         seed: int = 0,
         planning_time: float | None = None,
         simulations: int | None = None,
@@ -211,7 +218,7 @@ class Planner:
 def run_episode(
     model: ModelLike,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,
@@ -228,7 +235,7 @@ def run_episode(
     ``history`` the states, actions, observations and rewards under "history". A UAV model
     plans with its scenario's ``[planner]`` settings unless told otherwise."""
 
-def measure_search(model: ModelLike, *, solver: Literal["pomcp", "abt"] = "pomcp", seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float | None]:
+def measure_search(model: ModelLike, *, solver: SolverName = "pomcp", seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float | None]:
     """simulations_per_second (ABT: episodes), model_steps_per_second, simulations and seconds of
     one search, and bytes_per_entry (ABT: its stored policy per history entry; POMCP: None)."""
 
@@ -245,7 +252,7 @@ def simulate_mission(
     scenario: Scenario,
     target: Point,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,
@@ -290,7 +297,7 @@ def fly_vehicle(
     connection: str,
     target: Point,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,

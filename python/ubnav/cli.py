@@ -16,7 +16,7 @@ from rich.text import Text
 
 from rich.progress import Progress, SpinnerColumn, TextColumn
 
-from ubnav._core import MAX_THREADS, Error, UavModel, __version__, seconds_problem
+from ubnav._core import MAX_THREADS, Error, UavModel, __version__, seconds_problem, solver_catalog
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
@@ -305,13 +305,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def _add_solver(p: argparse.ArgumentParser) -> None:
     # Spelt as eval's --solvers too: the commands take the same option name either way.
-    p.add_argument("--solver", "--solvers", dest="solver", default="pomcp", choices=SOLVERS, help="the solver (default pomcp); --solvers is the same option")
+    p.add_argument("--solver", "--solvers", dest="solver", default="pomcp", choices=SOLVERS, help=_solver_help() + "; --solvers is the same option")
 
 
 def _add_budget(p: argparse.ArgumentParser) -> None:
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--planning-time", type=_seconds, metavar="S", help="planning time per step (s, at most a day); default: the scenario's")
     budget.add_argument("--simulations", type=COUNT, metavar="N", help="simulations per step (reproducible runs)")
+
+
+def _solver_help() -> str:
+    """The registered solvers, one line each, from the core's list."""
+    return "; ".join(f"{s['name']}: {s['summary']}" for s in solver_catalog())
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -350,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable with the same settings)")
     ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
-    ev.add_argument("--solvers", "--solver", dest="solvers", default="pomcp", metavar="NAMES", help=f"comma-separated, from {', '.join(SOLVERS)} (default pomcp); --solver is the same option")
+    ev.add_argument("--solvers", "--solver", dest="solvers", default="pomcp", metavar="NAMES", help=f"comma-separated, from {','.join(SOLVERS)} (default pomcp); --solver is the same option")
     ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
     ev.add_argument("--runs", type=SIZE, default=100)
     ev.add_argument("--jobs", type=SIZE, default=1, help="missions flown in parallel")
@@ -394,7 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("--seed", type=SEED, default=0)
     bm.add_argument("--threads", type=THREADS, default=1)
     bm.add_argument("--knowledge", choices=["legal", "smart"], help="legal: uniform random legal rollouts; smart: the model's preferred actions in rollouts and as tree priors; default: a UAV problem's scenario [planner] settings, else legal")
-    bm.add_argument("--leaf", choices=["rollout", "heuristic"], help="how new leaves are valued: a rollout, or the model's heuristic value (RockSample, Tag: the fully observed MDP's); default: the solver's (POMCP rollout, ABT heuristic)")
+    leaf_defaults = ", ".join(f"{s['name']} {s['leaf']}" for s in solver_catalog())
+    bm.add_argument("--leaf", choices=["rollout", "heuristic"], help=f"how new leaves are valued: a rollout, or the model's heuristic value (RockSample, Tag: the fully observed MDP's); default: a UAV problem's scenario [planner] settings, else the solver's ({leaf_defaults})")
     bm.add_argument("--max-steps", type=SIZE, default=200, help="steps per episode before it is cut off (at least 1)")
     bm.add_argument("--json", action="store_true")
     bm.set_defaults(run=cmd_benchmark)

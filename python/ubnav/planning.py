@@ -34,7 +34,8 @@ def _states_array(states: Sequence[Any], rows: Sequence[Sequence[float]] | None)
 class Planner:
     """A POMCP or ABT solver planning on ``model`` one step at a time.
 
-    ``model`` is a :class:`ubnav.UavModel`, a :class:`ubnav.BenchmarkModel` (Tiger, RockSample,
+    ``solver`` is one of the core's registered solvers (``ubnav._core.SOLVERS``). ``model`` is
+    a :class:`ubnav.UavModel`, a :class:`ubnav.BenchmarkModel` (Tiger, RockSample,
     Tag), a benchmark name (``"tiger"``) or a Python-defined model (see ``docs/python.md``). A
     UAV model plans with its scenario's ``[planner]`` settings (planning time, rollouts, leaf
     values, particles) unless told otherwise; other models need ``simulations=`` or

@@ -17,7 +17,7 @@ use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{self, Scenario};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{Abt, AbtConfig, Budget, OnlineSolver, Pomcp, PomcpConfig, Prior, RolloutPolicy, SolverError};
+use crate::solvers::{AnySolver, Budget, OnlineSolver, Prior, RolloutPolicy, SolverError, SolverKind, SolverSettings};
 
 /// A benchmark problem built from its name.
 #[derive(Debug)]
@@ -102,14 +102,9 @@ impl Knowledge {
         }
     }
 
-    pub fn apply(self, config: &mut PomcpConfig) {
-        (config.rollout, config.preferred_prior) = self.settings();
-    }
-
-    /// The same for ABT (its rollouts only run where the model has no heuristic or
-    /// `use_heuristic` is off).
-    pub fn apply_abt(self, config: &mut AbtConfig) {
-        (config.rollout, config.preferred_prior) = self.settings();
+    /// Sets the rollout policy and the preferred actions' prior of `settings`.
+    pub fn apply(self, settings: &mut SolverSettings) {
+        (settings.rollout, settings.preferred_prior) = self.settings();
     }
 
     fn settings(self) -> (RolloutPolicy, Option<Prior>) {
@@ -143,12 +138,15 @@ impl LeafValue {
     }
 }
 
-/// What a caller sets of a solver; what it leaves `None` is the problem's default. A UAV
+/// The particles of the initial belief when neither the caller nor a scenario says.
+pub const DEFAULT_PARTICLES: usize = 1000;
+
+/// What a caller chose of a solver; what it leaves `None` is the problem's default. A UAV
 /// problem (one with a scenario) plans as its scenario's `[planner]` section says: the planning
 /// time, the rollouts, the leaf values and the particles, as its missions do. Other problems
 /// take the solvers' defaults (uniform rollouts, no priors) and need a budget.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SolverSettings {
+pub struct SolverChoices {
     pub budget: Option<Budget>,
     pub threads: usize,
     pub knowledge: Option<Knowledge>,
@@ -158,46 +156,28 @@ pub struct SolverSettings {
     pub seed: u64,
 }
 
-impl Default for SolverSettings {
+impl Default for SolverChoices {
     fn default() -> Self {
         Self { budget: None, threads: 1, knowledge: None, leaf: None, exploration: None, particles: None, seed: 0 }
     }
 }
 
-/// What `settings` set overrides in the configuration `c` (POMCP's and ABT's have these
-/// fields alike); `apply` is the knowledge's method for that configuration.
-macro_rules! overrides {
-    ($settings:expr, $c:ident, $apply:ident) => {
-        if let Some(k) = $settings.knowledge {
-            k.$apply(&mut $c);
+impl SolverChoices {
+    /// The solver settings for a problem with `scenario` (or none): the scenario's planner
+    /// settings (else the solvers' defaults) with the choices made applied.
+    pub fn settings(&self, scenario: Option<&Scenario>) -> Result<SolverSettings, SolverError> {
+        let budget = self.budget(scenario)?;
+        let mut s = match scenario {
+            Some(sc) => crate::runtime::planner_settings(sc, budget, self.threads, self.seed),
+            None => SolverSettings::new(budget, self.threads, self.seed, DEFAULT_PARTICLES),
+        };
+        if let Some(k) = self.knowledge {
+            k.apply(&mut s);
         }
-        $c.use_heuristic = $settings.leaf.map_or($c.use_heuristic, LeafValue::uses_heuristic);
-        $c.exploration = $settings.exploration.or($c.exploration);
-        $c.initial_particles = $settings.particles.unwrap_or($c.initial_particles);
-    };
-}
-
-impl SolverSettings {
-    /// POMCP for a problem with `scenario` (or none).
-    pub fn pomcp(&self, scenario: Option<&Scenario>) -> Result<PomcpConfig, SolverError> {
-        let budget = self.budget(scenario)?;
-        let mut c = match scenario {
-            Some(s) => crate::runtime::pomcp_config(s, budget, self.threads, self.seed),
-            None => PomcpConfig { budget, threads: self.threads, seed: self.seed, ..PomcpConfig::default() },
-        };
-        overrides!(self, c, apply);
-        Ok(c)
-    }
-
-    /// ABT for a problem with `scenario` (or none), as [`Self::pomcp`].
-    pub fn abt(&self, scenario: Option<&Scenario>) -> Result<AbtConfig, SolverError> {
-        let budget = self.budget(scenario)?;
-        let mut c = match scenario {
-            Some(s) => crate::runtime::abt_config(s, budget, self.threads, self.seed),
-            None => AbtConfig { budget, threads: self.threads, seed: self.seed, ..AbtConfig::default() },
-        };
-        overrides!(self, c, apply_abt);
-        Ok(c)
+        s.use_heuristic = self.leaf.map(LeafValue::uses_heuristic).or(s.use_heuristic);
+        s.exploration = self.exploration.or(s.exploration);
+        s.initial_particles = self.particles.unwrap_or(s.initial_particles);
+        Ok(s)
     }
 
     /// The budget given, else the scenario's planning time.
@@ -228,30 +208,17 @@ pub struct EpisodeResult {
     pub belief_resets: usize,
 }
 
-/// Plans with POMCP at every step, acts in a world simulated by the same model, and follows
-/// the real observation, until a terminal state or `max_steps`. The world and the solver draw
-/// from streams derived from `seed`, so a simulation budget makes the episode reproducible.
-pub fn run_pomcp_episode<M>(model: &M, mut config: PomcpConfig, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
+/// Plans with the solver `kind` at every step, acts in a world simulated by the same model,
+/// and follows the real observation, until a terminal state or `max_steps`. The world and the
+/// solver draw from streams derived from `seed` (the settings' seed is replaced), so a
+/// simulation budget makes the episode reproducible.
+pub fn run_solver_episode<M>(kind: SolverKind, model: &M, settings: &SolverSettings, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
 where
     M: Pomdp + Sync,
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    config.seed = solver_seed(seed);
-    let mut solver = Pomcp::new(model, config)?;
-    run_episode(&mut solver, config.initial_particles, max_steps, seed)
-}
-
-/// Plans with ABT at every step, as [`run_pomcp_episode`] does with POMCP.
-pub fn run_abt_episode<M>(model: &M, mut config: AbtConfig, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
-where
-    M: Pomdp + Sync,
-    M::State: Send + Sync,
-    M::Observation: Send + Sync,
-{
-    config.seed = solver_seed(seed);
-    let mut solver = Abt::new(model, config)?;
-    run_episode(&mut solver, config.initial_particles, max_steps, seed)
+    record_episode(kind, model, settings, max_steps, seed).map(|(result, _)| result)
 }
 
 /// The closed loop with any on-line solver: plan, act in the world simulated by the solver's
@@ -298,26 +265,16 @@ pub fn run_recorded_episode<S: OnlineSolver>(solver: &mut S, particles: usize, m
     Ok((result, history))
 }
 
-/// The closed loop of the solver `kind` set up by `settings` (its seed replaced by the
-/// episode's solver stream, as in [`run_pomcp_episode`]) on `model`, whose scenario (if any)
-/// gives the defaults, with the episode's history.
-pub fn record_episode<M>(model: &M, kind: crate::runtime::SolverKind, settings: &SolverSettings, scenario: Option<&Scenario>, max_steps: usize, seed: u64) -> Result<(EpisodeResult, EpisodeHistory<M::State, M::Observation>), SolverError>
+/// [`run_solver_episode`] keeping the episode's history.
+pub fn record_episode<M>(kind: SolverKind, model: &M, settings: &SolverSettings, max_steps: usize, seed: u64) -> Result<(EpisodeResult, EpisodeHistory<M::State, M::Observation>), SolverError>
 where
     M: Pomdp + Sync,
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
     let settings = SolverSettings { seed: solver_seed(seed), ..*settings };
-    match kind {
-        crate::runtime::SolverKind::Pomcp => {
-            let config = settings.pomcp(scenario)?;
-            run_recorded_episode(&mut Pomcp::new(model, config)?, config.initial_particles, max_steps, seed)
-        }
-        crate::runtime::SolverKind::Abt => {
-            let config = settings.abt(scenario)?;
-            run_recorded_episode(&mut Abt::new(model, config)?, config.initial_particles, max_steps, seed)
-        }
-    }
+    let mut solver = AnySolver::new(kind, model, &settings)?;
+    run_recorded_episode(&mut solver, settings.initial_particles, max_steps, seed)
 }
 
 /// The seed of the solver in the episode of `seed` (its initial belief and search).
@@ -395,29 +352,20 @@ pub struct Throughput {
     pub bytes_per_entry: Option<f64>,
 }
 
-/// One POMCP search of `duration` from the model's initial belief.
-pub fn measure_pomcp<M>(model: &M, mut config: PomcpConfig, duration: Duration) -> Result<Throughput, SolverError>
+/// One search of `duration` by the solver `kind` from the model's initial belief.
+pub fn measure_search<M>(kind: SolverKind, model: &M, settings: &SolverSettings, duration: Duration) -> Result<Throughput, SolverError>
 where
     M: Pomdp + Sync,
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    config.budget = Budget::time(duration);
-    let mut solver = Pomcp::new(model, config)?;
-    Ok(throughput(&solver.plan()?.stats))
-}
-
-/// One ABT search of `duration` from the model's initial belief.
-pub fn measure_abt<M>(model: &M, mut config: AbtConfig, duration: Duration) -> Result<Throughput, SolverError>
-where
-    M: Pomdp + Sync,
-    M::State: Send + Sync,
-    M::Observation: Send + Sync,
-{
-    config.budget = Budget::time(duration);
-    let mut solver = Abt::new(model, config)?;
+    let mut solver = AnySolver::new(kind, model, &SolverSettings { budget: Budget::time(duration), ..*settings })?;
     let stats = solver.plan()?.stats;
-    Ok(Throughput { bytes_per_entry: Some(solver.tree_stats().bytes_per_entry()), ..throughput(&stats) })
+    let bytes_per_entry = match &solver {
+        AnySolver::Abt(abt) => Some(abt.tree_stats().bytes_per_entry()),
+        _ => None,
+    };
+    Ok(Throughput { bytes_per_entry, ..throughput(&stats) })
 }
 
 fn throughput(stats: &crate::solvers::PlanStats) -> Throughput {
@@ -477,15 +425,15 @@ mod tests {
         assert!(Problem::parse("uav:/no/such/file.toml").unwrap_err().problem.contains("cannot be read"));
     }
 
-    fn tiger_config() -> PomcpConfig {
-        PomcpConfig { budget: Budget::simulations(2000), ..PomcpConfig::default() }
+    fn settings(simulations: u64) -> SolverSettings {
+        SolverSettings::new(Budget::simulations(simulations), 1, 0, 1000)
     }
 
     #[test]
     fn episodes_are_reproducible_with_a_simulation_budget() {
         let tiger = Tiger::new(TigerConfig::default()).unwrap();
-        let a = run_pomcp_episode(&tiger, tiger_config(), 20, 5).unwrap();
-        let b = run_pomcp_episode(&tiger, tiger_config(), 20, 5).unwrap();
+        let a = run_solver_episode(SolverKind::Pomcp, &tiger, &settings(2000), 20, 5).unwrap();
+        let b = run_solver_episode(SolverKind::Pomcp, &tiger, &settings(2000), 20, 5).unwrap();
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.steps, 20, "Tiger never ends: the episode runs to the step limit");
         assert!(!a.terminal);
@@ -494,13 +442,15 @@ mod tests {
     #[test]
     fn abt_episodes_are_reproducible_and_throughput_is_measured() {
         let tiger = Tiger::new(TigerConfig::default()).unwrap();
-        let config = AbtConfig { budget: Budget::simulations(1000), ..AbtConfig::default() };
-        let a = run_abt_episode(&tiger, config, 8, 5).unwrap();
-        let b = run_abt_episode(&tiger, config, 8, 5).unwrap();
+        let a = run_solver_episode(SolverKind::Abt, &tiger, &settings(1000), 8, 5).unwrap();
+        let b = run_solver_episode(SolverKind::Abt, &tiger, &settings(1000), 8, 5).unwrap();
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.simulations, 1000 * a.steps as u64);
-        let t = measure_abt(&tiger, config, Duration::from_millis(20)).unwrap();
+        let t = measure_search(SolverKind::Abt, &tiger, &settings(1000), Duration::from_millis(20)).unwrap();
         assert!(t.simulations > 0 && t.simulations_per_second > 0.0);
+        assert!(t.bytes_per_entry.is_some(), "ABT reports its policy's memory");
+        let t = measure_search(SolverKind::Pomcp, &tiger, &settings(1000), Duration::from_millis(20)).unwrap();
+        assert!(t.simulations > 0 && t.bytes_per_entry.is_none());
     }
 
     #[test]
@@ -509,8 +459,7 @@ mod tests {
             Problem::RockSample(m) => m,
             _ => unreachable!(),
         };
-        let config = PomcpConfig { budget: Budget::simulations(3000), ..PomcpConfig::default() };
-        let r = run_pomcp_episode(&m, config, 200, 1).unwrap();
+        let r = run_solver_episode(SolverKind::Pomcp, &m, &settings(3000), 200, 1).unwrap();
         // With a few thousand simulations a step POMCP samples and exits well within 200 steps.
         assert!(r.terminal && r.steps < 100, "{r:?}");
         assert!(r.discounted_return > 5.0, "{r:?}");

@@ -1,6 +1,6 @@
 //! The benchmark problems (Tiger, RockSample, Tag) as model objects, so that Python can
 //! simulate their world and plan on them step by step. Their states and observations are
-//! opaque values that compare, hash and print.
+//! opaque values that compare and print (observations hash too).
 
 use std::sync::Arc;
 
@@ -26,14 +26,14 @@ pub enum BenchmarkValue<T, R, G> {
 pub type StateValue = BenchmarkValue<Door, RockSampleState, TagState>;
 pub type ObservationValue = BenchmarkValue<TigerObservation, RockObservation, TagObservation>;
 
-/// A state of a benchmark problem (opaque: compare, hash, print).
+/// A state of a benchmark problem (opaque: compare, print).
 ///
 /// >>> import ubnav
 /// >>> tiger = ubnav.BenchmarkModel("tiger")
 /// >>> tiger.sample_initial_state(ubnav.Rng(0)) == tiger.sample_initial_state(ubnav.Rng(0))
 /// True
-#[pyclass(name = "BenchmarkState", module = "ubnav._core", frozen, eq, hash)]
-#[derive(Clone, PartialEq, Eq, Hash)]
+#[pyclass(name = "BenchmarkState", module = "ubnav._core", frozen, eq)]
+#[derive(Clone, PartialEq)]
 pub struct PyBenchmarkState(pub StateValue);
 
 /// An observation of a benchmark problem (opaque: compare, hash, print).

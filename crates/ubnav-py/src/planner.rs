@@ -7,13 +7,12 @@ use std::sync::Arc;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use ubnav_core::belief::ParticleBelief;
-use ubnav_core::evaluation::{EpisodeHistory, Problem, SolverSettings};
+use ubnav_core::evaluation::{EpisodeHistory, Problem};
 use ubnav_core::models::rocksample::RockSample;
 use ubnav_core::models::tag::Tag;
 use ubnav_core::models::tiger::Tiger;
 use ubnav_core::models::uav::{UavModel, UavObservation, UavState};
-use ubnav_core::runtime::SolverKind;
-use ubnav_core::solvers::{Abt, Budget, OnlineSolver, PlanStats, Pomcp, SolverError, UpdateReport};
+use ubnav_core::solvers::{AnySolver, Budget, OnlineSolver, PlanStats, SolverError, SolverKind, SolverSettings, UpdateReport};
 use ubnav_core::{ActionId, Pomdp};
 
 use crate::benchmark::{BenchmarkValue, PyBenchmarkObservation, PyBenchmarkState};
@@ -169,34 +168,24 @@ where
     }
 }
 
-fn boxed<M>(model: Arc<M>, kind: SolverKind, settings: &SolverSettings, scenario: Option<&ubnav_core::scenario::Scenario>) -> Result<(Box<dyn DynPlanner>, usize), SolverError>
+fn boxed<M>(model: Arc<M>, kind: SolverKind, settings: &SolverSettings) -> Result<Box<dyn DynPlanner>, SolverError>
 where
     M: PyTypes + Send + Sync + 'static,
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    Ok(match kind {
-        SolverKind::Pomcp => {
-            let config = settings.pomcp(scenario)?;
-            (Box::new(Pomcp::new(model, config)?), config.initial_particles)
-        }
-        SolverKind::Abt => {
-            let config = settings.abt(scenario)?;
-            (Box::new(Abt::new(model, config)?), config.initial_particles)
-        }
-    })
+    Ok(Box::new(AnySolver::new(kind, model, settings)?))
 }
 
-fn build(model: &AnyModel, kind: SolverKind, settings: &SolverSettings) -> Result<(Box<dyn DynPlanner>, usize), SolverError> {
-    let scenario = model.scenario();
+fn build(model: &AnyModel, kind: SolverKind, settings: &SolverSettings) -> Result<Box<dyn DynPlanner>, SolverError> {
     match model {
-        AnyModel::Uav(m) => boxed(m.clone(), kind, settings, scenario),
-        AnyModel::Python(m) => boxed(m.clone(), kind, settings, scenario),
+        AnyModel::Uav(m) => boxed(m.clone(), kind, settings),
+        AnyModel::Python(m) => boxed(m.clone(), kind, settings),
         AnyModel::Benchmark(p) => match p.as_ref() {
-            Problem::Tiger(m) => boxed(Arc::new(m.clone()), kind, settings, scenario),
-            Problem::RockSample(m) => boxed(Arc::new(m.clone()), kind, settings, scenario),
-            Problem::Tag(m) => boxed(Arc::new(m.clone()), kind, settings, scenario),
-            Problem::Uav(m) => boxed(Arc::new(m.clone()), kind, settings, scenario),
+            Problem::Tiger(m) => boxed(Arc::new(m.clone()), kind, settings),
+            Problem::RockSample(m) => boxed(Arc::new(m.clone()), kind, settings),
+            Problem::Tag(m) => boxed(Arc::new(m.clone()), kind, settings),
+            Problem::Uav(m) => boxed(Arc::new(m.clone()), kind, settings),
         },
     }
 }
@@ -223,10 +212,11 @@ impl PyPlanner {
     fn new(model: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, knowledge: Option<&str>, leaf: Option<&str>, exploration: Option<f64>, particles: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let model = AnyModel::from_py(model)?;
         let kind = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
-        let mut settings = crate::solver::settings_from(planning_time, simulations, threads, knowledge, leaf, exploration, particles)?;
-        settings.seed = ubnav_core::evaluation::solver_seed(crate::args::fit("seed", seed)?);
-        let (inner, particles) = build(&model, kind, &settings).map_err(solver_error)?;
-        Ok(Self { inner, particles, solver: kind.name(), last: None })
+        let mut choices = crate::solver::settings_from(planning_time, simulations, threads, knowledge, leaf, exploration, particles)?;
+        choices.seed = ubnav_core::evaluation::solver_seed(crate::args::fit("seed", seed)?);
+        let settings = choices.settings(model.scenario()).map_err(solver_error)?;
+        let inner = build(&model, kind, &settings).map_err(solver_error)?;
+        Ok(Self { inner, particles: settings.initial_particles, solver: kind.name(), last: None })
     }
 
     /// Searches from the current belief within the budget; returns the best action.

@@ -4,9 +4,8 @@ use std::time::Duration;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, LeafValue, SolverSettings, Throughput};
-use ubnav_core::runtime::SolverKind;
-use ubnav_core::solvers::{Budget, SolverError};
+use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, LeafValue, SolverChoices, Throughput};
+use ubnav_core::solvers::{Budget, SolverError, SolverKind};
 
 use crate::args::{fit, opt_int};
 use crate::errors::model_error;
@@ -31,16 +30,16 @@ pub fn budget_from(planning_time: Option<f64>, simulations: Option<u64>) -> PyRe
     Ok(b)
 }
 
-/// The solver settings of the Python arguments; `None` keeps the model's default (a UAV
+/// The solver choices of the Python arguments; `None` keeps the model's default (a UAV
 /// model's scenario `[planner]` section, else the solver's).
-pub fn settings_from(planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, knowledge: Option<&str>, leaf: Option<&str>, exploration: Option<f64>, particles: Option<&Bound<'_, PyAny>>) -> PyResult<SolverSettings> {
+pub fn settings_from(planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, knowledge: Option<&str>, leaf: Option<&str>, exploration: Option<f64>, particles: Option<&Bound<'_, PyAny>>) -> PyResult<SolverChoices> {
     let simulations: Option<u64> = opt_int("simulations", simulations)?;
     let particles: Option<usize> = opt_int("particles", particles)?;
     if let Some(problem) = particles.and_then(ubnav_core::belief::particle_count_problem) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!("particles {problem}")));
     }
     let budget = (planning_time.is_some() || simulations.is_some()).then(|| budget_from(planning_time, simulations)).transpose()?;
-    Ok(SolverSettings {
+    Ok(SolverChoices {
         budget,
         threads: fit("threads", threads)?,
         knowledge: knowledge.map(Knowledge::parse).transpose().map_err(pyo3::exceptions::PyValueError::new_err)?,
@@ -53,6 +52,26 @@ pub fn settings_from(planning_time: Option<f64>, simulations: Option<&Bound<'_, 
 
 fn solver_kind(solver: &str) -> PyResult<SolverKind> {
     SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)
+}
+
+/// The registered solvers, for the CLI's choices and help: name, summary and the leaf value
+/// each uses by default.
+///
+/// >>> from ubnav import _core
+/// >>> [s["name"] for s in _core.solver_catalog()] == list(_core.SOLVERS)
+/// True
+#[pyfunction]
+pub fn solver_catalog(py: Python<'_>) -> PyResult<Vec<Py<PyAny>>> {
+    SolverKind::ALL
+        .iter()
+        .map(|&kind| {
+            let d = PyDict::new(py);
+            d.set_item("name", kind.name())?;
+            d.set_item("summary", kind.summary())?;
+            d.set_item("leaf", if kind.heuristic_leaves_by_default() { "heuristic" } else { "rollout" })?;
+            Ok(d.into_any().unbind())
+        })
+        .collect()
 }
 
 fn episode_dict(py: Python<'_>, r: &EpisodeResult) -> PyResult<Py<PyAny>> {
@@ -98,10 +117,9 @@ pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed:
     let (seed, max_steps): (u64, usize) = (fit("seed", seed)?, fit("max_steps", max_steps)?);
     let model = AnyModel::from_py(model)?;
     let kind = solver_kind(solver)?;
-    let settings = settings_from(planning_time, simulations, threads, knowledge, leaf, exploration, particles)?;
-    let scenario = model.scenario();
+    let settings = settings_from(planning_time, simulations, threads, knowledge, leaf, exploration, particles)?.settings(model.scenario()).map_err(solver_error)?;
     with_any_model!(&model, m => {
-        let (result, h) = py.detach(|| evaluation::record_episode(m, kind, &settings, scenario, max_steps, seed)).map_err(solver_error)?;
+        let (result, h) = py.detach(|| evaluation::record_episode(kind, m, &settings, max_steps, seed)).map_err(solver_error)?;
         let d = episode_dict(py, &result)?;
         if history {
             d.bind(py).set_item("history", crate::planner::history_dict(py, m, &h)?)?;
@@ -118,14 +136,11 @@ pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, se
     let (threads, seed): (usize, u64) = (fit("threads", threads)?, fit("seed", seed)?);
     let model = AnyModel::from_py(model)?;
     let duration = duration_arg("seconds", seconds)?;
-    let settings = SolverSettings { budget: Some(Budget::time(duration)), threads, knowledge: Some(Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?), seed, ..SolverSettings::default() };
-    let (scenario, kind) = (model.scenario(), solver_kind(solver)?);
-    let t = py
-        .detach(|| match kind {
-            SolverKind::Pomcp => with_any_model!(&model, m => evaluation::measure_pomcp(m, settings.pomcp(scenario)?, duration)),
-            SolverKind::Abt => with_any_model!(&model, m => evaluation::measure_abt(m, settings.abt(scenario)?, duration)),
-        })
-        .map_err(solver_error)?;
+    // The solvers' own defaults, for every problem alike (the UAV's too): speeds compare.
+    let knowledge = Some(Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?);
+    let settings = SolverChoices { budget: Some(Budget::time(duration)), threads, knowledge, seed, ..SolverChoices::default() }.settings(None).map_err(solver_error)?;
+    let kind = solver_kind(solver)?;
+    let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_search(kind, m, &settings, duration))).map_err(solver_error)?;
     throughput_dict(py, &t)
 }
 
