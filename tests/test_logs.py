@@ -341,3 +341,16 @@ def test_bad_input_gets_a_clear_error(tmp_path: Path, mission):
         port = taken.getsockname()[1]
         result = ubnav_cli("run", "paper-five-obstacles", "--simulations", "10", "--live", "--live-port", str(port), "--out", str(tmp_path / "live"), "--no-report")
     assert result.returncode == 2 and f"127.0.0.1:{port}" in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+def test_records_are_checked_against_the_schema_the_core_generates(mission):
+    # The check reads the core's schema of its record types, not a description kept by hand:
+    # a flown record passes it whole, and every key the record has is one the schema requires.
+    from ubnav.logs.record import check_mission_record, mission_record_schema
+
+    out, record = mission
+    assert check_mission_record(record, out / "mission.json") is record
+    schema = mission_record_schema()
+    assert schema == json.loads(_core.mission_record_schema())
+    assert sorted(schema["required"]) == sorted(record)
+    assert sorted(schema["$defs"]["StepRecord"]["required"]) == sorted(record["records"][0])

@@ -306,7 +306,7 @@ def test_bad_input_is_a_clear_error(tmp_path, mission_dir):
 
 
 DAMAGE = [
-    # Each used to end in an IndexError, KeyError or TypeError traceback (or an unclear line).
+    # Each is an error naming the field, not an IndexError, KeyError or TypeError traceback deep in a figure.
     ("records_empty", lambda r: r.update(records=[]), "records: has 0 steps but 'steps' is"),
     ("step_empty", lambda r: r["records"].__setitem__(0, {}), "records[0].index: missing"),
     ("no_belief", lambda r: r["records"][0].pop("belief"), "records[0].belief: missing"),
@@ -314,6 +314,10 @@ DAMAGE = [
     ("target_text", lambda r: r.update(target="here"), 'target: must be 3 numbers, got "here"'),
     ("no_times", lambda r: r["trajectory"].update(time=[]), "trajectory.estimated_pose: has"),
     ("no_clock", lambda r: r.pop("clock"), "not a mission record: missing 'clock'"),
+    ("time_nan", lambda r: r["records"][0].update(time=float("nan")), "records[0].time: must be a finite number, got NaN"),
+    ("steps_negative", lambda r: r.update(steps=-1), "steps: must be a whole number ≥ 0, got -1"),
+    ("outcome_unknown", lambda r: r.update(outcome="crashed"), 'outcome: must be one of detected, collision, out_of_region, timeout, link_lost, geofence, aborted, got "crashed"'),
+    ("observation_cell_short", lambda r: r["records"][1]["observation"].update(cell=[1, 2]), "records[1].observation.cell: must be a list of 3, got [1, 2]"),
 ]
 
 

@@ -189,6 +189,10 @@ def simulate_mission(
     it detaches it and is recorded as an ``observer_error`` event; a KeyboardInterrupt is
     raised once the mission is over."""
 
+def mission_record_schema() -> str:
+    """The JSON Schema (draft 2020-12) of the mission records ``simulate_mission`` and
+    ``fly_vehicle`` return, as JSON text, generated from the core's record types."""
+
 def identify_simulated(scenario: Scenario) -> dict[str, Any]:
     """The [step_response] tables (dt, velocity, heading, altitude) measured on the built-in
     simulator with the scenario's [vehicle] and [control] values."""

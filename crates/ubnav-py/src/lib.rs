@@ -38,6 +38,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;
     m.add_function(wrap_pyfunction!(solver::seconds_problem, m)?)?;
     m.add_function(wrap_pyfunction!(mission::simulate_mission, m)?)?;
+    m.add_function(wrap_pyfunction!(mission::mission_record_schema, m)?)?;
     m.add_class::<vehicle::PySimVehicle>()?;
     m.add_class::<vehicle::PyMissionAbort>()?;
     m.add_function(wrap_pyfunction!(vehicle::fly_vehicle, m)?)?;

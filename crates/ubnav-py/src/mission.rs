@@ -42,3 +42,10 @@ pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64
     }
     Ok(flown.map_err(runtime_error)?.to_json())
 }
+
+/// The JSON Schema of the mission records `simulate_mission` and `fly_vehicle` return, as JSON
+/// text: generated from the core's record types, so that Python checks records against them.
+#[pyfunction]
+pub fn mission_record_schema() -> String {
+    runtime::mission_record_schema().to_string()
+}

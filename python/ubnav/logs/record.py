@@ -1,20 +1,40 @@
-"""The one check of a loaded mission record (``mission.json``, written by the core's
-``MissionRecord``), shared by ``ubnav report`` and ``ubnav export``: a damaged or hand-edited
-record is an error naming the field (``records[0].belief: missing``) instead of a ``KeyError``,
-``IndexError`` or ``TypeError`` deep inside a figure or the bag writer."""
+"""The one check of a loaded mission record (``mission.json``), shared by ``ubnav report`` and
+``ubnav export``. A record is validated against the JSON Schema that the core generates from
+the record types that write it (``_core.mission_record_schema``), so the check cannot drift
+from the writer; a damaged or hand-edited record is an error naming the field
+(``records[0].belief: missing``) instead of a ``KeyError``, ``IndexError`` or ``TypeError``
+deep inside a figure or the bag writer. What a schema does not say (one step record per step,
+one pose per trajectory time) is checked after it."""
 
 from __future__ import annotations
 
 import json
 import math
+from functools import cache
 from pathlib import Path
 
-# Every key the core writes; the report and the bag read them all.
-MISSION_KEYS = (
-    "scenario", "solver", "seed", "clock", "start", "target", "target_belief_mean", "action_names", "outcome",
-    "flight_time", "flight_start", "discounted_return", "steps", "tag_fixes", "detected_target_position",
-    "records", "trajectory", "events", "timing",
-)  # fmt: skip
+import jsonschema
+
+from ubnav import _core
+
+
+def is_finite_number(v) -> bool:
+    """Whether a parsed JSON value is a finite number (bool is an int in Python, but true is not
+    a time)."""
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+
+
+@cache
+def mission_record_schema() -> dict:
+    """The JSON Schema of a mission record, from the core."""
+    return json.loads(_core.mission_record_schema())
+
+
+# Python's json reads NaN and Infinity, which no record holds: a number must be finite.
+_Validator = jsonschema.validators.extend(
+    jsonschema.Draft202012Validator,
+    type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine("number", lambda _, v: is_finite_number(v)),
+)
 
 
 class _Bad(Exception):
@@ -31,126 +51,56 @@ def _show(v) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _get(obj: dict, key: str, field: str):
-    if key not in obj:
-        raise _Bad(f"{field}.{key}" if field else key, "missing")
-    return obj[key]
+def _field(path) -> str:
+    """A path into the record as it reads in the docs: ``records[0].belief``."""
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else p)
+    return out
 
 
-def is_finite_number(v) -> bool:
-    """Whether a parsed JSON value is a finite number (bool is an int in Python, but true is not
-    a time)."""
-    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+def _resolve(schema: dict) -> dict:
+    ref = schema.get("$ref")
+    return mission_record_schema()["$defs"][ref.rsplit("/", 1)[-1]] if ref else schema
 
 
-def _number(v, field: str) -> float:
-    if not is_finite_number(v):
-        raise _Bad(field, f"must be a finite number, got {_show(v)}")
-    return v
+def _expected(schema: dict) -> str:
+    """What a value of ``schema`` must be, in words (null, where allowed, goes unsaid)."""
+    schema = _resolve(schema)
+    choices = schema.get("anyOf") or schema.get("oneOf")
+    if choices:
+        values = [v for c in choices for v in (c.get("enum") or ([c["const"]] if "const" in c else []))]
+        if values:
+            return "one of " + ", ".join(values)
+        return _expected(next(c for c in choices if c.get("type") != "null"))
+    types = schema.get("type", [])
+    kind = next(t for t in ([types] if isinstance(types, str) else types) if t != "null")
+    if kind == "array" and schema.get("minItems") is not None and schema.get("minItems") == schema.get("maxItems"):
+        return f"{schema['minItems']} numbers" if _resolve(schema["items"]).get("type") == "number" else f"a list of {schema['minItems']}"
+    if kind == "integer" and schema.get("minimum") == 0:
+        return "a whole number ≥ 0"
+    return {"number": "a finite number", "integer": "a whole number", "string": "a string", "object": "an object", "array": "a list", "boolean": "true or false"}[kind]
 
 
-def _whole(v, field: str) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-        raise _Bad(field, f"must be a whole number ≥ 0, got {_show(v)}")
-    return v
+def _problem(error: jsonschema.ValidationError) -> _Bad:
+    path = list(error.absolute_path)
+    if error.validator == "required":
+        missing = next(k for k in error.validator_value if k not in error.instance)
+        return _Bad(_field([*path, missing]), "missing")
+    return _Bad(_field(path) or "(record)", f"must be {_expected(error.schema)}, got {_show(error.instance)}")
 
 
-def _typed(kind: type, name: str):
-    """The check that a value is a `kind` (`name` in the error)."""
-
-    def check(v, field: str):
-        if not isinstance(v, kind):
-            raise _Bad(field, f"must be {name}, got {_show(v)}")
-        return v
-
-    return check
-
-
-_text = _typed(str, "a string")
-_list = _typed(list, "a list")
-_object = _typed(dict, "an object")
-
-
-def _vector(v, field: str, n: int) -> list:
-    if not isinstance(v, list) or len(v) != n:
-        raise _Bad(field, f"must be {n} numbers, got {_show(v)}")
-    for i, x in enumerate(v):
-        _number(x, f"{field}[{i}]")
-    return v
-
-
-def _vectors(v, field: str, n: int) -> list:
-    for i, x in enumerate(_list(v, field)):
-        _vector(x, f"{field}[{i}]", n)
-    return v
-
-
-def _optional(check, v, field: str, *args):
-    return None if v is None else check(v, field, *args)
-
-
-def _top(r: dict) -> None:
-    for key in ("scenario", "solver", "clock", "outcome"):
-        _text(r[key], key)
-    for key in ("seed", "steps", "tag_fixes"):
-        _whole(r[key], key)
-    for key in ("flight_time", "flight_start", "discounted_return"):
-        _number(r[key], key)
-    for key in ("start", "target_belief_mean"):
-        _vector(r[key], key, 3)
-    for key in ("target", "detected_target_position"):
-        _optional(_vector, r[key], key, 3)
-    for i, name in enumerate(_list(r["action_names"], "action_names")):
-        _text(name, f"action_names[{i}]")
-    _whole(_get(_object(r["timing"], "timing"), "takeoff_unix_ns", "timing"), "timing.takeoff_unix_ns")
-
-
-def _step(s, field: str) -> None:
-    s = _object(s, field)
-    _whole(_get(s, "index", field), f"{field}.index")
-    _number(_get(s, "time", field), f"{field}.time")
-    _optional(_whole, _get(s, "action", field), f"{field}.action")
-    _text(_get(s, "action_name", field), f"{field}.action_name")
-    _optional(_vector, _get(s, "predicted_pose", field), f"{field}.predicted_pose", 4)
-    _number(_get(s, "reward", field), f"{field}.reward")
-    _optional(_vector, _get(s, "true_pose", field), f"{field}.true_pose", 4)
-    _vector(_get(s, "estimated_pose", field), f"{field}.estimated_pose", 4)
-    _optional(_object, _get(s, "planner", field), f"{field}.planner")
-    b = _object(_get(s, "belief", field), f"{field}.belief")
-    _whole(_get(b, "particles", f"{field}.belief"), f"{field}.belief.particles")
-    _vectors(_get(b, "uav", f"{field}.belief"), f"{field}.belief.uav", 3)
-    _vectors(_get(b, "target", f"{field}.belief"), f"{field}.belief.target", 3)
-
-
-def _trajectory(t) -> None:
-    t = _object(t, "trajectory")
-    times = _list(_get(t, "time", "trajectory"), "trajectory.time")
-    for i, x in enumerate(times):
-        _number(x, f"trajectory.time[{i}]")
-    estimated = _vectors(_get(t, "estimated_pose", "trajectory"), "trajectory.estimated_pose", 4)
-    true = _vectors(_get(t, "true_pose", "trajectory"), "trajectory.true_pose", 4)
-    if len(estimated) != len(times):
-        raise _Bad("trajectory.estimated_pose", f"has {len(estimated)} poses for {len(times)} times")
+def _lengths(r: dict) -> None:
+    if len(r["records"]) != r["steps"]:
+        raise _Bad("records", f"has {len(r['records'])} steps but 'steps' is {r['steps']}")
+    t = r["trajectory"]
+    if len(t["estimated_pose"]) != len(t["time"]):
+        raise _Bad("trajectory.estimated_pose", f"has {len(t['estimated_pose'])} poses for {len(t['time'])} times")
     # A real vehicle's true pose is unknown: none at all, or one per time.
-    if true and len(true) != len(times):
-        raise _Bad("trajectory.true_pose", f"has {len(true)} poses for {len(times)} times")
-
-
-def _check(r) -> None:
-    steps = _list(r["records"], "records")
-    _top(r)
-    if len(steps) != r["steps"]:
-        raise _Bad("records", f"has {len(steps)} steps but 'steps' is {r['steps']}")
-    for i, s in enumerate(steps):
-        _step(s, f"records[{i}]")
-    _trajectory(r["trajectory"])
-    if not r["trajectory"]["time"]:
+    if t["true_pose"] and len(t["true_pose"]) != len(t["time"]):
+        raise _Bad("trajectory.true_pose", f"has {len(t['true_pose'])} poses for {len(t['time'])} times")
+    if not t["time"]:
         raise _Bad("trajectory.time", "is empty: the mission has no flight to show")
-    for i, e in enumerate(_list(r["events"], "events")):
-        e = _object(e, f"events[{i}]")
-        _number(_get(e, "time", f"events[{i}]"), f"events[{i}].time")
-        _text(_get(e, "kind", f"events[{i}]"), f"events[{i}].kind")
-        _text(_get(e, "detail", f"events[{i}]"), f"events[{i}].detail")
 
 
 def check_mission_record(record, path: Path, error: type[Exception] = ValueError) -> dict:
@@ -158,11 +108,14 @@ def check_mission_record(record, path: Path, error: type[Exception] = ValueError
     the path, the field and the problem."""
     if not isinstance(record, dict):
         raise error(f"{path}: not a mission record (expected a JSON object)")
-    missing = [k for k in MISSION_KEYS if k not in record]
+    missing = [k for k in mission_record_schema()["required"] if k not in record]
     if missing:
         raise error(f"{path}: not a mission record: missing {', '.join(repr(k) for k in missing)}")
     try:
-        _check(record)
+        bad = jsonschema.exceptions.best_match(_Validator(mission_record_schema()).iter_errors(record))
+        if bad is not None:
+            raise _problem(bad)
+        _lengths(record)
     except _Bad as bad:
         raise error(f"{path}: damaged mission record: {bad.field}: {bad.problem}") from None
     return record

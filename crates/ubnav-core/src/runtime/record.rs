@@ -5,6 +5,7 @@
 
 use std::time::Duration;
 
+use schemars::JsonSchema;
 use serde::Serialize;
 
 use super::Clock;
@@ -17,7 +18,7 @@ use crate::rng::{self, Rng};
 use crate::scenario::Scenario;
 use crate::solvers::{Plan, PlanStats, UpdateReport};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
     Detected,
@@ -46,7 +47,7 @@ impl Outcome {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct ObservationRecord {
     pub cell: [i32; 3],
     pub tag: Option<u32>,
@@ -59,7 +60,7 @@ impl From<&UavObservation> for ObservationRecord {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct BeliefRecord {
     /// How many particles the belief had.
     pub particles: usize,
@@ -68,7 +69,11 @@ pub struct BeliefRecord {
     pub target: Vec<Vec3>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The solvers' statistics (a plan's, an update's) in the schema: an object of named figures,
+/// which the readers of a record display but do not interpret.
+type StatsObject = serde_json::Map<String, serde_json::Value>;
+
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct StepRecord {
     pub index: usize,
     /// Flight time when the action started (s).
@@ -85,28 +90,30 @@ pub struct StepRecord {
     pub true_pose: Option<[f64; 4]>,
     pub estimated_pose: [f64; 4],
     /// The statistics of the plan that chose the action (its time is under `timing`).
+    #[schemars(with = "Option<StatsObject>")]
     pub planner: Option<PlanStats>,
     /// The belief when the action started.
     pub belief: BeliefRecord,
     /// How the belief followed the previous action's observation.
+    #[schemars(with = "Option<StatsObject>")]
     pub update: Option<UpdateReport>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct EventRecord {
     pub time: f64,
     pub kind: String,
     pub detail: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, JsonSchema)]
 pub struct Trajectory {
     pub time: Vec<f64>,
     pub true_pose: Vec<[f64; 4]>,
     pub estimated_pose: Vec<[f64; 4]>,
 }
 
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, JsonSchema)]
 pub struct Timing {
     /// Wall-clock time of the take-off (ns since the Unix epoch): real-time logs are stamped
     /// from it.
@@ -116,7 +123,7 @@ pub struct Timing {
     pub planning_seconds: Vec<f64>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct MissionRecord {
     pub scenario: String,
     pub solver: String,
@@ -268,4 +275,10 @@ impl MissionRecord {
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).expect("mission records serialise")
     }
+}
+
+/// The JSON Schema (draft 2020-12) of a mission record as [`MissionRecord::to_json`] writes it:
+/// the one description of `mission.json`, which the Python package validates records against.
+pub fn mission_record_schema() -> serde_json::Value {
+    schemars::generate::SchemaSettings::draft2020_12().for_serialize().into_generator().into_root_schema_for::<MissionRecord>().to_value()
 }

@@ -19,6 +19,29 @@ fn lockstep(seed: u64, simulations: u64) -> SimulationOptions {
 }
 
 #[test]
+fn the_record_schema_requires_every_key_a_record_has() {
+    // Required keys of the schema against the keys a flown record serialises, at the top and
+    // in a step: the schema describes the record, not a hand-kept copy of it.
+    let sc = scenario("paper-five-obstacles");
+    let record: serde_json::Value = serde_json::from_str(&simulate(&sc, [5.0, 1.0, 0.15], &lockstep(3, 200)).unwrap().to_json()).unwrap();
+    let schema = mission_record_schema();
+    let required = |s: &serde_json::Value| -> Vec<String> { s["required"].as_array().unwrap().iter().map(|k| k.as_str().unwrap().to_owned()).collect() };
+    let keys = |v: &serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
+    let sorted = |mut v: Vec<String>| { v.sort(); v };
+    assert_eq!(sorted(required(&schema)), sorted(keys(&record)));
+    assert_eq!(sorted(required(&schema["$defs"]["StepRecord"])), sorted(keys(&record["records"][0])));
+    assert_eq!(schema["properties"]["outcome"]["$ref"], "#/$defs/Outcome");
+    let outcomes: Vec<serde_json::Value> = schema["$defs"]["Outcome"]["oneOf"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|s| s["enum"].as_array().cloned().unwrap_or_else(|| vec![s["const"].clone()]))
+        .collect();
+    let all = [Outcome::Detected, Outcome::Collision, Outcome::OutOfRegion, Outcome::Timeout, Outcome::LinkLost, Outcome::Geofence, Outcome::Aborted];
+    assert_eq!(outcomes, all.map(|o| serde_json::Value::from(o.name())));
+}
+
+#[test]
 fn a_short_mission_finds_the_target_beside_the_start() {
     let sc = scenario("paper-five-obstacles");
     let r = simulate(&sc, [5.0, 1.0, 0.15], &lockstep(3, 1500)).unwrap();
