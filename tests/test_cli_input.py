@@ -44,7 +44,7 @@ def test_out_of_range_numbers_are_usage_errors_naming_the_option(args, option, p
 
 
 def test_outputs_that_cannot_be_written_name_the_path(tmp_path):
-    # Each used to end in a NotADirectoryError, PermissionError or IsADirectoryError traceback.
+    # Each is an error naming the path, not a NotADirectoryError, PermissionError or IsADirectoryError traceback.
     a_file = tmp_path / "afile"
     a_file.write_text("x")
     out = ubnav("eval", "paper-five-obstacles", "--runs", "1", "--simulations", "10", "--out", str(a_file))

@@ -97,7 +97,7 @@ def test_mission_from_python_names_bad_solvers():
 
 
 def test_eval_refuses_to_resume_runs_made_with_other_settings(tmp_path: Path):
-    # The runs of the first evaluation used to be reused silently.
+    # Reusing the runs of the first evaluation would silently mix two settings.
     scenario = ubnav.load_scenario("paper-five-obstacles")
     first = dict(solvers=["pomcp"], targets=[(5.0, 1.0, 0.15)], runs=1, out_dir=tmp_path, simulations=50)
     evaluate(scenario, **first)

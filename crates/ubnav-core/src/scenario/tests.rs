@@ -269,7 +269,7 @@ fn failsafe_and_mavlink_sections_are_validated() {
 
 #[test]
 fn times_a_duration_cannot_hold_are_rejected_by_name() {
-    // 1e300 s used to reach Duration::from_secs_f64 and panic.
+    // 1e300 s must be refused before it reaches Duration::from_secs_f64, which panics on it.
     for (table, key) in [
         ("planner", "planning_time"),
         ("runtime", "time_limit"),

@@ -189,9 +189,8 @@ impl Dynamics {
     fn abs_sum_across_sign_change(&self, a: f64, b: f64, first_negative: bool) -> f64 {
         // The means on the first side are a prefix (rounding keeps `a + b·m` monotone in m), so
         // counting them finds where the sign changes. Counted rather than binary-searched: the
-        // search's probes form a chain of dependent loads and compares on the way to the
-        // flight's bounds, the count's comparisons are independent (7% more steps per second
-        // for a few more instructions).
+        // search's probes form a chain of dependent loads and compares, the count's comparisons
+        // are independent and overlap.
         let j = self.velocity_mid_sorted.iter().filter(|&&m| (a + b * m < 0.0) == first_negative).count();
         let head = self.velocity_mid_prefix[j];
         // (Counts as u32: converting a usize to f64 takes a dozen instructions on x86-64.)

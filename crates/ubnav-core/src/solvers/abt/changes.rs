@@ -47,9 +47,9 @@ struct Bucket<K> {
 /// a bucket, whose box then covers both, so a query never misses an entry).
 ///
 /// Built lazily, when a change arrives, and brought up to date at every later change by adding
-/// the entries created since; adding one costs a hash look-up (an R*-tree bulk load cost about 20
-/// times as much, which made building the index most of a revision's time). Entries that died or
-/// left the root's subtree since are filtered out at query time.
+/// the entries created since; adding one costs a hash look-up, so that keeping the index stays a
+/// small part of a revision. Entries that died or left the root's subtree since are filtered out
+/// at query time.
 #[derive(Debug)]
 pub struct StateIndex<K: rstar::Point<Scalar = f64> + Copy> {
     cell: Option<K>,

@@ -24,9 +24,7 @@
 //! - an affected sequence is rewritten from the root: the unaffected prefix is copied, the rest
 //!   simulated again from the first affected entry, whose action UCB1 chooses anew (the old
 //!   choice may lead into the change; [`AbtConfig::keep_actions_on_revision`] keeps it, as
-//!   TAPIR's history corrector does). (Ending the sequence after that step instead, valued by
-//!   the unaffected histories of the node it reaches, was tried: cheaper, but the UAV study's
-//!   values then lagged even a reset tree's, so it is not offered.)
+//!   TAPIR's history corrector does);
 //! - a model that can replay a stored step with the same random draws
 //!   ([`ChangeableModel::step_unchanged`], the UAV model can) spares the flagged steps that the
 //!   change does not alter, as TAPIR does with stored transition parameters;
