@@ -27,3 +27,12 @@ def test_every_scenario_key_is_documented():
     all_keys = keys(json.loads(Scenario.builtin("paper-four-obstacles-tags").to_json()), set())
     missing = sorted(all_keys - documented)
     assert not missing, f"undocumented scenario keys: {missing}"
+
+
+def test_the_architecture_docs_python_model_runs():
+    # docs/architecture.md's worked example of a model written in Python, run as written.
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", doc, re.S)
+    assert blocks, "docs/architecture.md has a Python example"
+    for block in blocks:
+        exec(compile(block, "docs/architecture.md", "exec"), {})
