@@ -157,3 +157,26 @@ pub fn flags_of<M: ChangeableModel>(model: &M, impact: &ChangeImpact<M::SpatialK
     }
     flags
 }
+
+/// The root particles after a change described by `impact` (the model is the changed one):
+/// those it makes impossible dropped, the others passed through
+/// [`ChangeableModel::remap_state`] when the change redraws the hidden state; with the numbers
+/// removed and remapped. Both solvers' `apply_change` start from it.
+pub fn changed_particles<M: ChangeableModel>(model: &M, impact: &ChangeImpact<M::SpatialKey>, particles: &[M::State], rng: &mut Rng) -> Result<(Vec<M::State>, usize, usize), ModelError> {
+    let mut kept = Vec::with_capacity(particles.len());
+    let (mut removed, mut remapped) = (0, 0);
+    for s in particles {
+        if flags_of(model, impact, s).contains(ChangeFlags::DELETED) {
+            removed += 1;
+        } else if !impact.remap {
+            kept.push(s.clone());
+        } else if let Some(s) = model.remap_state(s, rng)? {
+            remapped += 1;
+            kept.push(s);
+        } else {
+            removed += 1;
+        }
+    }
+    Ok((kept, removed, remapped))
+}
+

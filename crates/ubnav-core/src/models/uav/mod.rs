@@ -163,7 +163,8 @@ impl UavModel {
         self.dynamics.fly(state, action, 0.0, &Airspace::unbounded(), self.collision_radius).0
     }
 
-    /// The downward camera's footprint on the floor.
+    /// The downward camera's footprint (on the floor, or on the target's plane with
+    /// `footprint_height = "above_target"`).
     pub fn footprint(&self, state: &UavState) -> Footprint {
         self.sensing.footprint(state, state.heading.sin_cos())
     }
@@ -358,7 +359,7 @@ impl Pomdp for UavModel {
     /// until then and the detection reward on arrival.
     fn heuristic_value(&self, state: &UavState) -> Result<Option<f64>, ModelError> {
         let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
-        let reach = self.sensing.footprint_reach(state.position[2]);
+        let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));
         let gap = ((dx * dx + dy * dy).sqrt() - reach).max(0.0);
         let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);
         let gamma = self.rewards.discount;
@@ -382,18 +383,22 @@ impl Pomdp for UavModel {
         // a rollout): closer by more than 1 µm means below `(now − 1e-6)²`.
         let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
         let closer = squared(state.position).sqrt() - 1e-6;
-        let mut safe = 0u64;
+        // `out` holds the collision-free actions, those that get closer first (in action order)
+        // and the others after them; the others are dropped when any gets closer.
+        let mut closing = 0;
         for a in 0..self.num_actions() {
             let (next, event) = self.fly(state, a, 0.0);
             if event == Event::None {
-                safe |= 1 << a.min(63);
+                out.push(a);
                 if closer > 0.0 && squared(next.position) < closer * closer {
-                    out.push(a);
+                    let last = out.len() - 1;
+                    out.swap(closing, last);
+                    closing += 1;
                 }
             }
         }
-        if out.is_empty() {
-            out.extend((0..self.num_actions()).filter(|a| safe >> a.min(&63) & 1 == 1));
+        if closing > 0 {
+            out.truncate(closing);
         }
         Ok(())
     }
