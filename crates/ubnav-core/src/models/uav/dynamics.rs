@@ -54,6 +54,9 @@ pub(crate) struct Dynamics {
     heading_mid: Vec<f64>,
     /// Altitude response at the end of each interval, `r_z[k+1]`.
     altitude_end: Vec<f64>,
+    /// Velocity and heading responses at the end of each interval, `r[k+1]`.
+    velocity_end: Vec<f64>,
+    heading_end: Vec<f64>,
     velocity_final: f64,
     heading_final: f64,
     /// Taylor coefficients `(−1)^⌊n/2⌋ Σ_k w_k (h_k − h_final)^n / n!` (h: heading means; w: 1 or
@@ -70,6 +73,8 @@ pub(crate) struct Dynamics {
     /// Bounds of the responses, for the swept volume of an action.
     velocity_mid_low: f64,
     velocity_mid_high: f64,
+    /// The largest `max(|m|, |1 − m|)` over the velocity interval means `m`.
+    velocity_mid_spread: f64,
     altitude_low: f64,
     altitude_high: f64,
     deviation_sd: f64,
@@ -117,6 +122,7 @@ impl Dynamics {
             weighted_moments: moments(&|k| velocity_mid[k]),
             velocity_mid_low: fold(&velocity_mid, f64::min, f64::INFINITY),
             velocity_mid_high: fold(&velocity_mid, f64::max, f64::NEG_INFINITY),
+            velocity_mid_spread: velocity_mid.iter().map(|m| m.abs().max((1.0 - m).abs())).fold(0.0, f64::max),
             commands: s
                 .actions
                 .list
@@ -131,6 +137,8 @@ impl Dynamics {
             velocity_mid,
             heading_mid,
             altitude_end: sr.altitude[1..].to_vec(),
+            velocity_end: sr.velocity[1..].to_vec(),
+            heading_end: sr.heading[1..].to_vec(),
             velocity_final: sr.velocity[n],
             heading_final,
             altitude_low: fold(&sr.altitude, f64::min, 0.0),
@@ -249,13 +257,34 @@ impl Dynamics {
         };
         let (obstacles, region) = (airspace.obstacles(), airspace.region());
         let nearby = Nearby::select(obstacles, &sweep, radius);
-        self.fly_intervals(s, action, deviation, obstacles, radius, region, &nearby, !region.encloses(&sweep))
+        self.fly_intervals(s, action, deviation, obstacles, radius, region, &nearby, !region.encloses(&sweep), None)
+    }
+
+    /// [`Dynamics::fly`], watched at every interval end before the last: the flight stops, with
+    /// no event, at the first one where `watch` is true (the UAV's state there: position,
+    /// heading and velocities of the step responses at that time).
+    pub(crate) fn fly_watched(&self, s: &UavState, action: ActionId, deviation: f64, airspace: &Airspace, radius: f64, watch: &dyn Fn(&UavState, (f64, f64)) -> bool) -> (UavState, Event, (f64, f64)) {
+        let c = &self.commands[action];
+        let (z_lo, z_hi) = self.altitude_range(s.position[2], c.climb);
+        let sweep = self.swept_bounds(s, c, z_lo, z_hi);
+        let (obstacles, region) = (airspace.obstacles(), airspace.region());
+        let nearby = Nearby::select(obstacles, &sweep, radius);
+        self.fly_intervals(s, action, deviation, obstacles, radius, region, &nearby, !region.encloses(&sweep), Some(watch))
+    }
+
+    /// Cheap bounds of what `action` from `s` can reach: its horizontal path length and its
+    /// highest altitude. Over an interval `|v₀ + (v* − v₀)·m| ≤ (|v₀| + |v*|)·max(|m|, |1 − m|)`.
+    #[inline]
+    pub(crate) fn reach(&self, s: &UavState, action: ActionId) -> (f64, f64) {
+        let c = &self.commands[action];
+        let speeds = s.forward_velocity.abs() + s.lateral_velocity.abs() + c.forward.abs() + c.lateral.abs();
+        (speeds * self.velocity_mid_spread * self.duration, self.altitude_range(s.position[2], c.climb).1)
     }
 
     /// The flight interval by interval, testing `nearby` obstacles (and the region when
-    /// `check_region`) at every interval end.
+    /// `check_region`) at every interval end, and `watch` (see [`Dynamics::fly_watched`]).
     #[allow(clippy::too_many_arguments)]
-    fn fly_intervals(&self, s: &UavState, action: ActionId, deviation: f64, obstacles: &[Aabb], radius: f64, region: &Aabb, nearby: &Nearby, check_region: bool) -> (UavState, Event, (f64, f64)) {
+    fn fly_intervals(&self, s: &UavState, action: ActionId, deviation: f64, obstacles: &[Aabb], radius: f64, region: &Aabb, nearby: &Nearby, check_region: bool, watch: Option<&dyn Fn(&UavState, (f64, f64)) -> bool>) -> (UavState, Event, (f64, f64)) {
         let c = &self.commands[action];
         let turn = wrap_angle(c.heading - s.heading);
         let base = s.heading + deviation;
@@ -281,6 +310,21 @@ impl Dynamics {
                 return (UavState { position: p, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target: s.target }, event, c.trig_near(heading));
             }
             p = next;
+            if let Some(watch) = watch
+                && k + 1 < self.velocity_mid.len()
+            {
+                let at = UavState {
+                    position: p,
+                    heading: base + turn * self.heading_end[k],
+                    forward_velocity: s.forward_velocity + dvf * self.velocity_end[k],
+                    lateral_velocity: s.lateral_velocity + dvl * self.velocity_end[k],
+                    target: s.target,
+                };
+                let trig = c.trig_near(at.heading);
+                if watch(&at, trig) {
+                    return (at, Event::None, trig);
+                }
+            }
         }
         let end = self.settled(s, c, base, turn, p);
         (end, Event::None, c.trig_near(end.heading))
@@ -421,7 +465,7 @@ mod tests {
                 let action = rng::index(&mut rng, d.commands.len());
                 let deviation = d.sample_deviation(&mut rng);
                 let fast = d.fly(&s, action, deviation, &airspace, radius);
-                let exhaustive = d.fly_intervals(&s, action, deviation, &boxes, radius, &sc.region, &everything, true);
+                let exhaustive = d.fly_intervals(&s, action, deviation, &boxes, radius, &sc.region, &everything, true, None);
                 assert_eq!(fast.1, exhaustive.1, "{s:?} action {action}");
                 for i in 0..3 {
                     assert!((fast.0.position[i] - exhaustive.0.position[i]).abs() < 1e-9, "{s:?} action {action}");

@@ -205,6 +205,22 @@ impl UavModel {
         self.outcome_of(event, event == Event::None && self.target_image_cell(next).is_some())
     }
 
+    /// Whether the flight of `action` from `state` may have the target in view before its end,
+    /// when a detection ends the episode (as the mission runtime ends a mission at the first
+    /// control tick with the target in view): the target then lies within the flight's path
+    /// length plus the footprint's reach at its highest of the start. Settles most steps
+    /// without flying the action interval by interval.
+    #[inline]
+    fn may_sight_during(&self, state: &UavState, action: ActionId) -> bool {
+        if !self.terminal.detection {
+            return false;
+        }
+        let (path, z_hi) = self.dynamics.reach(state, action);
+        let within = path + self.sensing.footprint_reach(self.sensing.camera_height(state) + z_hi - state.position[2]);
+        let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
+        dx * dx + dy * dy <= within * within
+    }
+
     /// The reward and whether the episode ends, given whether the target is in view at the end.
     fn outcome_of(&self, event: Event, target_in_view: bool) -> (f64, bool) {
         match event {
@@ -346,9 +362,14 @@ impl Pomdp for UavModel {
     fn step(&self, state: &UavState, action: ActionId, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
         self.check_action(action)?;
         let deviation = self.dynamics.sample_deviation(rng);
-        let (next, event, trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
+        let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
         // The target's image cell decides the reward and is part of the observation: found once.
-        let target = self.sensing.target_image_cell(&next, trig);
+        let mut target = self.sensing.target_image_cell(&next, trig);
+        if !(event == Event::None && target.is_some()) && self.may_sight_during(state, action) {
+            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig).is_some();
+            (next, event, trig) = self.dynamics.fly_watched(state, action, deviation, &self.airspace, self.collision_radius, &sees);
+            target = self.sensing.target_image_cell(&next, trig);
+        }
         let (reward, terminal) = self.outcome_of(event, target.is_some());
         let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
         Ok(Step { state: next, observation, reward, terminal })

@@ -257,6 +257,37 @@ fn rewards_of_table_2() {
     assert_eq!(m.discount(), 0.97);
 }
 
+/// The runtime ends a mission at the first control tick with the target in view: the model
+/// counts a target crossed in the middle of an action as detected too.
+#[test]
+fn a_target_crossed_within_an_action_is_detected() {
+    let m = five();
+    // Forward at steady state from y = 0.55 to y = 1.15 at z = 0.7: the footprint (0.392 m
+    // high, centred 0.15792 ahead) spans y ∈ [0.51192, 0.90392] at the start and
+    // [1.11192, 1.50392] at the end. A target at y = 1.0 is in view at neither, but while the
+    // UAV is between y = 1.0 − 0.15792 − 0.196 = 0.64608 and 1.0 − 0.15792 + 0.196 = 1.03808.
+    let mut s = at([3.0, 0.55, 0.7]);
+    s.forward_velocity = 0.6;
+    s.target = [3.0, 1.0, 0.15];
+    let (end, event) = m.fly(&s, FORWARD, 0.0);
+    assert_eq!(event, Event::None);
+    assert!(close(end.position[1], 1.15, 1e-12) && m.target_image_cell(&end).is_none());
+    let mut rng = seeded(2);
+    let step = m.step(&s, FORWARD, &mut rng).unwrap();
+    assert_eq!((step.reward, step.terminal), (300.0, true), "{step:?}");
+    // The flight stops at the first interval end (every 0.06 m) with the target in view:
+    // y = 0.55 + 0.06·2 = 0.67 (less 3e-5 for the sampled heading deviation), whose
+    // footprint's front edge is 1.02392; the target is in the image's front row.
+    assert!(close(step.state.position[1], 0.67, 1e-3), "{:?}", step.state.position);
+    assert_eq!(step.observation.target, Some([1, 0]));
+    // Without a detection that ends the mission the model keeps the end-of-action rule.
+    let mut sc = scenario("paper-five-obstacles");
+    sc.terminal.detection = false;
+    let m = UavModel::new(&sc, 3).unwrap();
+    let step = m.step(&s, FORWARD, &mut rng).unwrap();
+    assert_eq!((step.reward, step.terminal), (-2.0, false));
+}
+
 #[test]
 fn terminal_outcomes_are_a_scenario_setting() {
     let mut sc = scenario("paper-five-obstacles");
