@@ -356,8 +356,8 @@ impl Pomdp for UavModel {
         Ok(UavState::at_rest(position, heading, target))
     }
 
-    /// Offered for inlining: a call's register saves and the copy of its result through memory
-    /// are a noticeable share of a step (in the step benchmark and in POMCP's simulations).
+    /// Offered for inlining: the step is small next to a call's register saves and the copy of
+    /// its result through memory.
     #[inline]
     fn step(&self, state: &UavState, action: ActionId, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
         self.check_action(action)?;
@@ -400,8 +400,8 @@ impl Pomdp for UavModel {
     /// or leaving the region (all collision-free ones when none gets closer).
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         out.clear();
-        // Squared horizontal distances (this runs at every rollout step; `hypot` cost a tenth of
-        // a rollout): closer by more than 1 µm means below `(now − 1e-6)²`.
+        // Squared horizontal distances (this runs at every rollout step, where a square root per
+        // action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
         let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
         let closer = squared(state.position).sqrt() - 1e-6;
         // `out` holds the collision-free actions, those that get closer first (in action order)

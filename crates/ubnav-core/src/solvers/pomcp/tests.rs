@@ -500,12 +500,10 @@ where
     (mean, sd / (episodes as f64).sqrt())
 }
 
-/// Quality check on the benchmarks (slow in debug: run with
-/// `cargo test --release -p ubnav-core quality -- --ignored --nocapture`). For reference, the
-/// literature reports for POMCP about 16–20 on RockSample(7,8) and about −6 on Tag with larger
-/// budgets and domain knowledge. Measured (release, 20 episodes of ≤ 100 steps, 20k simulations per
-/// step): RockSample(7,8) 13.9 ± 1.2 uniform, 17.1 ± 1.5 with preferred rollouts and prior (10, 1);
-/// Tag −9.2 ± 1.7 uniform, −7.6 ± 1.2 with knowledge. About 2 minutes.
+/// Quality check on the benchmarks, 20 episodes of at most 100 steps at 20k simulations per step
+/// (about 2 minutes: `cargo test --release -p ubnav-core quality -- --ignored --nocapture`). For
+/// reference, the literature reports for POMCP about 16–20 on RockSample(7,8) and about −6 on
+/// Tag with larger budgets and domain knowledge.
 #[test]
 #[ignore]
 fn quality_on_rocksample_and_tag() {
