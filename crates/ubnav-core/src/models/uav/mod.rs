@@ -210,6 +210,22 @@ impl UavModel {
         self.outcome_of(event, event == Event::None && self.target_image_cell(next).is_some())
     }
 
+    /// Whether the flight of `action` from `state` may have the target in view before its end,
+    /// when a detection ends the episode (as the mission runtime ends a mission at the first
+    /// control tick with the target in view): the target then lies within the flight's path
+    /// length plus the footprint's reach at its highest of the start. Settles most steps
+    /// without flying the action interval by interval.
+    #[inline]
+    fn may_sight_during(&self, state: &UavState, action: ActionId) -> bool {
+        if !self.terminal.detection {
+            return false;
+        }
+        let (path, z_hi) = self.dynamics.reach(state, action);
+        let within = path + self.sensing.footprint_reach(self.sensing.camera_height(state) + z_hi - state.position[2]);
+        let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
+        dx * dx + dy * dy <= within * within
+    }
+
     /// The reward and whether the episode ends, given whether the target is in view at the end.
     fn outcome_of(&self, event: Event, target_in_view: bool) -> (f64, bool) {
         match event {
@@ -345,15 +361,20 @@ impl Pomdp for UavModel {
         Ok(UavState::at_rest(position, heading, target))
     }
 
-    /// Offered for inlining: a call's register saves and the copy of its result through memory
-    /// are a noticeable share of a step (in the step benchmark and in POMCP's simulations).
+    /// Offered for inlining: the step is small next to a call's register saves and the copy of
+    /// its result through memory.
     #[inline]
     fn step(&self, state: &UavState, action: ActionId, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
         self.check_action(action)?;
         let deviation = self.dynamics.sample_deviation(rng);
-        let (next, event, trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
+        let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
         // The target's image cell decides the reward and is part of the observation: found once.
-        let target = self.sensing.target_image_cell(&next, trig);
+        let mut target = self.sensing.target_image_cell(&next, trig);
+        if !(event == Event::None && target.is_some()) && self.may_sight_during(state, action) {
+            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig).is_some();
+            (next, event, trig) = self.dynamics.fly_watched(state, action, deviation, &self.airspace, self.collision_radius, &sees);
+            target = self.sensing.target_image_cell(&next, trig);
+        }
         let (reward, terminal) = self.outcome_of(event, target.is_some());
         let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
         Ok(Step { state: next, observation, reward, terminal })
@@ -384,8 +405,8 @@ impl Pomdp for UavModel {
     /// or leaving the region (all collision-free ones when none gets closer).
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         out.clear();
-        // Squared horizontal distances (this runs at every rollout step; `hypot` cost a tenth of
-        // a rollout): closer by more than 1 µm means below `(now − 1e-6)²`.
+        // Squared horizontal distances (this runs at every rollout step, where a square root per
+        // action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
         let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
         let closer = squared(state.position).sqrt() - 1e-6;
         // `out` holds the collision-free actions, those that get closer first (in action order)
