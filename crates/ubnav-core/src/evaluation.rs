@@ -89,8 +89,10 @@ pub enum Knowledge {
     Smart,
 }
 
-/// The virtual visits and value a preferred action starts with under `Knowledge::Smart`
-/// (Silver & Veness's `SmartTreeCount`/`SmartTreeValue`).
+/// The virtual visits and value (in units of the model's reward range) a preferred action
+/// starts with under `Knowledge::Smart` (Silver & Veness's `SmartTreeCount`/`SmartTreeValue`):
+/// the whole range, an optimistic start that real visits correct (a pessimistic one keeps the
+/// search off the preferred actions).
 pub const SMART_PRIOR: Prior = Prior { visits: 10, value: 1.0 };
 
 impl Knowledge {
@@ -437,6 +439,19 @@ mod tests {
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.steps, 20, "Tiger never ends: the episode runs to the step limit");
         assert!(!a.terminal);
+    }
+
+    /// The smart prior is in units of the model's reward range: on RockSample (rewards ±10,
+    /// leaf values near 20) an absolute prior value of 1 made ABT's preferred actions look worse
+    /// than every other, and it wandered without sampling or exiting (return 0).
+    #[test]
+    fn abt_with_smart_knowledge_solves_rocksample_as_well_as_without() {
+        let model = RockSample::new(RockSampleConfig::new(7, 8)).unwrap();
+        let mut smart = settings(1000);
+        Knowledge::Smart.apply(&mut smart);
+        let mean = |s: &SolverSettings| (0..3).map(|seed| run_solver_episode(SolverKind::Abt, &model, s, 200, seed).unwrap().discounted_return).sum::<f64>() / 3.0;
+        let (legal, smart) = (mean(&settings(1000)), mean(&smart));
+        assert!(smart > 0.7 * legal && smart > 8.0, "smart {smart}, legal {legal}");
     }
 
     #[test]

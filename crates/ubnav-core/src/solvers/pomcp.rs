@@ -491,7 +491,7 @@ impl Search for PomcpSearch {
     type Tree<S: Clone, O: Clone + Eq> = Tree<S, O>;
 
     fn resolve<M: Pomdp>(model: &M, config: &PomcpConfig) -> Result<Params, SolverError> {
-        let (exploration, horizon) = search::resolve_common(model, &config.budget, config.threads, config.exploration, config.preferred_prior, &config.depth)?;
+        let (exploration, prior, horizon) = search::resolve_common(model, &config.budget, config.threads, config.exploration, config.preferred_prior, &config.depth)?;
         if config.expand_count == 0 {
             return Err(SolverError::InvalidConfig("expand_count must be at least 1".into()));
         }
@@ -501,7 +501,7 @@ impl Search for PomcpSearch {
             horizon,
             rollout: config.rollout,
             use_heuristic: config.use_heuristic,
-            prior: config.preferred_prior,
+            prior,
             expand_count: config.expand_count,
             max_node_particles: config.max_node_particles,
         })

@@ -190,11 +190,21 @@ pub fn select_ucb1<T>(children: &[T], parent_visits: u32, c: f64, stats: impl Fn
 }
 
 /// Virtual statistics given to a model's preferred actions when a node is expanded (POMCP's
-/// "preferred actions" knowledge): they start with `visits` visits of mean `value`.
+/// "preferred actions" knowledge): they start with `visits` visits of mean `value`, where
+/// `value` is in units of the model's reward range `r_max − r_min`, so that one prior suits
+/// models whose returns differ by orders of magnitude.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prior {
     pub visits: u32,
     pub value: f64,
+}
+
+impl Prior {
+    /// This prior with its value in the model's reward units.
+    fn in_reward_units<M: Pomdp>(self, model: &M) -> Self {
+        let (lo, hi) = model.reward_range();
+        Self { value: self.value * (hi - lo), ..self }
+    }
 }
 
 /// The policy that estimates the value of a new leaf.
@@ -580,7 +590,8 @@ pub fn threads_problem(threads: usize) -> Option<String> {
 
 /// Validates what POMCP and ABT configure alike (budget, threads, action count, exploration
 /// constant, prior, depth rule) and returns the exploration constant in use (default
-/// `r_max − r_min` of the model's reward range) and the search horizon.
+/// `r_max − r_min` of the model's reward range), the prior in the model's reward units and the
+/// search horizon.
 pub(crate) fn resolve_common<M: Pomdp>(
     model: &M,
     budget: &Budget,
@@ -588,7 +599,7 @@ pub(crate) fn resolve_common<M: Pomdp>(
     exploration: Option<f64>,
     prior: Option<Prior>,
     depth: &DepthRule,
-) -> Result<(f64, usize), SolverError> {
+) -> Result<(f64, Option<Prior>, usize), SolverError> {
     let invalid = |m: String| Err(SolverError::InvalidConfig(m));
     budget.validate()?;
     if let Some(problem) = threads_problem(threads) {
@@ -607,7 +618,7 @@ pub(crate) fn resolve_common<M: Pomdp>(
     {
         return invalid(format!("the prior value {} is not finite", prior.value));
     }
-    Ok((exploration, depth.horizon(model.discount())?))
+    Ok((exploration, prior.map(|p| p.in_reward_units(model)), depth.horizon(model.discount())?))
 }
 
 /// A solver's own random stream (belief updates, restarts), apart from its trees' streams.

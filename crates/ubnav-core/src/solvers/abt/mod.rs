@@ -232,14 +232,14 @@ impl Search for AbtSearch {
     type Tree<S: Clone, O: Clone + Eq> = Tree<S, O>;
 
     fn resolve<M: Pomdp>(model: &M, config: &AbtConfig) -> Result<Params, SolverError> {
-        let (exploration, horizon) = search::resolve_common(model, &config.budget, config.threads, config.exploration, config.preferred_prior, &config.depth)?;
+        let (exploration, prior, horizon) = search::resolve_common(model, &config.budget, config.threads, config.exploration, config.preferred_prior, &config.depth)?;
         Ok(Params {
             exploration,
             discount: model.discount(),
             horizon,
             rollout: config.rollout,
             use_heuristic: config.use_heuristic,
-            prior: config.preferred_prior,
+            prior,
             keep_actions: config.keep_actions_on_revision,
         })
     }

@@ -618,8 +618,9 @@ fn the_deadline_is_honoured() {
 fn rocksample_with_the_mdp_heuristic_samples_and_exits() {
     use crate::models::rocksample::{RockSample, RockSampleConfig};
     let model = RockSample::new(RockSampleConfig::new(7, 8)).unwrap();
-    // Few particles reach a root's child at this budget; RockSample's local transforms (random
-    // rock flips) would then wash the evidence out of the belief: keep the minimum low.
+    // Few particles reach a root's child at this budget; a low minimum keeps the particles that
+    // reinvigoration makes (local transforms, each flip conditioned on every check of its rock)
+    // a small share of the belief, so that the test measures the search rather than them.
     let mut config = AbtConfig { budget: Budget::simulations(4000), exploration: Some(5.0), seed: 2, ..AbtConfig::default() };
     config.reinvigoration.min_particles = 50;
     let mut abt = Abt::new(&model, config).unwrap();

@@ -155,10 +155,11 @@ fn heuristic_value_replaces_the_rollout_when_enabled() {
 #[test]
 fn preferred_actions_get_the_prior() {
     let model = Tiger { prefer_listen: true, ..Tiger::default() };
-    let cfg = PomcpConfig { preferred_prior: Some(Prior { visits: 10, value: 5.0 }), ..config(1, 3) };
+    // A value of 0.5 reward ranges: 55 on Tiger's range of 110.
+    let cfg = PomcpConfig { preferred_prior: Some(Prior { visits: 10, value: 0.5 }), ..config(1, 3) };
     let plan = Pomcp::new(model, cfg).unwrap().plan().unwrap();
     // The one simulation goes to the first unvisited action (open left); listen keeps its prior.
-    assert_eq!(plan.stats.action(LISTEN).unwrap(), &ActionStats { action: LISTEN, visits: 10, value: 5.0 });
+    assert_eq!(plan.stats.action(LISTEN).unwrap(), &ActionStats { action: LISTEN, visits: 10, value: 55.0 });
     assert_eq!(plan.stats.action(OPEN_LEFT).unwrap().visits, 1);
     assert_eq!(plan.stats.action(OPEN_RIGHT).unwrap().visits, 0);
 }
@@ -515,7 +516,7 @@ fn quality_on_rocksample_and_tag() {
     println!("Tag, 20k simulations/step, uniform rollouts: {tag:.2} ± {tag_se:.2}");
     let smart = PomcpConfig {
         rollout: RolloutPolicy::Preferred,
-        preferred_prior: Some(Prior { visits: 10, value: 1.0 }),
+        preferred_prior: Some(crate::evaluation::SMART_PRIOR),
         ..config(20_000, 0)
     };
     let (rs_k, rs_k_se) = mean_return(|| RockSample::new(RockSampleConfig::new(7, 8)).unwrap(), smart, 20, 100);
