@@ -46,6 +46,11 @@ pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: &Bound<'_
 
 /// The JSON Schema of the mission records `simulate_mission` and `fly_vehicle` return, as JSON
 /// text: generated from the core's record types, so that Python checks records against them.
+///
+/// >>> import json
+/// >>> schema = json.loads(ubnav._core.mission_record_schema())
+/// >>> schema["title"], "outcome" in schema["required"]
+/// ('MissionRecord', True)
 #[pyfunction]
 pub fn mission_record_schema() -> String {
     runtime::mission_record_schema().to_string()

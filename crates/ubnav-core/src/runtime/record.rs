@@ -127,6 +127,8 @@ pub struct Timing {
 pub struct MissionRecord {
     pub scenario: String,
     /// The whole scenario as flown (TOML with every default filled in): reports draw from it.
+    /// Not required of a record: those written before it was kept are still read.
+    #[serde(skip_serializing_if = "String::is_empty")]
     pub scenario_toml: String,
     pub solver: String,
     pub seed: u64,
