@@ -4,8 +4,8 @@ use std::time::Duration;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, LeafValue, Throughput};
-use ubnav_core::solvers::{Budget, SolverError, SolverKind, SolverSettings};
+use ubnav_core::evaluation::{self, EpisodeResult, Knowledge, LeafValue, SolverChoices, Throughput};
+use ubnav_core::solvers::{Budget, SolverError, SolverKind};
 
 use crate::args::{fit, opt_int};
 use crate::errors::model_error;
@@ -15,7 +15,7 @@ pub fn solver_error(e: SolverError) -> PyErr {
     match e {
         SolverError::Model(m) => model_error(m),
         SolverError::InvalidConfig(msg) => pyo3::exceptions::PyValueError::new_err(msg),
-        other => crate::errors::UbnavModelError::new_err(other.to_string()),
+        other => crate::errors::ModelError::new_err(other.to_string()),
     }
 }
 
@@ -30,20 +30,36 @@ pub fn budget_from(planning_time: Option<f64>, simulations: Option<u64>) -> PyRe
     Ok(b)
 }
 
-/// The solver and its settings for the benchmark problems, with the knowledge level. `leaf`:
-/// "rollout" or "heuristic"; `None` keeps the solver's default.
-#[allow(clippy::too_many_arguments)]
-fn solver_settings(solver: &str, budget: Budget, threads: usize, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: usize, seed: u64) -> PyResult<(SolverKind, SolverSettings)> {
-    let kind = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
-    let knowledge = Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?;
-    let leaf = leaf.map(LeafValue::parse).transpose().map_err(pyo3::exceptions::PyValueError::new_err)?;
-    let mut settings = SolverSettings { exploration, use_heuristic: leaf.map(LeafValue::uses_heuristic), ..SolverSettings::new(budget, threads, seed, particles) };
-    knowledge.apply(&mut settings);
-    Ok((kind, settings))
+/// The solver choices of the Python arguments; `None` keeps the model's default (a UAV
+/// model's scenario `[planner]` section, else the solver's).
+pub fn settings_from(planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, knowledge: Option<&str>, leaf: Option<&str>, exploration: Option<f64>, particles: Option<&Bound<'_, PyAny>>) -> PyResult<SolverChoices> {
+    let simulations: Option<u64> = opt_int("simulations", simulations)?;
+    let particles: Option<usize> = opt_int("particles", particles)?;
+    if let Some(problem) = particles.and_then(ubnav_core::belief::particle_count_problem) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!("particles {problem}")));
+    }
+    let budget = (planning_time.is_some() || simulations.is_some()).then(|| budget_from(planning_time, simulations)).transpose()?;
+    Ok(SolverChoices {
+        budget,
+        threads: fit("threads", threads)?,
+        knowledge: knowledge.map(Knowledge::parse).transpose().map_err(pyo3::exceptions::PyValueError::new_err)?,
+        leaf: leaf.map(LeafValue::parse).transpose().map_err(pyo3::exceptions::PyValueError::new_err)?,
+        exploration,
+        particles,
+        seed: 0,
+    })
+}
+
+fn solver_kind(solver: &str) -> PyResult<SolverKind> {
+    SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)
 }
 
 /// The registered solvers, for the CLI's choices and help: name, summary and the leaf value
 /// each uses by default.
+///
+/// >>> from ubnav import _core
+/// >>> [s["name"] for s in _core.solver_catalog()] == list(_core.SOLVERS)
+/// True
 #[pyfunction]
 pub fn solver_catalog(py: Python<'_>) -> PyResult<Vec<Py<PyAny>>> {
     SolverKind::ALL
@@ -83,22 +99,33 @@ fn throughput_dict(py: Python<'_>, t: &Throughput) -> PyResult<Py<PyAny>> {
     Ok(d.into_any().unbind())
 }
 
-/// One closed-loop episode with the chosen solver: plan, act in the simulated world, follow the
-/// observation, until terminal or `max_steps`. Give `planning_time` (s) and/or `simulations`.
-/// Returns a dict (wall-clock figures under "timing").
+/// One closed-loop episode: plan, act in the world simulated by the model, follow the
+/// observation, until terminal or `max_steps`. A UAV model plans with its scenario's
+/// `[planner]` settings unless told otherwise; other models need `planning_time` (s) or
+/// `simulations`. Returns a dict (wall-clock figures under "timing"; with `history`, the
+/// episode's states, actions, observations and rewards under "history"). `ubnav.run_episode`
+/// wraps it, with the history as arrays.
+///
+/// >>> from ubnav import _core
+/// >>> r = _core.run_episode("tiger", simulations=500, seed=0, max_steps=5, history=True)
+/// >>> len(r["history"]["actions"]) == r["steps"]
+/// True
 #[pyfunction]
-#[pyo3(signature = (model, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = "legal", leaf = None, exploration = None, particles = 1000))]
+#[pyo3(signature = (model, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, max_steps = 200, knowledge = None, leaf = None, exploration = None, particles = None, history = false))]
 #[allow(clippy::too_many_arguments)]
-pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, max_steps: i128, knowledge: &str, leaf: Option<&str>, exploration: Option<f64>, particles: i128) -> PyResult<Py<PyAny>> {
-    let (seed, simulations): (u64, Option<u64>) = (fit("seed", seed)?, opt_int("simulations", simulations)?);
-    let (threads, max_steps, particles): (usize, usize, usize) = (fit("threads", threads)?, fit("max_steps", max_steps)?, fit("particles", particles)?);
+pub fn run_episode(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, max_steps: i128, knowledge: Option<&str>, leaf: Option<&str>, exploration: Option<f64>, particles: Option<&Bound<'_, PyAny>>, history: bool) -> PyResult<Py<PyAny>> {
+    let (seed, max_steps): (u64, usize) = (fit("seed", seed)?, fit("max_steps", max_steps)?);
     let model = AnyModel::from_py(model)?;
-    if let Some(problem) = ubnav_core::belief::particle_count_problem(particles) {
-        return Err(pyo3::exceptions::PyValueError::new_err(format!("particles {problem}")));
-    }
-    let (kind, settings) = solver_settings(solver, budget_from(planning_time, simulations)?, threads, knowledge, leaf, exploration, particles, 0)?;
-    let result = py.detach(|| with_any_model!(&model, m => evaluation::run_solver_episode(kind, m, &settings, max_steps, seed))).map_err(solver_error)?;
-    episode_dict(py, &result)
+    let kind = solver_kind(solver)?;
+    let settings = settings_from(planning_time, simulations, threads, knowledge, leaf, exploration, particles)?.settings(model.scenario()).map_err(solver_error)?;
+    with_any_model!(&model, m => {
+        let (result, h) = py.detach(|| evaluation::record_episode(kind, m, &settings, max_steps, seed)).map_err(solver_error)?;
+        let d = episode_dict(py, &result)?;
+        if history {
+            d.bind(py).set_item("history", crate::planner::history_dict(py, m, &h)?)?;
+        }
+        Ok(d)
+    })
 }
 
 /// Simulations (ABT: episodes) and model steps per second of one search of `seconds` from the
@@ -109,7 +136,10 @@ pub fn measure_search(py: Python<'_>, model: &Bound<'_, PyAny>, solver: &str, se
     let (threads, seed): (usize, u64) = (fit("threads", threads)?, fit("seed", seed)?);
     let model = AnyModel::from_py(model)?;
     let duration = duration_arg("seconds", seconds)?;
-    let (kind, settings) = solver_settings(solver, Budget::time(duration), threads, knowledge, None, None, 1000, seed)?;
+    // The solvers' own defaults, for every problem alike (the UAV's too): speeds compare.
+    let knowledge = Some(Knowledge::parse(knowledge).map_err(pyo3::exceptions::PyValueError::new_err)?);
+    let settings = SolverChoices { budget: Some(Budget::time(duration)), threads, knowledge, seed, ..SolverChoices::default() }.settings(None).map_err(solver_error)?;
+    let kind = solver_kind(solver)?;
     let t = py.detach(|| with_any_model!(&model, m => evaluation::measure_search(kind, m, &settings, duration))).map_err(solver_error)?;
     throughput_dict(py, &t)
 }
