@@ -46,6 +46,12 @@ pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: &Bound<'_
 
 /// The JSON Schema of the mission records `simulate_mission` and `fly_vehicle` return, as JSON
 /// text: generated from the core's record types, so that Python checks records against them.
+///
+/// >>> import json
+/// >>> from ubnav import _core
+/// >>> schema = json.loads(_core.mission_record_schema())
+/// >>> "outcome" in schema["required"] and "StepRecord" in schema["$defs"]
+/// True
 #[pyfunction]
 pub fn mission_record_schema() -> String {
     runtime::mission_record_schema().to_string()
