@@ -48,9 +48,10 @@ pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: &Bound<'_
 /// text: generated from the core's record types, so that Python checks records against them.
 ///
 /// >>> import json
-/// >>> schema = json.loads(ubnav._core.mission_record_schema())
-/// >>> schema["title"], "outcome" in schema["required"]
-/// ('MissionRecord', True)
+/// >>> from ubnav import _core
+/// >>> schema = json.loads(_core.mission_record_schema())
+/// >>> "outcome" in schema["required"] and "StepRecord" in schema["$defs"]
+/// True
 #[pyfunction]
 pub fn mission_record_schema() -> String {
     runtime::mission_record_schema().to_string()
