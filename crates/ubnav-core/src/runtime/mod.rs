@@ -9,8 +9,10 @@
 //!   flies the action as fast as the CPU allows; with a simulation budget every run with the
 //!   same seed is identical.
 //! - [`Clock::Realtime`]: the planner runs in its own thread while the 100 Hz loop is paced by
-//!   the wall clock; an answer that is late or missing makes the vehicle hover until one comes,
-//!   and the event is recorded.
+//!   the wall clock from the take-off, so mission time is elapsed wall-clock time throughout;
+//!   the search stops `runtime.planning_margin` (or twice the worst overrun measured in the
+//!   mission, if more) before the action ends, and an answer that is still late makes the
+//!   vehicle hover, time passing 1:1, until it comes; the event is recorded.
 //!
 //! Failsafes, the same for every driver, each recorded as an event: a silent link holds
 //! position and starts no new action, then lands (`link_lost`); the estimated position leaving
@@ -38,7 +40,7 @@ use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{Change, Scenario, ScheduledChange};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{AdaptiveSolver, OnlineSolver, Plan, SolverError, UpdateReport};
+use crate::solvers::{AdaptiveSolver, Budget, OnlineSolver, Plan, SolverError, UpdateReport};
 use crate::vehicle::{DriverError, SensorReadings, VehicleDriver, VehicleEvent};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -90,6 +92,13 @@ pub struct Mission<'a, D: VehicleDriver> {
     /// Set by the operator (Ctrl-C, an abort call) to land and end the mission.
     abort: Arc<AtomicBool>,
     hook: observer::Hook<'a>,
+    /// Real time: the wall-clock instant of mission time 0 (the take-off).
+    epoch: Option<Instant>,
+    /// The solver's budget per plan, when known: in real time its time is cut to what is left
+    /// before the action ends, less the margin.
+    budget: Option<Budget>,
+    /// The worst time from the search's stop to its answer measured so far (s).
+    overrun: f64,
 }
 
 impl<'a, D: VehicleDriver> Mission<'a, D> {
@@ -123,6 +132,9 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             link_hold: false,
             abort: Arc::new(AtomicBool::new(false)),
             hook: observer::Hook::new(None, scenario),
+            epoch: None,
+            budget: None,
+            overrun: 0.0,
             model,
         }
     }
@@ -131,6 +143,13 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
     /// mission as `aborted`.
     pub fn with_abort(mut self, flag: Arc<AtomicBool>) -> Self {
         self.abort = flag;
+        self
+    }
+
+    /// The solver's budget per plan, so that in real time its search is cut short of the
+    /// action's end (without it the solver's own budget runs whatever the deadline).
+    pub fn with_budget(mut self, budget: Budget) -> Self {
+        self.budget = Some(budget);
         self
     }
 
@@ -152,8 +171,10 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         let mut rng = rng::seeded(derive_seed(self.seed, 3));
         self.record.timing.takeoff_unix_ns = unix_now_ns();
         self.hook.started(&mut self.record);
+        let budget = self.budget;
+        self.epoch = (self.clock == Clock::Realtime).then(Instant::now);
         // Take-off and hover; the first plan is computed meanwhile.
-        let mut pending = self.execute(hover_ticks, || solver.plan().map(|p| (p, None)))?;
+        let mut pending = self.execute(hover_ticks, |stop| plan_by(solver, budget, stop).map(|p| (p, None)))?;
         self.started_at = Some(self.time);
         self.record.flight_start = self.time;
         let time_limit = self.scenario.runtime.time_limit;
@@ -200,19 +221,19 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let step = StepStart { index: k, time: self.flight_time(), action, predicted, observation, plan, belief };
             self.hook.step_started(&mut self.record, &step);
             pending = match (action, observation) {
-                (Some(a), Some(o)) => self.execute(ticks_per_action, || follow_and_plan(solver, a, &o))?,
+                (Some(a), Some(o)) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
                 _ => {
                     // No action to follow: after a failure, restart the belief around the
                     // current estimate; after a change, keep it. Plan while holding position.
                     let estimate = self.observer.estimate();
                     let restarted = if restart { restart_belief(&self.model, solver, &estimate, &mut rng) } else { Ok(()) };
                     let solver = &mut *solver;
-                    self.execute(ticks_per_action, move || {
+                    self.execute(ticks_per_action, move |stop| {
                         restarted?;
                         for change in changed {
                             solver.apply_change(change)?;
                         }
-                        solver.plan().map(|p| (p, None))
+                        plan_by(solver, budget, stop).map(|p| (p, None))
                     })?
                 }
             };
@@ -271,42 +292,68 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
     }
 
     /// Runs `ticks` driver periods while the planner job runs (before them in lock-step, beside
-    /// them in real time), and returns the job's answer. A real-time answer that is not in when
-    /// the ticks are done keeps the vehicle hovering until it is.
+    /// them in real time), and returns the job's answer. In real time the job is told when its
+    /// search must stop to answer by the end of the ticks; an answer that is not in by then
+    /// keeps the vehicle hovering, paced by the clock, until it is.
     fn execute<F>(&mut self, ticks: usize, job: F) -> Result<PlannerResult, RuntimeError>
     where
-        F: FnOnce() -> PlannerResult + Send,
+        F: FnOnce(Option<Instant>) -> PlannerResult + Send,
     {
-        match self.clock {
-            Clock::Lockstep => {
-                let answer = job();
-                self.run_ticks(ticks, None)?;
-                Ok(answer)
-            }
-            Clock::Realtime => std::thread::scope(|scope| {
-                let handle = scope.spawn(job);
-                let deadline_start = Instant::now();
-                self.run_ticks(ticks, Some(deadline_start))?;
-                // A mission that ended meanwhile does not wait for the answer to fly it.
-                if !handle.is_finished() && self.ended.is_none() {
-                    let late_from = Instant::now();
-                    let held = self.reference;
-                    self.reference = holding(held);
-                    while !handle.is_finished() && self.ended.is_none() {
-                        self.run_ticks(1, Some(late_from))?;
-                    }
-                    self.reference = held;
-                    self.record.event(self.flight_time(), "planner_late", &format!("answer {:.3} s after the action ended", late_from.elapsed().as_secs_f64()));
+        let Some(epoch) = self.epoch else {
+            let answer = job(None);
+            self.run_ticks(ticks)?;
+            return Ok(answer);
+        };
+        let deadline = epoch + self.since_epoch(self.time + ticks as f64 * self.dt)?;
+        let margin = self.scenario.runtime.planning_margin.max(2.0 * self.overrun);
+        let stop = deadline.checked_sub(self.since_epoch(margin)?).unwrap_or(deadline);
+        std::thread::scope(|scope| {
+            let handle = scope.spawn(move || {
+                let answer = job(Some(stop));
+                (answer, Instant::now())
+            });
+            self.run_ticks(ticks)?;
+            // A mission that ended meanwhile does not wait for the answer to fly it.
+            if !handle.is_finished() && self.ended.is_none() {
+                let held = self.reference;
+                self.reference = holding(held);
+                while !handle.is_finished() && self.ended.is_none() {
+                    self.run_ticks(1)?;
                 }
-                Ok(handle.join().unwrap_or_else(|_| Err(SolverError::InvalidConfig("the planner thread panicked".into()))))
-            }),
+                self.reference = held;
+            }
+            let Ok((answer, answered)) = handle.join() else {
+                return Ok(Err(SolverError::InvalidConfig("the planner thread panicked".into())));
+            };
+            self.note_answer(stop, deadline, answered, margin);
+            Ok(answer)
+        })
+    }
+
+    /// Records how far before its deadline a real-time answer came (negative: late, with a
+    /// `planner_late` event) and the time it took after the search's stop.
+    fn note_answer(&mut self, stop: Instant, deadline: Instant, answered: Instant, margin: f64) {
+        let seconds = |a: Instant, b: Instant| if a >= b { (a - b).as_secs_f64() } else { -(b - a).as_secs_f64() };
+        let slack = seconds(deadline, answered);
+        self.overrun = self.overrun.max(seconds(answered, stop));
+        self.record.timing.planner_slack_seconds.push(slack);
+        self.record.timing.planning_margin_seconds.push(margin);
+        if slack < 0.0 && self.ended.is_none() {
+            self.record.event(self.flight_time(), "planner_late", &format!("answer {:.3} s after the action ended", -slack));
         }
     }
 
-    /// Driver and observation periods, with the controller at its own rate; paced by the wall
-    /// clock from `paced_from` in real time.
-    fn run_ticks(&mut self, ticks: usize, paced_from: Option<Instant>) -> Result<(), RuntimeError> {
-        for i in 0..ticks {
+    /// `seconds` of mission time as a duration of the wall clock.
+    fn since_epoch(&self, seconds: f64) -> Result<std::time::Duration, RuntimeError> {
+        // At most a day of mission in a validated scenario, checked for one built in code.
+        Ok(crate::seconds::duration("the real-time pacing (runtime.rate, actions.duration, vehicle.hover_time, runtime.planning_margin)", seconds)?)
+    }
+
+    /// Driver and observation periods, with the controller at its own rate. In real time
+    /// each period ends when the wall clock since the take-off reaches its mission time (a
+    /// period that ran late is followed by the next at once, so the two clocks stay together).
+    fn run_ticks(&mut self, ticks: usize) -> Result<(), RuntimeError> {
+        for _ in 0..ticks {
             if self.ended.is_some() {
                 return Ok(());
             }
@@ -318,10 +365,8 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
                 self.driver.send(&command)?;
                 self.next_control += self.control_period;
             }
-            if let Some(from) = paced_from {
-                // Within one call at most an action or the hover: a day at most in a validated
-                // scenario, checked for one built in code.
-                let due = from + crate::seconds::duration("the real-time pacing (runtime.rate, actions.duration, vehicle.hover_time)", (i + 1) as f64 * self.dt)?;
+            if let Some(epoch) = self.epoch {
+                let due = epoch + self.since_epoch(self.time + self.dt)?;
                 if let Some(wait) = due.checked_duration_since(Instant::now()) {
                     std::thread::sleep(wait);
                 }
@@ -395,9 +440,22 @@ fn unix_now_ns() -> u64 {
 }
 
 /// The planner's job while an action executes: follow the predicted observation, then plan.
-fn follow_and_plan<S: OnlineSolver>(solver: &mut S, action: ActionId, observation: &<S::Model as Pomdp>::Observation) -> PlannerResult {
+fn follow_and_plan<S: OnlineSolver>(solver: &mut S, action: ActionId, observation: &<S::Model as Pomdp>::Observation, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult {
     let update = solver.update(action, observation)?;
-    Ok((solver.plan()?, Some(update)))
+    Ok((plan_by(solver, budget, stop)?, Some(update)))
+}
+
+/// The shortest search a real-time plan gets when its deadline is (nearly) gone: the best
+/// action of what the tree holds, answered at once.
+const LEAST_SEARCH: std::time::Duration = std::time::Duration::from_millis(1);
+
+/// Plans with `budget`, its time cut to what is left until `stop` (real time).
+fn plan_by<S: OnlineSolver>(solver: &mut S, budget: Option<Budget>, stop: Option<Instant>) -> Result<Plan, SolverError> {
+    if let (Some(budget), Some(stop)) = (budget, stop) {
+        let left = stop.saturating_duration_since(Instant::now()).max(LEAST_SEARCH);
+        solver.set_budget(Budget { time: Some(budget.time.map_or(left, |t| t.min(left))), ..budget })?;
+    }
+    solver.plan()
 }
 
 /// A fresh belief around the estimate, keeping the target particles of the old one.

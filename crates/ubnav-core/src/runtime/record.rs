@@ -114,6 +114,11 @@ pub struct Timing {
     pub wall_seconds: f64,
     /// Planning time of each step's plan (s).
     pub planning_seconds: Vec<f64>,
+    /// Real time, per plan: how long before its deadline (the end of the action it was made
+    /// during) the answer came (s; negative when late), and the margin its search stopped short
+    /// of the deadline by (s).
+    pub planner_slack_seconds: Vec<f64>,
+    pub planning_margin_seconds: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]

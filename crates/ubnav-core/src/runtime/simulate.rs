@@ -115,7 +115,7 @@ pub fn fly<D: VehicleDriver>(scenario: &Scenario, model: Arc<UavModel>, driver: 
         Some(b) => b,
         None => Budget::time(crate::seconds::duration("planner.planning_time", scenario.planner.planning_time)?),
     };
-    let mission = Mission::new(scenario, model.clone(), driver, options.clock, options.seed, options.solver.name(), true_target).with_abort(abort);
+    let mission = Mission::new(scenario, model.clone(), driver, options.clock, options.seed, options.solver.name(), true_target).with_abort(abort).with_budget(budget);
     // The mission borrows the observer for less long than the caller lends it.
     let mission = mission.with_observer(observer.map(|o| o as &mut dyn MissionObserver));
     match options.solver {

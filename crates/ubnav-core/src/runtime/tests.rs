@@ -112,7 +112,7 @@ fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: 
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let inner = Pomcp::new(model.clone(), pomcp_config(sc, budget, 1, 2)).unwrap();
     let mut solver = Faulty { inner, calls: 0, fail_on, sleep, change_sleep };
-    Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).fly(&mut solver).unwrap()
+    Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver).unwrap()
 }
 
 #[test]
@@ -161,6 +161,79 @@ fn realtime_plans_arrive_by_the_deadline_or_the_vehicle_hovers() {
     // A planner that needs 1.3 s per plan misses every deadline: recorded, vehicle hovering.
     let r = faulty_mission(&sc, Clock::Realtime, vec![], Duration::from_millis(1300), Budget::simulations(50));
     assert!(r.events.iter().any(|e| e.kind == "planner_late"), "{:?}", r.events);
+}
+
+/// The simulator, noting at every tick how far the mission time it has been given (the sum of
+/// the ticks' periods) is from the wall-clock time since the first tick.
+struct Stopwatch {
+    sim: SimVehicle,
+    first: Option<std::time::Instant>,
+    time: f64,
+    worst: f64,
+}
+
+impl VehicleDriver for Stopwatch {
+    fn send(&mut self, command: &crate::vehicle::Command) -> Result<(), DriverError> {
+        self.sim.send(command)
+    }
+    fn tick(&mut self, dt: f64) -> Result<SensorReadings, DriverError> {
+        let first = *self.first.get_or_insert_with(std::time::Instant::now);
+        self.time += dt;
+        // The first tick ends dt after the take-off: the mission time is one period ahead.
+        self.worst = self.worst.max((self.time - dt - first.elapsed().as_secs_f64()).abs());
+        self.sim.tick(dt)
+    }
+    fn truth(&self) -> Option<crate::vehicle::TruePose> {
+        self.sim.truth()
+    }
+    fn event(&self) -> Option<VehicleEvent> {
+        self.sim.event()
+    }
+}
+
+#[test]
+fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
+    let mut sc = scenario("paper-five-obstacles");
+    sc.vehicle.hover_time = 0.5;
+    sc.runtime.time_limit = 3.0;
+    let target = [5.0, 6.0, 0.15];
+    let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
+    let sim = SimVehicle::new(&sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
+    let mut vehicle = Stopwatch { sim, first: None, time: 0.0, worst: 0.0 };
+    let budget = Budget::simulations(50);
+    let inner = Pomcp::new(model.clone(), pomcp_config(&sc, budget, 1, 2)).unwrap();
+    // Every plan takes 1.4 s in 1 s actions (and 0.5 s of hover): each is late by 0.4 s or more.
+    let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::from_millis(1400), change_sleep: Duration::ZERO };
+    let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver).unwrap();
+    let late: Vec<&EventRecord> = r.events.iter().filter(|e| e.kind == "planner_late").collect();
+    assert!(late.len() >= 2, "{:?}", r.events);
+    assert!(r.timing.planner_slack_seconds.iter().all(|s| *s < -0.3), "{:?}", r.timing.planner_slack_seconds);
+    // Mission time kept to the wall clock at every tick while the vehicle hovered waiting (it
+    // ran seconds ahead when the wait was paced from the moment the answer was due).
+    assert!(vehicle.worst < 0.2, "mission time was {} s off the wall clock", vehicle.worst);
+    // Never ahead of it at the end either (the end waits for the plan in progress, up to 1.4 s).
+    let flown = sc.vehicle.hover_time + r.flight_time;
+    assert!(r.timing.wall_seconds > flown - 0.2, "wall {} s, mission {flown} s", r.timing.wall_seconds);
+    // A step whose plan is late lasts until the answer, 1.4 s of mission time or more.
+    let starts: Vec<f64> = r.records.iter().map(|s| s.time).collect();
+    assert!(starts.windows(2).all(|w| w[1] - w[0] > 1.3), "{starts:?}");
+}
+
+#[test]
+fn a_search_budget_as_long_as_the_action_still_answers_in_time() {
+    let mut sc = scenario("paper-five-obstacles");
+    sc.vehicle.hover_time = 1.0;
+    sc.runtime.time_limit = 3.0;
+    // The shipped setting: planning time = action duration. The search stops the margin
+    // before the action ends, the belief update of the step before included.
+    let budget = Budget::time(Duration::from_secs_f64(sc.actions.duration));
+    let r = faulty_mission(&sc, Clock::Realtime, vec![], Duration::ZERO, budget);
+    assert!(r.steps >= 2);
+    assert!(r.events.iter().all(|e| e.kind != "planner_late"), "{:?}", r.events);
+    let slack = &r.timing.planner_slack_seconds;
+    assert_eq!(slack.len(), r.timing.planning_margin_seconds.len());
+    assert!(slack.iter().all(|s| *s >= 0.0 && *s < 0.5), "{slack:?}");
+    assert!(r.timing.planning_margin_seconds.iter().all(|m| *m >= sc.runtime.planning_margin), "{:?}", r.timing.planning_margin_seconds);
 }
 
 /// Flies the vehicle under the controller toward `reference` for `seconds`, with the

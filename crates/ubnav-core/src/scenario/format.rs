@@ -332,6 +332,9 @@ pub struct Runtime {
     pub time_limit: f64,
     /// Belief particles kept per step in mission records.
     pub record_particles: usize,
+    /// Real time: the planner's search stops this long before the action ends (s), so that
+    /// its answer is in by then; the runtime widens it to twice the worst overrun it measures.
+    pub planning_margin: f64,
 }
 
 /// The runtime's failsafes, the same for every vehicle driver.

@@ -314,6 +314,15 @@ fn particle_counts_have_a_maximum() {
 }
 
 #[test]
+fn the_planning_margin_fits_in_an_action() {
+    let e = error_of(&with("[runtime]\nplanning_margin = 1.0"));
+    assert_eq!(e.field, "runtime.planning_margin");
+    assert!(e.problem.contains("shorter than actions.duration (1 s)"), "{e}");
+    assert_eq!(error_of(&with("[runtime]\nplanning_margin = -0.1")).field, "runtime.planning_margin");
+    assert!(Scenario::from_toml(&with("[runtime]\nplanning_margin = 0.0"), "t.toml").is_ok());
+}
+
+#[test]
 fn changes_must_leave_the_start_and_the_target_possible() {
     // These loaded, and the mission began inside an obstacle or searched for a covered target.
     let add = |time: f64, min: &str, max: &str| with(&format!("[[changes]]\ntime = {time}\nkind = \"add_obstacle\"\nname = \"new\"\nmin = {min}\nmax = {max}"));

@@ -191,6 +191,10 @@ fn flight_system(s: &Scenario) -> Check {
     let r = &s.runtime;
     rate("runtime.rate", r.rate)?;
     seconds("runtime.time_limit", r.time_limit)?;
+    non_negative("runtime.planning_margin", r.planning_margin)?;
+    if r.planning_margin >= s.actions.duration {
+        return fail("runtime.planning_margin", format!("must be shorter than actions.duration ({} s), got {} s", s.actions.duration, r.planning_margin));
+    }
     if r.record_particles > crate::belief::MAX_PARTICLES {
         return fail("runtime.record_particles", format!("must be at most {}, got {}", crate::belief::MAX_PARTICLES, r.record_particles));
     }
