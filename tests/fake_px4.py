@@ -9,9 +9,9 @@ It behaves like PX4 in the parts ubnav uses:
   EXTENDED_SYS_STATE at 1 Hz;
 - COMMAND_LONG with COMMAND_ACK: DO_SET_MODE (OFFBOARD is refused unless setpoints stream),
   COMPONENT_ARM_DISARM (refused with ``--deny-arm``), NAV_TAKEOFF, NAV_LAND; others unsupported;
-- OFFBOARD flies SET_POSITION_TARGET_LOCAL_NED body velocities (BODY_NED, yaw) with its own
-  velocity loops, or SET_ATTITUDE_TARGET body rates and thrust; without a setpoint for 0.5 s it
-  falls back to AUTO.LOITER (hold);
+- OFFBOARD flies SET_POSITION_TARGET_LOCAL_NED velocities (LOCAL_NED or BODY_NED, absolute yaw)
+  with its own velocity loops, or SET_ATTITUDE_TARGET body rates and absolute thrust; without a
+  setpoint for 0.5 s it falls back to AUTO.LOITER (hold); MAV_CMD_SET_MESSAGE_INTERVAL is accepted;
 - the cameras' detections as LANDING_TARGET (docs/vehicles.md): AR tags with target_num = tag id
   and the tag's position relative to the vehicle in BODY_FRD; the search target as target_num
   255 with the image cell's camera angles.
@@ -22,7 +22,10 @@ without streaming setpoints; on the ground, armed, it flies nothing until NAV_TA
 GUIDED on the ground only: a simplification, ArduCopter also takes off from its other
 altitude-holding modes), climbs to that altitude ignoring setpoints, then follows them; a mode
 change drops the take-off and a disarm needs a new one; without a setpoint
-for 3 s (GUID_TIMEOUT) it stops and holds, staying in GUIDED.
+for 3 s (GUID_TIMEOUT) it stops and holds, staying in GUIDED; the yaw of a BODY_NED setpoint is
+relative to the current heading, and the thrust of SET_ATTITUDE_TARGET a climb-rate demand (0.5
+holds). What the fake does not show (the real ArduCopter's 30-40 s before it can arm, its
+telemetry only on request) the SITL tests (tests/test_sitl.py) do.
 
 A cut link (``--cut-link-at T`` seconds after arming, or SIGUSR1 to toggle) stops every message
 in both directions. The frame conversions here are written out independently of
@@ -80,6 +83,12 @@ class Px4:
     setpoint_timeout = OFFBOARD_TIMEOUT
     needs_stream = True  # OFFBOARD is refused unless setpoints stream
     guided_takeoff = False
+    relative_body_yaw = False
+
+    @staticmethod
+    def climb_of_thrust(thrust: float, cfg: dict) -> float:
+        """SET_ATTITUDE_TARGET's thrust is absolute (MPC_THR_HOVER hovers)."""
+        return (thrust - cfg["hover_thrust"]) / cfg["climb_thrust"]
 
     @staticmethod
     def custom_mode(mode) -> int:
@@ -101,6 +110,14 @@ class ArduCopter:
     setpoint_timeout = 3.0  # GUID_TIMEOUT's default
     needs_stream = False
     guided_takeoff = True
+    relative_body_yaw = True  # BODY_NED yaw is relative to the current heading
+
+    @staticmethod
+    def climb_of_thrust(thrust: float, cfg: dict) -> float:
+        """SET_ATTITUDE_TARGET's thrust is a climb-rate demand: 0.5 holds, 1 climbs at
+        WPNAV_SPEED_UP, 0 descends at WPNAV_SPEED_DN."""
+        up, down = cfg["ardupilot_climb_up"], cfg["ardupilot_climb_down"]
+        return (thrust - 0.5) * 2.0 * (up if thrust >= 0.5 else down)
 
     @staticmethod
     def custom_mode(mode) -> int:
@@ -221,6 +238,8 @@ class FakePx4:
         if c == MAV.MAV_CMD_NAV_LAND:
             self.mode = self.profile.land
             return MAV.MAV_RESULT_ACCEPTED
+        if c == MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
+            return MAV.MAV_RESULT_ACCEPTED  # the fake streams everything at 50 Hz anyway
         return MAV.MAV_RESULT_UNSUPPORTED
 
     # ---- flight -----------------------------------------------------------------------------
@@ -238,6 +257,22 @@ class FakePx4:
         roll = KP_VELOCITY * (left - vl) - KD_VELOCITY * (vl - pl) / DT
         return pitch, roll, KP_HEADING * wrap(heading - h)
 
+    def velocity_setpoint(self, sp, heading: float) -> tuple[float, float, float, float]:
+        """LOCAL_NED: North, East, Down velocities and an absolute yaw (from North towards East);
+        BODY_NED: forward, right, down, its yaw absolute on PX4 and relative to the current heading
+        on ArduCopter."""
+        yaw_heading = math.pi / 2 - sp.yaw
+        if sp.coordinate_frame == MAV.MAV_FRAME_LOCAL_NED:
+            east, north = sp.vy, sp.vx
+            forward = math.cos(heading) * east + math.sin(heading) * north
+            left = -math.sin(heading) * east + math.cos(heading) * north
+        else:
+            forward, left = sp.vx, -sp.vy
+            if self.profile.relative_body_yaw:
+                yaw_heading = heading - sp.yaw
+        pitch, roll, yaw = self.rates_for_velocity(forward, left, yaw_heading)
+        return pitch, roll, yaw, -sp.vz
+
     def control(self) -> tuple[float, float, float, float]:
         """This tick's (pitch rate, roll rate, yaw rate, climb rate) for the simulator."""
         x, y, z, h, _, _ = self.sim.truth()
@@ -248,13 +283,11 @@ class FakePx4:
         if self.mode == self.profile.control and self.setpoint is not None and self.setpoint_fresh() and not ignores_setpoints:
             sp = self.setpoint
             if sp.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
-                # BODY_NED: forward, right, down; yaw from North towards East.
-                pitch, roll, yaw = self.rates_for_velocity(sp.vx, -sp.vy, math.pi / 2 - sp.yaw)
-                return pitch, roll, yaw, -sp.vz
+                return self.velocity_setpoint(sp, h)
             # The thrust model of [mavlink]; FRD body rates (about forward, right, down), or,
             # when the rates are ignored, a level attitude at the quaternion's yaw (held by the
             # fake's velocity loops, which level the vehicle).
-            climb = (sp.thrust - self.mavlink_cfg["hover_thrust"]) / self.mavlink_cfg["climb_thrust"]
+            climb = self.profile.climb_of_thrust(sp.thrust, self.mavlink_cfg)
             if sp.type_mask & MAV.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE:
                 return -sp.body_pitch_rate, -sp.body_roll_rate, -sp.body_yaw_rate, climb
             w, _, _, z_q = sp.q

@@ -144,12 +144,15 @@ def test_ubnav_run_flies_the_vehicle_and_ctrl_c_lands_it(tmp_path: Path):
         run.send_signal(signal.SIGINT)
         stdout, stderr = run.communicate(timeout=30)
         assert fake.wait_for("mode AUTO.LAND"), fake.lines
-    assert run.returncode == 0, stderr
+    # Interrupted (exit 130), with the record and the flight log complete and reportable.
+    assert run.returncode == 130, stderr
+    assert "the mission record is kept" in stderr
     record = json.loads((out / "mission.json").read_text())
     assert record["outcome"] == "aborted"
     assert kinds(record) == ["aborted", "land"]
     assert "aborted" in stdout
     assert (out / "mission.mcap").stat().st_size > 0, "a real flight leaves a flight log too"
+    assert main(["report", str(out)]) == 0
 
 
 def test_the_live_view_follows_a_real_vehicle(tmp_path: Path):

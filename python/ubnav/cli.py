@@ -130,6 +130,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     clock = {} if args.vehicle is not None else {"realtime": args.realtime}
     record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), solver=args.solver, seed=args.seed, threads=args.threads, **clock, **_budget(args))
     _print_mission(record, path)
+    if record["outcome"] == "aborted":
+        # Ctrl-C: the record and the flight log are complete; `ubnav report` makes the report.
+        errors.print(Text(f"interrupted: the mission record is kept (ubnav report {path.parent})"))
+        return 130
     _report(args, path, scenario)
     return 0
 

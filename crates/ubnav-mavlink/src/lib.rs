@@ -1,25 +1,29 @@
 //! ubnav-mavlink: a [`VehicleDriver`] that flies PX4 and ArduPilot multirotors over MAVLink, so
 //! the mission runtime, the planner and the observation module fly a real vehicle unchanged.
 //!
-//! [`MavlinkDriver::connect`] opens the link, waits for the autopilot's heartbeat, streams
-//! setpoints, switches to OFFBOARD (PX4) or GUIDED (ArduPilot), arms and takes off to the
-//! scenario's hover altitude; the runtime then hovers for `vehicle.hover_time` and flies the
-//! planner's actions. docs/vehicles.md describes the connection strings, the two command paths,
-//! the frames, the `LANDING_TARGET` convention for camera detections and the failsafes.
+//! [`MavlinkDriver::connect`] opens the link, waits for the autopilot's heartbeat and requests
+//! the telemetry it reads; [`MavlinkDriver::take_off`] switches to OFFBOARD (PX4, with setpoints
+//! streaming) or GUIDED (ArduCopter, with none until it is airborne: setpoints on the ground
+//! cancel its take-off), arms as soon as the autopilot is ready (showing its STATUSTEXT
+//! meanwhile) and takes off to the scenario's hover altitude, done when steady there; the runtime
+//! then hovers for `vehicle.hover_time` and flies the planner's actions. Whatever ends a take-off
+//! early (a failure, Ctrl-C, the link lost) lands the vehicle and still gives a mission record.
+//! docs/vehicles.md describes the connection strings, the two command paths, the frames, the
+//! `LANDING_TARGET` convention for camera detections and the failsafes.
 
 mod address;
 mod link;
 mod protocol;
 
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use mavlink::dialects::common::MavCmd;
 use ubnav_core::control::{Measured, MotionController, Reference};
 use ubnav_core::geometry::Vec3;
 use ubnav_core::models::uav::UavModel;
-use ubnav_core::runtime::{self, MissionObserver, MissionRecord, RuntimeError, SimulationOptions};
+use ubnav_core::runtime::{self, MissionObserver, MissionRecord, Outcome, RuntimeError, SimulationOptions};
 use ubnav_core::scenario::{Mavlink, Scenario};
 use ubnav_core::seconds::{self, SecondsError};
 use ubnav_core::vehicle::{Command, DriverError, SensorReadings, TruePose, VehicleDriver, VehicleEvent};
@@ -43,7 +47,7 @@ pub enum MavlinkError {
     NoAck { command: String, seconds: f64 },
     #[error("the autopilot acknowledged {0} but its heartbeat did not show it within {1} s (mavlink.command_timeout)")]
     NotConfirmed(String, f64),
-    #[error("take-off did not reach {altitude} m within {seconds} s (mavlink.takeoff_timeout); last altitude {reached:.2} m")]
+    #[error("take-off did not settle at {altitude} m within {seconds} s (mavlink.takeoff_timeout); last altitude {reached:.2} m")]
     Takeoff { altitude: f64, seconds: f64, reached: f64 },
     #[error("AR tag id {0} cannot be sent as a LANDING_TARGET target_num (ids must be below {SEARCH_TARGET_NUM})")]
     TagId(u32),
@@ -69,81 +73,211 @@ pub struct MavlinkDriver {
     /// The autopilot's (system, component).
     target: (u8, u8),
     control: ubnav_core::scenario::Control,
+    /// Silence after which a take-off gives the link up (`failsafe.link_land_after`, s).
+    link_land_after: f64,
+    /// Whether the take-off is done: from then on, leaving the control mode is a pilot's doing.
+    airborne: bool,
     landed: bool,
 }
 
+/// How a take-off ended short of the mission; the vehicle has been told to land.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TakeoffEnd {
+    #[error("take-off failed: {0}; landing")]
+    Failed(MavlinkError),
+    #[error("the operator aborted the take-off; landing")]
+    Aborted,
+    #[error("{0} during the take-off; landing")]
+    LinkLost(String),
+}
+
+impl TakeoffEnd {
+    /// The mission's outcome.
+    pub fn outcome(&self) -> Outcome {
+        match self {
+            TakeoffEnd::Failed(_) => Outcome::TakeoffFailed,
+            TakeoffEnd::Aborted => Outcome::Aborted,
+            TakeoffEnd::LinkLost(_) => Outcome::LinkLost,
+        }
+    }
+}
+
+impl From<MavlinkError> for TakeoffEnd {
+    fn from(e: MavlinkError) -> Self {
+        TakeoffEnd::Failed(e)
+    }
+}
+
+/// How often a waiting take-off looks at the operator's abort and the link.
+const POLL: Duration = Duration::from_millis(20);
+/// Between two arming attempts of an autopilot that is not ready yet.
+const ARM_RETRY: Duration = Duration::from_secs(2);
+/// The telemetry rate requested from the autopilot (Hz).
+const TELEMETRY_RATE: f64 = 50.0;
+
 impl MavlinkDriver {
-    /// Connects to the vehicle at `connection`, arms it and takes off to `uav.start`'s
-    /// altitude, facing `uav.heading_deg`. `model` gives the tags' positions and the camera
-    /// model for the detections.
+    /// Connects to the vehicle at `connection` and requests its telemetry. `model` gives the
+    /// tags' positions and the camera model for the detections.
     pub fn connect(connection: &str, scenario: &Scenario, model: Arc<UavModel>) -> Result<Self, MavlinkError> {
         if let Some(id) = scenario.obstacles.iter().flat_map(|o| &o.tags).map(|t| t.id).find(|id| *id >= SEARCH_TARGET_NUM as u32) {
             return Err(MavlinkError::TagId(id));
         }
         let address = mavlink_address(connection)?;
         let config = scenario.mavlink.clone();
+        // Checked before the link opens: a take-off must not find a bad time-out midway.
+        for (field, seconds) in [("mavlink.command_timeout", config.command_timeout), ("mavlink.ready_timeout", config.ready_timeout), ("mavlink.takeoff_timeout", config.takeoff_timeout), ("mavlink.takeoff_settle", config.takeoff_settle), ("mavlink.stream_before_mode", config.stream_before_mode)] {
+            seconds::duration(field, seconds)?;
+        }
         let link = Link::open(connection, &address, &config)?;
         let heartbeat = wait_for_autopilot(&link, connection, config.heartbeat_timeout)?;
-        let mut driver = Self {
+        let target = (heartbeat.system, heartbeat.component);
+        for request in protocol::telemetry_requests(TELEMETRY_RATE, target) {
+            link.send(&request)?;
+        }
+        Ok(Self {
             link,
             origin: config.origin(&scenario.uav),
             config,
             model,
             autopilot: heartbeat.autopilot,
-            target: (heartbeat.system, heartbeat.component),
+            target,
             control: scenario.control.clone(),
+            link_land_after: scenario.failsafe.link_land_after,
+            airborne: false,
             landed: false,
-        };
-        let hover = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading: scenario.uav.heading_deg.to_radians(), altitude: scenario.uav.start[2] };
-        driver.take_off(hover)?;
-        Ok(driver)
+        })
     }
 
-    /// Streams hover setpoints, switches to the external-control mode, arms and climbs to the
-    /// hover altitude under the motion control module.
-    fn take_off(&mut self, hover: Reference) -> Result<(), MavlinkError> {
+    /// Takes off to `hover` (its altitude and heading) the way the autopilot supports; on any
+    /// end short of it (refused, too slow, `abort` set, the link lost) lands the vehicle.
+    pub fn take_off(&mut self, hover: Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
+        let climbed = match self.autopilot {
+            Autopilot::Px4 => self.take_off_offboard(hover, abort),
+            Autopilot::ArduPilot => self.take_off_guided(hover, abort),
+        };
+        match climbed {
+            Ok(()) => {
+                self.airborne = true;
+                Ok(())
+            }
+            Err(end) => {
+                // The landing is best effort: the link may be what failed.
+                let _ = self.land();
+                Err(end)
+            }
+        }
+    }
+
+    /// PX4: OFFBOARD is accepted only while setpoints stream; the motion control module climbs.
+    fn take_off_offboard(&mut self, hover: Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
         let mut controller = MotionController::new(&self.control);
-        // The autopilot accepts OFFBOARD only once setpoints are streaming.
-        self.fly_until(&mut controller, &hover, ("mavlink.stream_before_mode", self.config.stream_before_mode), |_| false)?;
-        let timeout = seconds::duration("mavlink.command_timeout", self.config.command_timeout)?;
+        self.fly_until(Some(&mut controller), &hover, self.config.stream_before_mode, abort, |_| false)?;
+        self.switch_mode()?;
+        self.arm_when_ready(abort)?;
+        self.climb(Some(&mut controller), &hover, abort)
+    }
+
+    /// ArduCopter: GUIDED, armed, `MAV_CMD_NAV_TAKEOFF`, and no setpoint until it is steady at
+    /// the altitude (a setpoint on the ground cancels its take-off).
+    fn take_off_guided(&mut self, hover: Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
+        self.link.shared().setpoint = None;
+        self.switch_mode()?;
+        self.arm_when_ready(abort)?;
+        let altitude = (hover.altitude - self.origin[2]) as f32;
+        self.link.command(self.target, MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, f32::NAN, 0.0, 0.0, altitude], self.command_timeout()).map_err(|e| during(e, "take-off"))?;
+        self.climb(None, &hover, abort)
+    }
+
+    fn command_timeout(&self) -> Duration {
+        // Checked in `connect`.
+        Duration::from_secs_f64(self.config.command_timeout)
+    }
+
+    fn switch_mode(&self) -> Result<(), MavlinkError> {
         let [p1, p2, p3] = self.autopilot.set_mode_params();
         let switch = format!("the switch to {}", self.autopilot.control_mode_name());
-        self.link.command(self.target, MavCmd::MAV_CMD_DO_SET_MODE, [p1, p2, p3, 0.0, 0.0, 0.0, 0.0], timeout).map_err(|e| during(e, &switch))?;
+        self.link.command(self.target, MavCmd::MAV_CMD_DO_SET_MODE, [p1, p2, p3, 0.0, 0.0, 0.0, 0.0], self.command_timeout()).map_err(|e| during(e, &switch))?;
         let autopilot = self.autopilot;
-        self.confirm(&switch, |h| autopilot.in_control_mode(h.custom_mode))?;
-        self.link.command(self.target, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], timeout).map_err(|e| during(e, "arming"))?;
-        self.confirm("arming", |h| h.armed)?;
-        if self.autopilot == Autopilot::ArduPilot {
-            // ArduCopter ignores guided setpoints on the ground until told to take off.
-            self.link.command(self.target, MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, hover.altitude as f32], timeout).map_err(|e| during(e, "take-off"))?;
+        self.confirm(&switch, |h| autopilot.in_control_mode(h.custom_mode))
+    }
+
+    /// Arms, retrying while the autopilot refuses because it is not ready yet (its reasons come
+    /// as STATUSTEXT, shown on standard error), for up to `mavlink.ready_timeout`.
+    fn arm_when_ready(&self, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
+        let ready_by = Instant::now() + Duration::from_secs_f64(self.config.ready_timeout);
+        loop {
+            self.interruption(abort)?;
+            match self.link.command(self.target, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], self.command_timeout()) {
+                Ok(()) => return Ok(self.confirm("arming", |h| h.armed)?),
+                Err(MavlinkError::Denied { .. }) if Instant::now() < ready_by => {
+                    let retry = Instant::now() + ARM_RETRY;
+                    while Instant::now() < retry {
+                        self.interruption(abort)?;
+                        std::thread::sleep(POLL);
+                    }
+                }
+                Err(MavlinkError::Denied { result, .. }) => {
+                    return Err(TakeoffEnd::Failed(MavlinkError::Denied { command: format!("arming for {} s (mavlink.ready_timeout; the autopilot's reasons are above)", self.config.ready_timeout), result }));
+                }
+                Err(e) => return Err(during(e, "arming").into()),
+            }
         }
-        let (origin, tolerance) = (self.origin, self.config.takeoff_tolerance);
-        let reached = self.fly_until(&mut controller, &hover, ("mavlink.takeoff_timeout", self.config.takeoff_timeout), |t| t.altitude(origin).is_some_and(|a| (a - hover.altitude).abs() < tolerance))?;
-        if !reached {
-            let last = self.link.shared().telemetry.altitude(origin).unwrap_or(0.0);
-            return Err(MavlinkError::Takeoff { altitude: hover.altitude, seconds: self.config.takeoff_timeout, reached: last });
+    }
+
+    /// Climbs (under `controller`, or the autopilot's own take-off when `None`) until steady
+    /// within `mavlink.takeoff_tolerance` of the altitude for `mavlink.takeoff_settle`.
+    fn climb(&mut self, controller: Option<&mut MotionController>, hover: &Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
+        let (origin, tolerance, settle) = (self.origin, self.config.takeoff_tolerance, Duration::from_secs_f64(self.config.takeoff_settle));
+        let mut steady_since: Option<Instant> = None;
+        let reached = self.fly_until(controller, hover, self.config.takeoff_timeout, abort, |t| {
+            let within = t.altitude(origin).is_some_and(|a| (a - hover.altitude).abs() < tolerance);
+            steady_since = if within { steady_since.or_else(|| Some(Instant::now())) } else { None };
+            steady_since.is_some_and(|since| since.elapsed() >= settle)
+        })?;
+        if reached {
+            return Ok(());
         }
-        Ok(())
+        let last = self.link.shared().telemetry.altitude(origin).unwrap_or(0.0);
+        Err(MavlinkError::Takeoff { altitude: hover.altitude, seconds: self.config.takeoff_timeout, reached: last }.into())
+    }
+
+    /// Why a take-off must stop now, if it must: the operator's abort, or a link closed or
+    /// silent beyond `failsafe.link_land_after`.
+    fn interruption(&self, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
+        if abort.load(Ordering::Relaxed) {
+            return Err(TakeoffEnd::Aborted);
+        }
+        let shared = self.link.shared();
+        if let Some(why) = &shared.closed {
+            return Err(TakeoffEnd::LinkLost(why.clone()));
+        }
+        match shared.heartbeat.map(|h| h.at.elapsed().as_secs_f64()) {
+            Some(silence) if silence > self.link_land_after => Err(TakeoffEnd::LinkLost(format!("no heartbeat for {silence:.1} s"))),
+            _ => Ok(()),
+        }
     }
 
     /// Waits for a heartbeat that shows `what` happened.
     fn confirm(&self, what: &str, shows: impl Fn(&Heartbeat) -> bool) -> Result<(), MavlinkError> {
         let seconds = self.config.command_timeout;
-        if self.link.wait_for(seconds::duration("mavlink.command_timeout", seconds)?, |s| s.heartbeat.as_ref().is_some_and(&shows)) { Ok(()) } else { Err(MavlinkError::NotConfirmed(what.to_owned(), seconds)) }
+        if self.link.wait_for(self.command_timeout(), |s| s.heartbeat.as_ref().is_some_and(&shows)) { Ok(()) } else { Err(MavlinkError::NotConfirmed(what.to_owned(), seconds)) }
     }
 
-    /// Runs the motion control module on the telemetry at its rate, streaming its commands,
-    /// until `done` or the time-out `(field, seconds)` passes; whether `done` held.
-    fn fly_until(&mut self, controller: &mut MotionController, reference: &Reference, (field, timeout): (&str, f64), done: impl Fn(&protocol::Telemetry) -> bool) -> Result<bool, MavlinkError> {
+    /// Runs the motion control module (when given) on the telemetry at its rate, streaming its
+    /// commands, until `done`, for at most `timeout` seconds; whether `done` held.
+    fn fly_until(&mut self, mut controller: Option<&mut MotionController>, reference: &Reference, timeout: f64, abort: &AtomicBool, mut done: impl FnMut(&protocol::Telemetry) -> bool) -> Result<bool, TakeoffEnd> {
         let dt = 1.0 / self.control.rate;
-        let period = seconds::duration("1 / control.rate", dt)?;
-        let deadline = Instant::now() + seconds::duration(field, timeout)?;
+        let period = Duration::from_secs_f64(dt);
+        let deadline = Instant::now() + Duration::from_secs_f64(timeout);
         while Instant::now() < deadline {
-            let r = self.link.shared().telemetry.take_readings(&self.model, self.origin);
-            let measured = Measured { forward_velocity: r.forward_velocity, lateral_velocity: r.lateral_velocity, heading: r.heading, altitude: r.altitude };
-            let command = controller.command(reference, &measured, dt);
+            self.interruption(abort)?;
             let mut shared = self.link.shared();
-            shared.setpoint = Some((protocol::setpoint(&self.config, &command, self.target), Instant::now()));
+            if let Some(controller) = controller.as_deref_mut() {
+                let r = shared.telemetry.take_readings(&self.model, self.origin);
+                let measured = Measured { forward_velocity: r.forward_velocity, lateral_velocity: r.lateral_velocity, heading: r.heading, altitude: r.altitude };
+                let command = controller.command(reference, &measured, dt);
+                shared.setpoint = Some((protocol::setpoint(&self.config, self.autopilot, &command, r.heading, self.target), Instant::now()));
+            }
             if done(&shared.telemetry) {
                 return Ok(true);
             }
@@ -175,7 +309,9 @@ fn wait_for_autopilot(link: &Link, connection: &str, timeout: f64) -> Result<Hea
 impl VehicleDriver for MavlinkDriver {
     fn send(&mut self, command: &Command) -> Result<(), DriverError> {
         if !self.landed {
-            self.link.shared().setpoint = Some((protocol::setpoint(&self.config, command, self.target), Instant::now()));
+            let mut shared = self.link.shared();
+            let heading = shared.telemetry.heading().unwrap_or(command.reference.heading);
+            shared.setpoint = Some((protocol::setpoint(&self.config, self.autopilot, command, heading, self.target), Instant::now()));
         }
         Ok(())
     }
@@ -191,20 +327,38 @@ impl VehicleDriver for MavlinkDriver {
     }
 
     /// Without a true pose, collisions and region exits are not detected (the geofence acts
-    /// on the estimate instead).
+    /// on the estimate instead). Once airborne, a heartbeat outside the control mode, or
+    /// disarmed, is a pilot taking over: the streamer stops at once, so as never to fight them.
     fn event(&self) -> Option<VehicleEvent> {
-        None
+        if !self.airborne || self.landed {
+            return None;
+        }
+        let mut shared = self.link.shared();
+        let h = shared.heartbeat?;
+        if self.autopilot.in_control_mode(h.custom_mode) && h.armed {
+            return None;
+        }
+        shared.streaming = false;
+        Some(VehicleEvent::Preempted)
     }
 
     fn link_silence(&self) -> Option<f64> {
-        self.link.shared().heartbeat.map(|h| h.at.elapsed().as_secs_f64())
+        let shared = self.link.shared();
+        if shared.closed.is_some() {
+            return Some(f64::INFINITY);
+        }
+        shared.heartbeat.map(|h| h.at.elapsed().as_secs_f64())
+    }
+
+    fn dropped_readings(&self) -> usize {
+        self.link.shared().telemetry.dropped
     }
 
     /// `MAV_CMD_NAV_LAND`. A denial is an error; no acknowledgement is not, because the link may
     /// be the thing that failed — the autopilot's own offboard-loss failsafe then lands, as the
     /// setpoints stop.
     fn land(&mut self) -> Result<(), DriverError> {
-        if self.landed {
+        if self.landed || !self.link.shared().streaming {
             return Ok(());
         }
         self.landed = true;
@@ -232,9 +386,18 @@ pub enum FlightError {
 pub fn fly_vehicle(connection: &str, scenario: &Scenario, target_mean: Vec3, options: &SimulationOptions, observer: Option<&mut dyn MissionObserver>, abort: Arc<AtomicBool>) -> Result<MissionRecord, FlightError> {
     let model = Arc::new(UavModel::for_planning(scenario, target_mean).map_err(RuntimeError::from)?);
     let mut driver = MavlinkDriver::connect(connection, scenario, model.clone())?;
+    let hover = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading: scenario.uav.heading_deg.to_radians(), altitude: scenario.uav.start[2] };
+    if let Err(end) = driver.take_off(hover, &abort) {
+        let kind = end.outcome().name();
+        return Ok(runtime::not_flown(scenario, &model, options.solver.name(), options.seed, observer, end.outcome(), kind, &end.to_string()));
+    }
     let options = SimulationOptions { clock: runtime::Clock::Realtime, ..*options };
     let flown = runtime::fly(scenario, model, &mut driver, &options, None, observer, abort);
-    driver.land().map_err(RuntimeError::from)?;
+    // The runtime has landed the vehicle unless it failed (or a pilot has it: then this does
+    // nothing, as the driver knows).
+    if flown.is_err() {
+        let _ = driver.land();
+    }
     Ok(flown?)
 }
 

@@ -4,7 +4,8 @@
 //! (PX4 leaves OFFBOARD when setpoints stop for 0.5 s). When the commands stop coming (between
 //! take-off and the mission, after it, while a command is acknowledged) the streamer holds the
 //! vehicle instead of repeating a stale command: a stale body rate would keep the vehicle
-//! tilting.
+//! tilting. The autopilot's STATUSTEXT messages (why it refuses to arm, what its estimator is
+//! doing) are shown on standard error as they come.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -48,8 +49,11 @@ pub struct Shared {
     pub unsupported: Option<MavlinkError>,
     /// The latest command's setpoint and when it was set; none before the first command.
     pub setpoint: Option<(MavMessage, Instant)>,
-    /// Whether the streamer may send at all (not after landing).
+    /// Whether the streamer may send at all (not after landing, nor once a pilot has the
+    /// vehicle).
     pub streaming: bool,
+    /// Why the link is known to be closed (a TCP peer gone): nothing more will come.
+    pub closed: Option<String>,
 }
 
 type Connection = mavlink::Connection<MavMessage>;
@@ -69,8 +73,10 @@ impl Link {
         let connection = Arc::new(opened);
         let shared = Arc::new(Mutex::new(Shared { streaming: true, ..Shared::default() }));
         let stop = Arc::new(AtomicBool::new(false));
+        // A stream link ends when its peer does; a datagram link can only fall silent.
+        let stream_link = address.starts_with("tcp");
         let threads = vec![
-            spawn("ubnav-mavlink-receive", receive(connection.clone(), shared.clone(), stop.clone())),
+            spawn("ubnav-mavlink-receive", receive(connection.clone(), shared.clone(), stop.clone(), stream_link)),
             spawn("ubnav-mavlink-stream", stream(connection.clone(), shared.clone(), stop.clone(), config.clone())),
         ];
         Ok(Self { connection, shared, stop, threads })
@@ -81,7 +87,13 @@ impl Link {
     }
 
     pub fn send(&self, message: &MavMessage) -> Result<(), MavlinkError> {
-        self.connection.send(&header(), message).map(|_| ()).map_err(|e| MavlinkError::Io(format!("sending {}: {e}", message_name(message))))
+        match self.connection.send(&header(), message) {
+            Ok(_) => Ok(()),
+            Err(e) => {
+                note_closed(&mut self.shared(), &e);
+                Err(MavlinkError::Io(format!("sending {}: {e}", message_name(message))))
+            }
+        }
     }
 
     /// Sends `COMMAND_LONG` and waits for its `COMMAND_ACK`: accepted is `Ok`, anything else an
@@ -138,15 +150,34 @@ fn spawn(name: &str, job: impl FnOnce() + Send + 'static) -> JoinHandle<()> {
     std::thread::Builder::new().name(name.to_owned()).spawn(job).expect("threads can be spawned")
 }
 
-fn receive(connection: Arc<Connection>, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool>) -> impl FnOnce() + Send + 'static {
+fn receive(connection: Arc<Connection>, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool>, stream_link: bool) -> impl FnOnce() + Send + 'static {
     move || {
         while !stop.load(Ordering::Relaxed) {
             match connection.try_recv() {
                 Ok((header, message)) => absorb(&mut shared.lock().unwrap_or_else(|p| p.into_inner()), header, &message),
+                Err(mavlink::error::MessageReadError::Io(e)) if stream_link && ends_stream(e.kind()) => {
+                    shared.lock().unwrap_or_else(|p| p.into_inner()).closed.get_or_insert_with(|| format!("the autopilot closed the link ({e})"));
+                    return;
+                }
                 // Nothing waiting (or a frame that did not parse): look again shortly.
                 Err(_) => std::thread::sleep(IDLE),
             }
         }
+    }
+}
+
+/// Whether an I/O error means the peer of a stream has gone.
+fn ends_stream(kind: std::io::ErrorKind) -> bool {
+    use std::io::ErrorKind::*;
+    matches!(kind, UnexpectedEof | ConnectionReset | ConnectionAborted | BrokenPipe | NotConnected)
+}
+
+/// Notes a send that failed because the peer has gone.
+fn note_closed(shared: &mut Shared, e: &mavlink::error::MessageWriteError) {
+    if let mavlink::error::MessageWriteError::Io(io) = e
+        && ends_stream(io.kind())
+    {
+        shared.closed.get_or_insert_with(|| format!("the autopilot closed the link ({io})"));
     }
 }
 
@@ -160,6 +191,10 @@ fn absorb(shared: &mut Shared, header: MavHeader, message: &MavMessage) {
             Ok(None) => {}
             Err(e) => shared.unsupported = Some(e),
         },
+        MavMessage::STATUSTEXT(t) => {
+            let text = t.text.to_str().unwrap_or("(not UTF-8)").trim_end_matches('\0');
+            eprintln!("autopilot: {text}");
+        }
         MavMessage::COMMAND_ACK(a) => {
             shared.acks.retain(|(c, _)| *c != a.command);
             shared.acks.push((a.command, a.result));
@@ -175,8 +210,8 @@ fn current_setpoint(shared: &Shared, config: &Mavlink) -> Option<MavMessage> {
     if at.elapsed() < STALE {
         return Some(message.clone());
     }
-    let target = shared.heartbeat.map(|h| (h.system, h.component))?;
-    Some(protocol::hold_setpoint(config, shared.telemetry.yaw.unwrap_or(0.0), target))
+    let h = shared.heartbeat?;
+    Some(protocol::hold_setpoint(config, h.autopilot, shared.telemetry.yaw.unwrap_or(0.0), (h.system, h.component)))
 }
 
 fn stream(connection: Arc<Connection>, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool>, config: Mavlink) -> impl FnOnce() + Send + 'static {
@@ -189,12 +224,16 @@ fn stream(connection: Arc<Connection>, shared: Arc<Mutex<Shared>>, stop: Arc<Ato
             let setpoint = current_setpoint(&shared.lock().unwrap_or_else(|p| p.into_inner()), &config);
             // A failed send is retried on the next period; a link that stays down shows as a
             // silent heartbeat, which the runtime's failsafes handle.
+            let mut sent = Vec::new();
             if let Some(s) = setpoint {
-                let _ = connection.send(&header(), &s);
+                sent.push(connection.send(&header(), &s));
             }
             if Instant::now() >= next_heartbeat {
-                let _ = connection.send(&header(), &our_heartbeat());
+                sent.push(connection.send(&header(), &our_heartbeat()));
                 next_heartbeat += Duration::from_secs(1);
+            }
+            for e in sent.iter().filter_map(|r| r.as_ref().err()) {
+                note_closed(&mut shared.lock().unwrap_or_else(|p| p.into_inner()), e);
             }
             next += period;
             if let Some(wait) = next.checked_duration_since(Instant::now()) {

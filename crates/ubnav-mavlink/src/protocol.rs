@@ -63,21 +63,23 @@ impl Autopilot {
     }
 }
 
-/// The setpoint message of `command` on the configured path, for the autopilot `target`
-/// (system, component).
-pub fn setpoint(config: &Mavlink, command: &Command, target: (u8, u8)) -> MavMessage {
+/// The setpoint message of `command` on the configured path for `autopilot` at `target`
+/// (system, component), the vehicle facing `heading` (rad, the latest telemetry's).
+pub fn setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, heading: f64, target: (u8, u8)) -> MavMessage {
     match config.command {
-        CommandPath::Velocity => velocity_setpoint(command, target),
-        CommandPath::Rates => rates_setpoint(config, command, target),
+        CommandPath::Velocity => velocity_setpoint(command, heading, target),
+        CommandPath::Rates => rates_setpoint(config, autopilot, command, target),
     }
 }
 
-/// Body-frame velocities (`MAV_FRAME_BODY_NED`: forward, right, down, rotated by the vehicle's
-/// yaw) from the action's references, the climb rate from the altitude loop, the yaw held at
-/// the action's heading. Positions, accelerations and the yaw rate are ignored.
-fn velocity_setpoint(command: &Command, (system, component): (u8, u8)) -> MavMessage {
+/// The action's body velocities and the altitude loop's climb rate turned by the vehicle's
+/// `heading` into `MAV_FRAME_LOCAL_NED`, and the action's heading as an absolute yaw:
+/// ArduCopter reads the yaw of a body-frame setpoint as relative to the current heading, and
+/// both autopilots read it as absolute in LOCAL_NED. Positions, accelerations and the yaw rate
+/// are ignored.
+fn velocity_setpoint(command: &Command, heading: f64, (system, component): (u8, u8)) -> MavMessage {
     let r = &command.reference;
-    let v = frames::body_to_frd([r.forward_velocity, r.lateral_velocity, command.output.climb_rate]);
+    let v = frames::world_vector_to_ned(frames::body_to_world([r.forward_velocity, r.lateral_velocity, command.output.climb_rate], heading));
     let ignore = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE
         | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Y_IGNORE
         | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Z_IGNORE
@@ -93,17 +95,14 @@ fn velocity_setpoint(command: &Command, (system, component): (u8, u8)) -> MavMes
         type_mask: ignore,
         target_system: system,
         target_component: component,
-        // Deprecated in the spec in favour of BODY_FRD, but the frame PX4 and ArduPilot read
-        // body velocities with yaw-only rotation in.
-        #[allow(deprecated)]
-        coordinate_frame: MavFrame::MAV_FRAME_BODY_NED,
+        coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
         ..SET_POSITION_TARGET_LOCAL_NED_DATA::DEFAULT
     })
 }
 
-/// The motion control module's body rates (FRD) and its climb rate as normalised thrust:
-/// `hover_thrust + climb_thrust · climb rate`, clamped to [0, 1]. The attitude is ignored.
-fn rates_setpoint(config: &Mavlink, command: &Command, (system, component): (u8, u8)) -> MavMessage {
+/// The motion control module's body rates (FRD) and its climb rate as the autopilot's thrust
+/// (see [`thrust`]). The attitude is ignored.
+fn rates_setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, (system, component): (u8, u8)) -> MavMessage {
     let u = &command.output;
     let rates = frames::rates_to_frd(u.roll_rate, u.pitch_rate, u.yaw_rate);
     MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
@@ -111,7 +110,7 @@ fn rates_setpoint(config: &Mavlink, command: &Command, (system, component): (u8,
         body_roll_rate: rates[0] as f32,
         body_pitch_rate: rates[1] as f32,
         body_yaw_rate: rates[2] as f32,
-        thrust: thrust(config, u.climb_rate) as f32,
+        thrust: thrust(config, autopilot, u.climb_rate) as f32,
         target_system: system,
         target_component: component,
         type_mask: AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE,
@@ -120,16 +119,17 @@ fn rates_setpoint(config: &Mavlink, command: &Command, (system, component): (u8,
 }
 
 /// The setpoint that holds the vehicle where it is, facing `yaw` (NED, rad), sent when the
-/// commands stop coming: zero body velocities, or a level attitude at hover thrust.
-pub fn hold_setpoint(config: &Mavlink, yaw: f64, (system, component): (u8, u8)) -> MavMessage {
+/// commands stop coming: zero velocities, or a level attitude at the thrust that holds altitude.
+pub fn hold_setpoint(config: &Mavlink, autopilot: Autopilot, yaw: f64, (system, component): (u8, u8)) -> MavMessage {
+    let heading = frames::yaw_to_heading(yaw);
     match config.command {
-        CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::control::Reference { heading: frames::yaw_to_heading(yaw), ..Default::default() }, ..Default::default() }, (system, component)),
+        CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::control::Reference { heading, ..Default::default() }, ..Default::default() }, heading, (system, component)),
         CommandPath::Rates => {
             let (sin, cos) = (yaw / 2.0).sin_cos();
             let ignore_rates = AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE;
             MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
                 q: [cos as f32, 0.0, 0.0, sin as f32],
-                thrust: config.hover_thrust as f32,
+                thrust: thrust(config, autopilot, 0.0) as f32,
                 target_system: system,
                 target_component: component,
                 type_mask: ignore_rates,
@@ -139,10 +139,46 @@ pub fn hold_setpoint(config: &Mavlink, yaw: f64, (system, component): (u8, u8)) 
     }
 }
 
-/// The rates path's thrust for a climb rate (m/s).
-pub fn thrust(config: &Mavlink, climb_rate: f64) -> f64 {
-    (config.hover_thrust + config.climb_thrust * climb_rate).clamp(0.0, 1.0)
+/// The rates path's thrust for a climb rate (m/s), clamped to [0, 1]. PX4's thrust is absolute:
+/// `hover_thrust + climb_thrust · climb rate`. ArduCopter's is a climb-rate demand: 0.5 holds,
+/// 1 and 0 are its climb and descent limits `ardupilot_climb_up` / `ardupilot_climb_down`.
+pub fn thrust(config: &Mavlink, autopilot: Autopilot, climb_rate: f64) -> f64 {
+    let t = match autopilot {
+        Autopilot::Px4 => config.hover_thrust + config.climb_thrust * climb_rate,
+        Autopilot::ArduPilot => 0.5 + 0.5 * climb_rate / if climb_rate >= 0.0 { config.ardupilot_climb_up } else { config.ardupilot_climb_down },
+    };
+    t.clamp(0.0, 1.0)
 }
+
+/// The telemetry the driver reads, requested from the autopilot at `rate` (Hz) each:
+/// ArduCopter streams nothing on a new link until asked.
+pub fn telemetry_requests(rate: f64, (system, component): (u8, u8)) -> Vec<MavMessage> {
+    const WANTED: [u32; 5] = [
+        32,  // LOCAL_POSITION_NED
+        30,  // ATTITUDE
+        132, // DISTANCE_SENSOR
+        1,   // SYS_STATUS
+        245, // EXTENDED_SYS_STATE
+    ];
+    WANTED
+        .iter()
+        .map(|&id| {
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                param1: id as f32,
+                param2: (1e6 / rate) as f32,
+                target_system: system,
+                target_component: component,
+                ..COMMAND_LONG_DATA::DEFAULT
+            })
+        })
+        .collect()
+}
+
+/// The largest speed (m/s) and distance from the origin (m) a reading may show: beyond them it
+/// is a broken value (an indoor multirotor does neither).
+const MAX_SPEED: f64 = 50.0;
+const MAX_DISTANCE: f64 = 10_000.0;
 
 /// What the autopilot last reported, in its frames.
 #[derive(Debug, Clone, Default)]
@@ -158,28 +194,57 @@ pub struct Telemetry {
     /// in FRD) and the search target's camera angles.
     pub tag: Option<(u32, Vec3)>,
     pub target_angles: Option<[f64; 2]>,
+    /// Readings out of their range (a range sensor's unsigned wrap-around, NaN, impossible
+    /// speeds), dropped.
+    pub dropped: usize,
 }
 
 impl Telemetry {
-    /// Takes in one telemetry message (others are ignored).
+    /// Takes in one telemetry message (others are ignored); a value out of its range is
+    /// dropped and counted.
     pub fn absorb(&mut self, message: &MavMessage) {
         match message {
             MavMessage::LOCAL_POSITION_NED(p) => {
-                self.position_ned = Some([p.x as f64, p.y as f64, p.z as f64]);
-                self.velocity_ned = Some([p.vx as f64, p.vy as f64, p.vz as f64]);
+                let (position, velocity) = ([p.x as f64, p.y as f64, p.z as f64], [p.vx as f64, p.vy as f64, p.vz as f64]);
+                if self.usable(within(&position, MAX_DISTANCE) && within(&velocity, MAX_SPEED)) {
+                    self.position_ned = Some(position);
+                    self.velocity_ned = Some(velocity);
+                }
             }
-            MavMessage::ATTITUDE(a) => self.yaw = Some(a.yaw as f64),
-            MavMessage::DISTANCE_SENSOR(d) if d.orientation == MavSensorOrientation::MAV_SENSOR_ROTATION_PITCH_270 => self.distance = Some(d.current_distance as f64 / 100.0),
+            MavMessage::ATTITUDE(a) => {
+                if self.usable(a.yaw.is_finite() && a.yaw.abs() <= 2.0 * std::f32::consts::PI) {
+                    self.yaw = Some(a.yaw as f64);
+                }
+            }
+            MavMessage::DISTANCE_SENSOR(d) if d.orientation == MavSensorOrientation::MAV_SENSOR_ROTATION_PITCH_270 => {
+                // PX4's SIH sends a range just below zero as 65519 cm: outside the sensor's
+                // own [min_distance, max_distance].
+                if self.usable(d.current_distance >= d.min_distance && d.current_distance <= d.max_distance) {
+                    self.distance = Some(d.current_distance as f64 / 100.0);
+                }
+            }
             MavMessage::LANDING_TARGET(t) => self.absorb_landing_target(t),
             _ => {}
         }
     }
 
+    /// Whether a reading is usable; counts it as dropped when it is not.
+    fn usable(&mut self, ok: bool) -> bool {
+        self.dropped += usize::from(!ok);
+        ok
+    }
+
     fn absorb_landing_target(&mut self, t: &LANDING_TARGET_DATA) {
         if t.target_num == SEARCH_TARGET_NUM {
-            self.target_angles = Some([t.angle_x as f64, t.angle_y as f64]);
+            let angles = [t.angle_x as f64, t.angle_y as f64];
+            if self.usable(within(&angles, std::f64::consts::PI)) {
+                self.target_angles = Some(angles);
+            }
         } else if t.position_valid.contains(MavBool::MAV_BOOL_TRUE) && t.frame == MavFrame::MAV_FRAME_BODY_FRD {
-            self.tag = Some((t.target_num as u32, [t.x as f64, t.y as f64, t.z as f64]));
+            let offset = [t.x as f64, t.y as f64, t.z as f64];
+            if self.usable(within(&offset, MAX_DISTANCE)) {
+                self.tag = Some((t.target_num as u32, offset));
+            }
         }
     }
 
@@ -212,6 +277,11 @@ impl Telemetry {
             target_in_image: self.target_angles.take().and_then(|a| model.image_cell_of_angles(a)),
         }
     }
+}
+
+/// Every component finite and at most `limit` in size.
+fn within(v: &[f64], limit: f64) -> bool {
+    v.iter().all(|x| x.is_finite() && x.abs() <= limit)
 }
 
 #[cfg(test)]
@@ -251,45 +321,72 @@ mod tests {
     }
 
     #[test]
-    fn velocity_setpoints_are_body_frd_with_the_heading_as_yaw() {
+    fn velocity_setpoints_are_local_ned_with_the_heading_as_an_absolute_yaw() {
         let config = scenario().mavlink;
-        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, &command(), (1, 1)) else { panic!() };
-        #[allow(deprecated)]
-        let body_ned = MavFrame::MAV_FRAME_BODY_NED;
-        assert_eq!(m.coordinate_frame, body_ned);
-        // Forward 0.6, 0.3 to the left = −0.3 to the right, climbing 0.4 = −0.4 down.
-        assert_eq!((m.vx, m.vy, m.vz), (0.6, -0.3, -0.4));
-        assert!(m.yaw.abs() < 1e-7, "heading 90° is North");
+        // Facing North (heading 90°): forward 0.6 is North, 0.3 to the left is West (−0.3 East),
+        // climbing 0.4 is −0.4 down.
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::ArduPilot, &command(), FRAC_PI_2, (1, 1)) else { panic!() };
+        assert_eq!(m.coordinate_frame, MavFrame::MAV_FRAME_LOCAL_NED);
+        assert!((m.vx - 0.6).abs() < 1e-6 && (m.vy + 0.3).abs() < 1e-6 && (m.vz + 0.4).abs() < 1e-6, "{m:?}");
+        assert!(m.yaw.abs() < 1e-7, "heading 90° is yaw 0 (North), whatever the vehicle's heading");
+        // Facing East (heading 0): forward is East, left is North; the yaw is still the action's.
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::Px4, &command(), 0.0, (1, 1)) else { panic!() };
+        assert!((m.vx - 0.3).abs() < 1e-6 && (m.vy - 0.6).abs() < 1e-6, "{m:?}");
+        assert!(m.yaw.abs() < 1e-7);
         assert!(m.type_mask.contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE));
         assert!(!m.type_mask.contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VX_IGNORE));
         assert!(!m.type_mask.contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_IGNORE));
     }
 
     #[test]
-    fn rate_setpoints_change_sign_and_climb_is_thrust() {
+    fn rate_setpoints_change_sign_and_climb_is_each_autopilots_thrust() {
         let mut config = scenario().mavlink;
         config.command = CommandPath::Rates;
-        let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, &command(), (1, 1)) else { panic!() };
+        let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::Px4, &command(), 0.0, (1, 1)) else { panic!() };
         assert_eq!((m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate), (-0.2, -0.1, -0.3));
-        // 0.5 + 0.25 · 0.4 = 0.6.
+        // PX4, absolute thrust: 0.5 + 0.25 · 0.4 = 0.6.
         assert!((m.thrust - 0.6).abs() < 1e-6);
-        assert_eq!(thrust(&config, 10.0), 1.0);
-        assert_eq!(thrust(&config, -10.0), 0.0);
+        assert_eq!(thrust(&config, Autopilot::Px4, 10.0), 1.0);
+        assert_eq!(thrust(&config, Autopilot::Px4, -10.0), 0.0);
+        // ArduCopter, a climb-rate demand: 0.5 holds, 0.4 m/s of 2.5 up is 0.58, 0.3 m/s of
+        // 1.5 down is 0.4.
+        let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::ArduPilot, &command(), 0.0, (1, 1)) else { panic!() };
+        assert!((m.thrust - 0.58).abs() < 1e-6, "{}", m.thrust);
+        assert_eq!(thrust(&config, Autopilot::ArduPilot, 0.0), 0.5);
+        assert!((thrust(&config, Autopilot::ArduPilot, -0.3) - 0.4).abs() < 1e-12);
+        assert_eq!(thrust(&config, Autopilot::ArduPilot, 9.0), 1.0);
     }
 
     #[test]
     fn hold_setpoints_stop_the_vehicle() {
         let mut config = scenario().mavlink;
-        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = hold_setpoint(&config, 0.3, (1, 1)) else { panic!() };
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = hold_setpoint(&config, Autopilot::Px4, 0.3, (1, 1)) else { panic!() };
         assert_eq!((m.vx, m.vy, m.vz), (0.0, 0.0, 0.0));
         assert!((m.yaw - 0.3).abs() < 1e-6, "the yaw is kept");
         config.command = CommandPath::Rates;
-        let MavMessage::SET_ATTITUDE_TARGET(m) = hold_setpoint(&config, FRAC_PI_2, (1, 1)) else { panic!() };
+        let MavMessage::SET_ATTITUDE_TARGET(m) = hold_setpoint(&config, Autopilot::Px4, FRAC_PI_2, (1, 1)) else { panic!() };
         // Level, yawed 90° about down: q = (cos 45°, 0, 0, sin 45°); hover thrust; rates ignored.
         assert!((m.q[0] - m.q[3]).abs() < 1e-6 && (m.q[0] - 0.70710677).abs() < 1e-6 && m.q[1] == 0.0);
         assert_eq!(m.thrust, 0.5);
         assert!(m.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE));
         assert!(!m.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE));
+    }
+
+    #[test]
+    fn readings_out_of_range_are_dropped_and_counted() {
+        let sc = scenario();
+        let model = UavModel::new(&sc, 0).unwrap();
+        let origin = sc.mavlink.origin(&sc.uav);
+        let mut t = Telemetry::default();
+        let range = |cm| MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA { current_distance: cm, min_distance: 1, max_distance: 1000, orientation: MavSensorOrientation::MAV_SENSOR_ROTATION_PITCH_270, ..DISTANCE_SENSOR_DATA::DEFAULT });
+        t.absorb(&range(70));
+        // PX4 SIH: a range just below zero arrives as 65519 cm; it must not become 655 m.
+        t.absorb(&range(65519));
+        assert_eq!(t.dropped, 1);
+        assert!((t.take_readings(&model, origin).altitude - 0.7).abs() < 1e-12, "the last good range is kept");
+        t.absorb(&MavMessage::ATTITUDE(ATTITUDE_DATA { yaw: f32::NAN, ..ATTITUDE_DATA::DEFAULT }));
+        t.absorb(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { vx: 400.0, ..LOCAL_POSITION_NED_DATA::DEFAULT }));
+        assert_eq!((t.dropped, t.yaw, t.velocity_ned), (3, None, None));
     }
 
     #[test]
@@ -307,7 +404,7 @@ mod tests {
         assert!((r.forward_velocity - 0.6).abs() < 1e-6 && (r.lateral_velocity - 0.2).abs() < 1e-6, "West is to the left: {r:?}");
         assert!((r.altitude - 0.7).abs() < 1e-6);
         // The range sensor wins over the local position.
-        t.absorb(&MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA { current_distance: 72, orientation: MavSensorOrientation::MAV_SENSOR_ROTATION_PITCH_270, ..DISTANCE_SENSOR_DATA::DEFAULT }));
+        t.absorb(&MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA { current_distance: 72, max_distance: 1000, orientation: MavSensorOrientation::MAV_SENSOR_ROTATION_PITCH_270, ..DISTANCE_SENSOR_DATA::DEFAULT }));
         assert!((t.take_readings(&model, origin).altitude - 0.72).abs() < 1e-12);
     }
 

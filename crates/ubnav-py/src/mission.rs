@@ -1,5 +1,9 @@
 //! Missions from Python: one simulated flight, returned as its JSON record.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
 use pyo3::prelude::*;
 use ubnav_core::runtime::{self, Clock, MissionObserver, RuntimeError, SimulationOptions, SolverKind};
 
@@ -21,7 +25,8 @@ pub fn runtime_error(e: RuntimeError) -> PyErr {
 /// Flies `scenario` in simulation with the true target at `target` (x, y, z), the target prior
 /// centred there. Budget per plan: `planning_time` (s) and/or `simulations`, default the
 /// scenario's planning time. `observer(kind, payload_json)` sees the mission while it flies
-/// (see `observer.rs`). Returns the mission record as JSON text.
+/// (see `observer.rs`). Ctrl-C ends the mission as `aborted` and still returns its record.
+/// Returns the mission record as JSON text.
 #[pyfunction]
 #[pyo3(signature = (scenario, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, realtime = false, observer = None))]
 #[allow(clippy::too_many_arguments)]
@@ -34,10 +39,32 @@ pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64
     }
     let options = SimulationOptions { solver, budget, threads, seed, clock: if realtime { Clock::Realtime } else { Clock::Lockstep } };
     let sc = &scenario.inner;
-    let mut observer = observer.map(PyObserver::new);
-    let flown = py.detach(|| runtime::simulate_observed(sc, [target.0, target.1, target.2], &options, observer.as_mut().map(|o| o as &mut dyn MissionObserver)));
-    if let Some(interrupt) = observer.and_then(PyObserver::into_interrupt) {
-        return Err(interrupt);
+    let abort = Arc::new(AtomicBool::new(false));
+    let mut observer = observer.map(|o| PyObserver::new(o, abort.clone()));
+    let flag = abort.clone();
+    let flown = interruptible(py, &abort, || runtime::simulate_observed(sc, [target.0, target.1, target.2], &options, observer.as_mut().map(|o| o as &mut dyn MissionObserver), flag))?;
+    let interrupt = observer.and_then(PyObserver::into_interrupt);
+    match (flown, interrupt) {
+        (Ok(record), _) => Ok(record.to_json()),
+        (Err(_), Some(interrupt)) => Err(interrupt),
+        (Err(e), None) => Err(runtime_error(e)),
     }
-    Ok(flown.map_err(runtime_error)?.to_json())
+}
+
+/// How often the waiting Python thread looks for Ctrl-C.
+const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// Runs `flight` in its own thread while this one takes Ctrl-C: a signal sets `abort` (the
+/// mission lands and returns its record, which a flight's user must not lose).
+pub fn interruptible<T: Send>(py: Python<'_>, abort: &AtomicBool, flight: impl FnOnce() -> T + Send) -> PyResult<T> {
+    std::thread::scope(|scope| {
+        let handle = scope.spawn(flight);
+        while !handle.is_finished() {
+            if py.check_signals().is_err() {
+                abort.store(true, Ordering::Relaxed);
+            }
+            py.detach(|| std::thread::sleep(SIGNAL_POLL));
+        }
+        handle.join().map_err(|_| crate::errors::UbnavVehicleError::new_err("the flight thread panicked; a real vehicle's own failsafe takes over as setpoints stop"))
+    })
 }

@@ -3,8 +3,12 @@
 //! `event`, after each environment change (`world_changed`, the scenario as changed so far),
 //! and when the mission is `finished` (the full record). The GIL is held only for the
 //! call. An exception detaches the observer and is recorded in the mission as an
-//! `observer_error` event; Ctrl-C (KeyboardInterrupt, and any other non-`Exception`) is kept
-//! and raised once the mission is over, so the log is still closed properly.
+//! `observer_error` event; Ctrl-C (KeyboardInterrupt, and any other non-`Exception`) aborts the
+//! mission (it lands and ends as `aborted`, its record and log complete) and is raised after it
+//! only if the mission gave no record.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
@@ -14,11 +18,13 @@ use ubnav_core::runtime::{EventAt, MissionObserver, MissionRecord, MissionStart,
 pub struct PyObserver {
     callback: Py<PyAny>,
     interrupt: Option<PyErr>,
+    abort: Arc<AtomicBool>,
 }
 
 impl PyObserver {
-    pub fn new(callback: Py<PyAny>) -> Self {
-        Self { callback, interrupt: None }
+    /// An interruption in `callback` sets `abort`.
+    pub fn new(callback: Py<PyAny>, abort: Arc<AtomicBool>) -> Self {
+        Self { callback, interrupt: None, abort }
     }
 
     /// The interruption the callback saw, to raise after the mission.
@@ -31,6 +37,7 @@ impl PyObserver {
         Python::attach(|py| match self.callback.call1(py, (kind, text)) {
             Ok(_) => Ok(()),
             Err(e) if !e.is_instance_of::<PyException>(py) => {
+                self.abort.store(true, Ordering::Relaxed);
                 self.interrupt.get_or_insert(e);
                 Ok(())
             }

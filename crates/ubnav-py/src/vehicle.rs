@@ -3,7 +3,6 @@
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -16,7 +15,7 @@ use ubnav_mavlink::FlightError;
 
 use crate::args::{fit, opt_int};
 use crate::errors::{UbnavVehicleError, scenario_error};
-use crate::mission::runtime_error;
+use crate::mission::{interruptible, runtime_error};
 use crate::observer::PyObserver;
 use crate::scenario::PyScenario;
 use crate::solver::budget_from;
@@ -72,6 +71,7 @@ impl PySimVehicle {
         self.inner.event().map(|e| match e {
             VehicleEvent::Collision => "collision",
             VehicleEvent::OutOfRegion => "out_of_region",
+            VehicleEvent::Preempted => "preempted",
         })
     }
 }
@@ -100,9 +100,6 @@ impl PyMissionAbort {
     }
 }
 
-/// How often the waiting Python thread looks for Ctrl-C.
-const SIGNAL_POLL: Duration = Duration::from_millis(50);
-
 /// Flies `scenario` on the MAVLink vehicle at `connection` in real time, the target prior
 /// centred at `target`; returns the mission record as JSON text. `observer` sees the mission
 /// while it flies, as in `simulate_mission`. Ctrl-C (or `abort.abort()`) lands the vehicle and
@@ -119,28 +116,15 @@ pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, targ
     }
     let options = SimulationOptions { solver, budget, threads, seed, clock: Clock::Realtime };
     let flag = abort.map_or_else(|| Arc::new(AtomicBool::new(false)), |a| a.flag.clone());
-    let (sc, connection, mission_flag) = (scenario.inner.clone(), connection.to_owned(), flag.clone());
-    // The flight runs in its own thread so that this one can take Ctrl-C: a signal sets the
-    // abort flag and the flight lands and returns its record.
-    let mut observer = observer.map(PyObserver::new);
-    let flight = std::thread::spawn(move || {
-        let flown = ubnav_mavlink::fly_vehicle(&connection, &sc, vec3(target), &options, observer.as_mut().map(|o| o as &mut dyn MissionObserver), mission_flag);
-        (flown, observer)
-    });
-    while !flight.is_finished() {
-        if py.check_signals().is_err() {
-            flag.store(true, Ordering::Relaxed);
-        }
-        py.detach(|| std::thread::sleep(SIGNAL_POLL));
-    }
-    let (flown, observer) = flight.join().map_err(|_| UbnavVehicleError::new_err("the flight thread panicked; the vehicle's own failsafe takes over as setpoints stop"))?;
-    if let Some(interrupt) = observer.and_then(PyObserver::into_interrupt) {
-        return Err(interrupt);
-    }
-    match flown {
-        Ok(record) => Ok(record.to_json()),
-        Err(FlightError::Vehicle(e)) => Err(UbnavVehicleError::new_err(e.to_string())),
-        Err(FlightError::Runtime(e)) => Err(runtime_error(e)),
+    let (sc, mission_flag) = (&scenario.inner, flag.clone());
+    let mut observer = observer.map(|o| PyObserver::new(o, flag.clone()));
+    let flown = interruptible(py, &flag, || ubnav_mavlink::fly_vehicle(connection, sc, vec3(target), &options, observer.as_mut().map(|o| o as &mut dyn MissionObserver), mission_flag))?;
+    let interrupt = observer.and_then(PyObserver::into_interrupt);
+    match (flown, interrupt) {
+        (Ok(record), _) => Ok(record.to_json()),
+        (Err(_), Some(interrupt)) => Err(interrupt),
+        (Err(FlightError::Vehicle(e)), None) => Err(UbnavVehicleError::new_err(e.to_string())),
+        (Err(FlightError::Runtime(e)), None) => Err(runtime_error(e)),
     }
 }
 

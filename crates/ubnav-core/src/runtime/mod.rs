@@ -17,7 +17,10 @@
 //! Failsafes, the same for every driver, each recorded as an event: a silent link holds
 //! position and starts no new action, then lands (`link_lost`); the estimated position leaving
 //! the flying region by more than the geofence margin lands (`geofence`); an operator abort lands
-//! (`aborted`); a late planner hovers (`planner_late`).
+//! (`aborted`); a late planner hovers (`planner_late`); a pilot taking the vehicle over ends the
+//! mission without another command (`preempted`). Every other mission ends with the vehicle told
+//! to land; a landing command that cannot be sent is recorded (`land_failed`), never lost with
+//! the record.
 
 mod observer;
 mod record;
@@ -246,10 +249,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             }
         }
         let (outcome, flight_time) = self.ended.expect("the loop runs until the mission ends");
-        if matches!(outcome, Outcome::LinkLost | Outcome::Geofence | Outcome::Aborted) {
-            self.driver.land()?;
-            self.record.event(self.flight_time(), "land", outcome.name());
-        }
+        self.end_flight(outcome);
         self.record.finish(outcome, flight_time, self.observer.fixes(), wall.elapsed());
         if outcome == Outcome::Detected
             && let Some(cell) = self.observer.detection()
@@ -258,6 +258,25 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         }
         self.hook.finished(&mut self.record);
         Ok(self.record)
+    }
+
+    /// Lands the vehicle unless a pilot has it (a failsafe's landing is an event), and notes
+    /// the sensor values the driver dropped.
+    fn end_flight(&mut self, outcome: Outcome) {
+        let now = self.flight_time();
+        if outcome != Outcome::Preempted {
+            let landed = self.driver.land();
+            if matches!(outcome, Outcome::LinkLost | Outcome::Geofence | Outcome::Aborted) {
+                self.record.event(now, "land", outcome.name());
+            }
+            if let Err(e) = landed {
+                self.record.event(now, "land_failed", &e.to_string());
+            }
+        }
+        let dropped = self.driver.dropped_readings();
+        if dropped > 0 {
+            self.record.event(now, "readings_dropped", &format!("{dropped} sensor values from the vehicle were out of range and dropped"));
+        }
     }
 
     fn flight_time(&self) -> f64 {
@@ -384,6 +403,10 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             self.ended = match (self.driver.event(), self.started_at.is_some() && readings.target_in_image.is_some()) {
                 (Some(VehicleEvent::Collision), _) => Some((Outcome::Collision, self.flight_time())),
                 (Some(VehicleEvent::OutOfRegion), _) => Some((Outcome::OutOfRegion, self.flight_time())),
+                (Some(VehicleEvent::Preempted), _) => {
+                    self.record.event(self.flight_time(), "preempted", "the autopilot left the external-control mode or was disarmed: a pilot has the vehicle");
+                    Some((Outcome::Preempted, self.flight_time()))
+                }
                 (None, true) => Some((Outcome::Detected, self.flight_time())),
                 (None, false) => self.failsafe(),
             };
@@ -408,7 +431,8 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         let silence = self.driver.link_silence()?;
         let f = &self.scenario.failsafe;
         if silence > f.link_land_after {
-            self.record.event(now, "link_lost", &format!("no heartbeat for {silence:.1} s: landing"));
+            let why = if silence.is_finite() { format!("no heartbeat for {silence:.1} s") } else { "the link closed".to_owned() };
+            self.record.event(now, "link_lost", &format!("{why}: landing"));
             return Some((Outcome::LinkLost, now));
         }
         let hold = silence > f.link_hold_after;
@@ -428,6 +452,21 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         let e = self.observer.estimate();
         [e.position[0], e.position[1], e.position[2], e.heading]
     }
+}
+
+/// The record of a mission that ended before its flight began (a take-off that failed or was
+/// interrupted, the vehicle then told to land): no steps, the `outcome`, an event `kind` with
+/// `detail` and the landing, streamed to `observer` as a flown mission is.
+pub fn not_flown(scenario: &Scenario, model: &UavModel, solver: &str, seed: u64, observer: Option<&mut dyn MissionObserver>, outcome: Outcome, kind: &str, detail: &str) -> MissionRecord {
+    let mut record = MissionRecord::new(scenario, model, solver, seed, Clock::Realtime);
+    record.timing.takeoff_unix_ns = unix_now_ns();
+    let mut hook = observer::Hook::new(observer, scenario);
+    hook.started(&mut record);
+    record.event(0.0, kind, detail);
+    record.event(0.0, "land", outcome.name());
+    record.finish(outcome, 0.0, 0, std::time::Duration::ZERO);
+    hook.finished(&mut record);
+    record
 }
 
 /// `reference` with the velocities zeroed: hold position at the heading and altitude.

@@ -274,7 +274,7 @@ mod tests {
 
     fn fly(recorder: &mut Recorder) -> MissionRecord {
         let (sc, options) = setup();
-        simulate_observed(&sc, TARGET, &options, Some(recorder)).unwrap()
+        simulate_observed(&sc, TARGET, &options, Some(recorder), std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false))).unwrap()
     }
 
     #[test]

@@ -30,6 +30,12 @@ pub enum Outcome {
     Geofence,
     /// The operator aborted the mission.
     Aborted,
+    /// A pilot took the vehicle out of the external-control mode (or disarmed it): the mission
+    /// stopped commanding it.
+    Preempted,
+    /// The vehicle did not take off (arming refused, the take-off not reached or not steady in
+    /// time); it was told to land.
+    TakeoffFailed,
 }
 
 impl Outcome {
@@ -42,6 +48,8 @@ impl Outcome {
             Outcome::LinkLost => "link_lost",
             Outcome::Geofence => "geofence",
             Outcome::Aborted => "aborted",
+            Outcome::Preempted => "preempted",
+            Outcome::TakeoffFailed => "takeoff_failed",
         }
     }
 }

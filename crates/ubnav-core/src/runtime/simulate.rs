@@ -95,17 +95,18 @@ pub fn abt_config(scenario: &Scenario, budget: Budget, threads: usize, seed: u64
 /// Flies the scenario in simulation with the true target at `target` (the target prior is
 /// centred there too, with the scenario's spread).
 pub fn simulate(scenario: &Scenario, target: Vec3, options: &SimulationOptions) -> Result<MissionRecord, RuntimeError> {
-    simulate_observed(scenario, target, options, None)
+    simulate_observed(scenario, target, options, None, Arc::new(AtomicBool::new(false)))
 }
 
-/// [`simulate`], streaming the mission to `observer` while it flies.
-pub fn simulate_observed(scenario: &Scenario, target: Vec3, options: &SimulationOptions, observer: Option<&mut dyn MissionObserver>) -> Result<MissionRecord, RuntimeError> {
+/// [`simulate`], streaming the mission to `observer` while it flies; setting `abort` ends it
+/// as `aborted`, with its record.
+pub fn simulate_observed(scenario: &Scenario, target: Vec3, options: &SimulationOptions, observer: Option<&mut dyn MissionObserver>, abort: Arc<AtomicBool>) -> Result<MissionRecord, RuntimeError> {
     // The world collides with the true radius; the planner keeps its safety margin.
     let world = Arc::new(UavModel::with_target(scenario, target)?);
     let model = Arc::new(UavModel::for_planning(scenario, target)?);
     let heading = scenario.uav.heading_deg.to_radians();
     let mut vehicle = SimVehicle::new(scenario, world, scenario.uav.start, heading, target, derive_seed(options.seed, 10));
-    fly(scenario, model, &mut vehicle, options, Some(target), observer, Arc::new(AtomicBool::new(false)))
+    fly(scenario, model, &mut vehicle, options, Some(target), observer, abort)
 }
 
 /// Flies the scenario with `driver` and the chosen solver planning on `model`, streaming it to

@@ -375,12 +375,20 @@ pub struct Mavlink {
     pub command_timeout: f64,
     /// How long setpoints stream before the switch to the offboard/guided mode (s).
     pub stream_before_mode: f64,
-    /// Take-off: the hover altitude is reached within this distance (m) and this time (s).
+    /// How long arming is retried while the autopilot is not ready (s).
+    pub ready_timeout: f64,
+    /// Take-off: done once within `takeoff_tolerance` (m) of the hover altitude for
+    /// `takeoff_settle` (s) on end, given up after `takeoff_timeout` (s).
     pub takeoff_tolerance: f64,
+    pub takeoff_settle: f64,
     pub takeoff_timeout: f64,
-    /// The rates path: normalised thrust that hovers, and thrust per m/s of climb rate.
+    /// The rates path on PX4: normalised thrust that hovers, and thrust per m/s of climb rate.
     pub hover_thrust: f64,
     pub climb_thrust: f64,
+    /// The rates path on ArduCopter, whose thrust is a climb-rate demand: the climb and
+    /// descent rates of thrust 1 and 0 (m/s; 0.5 holds).
+    pub ardupilot_climb_up: f64,
+    pub ardupilot_climb_down: f64,
     /// The autopilot's local NED origin in world coordinates (m); below `uav.start` when
     /// omitted, i.e. the vehicle takes off from under the mission's start.
     #[serde(default, skip_serializing_if = "Option::is_none")]

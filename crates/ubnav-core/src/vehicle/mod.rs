@@ -55,6 +55,9 @@ pub struct TruePose {
 pub enum VehicleEvent {
     Collision,
     OutOfRegion,
+    /// A pilot took over: the autopilot left the external-control mode or was disarmed. The
+    /// runtime stops commanding the vehicle.
+    Preempted,
 }
 
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -79,14 +82,19 @@ pub trait VehicleDriver {
     /// A collision or region exit the driver detected on the true pose.
     fn event(&self) -> Option<VehicleEvent>;
 
-    /// Seconds since the vehicle last showed it is alive (its heartbeat); `None` for drivers
-    /// without a link, such as the simulator.
+    /// Seconds since the vehicle last showed it is alive (its heartbeat), infinite once the
+    /// link is known to be closed; `None` for drivers without a link, such as the simulator.
     fn link_silence(&self) -> Option<f64> {
         None
     }
 
-    /// Lands the vehicle where it is: the end of a mission that a failsafe or the operator
-    /// stopped. A simulated flight simply ends.
+    /// How many sensor values from the vehicle were out of their range and dropped.
+    fn dropped_readings(&self) -> usize {
+        0
+    }
+
+    /// Lands the vehicle where it is: the end of every mission not preempted by a pilot. A
+    /// simulated flight simply ends.
     fn land(&mut self) -> Result<(), DriverError> {
         Ok(())
     }

@@ -1,0 +1,187 @@
+"""The real autopilots for the tests: ArduCopter and PX4 (SIH) software-in-the-loop binaries, each
+run in its own network namespace (``unshare -n``; the programs under test join it with
+``nsenter``), and the checks of a flown mission against an independent observer.
+
+The binaries are found under ``../shared/sitl/`` from the project's root (its README says how they
+were built), or where these environment variables point:
+- ``UBNAV_SITL_DIR``: a directory laid out as ``../shared/sitl/`` (``ardupilot/arducopter``,
+  ``ardupilot/copter.parm``, ``px4/bin/px4``, ``px4/etc``);
+- ``UBNAV_ARDUCOPTER``: the ArduCopter SITL binary (its ``copter.parm`` beside it);
+- ``UBNAV_PX4``: the PX4 SITL directory (``bin/px4``, ``etc``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from conftest import ROOT
+
+SITL_DIR = Path(os.environ.get("UBNAV_SITL_DIR", ROOT.parent / "shared" / "sitl"))
+ARDUCOPTER = Path(os.environ.get("UBNAV_ARDUCOPTER", SITL_DIR / "ardupilot" / "arducopter"))
+PX4_DIR = Path(os.environ.get("UBNAV_PX4", SITL_DIR / "px4"))
+CAMERA = ROOT / "tests" / "sitl_camera.py"
+
+
+def missing(kind: str) -> str | None:
+    """Why the SITL tests of ``kind`` ("arducopter", "px4") cannot run here, or None."""
+    binary = ARDUCOPTER if kind == "arducopter" else PX4_DIR / "bin" / "px4"
+    if not binary.is_file():
+        return f"no {kind} SITL binary at {binary} (set UBNAV_SITL_DIR, UBNAV_ARDUCOPTER or UBNAV_PX4; docs/vehicles.md)"
+    for tool in ("unshare", "nsenter", "ip"):
+        if shutil.which(tool) is None:
+            return f"`{tool}` is not installed: the SITL runs in its own network namespace"
+    if subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode != 0:
+        return "`unshare -n` is not permitted here (the SITL tests need their own network namespace; run as root)"
+    return None
+
+
+class Autopilot:
+    """One SITL autopilot in its own network namespace, started in ``workdir``."""
+
+    def __init__(self, kind: str, instance: int, workdir: Path, defaults: tuple[str, ...] = ()) -> None:
+        self.kind, self.instance = kind, instance
+        workdir.mkdir(parents=True, exist_ok=True)
+        self.log_path = workdir / "autopilot.log"
+        if kind == "arducopter":
+            parms = ",".join(str(ARDUCOPTER.parent / p) for p in ("copter.parm", *defaults))
+            program = f"exec {ARDUCOPTER} --model + --speedup 1 --defaults {parms} -I{instance} --serial1 tcp:1"
+            self.connection = f"tcp:127.0.0.1:{5760 + 10 * instance}"
+            # SERIAL1 (--serial1 tcp:1): port 5761 + 10 N, opened once SERIAL0 has a client.
+            self.observer = f"tcp:127.0.0.1:{5761 + 10 * instance}"
+        else:
+            program = f"PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim exec {PX4_DIR / 'bin' / 'px4'} -d {PX4_DIR / 'etc'}"
+            self.connection = "udp:127.0.0.1:14540"
+            self.observer = "udpin:127.0.0.1:14550"
+        with open(self.log_path, "w") as log:
+            self.process = subprocess.Popen(["unshare", "-n", "sh", "-c", f"ip link set lo up && {program}"], cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        time.sleep(0.5)
+
+    def inside(self, command: list[str], **kwargs) -> subprocess.Popen:
+        """``command`` in the autopilot's network namespace (the autopilot's process is the
+        namespace's first)."""
+        return subprocess.Popen(["nsenter", "-t", str(self.process.pid), "-n", "--", *command], **kwargs)
+
+    def signal(self, sig: int) -> None:
+        os.kill(self.process.pid, sig)
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGCONT)
+            self.process.kill()
+        self.process.wait()
+
+
+def ubnav_command(*args: str) -> list[str]:
+    """``ubnav ARGS`` with SIGINT's default restored: a background job of a script (a CI runner)
+    ignores SIGINT otherwise, and the Ctrl-C tests send it."""
+    return ["env", "--default-signal=INT", sys.executable, "-m", "ubnav", *args]
+
+
+class Observer:
+    """tests/sitl_camera.py on the autopilot's second link: the cameras and the pose record."""
+
+    def __init__(self, autopilot: Autopilot, scenario: Path, target, origin, out: Path) -> None:
+        self.out = out
+        command = [sys.executable, str(CAMERA), str(scenario), "--target", ",".join(map(str, target)), "--origin", ",".join(map(str, origin)), "--connect", autopilot.observer, "--out", str(out)]
+        self.log = open(out.with_suffix(".log"), "w")
+        self.process = autopilot.inside(command, stdout=self.log, stderr=subprocess.STDOUT, env=os.environ | {"PYTHONPATH": str(ROOT / "tests")})
+
+    def poses(self) -> list[dict]:
+        if not self.out.exists():
+            return []
+        lines = self.out.read_text().splitlines()
+        return [json.loads(line) for line in lines if line.endswith("}")]
+
+    def wait_for(self, condition, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            poses = self.poses()
+            if poses and condition(poses[-1]):
+                return True
+            time.sleep(0.5)
+        return False
+
+    def stop(self) -> None:
+        self.process.terminate()
+        try:
+            self.process.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+        self.log.close()
+
+
+def mission_scenario(path: Path, base: str, origin, extra: str = "") -> Path:
+    """The built-in scenario ``base`` flown from where the vehicle stands: its autopilot's local
+    origin put at ``origin`` in the world."""
+    text = (ROOT / "scenarios" / f"{base}.toml").read_text()
+    path.write_text(text + f"\n[mavlink]\norigin = [{origin[0]:.4f}, {origin[1]:.4f}, {origin[2]:.4f}]\n" + extra)
+    return path
+
+
+def origin_for(start, poses: list[dict], previous_origin) -> tuple[float, float, float]:
+    """The local origin that puts the vehicle, standing where the observer saw it last, at the
+    scenario's start (on the floor below it)."""
+    if not poses:
+        return (start[0], start[1], 0.0)
+    x, y, _ = poses[-1]["position"]
+    return (start[0] - (x - previous_origin[0]), start[1] - (y - previous_origin[1]), 0.0)
+
+
+def pose_at(poses: list[dict], t: float) -> dict | None:
+    """The observed pose nearest the wall-clock time ``t`` (within 0.1 s)."""
+    best = min(poses, key=lambda p: abs(p["t"] - t), default=None)
+    return best if best is not None and abs(best["t"] - t) < 0.1 else None
+
+
+def step_checks(record: dict, scenario_json: dict, poses: list[dict]) -> list[str]:
+    """Each flown step against the observer: a forward, backward or roll step moves the vehicle
+    0.6 ± 0.2 m the right way, the heading stays within 3° of the plan's, the altitude within
+    0.15 m of the commanded one at the step's end, and no answer came after its deadline.
+    Returns the problems found (empty: all good)."""
+    actions = {a["name"]: a for a in scenario_json["actions"]["list"]}
+    duration = scenario_json["actions"]["duration"]
+    t0 = record["timing"]["takeoff_unix_ns"] / 1e9 + record["flight_start"]
+    problems = []
+    altitude = record["start"][2]
+    steps = record["records"]
+    for i, step in enumerate(steps):
+        start = t0 + step["time"]
+        end = t0 + (steps[i + 1]["time"] if i + 1 < len(steps) else record["flight_time"])
+        if step["action"] is None:
+            continue
+        action = actions[step["action_name"]]
+        altitude += action["climb"]
+        a, b = pose_at(poses, start), pose_at(poses, end)
+        if a is None or b is None:
+            problems.append(f"step {i}: no observed pose at its start or end")
+            continue
+        heading = math.radians(action["heading_deg"])
+        for p in (a, b):
+            off = math.degrees(abs(math.atan2(math.sin(p["heading"] - heading), math.cos(p["heading"] - heading))))
+            if off > 3.0:
+                problems.append(f"step {i} ({step['action_name']}): heading {math.degrees(p['heading']):.1f}° is {off:.1f}° off the plan's")
+        full = end - start >= duration - 0.05 and i + 1 < len(steps)
+        if (action["forward"] or action["lateral"]) and full:
+            dx, dy = b["position"][0] - a["position"][0], b["position"][1] - a["position"][1]
+            speed = math.hypot(action["forward"], action["lateral"])
+            # The action's direction in the world: body (forward, left) turned by the heading.
+            ux = (math.cos(heading) * action["forward"] - math.sin(heading) * action["lateral"]) / speed
+            uy = (math.sin(heading) * action["forward"] + math.cos(heading) * action["lateral"]) / speed
+            along = dx * ux + dy * uy
+            if not 0.4 <= along <= 0.8:
+                problems.append(f"step {i} ({step['action_name']}): moved {along:.2f} m the planned way (0.6 ± 0.2 expected)")
+        if full and abs(b["position"][2] - altitude) > 0.15:
+            problems.append(f"step {i} ({step['action_name']}): altitude {b['position'][2]:.2f} m, commanded {altitude:.2f} m")
+    late = [e for e in record["events"] if e["kind"] == "planner_late"]
+    if late:
+        problems.append(f"{len(late)} plans came after their deadline: {late[:3]}")
+    return problems

@@ -1,0 +1,149 @@
+"""The cameras of a SITL vehicle, and an observer of it, on the autopilot's second MAVLink link.
+
+A SITL autopilot simulates the airframe, its IMU, GPS and estimator, but no cameras and no room.
+This process stands in for the two cameras of the paper: it reads the vehicle's own position and
+attitude from the autopilot (LOCAL_POSITION_NED and ATTITUDE, requested at 50 Hz), puts them in
+the world frame with the mission's local origin, and sends what the cameras would see as
+LANDING_TARGET (docs/vehicles.md): the search target (target_num 255, the image cell's camera
+angles) when the downward camera sees it, and an AR tag (target_num = tag id, its position
+relative to the vehicle in BODY_FRD) when the front camera does. The autopilot forwards them to
+the link ubnav flies on (both ArduCopter and PX4 forward broadcast messages between links).
+
+It also writes every pose it reads, with the wall-clock time, the mode and the armed flag, one
+JSON object a line to ``--out``: the independent record the SITL tests check the mission record
+against. The conversions are written out here, independently of ``ubnav_core::frames``.
+
+Usage (inside the autopilot's network namespace):
+    python tests/sitl_camera.py SCENARIO --target X,Y,Z --origin X,Y,Z --connect tcp:127.0.0.1:5761 --out poses.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import sys
+import time
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+import ubnav  # noqa: E402
+from ubnav._core import UavModel, UavState  # noqa: E402
+
+MAV = mavutil.mavlink
+SEARCH_TARGET_NUM = 255
+CAMERA_RATE = 20.0  # Hz
+TELEMETRY = (MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, MAV.MAVLINK_MSG_ID_ATTITUDE)
+
+
+def triple(text: str) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in text.split(","))
+    return (x, y, z)
+
+
+def connect(address: str, timeout: float):
+    """The autopilot at ``address``, retried until it answers (an ArduCopter opens its second port
+    only once its first has a client)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            link = mavutil.mavlink_connection(address, source_system=254, source_component=MAV.MAV_COMP_ID_CAMERA)
+            if link.wait_heartbeat(timeout=5) is not None:
+                return link
+        except OSError:
+            pass
+        if time.monotonic() > deadline:
+            sys.exit(f"sitl_camera: no autopilot on {address}")
+        time.sleep(0.5)
+
+
+class Camera:
+    def __init__(self, args: argparse.Namespace) -> None:
+        scenario = ubnav.load_scenario(args.scenario)
+        self.target = triple(args.target)
+        self.model = UavModel(scenario, self.target)
+        self.origin = triple(args.origin)
+        self.link = connect(args.connect, args.timeout)
+        self.out = open(args.out, "a", buffering=1)
+        self.ned = None
+        self.yaw = None
+        self.mode, self.armed = None, False
+        for message in TELEMETRY:
+            self.link.mav.command_long_send(self.link.target_system, self.link.target_component, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 0, message, 20000, 0, 0, 0, 0, 0)
+
+    def world_pose(self) -> tuple[tuple[float, float, float], float]:
+        north, east, down = self.ned
+        position = (self.origin[0] + east, self.origin[1] + north, self.origin[2] - down)
+        return position, math.atan2(math.cos(self.yaw), math.sin(self.yaw))  # heading = 90° − yaw
+
+    def absorb(self, msg) -> None:
+        kind = msg.get_type()
+        if msg.get_srcSystem() != self.link.target_system:
+            return
+        if kind == "LOCAL_POSITION_NED":
+            self.ned = (msg.x, msg.y, msg.z)
+            self.write()
+        elif kind == "ATTITUDE":
+            self.yaw = msg.yaw
+        elif kind == "HEARTBEAT" and msg.autopilot != MAV.MAV_AUTOPILOT_INVALID:
+            self.mode, self.armed = msg.custom_mode, bool(msg.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    def write(self) -> None:
+        if self.yaw is None:
+            return
+        position, heading = self.world_pose()
+        self.out.write(json.dumps({"t": time.time(), "position": position, "heading": heading, "mode": self.mode, "armed": self.armed}) + "\n")
+
+    def see(self) -> None:
+        if self.ned is None or self.yaw is None:
+            return
+        position, heading = self.world_pose()
+        state = UavState(position, heading, self.target)
+        t_us = int(time.monotonic() * 1e6)
+        cell = self.model.target_image_cell(state)
+        if cell is not None:
+            ax, ay = self.model.image_cell_angles(cell)
+            self.link.mav.landing_target_send(t_us, SEARCH_TARGET_NUM, MAV.MAV_FRAME_BODY_FRD, ax, ay, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], MAV.LANDING_TARGET_TYPE_VISION_OTHER, 0)
+        tag = self.model.visible_tag(state)
+        if tag is not None:
+            cx, cy, cz = self.model.tag_center(tag)
+            dx, dy, dz = cx - position[0], cy - position[1], cz - position[2]
+            ahead = math.cos(heading) * dx + math.sin(heading) * dy
+            left = -math.sin(heading) * dx + math.cos(heading) * dy
+            self.link.mav.landing_target_send(t_us, tag, MAV.MAV_FRAME_BODY_FRD, 0.0, 0.0, math.sqrt(dx * dx + dy * dy + dz * dz), 0.0, 0.0, ahead, -left, -dz, [1.0, 0.0, 0.0, 0.0], MAV.LANDING_TARGET_TYPE_VISION_FIDUCIAL, 1)
+
+    def run(self) -> None:
+        next_frame = time.monotonic()
+        next_heartbeat = next_frame
+        while True:
+            while (msg := self.link.recv_match(blocking=False)) is not None:
+                self.absorb(msg)
+            now = time.monotonic()
+            if now >= next_heartbeat:
+                # A heartbeat makes the autopilot route the other links' broadcasts here too.
+                self.link.mav.heartbeat_send(MAV.MAV_TYPE_CAMERA, MAV.MAV_AUTOPILOT_INVALID, 0, 0, MAV.MAV_STATE_ACTIVE)
+                next_heartbeat += 1.0
+            if now >= next_frame:
+                self.see()
+                next_frame += 1.0 / CAMERA_RATE
+            time.sleep(0.002)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario")
+    parser.add_argument("--target", required=True)
+    parser.add_argument("--origin", required=True, help="the world position of the autopilot's local NED origin")
+    parser.add_argument("--connect", required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--timeout", type=float, default=120.0)
+    args = parser.parse_args()
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    Camera(args).run()
+
+
+if __name__ == "__main__":
+    main()
