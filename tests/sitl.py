@@ -28,6 +28,8 @@ SITL_DIR = Path(os.environ.get("UBNAV_SITL_DIR", ROOT.parent / "shared" / "sitl"
 ARDUCOPTER = Path(os.environ.get("UBNAV_ARDUCOPTER", SITL_DIR / "ardupilot" / "arducopter"))
 PX4_DIR = Path(os.environ.get("UBNAV_PX4", SITL_DIR / "px4"))
 CAMERA = ROOT / "tests" / "sitl_camera.py"
+# ubnav's parameters for ArduCopter, over its copter.parm (the file says why).
+ARDUCOPTER_PARAMETERS = ROOT / "tests" / "sitl_arducopter.parm"
 
 
 def missing(kind: str) -> str | None:
@@ -46,12 +48,12 @@ def missing(kind: str) -> str | None:
 class Autopilot:
     """One SITL autopilot in its own network namespace, started in ``workdir``."""
 
-    def __init__(self, kind: str, instance: int, workdir: Path, defaults: tuple[str, ...] = ()) -> None:
+    def __init__(self, kind: str, instance: int, workdir: Path, defaults: tuple[Path, ...] = ()) -> None:
         self.kind, self.instance = kind, instance
         workdir.mkdir(parents=True, exist_ok=True)
         self.log_path = workdir / "autopilot.log"
         if kind == "arducopter":
-            parms = ",".join(str(ARDUCOPTER.parent / p) for p in ("copter.parm", *defaults))
+            parms = ",".join(str(p) for p in (ARDUCOPTER.parent / "copter.parm", *defaults))
             program = f"exec {ARDUCOPTER} --model + --speedup 1 --defaults {parms} -I{instance} --serial1 tcp:1"
             self.connection = f"tcp:127.0.0.1:{5760 + 10 * instance}"
             # SERIAL1 (--serial1 tcp:1): port 5761 + 10 N, opened once SERIAL0 has a client.
@@ -90,7 +92,7 @@ class Observer:
 
     def __init__(self, autopilot: Autopilot, scenario: Path, target, origin, out: Path) -> None:
         self.out = out
-        command = [sys.executable, str(CAMERA), str(scenario), "--target", ",".join(map(str, target)), "--origin", ",".join(map(str, origin)), "--connect", autopilot.observer, "--out", str(out)]
+        command = [sys.executable, str(CAMERA), str(scenario), f"--target={','.join(map(str, target))}", f"--origin={','.join(map(str, origin))}", "--connect", autopilot.observer, "--out", str(out)]
         self.log = open(out.with_suffix(".log"), "w")
         self.process = autopilot.inside(command, stdout=self.log, stderr=subprocess.STDOUT, env=os.environ | {"PYTHONPATH": str(ROOT / "tests")})
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import Autopilot, Observer, missing, mission_scenario, origin_for, step_checks, ubnav_command
+from sitl import ARDUCOPTER_PARAMETERS, Autopilot, Observer, missing, mission_scenario, origin_for, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -27,7 +27,7 @@ class Vehicle:
     """One booted SITL and the missions flown on it, one after the other."""
 
     def __init__(self, kind: str, instance: int, workdir: Path) -> None:
-        self.autopilot = Autopilot(kind, instance, workdir / "autopilot")
+        self.autopilot = Autopilot(kind, instance, workdir / "autopilot", (ARDUCOPTER_PARAMETERS,) if kind == "arducopter" else ())
         self.workdir = workdir
         self.origin = (START[0], START[1], 0.0)
         self.poses: list[dict] = []
@@ -43,7 +43,7 @@ class Vehicle:
         self.origin = origin_for(START, self.poses, self.origin)
         scenario_path = mission_scenario(run / "scenario.toml", base, self.origin, extra)
         log = open(run / "ubnav.log", "w")
-        process = self.autopilot.inside(ubnav_command("run", str(scenario_path), "--vehicle", self.autopilot.connection, "--target", ",".join(map(str, target)), "--out", str(run), "--no-report", *args), stdout=log, stderr=subprocess.STDOUT)
+        process = self.autopilot.inside(ubnav_command("run", str(scenario_path), "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args), stdout=log, stderr=subprocess.STDOUT)
         observer = Observer(self.autopilot, scenario_path, target, self.origin, run / "poses.jsonl")
         return process, observer, run, json.loads(ubnav.load_scenario(scenario_path).to_json())
 

@@ -178,14 +178,49 @@ impl MavlinkDriver {
     }
 
     /// ArduCopter: GUIDED, armed, `MAV_CMD_NAV_TAKEOFF`, and no setpoint until it is steady at
-    /// the altitude (a setpoint on the ground cancels its take-off).
+    /// the altitude (a setpoint on the ground cancels its take-off). Until its estimator is
+    /// ready it refuses GUIDED or the take-off, falls back to its initial mode as it finishes
+    /// booting, and disarms after a while on the ground: each step is retried, from the mode
+    /// on, up to `mavlink.ready_timeout`.
     fn take_off_guided(&mut self, hover: Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
         self.link.shared().setpoint = None;
-        self.switch_mode()?;
-        self.arm_when_ready(abort)?;
         let altitude = (hover.altitude - self.origin[2]) as f32;
-        self.link.command(self.target, MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, f32::NAN, 0.0, 0.0, altitude], self.command_timeout()).map_err(|e| during(e, "take-off"))?;
+        let ready_by = Instant::now() + Duration::from_secs_f64(self.config.ready_timeout);
+        loop {
+            self.interruption(abort)?;
+            match self.guided_attempt(altitude) {
+                Ok(()) => break,
+                Err(MavlinkError::Denied { .. } | MavlinkError::NotConfirmed(..)) if Instant::now() < ready_by => self.pause(ARM_RETRY, abort)?,
+                Err(MavlinkError::Denied { command, result }) => {
+                    return Err(TakeoffEnd::Failed(MavlinkError::Denied { command: format!("{command} for {} s (mavlink.ready_timeout; the autopilot's reasons are above)", self.config.ready_timeout), result }));
+                }
+                Err(e) => return Err(e.into()),
+            }
+        }
         self.climb(None, &hover, abort)
+    }
+
+    /// One try of GUIDED, arming and the take-off command, each skipped when already done.
+    fn guided_attempt(&self, altitude: f32) -> Result<(), MavlinkError> {
+        let heartbeat = self.link.shared().heartbeat;
+        if !heartbeat.is_some_and(|h| self.autopilot.in_control_mode(h.custom_mode)) {
+            self.switch_mode()?;
+        }
+        if !heartbeat.is_some_and(|h| h.armed) {
+            self.link.command(self.target, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], self.command_timeout()).map_err(|e| during(e, "arming"))?;
+            self.confirm("arming", |h| h.armed)?;
+        }
+        self.link.command(self.target, MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, altitude], self.command_timeout()).map_err(|e| during(e, "take-off"))
+    }
+
+    /// Waits `time`, minding the operator's abort and the link.
+    fn pause(&self, time: Duration, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
+        let until = Instant::now() + time;
+        while Instant::now() < until {
+            self.interruption(abort)?;
+            std::thread::sleep(POLL);
+        }
+        Ok(())
     }
 
     fn command_timeout(&self) -> Duration {
@@ -209,13 +244,7 @@ impl MavlinkDriver {
             self.interruption(abort)?;
             match self.link.command(self.target, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], self.command_timeout()) {
                 Ok(()) => return Ok(self.confirm("arming", |h| h.armed)?),
-                Err(MavlinkError::Denied { .. }) if Instant::now() < ready_by => {
-                    let retry = Instant::now() + ARM_RETRY;
-                    while Instant::now() < retry {
-                        self.interruption(abort)?;
-                        std::thread::sleep(POLL);
-                    }
-                }
+                Err(MavlinkError::Denied { .. }) if Instant::now() < ready_by => self.pause(ARM_RETRY, abort)?,
                 Err(MavlinkError::Denied { result, .. }) => {
                     return Err(TakeoffEnd::Failed(MavlinkError::Denied { command: format!("arming for {} s (mavlink.ready_timeout; the autopilot's reasons are above)", self.config.ready_timeout), result }));
                 }
