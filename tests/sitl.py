@@ -45,6 +45,18 @@ def missing(kind: str) -> str | None:
     return None
 
 
+def px4_commands(bin_dir: Path) -> Path:
+    """PX4's start-up scripts run its modules as `px4-NAME` commands, links to the `px4` binary
+    (a copy of the SITL directory may hold them as plain files): made here as symbolic links."""
+    bin_dir.mkdir(parents=True, exist_ok=True)
+    for entry in (PX4_DIR / "bin").iterdir():
+        link = bin_dir / entry.name
+        if not link.exists():
+            command_link = entry.name.startswith("px4-") and entry.stat().st_size < 8 and entry.read_text().strip() == "px4"
+            link.symlink_to(PX4_DIR / "bin" / "px4" if command_link else entry)
+    return bin_dir
+
+
 class Autopilot:
     """One SITL autopilot in its own network namespace, started in ``workdir``."""
 
@@ -59,9 +71,12 @@ class Autopilot:
             # SERIAL1 (--serial1 tcp:1): port 5761 + 10 N, opened once SERIAL0 has a client.
             self.observer = f"tcp:127.0.0.1:{5761 + 10 * instance}"
         else:
-            program = f"PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim exec {PX4_DIR / 'bin' / 'px4'} -d {PX4_DIR / 'etc'}"
+            bin_dir = px4_commands(workdir / "bin")
+            program = f"PATH={bin_dir}:$PATH PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim exec {bin_dir / 'px4'} -d {PX4_DIR / 'etc'}"
             self.connection = "udp:127.0.0.1:14540"
             self.observer = "udpin:127.0.0.1:14550"
+        # The simulator's true state, where it has one apart from the autopilot's estimate.
+        self.truth = "udpin:127.0.0.1:19410" if kind == "px4" else None
         with open(self.log_path, "w") as log:
             self.process = subprocess.Popen(["unshare", "-n", "sh", "-c", f"ip link set lo up && {program}"], cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         time.sleep(0.5)
@@ -92,7 +107,7 @@ class Observer:
 
     def __init__(self, autopilot: Autopilot, scenario: Path, target, origin, out: Path) -> None:
         self.out = out
-        command = [sys.executable, str(CAMERA), str(scenario), f"--target={','.join(map(str, target))}", f"--origin={','.join(map(str, origin))}", "--connect", autopilot.observer, "--out", str(out)]
+        command = [sys.executable, str(CAMERA), str(scenario), f"--target={','.join(map(str, target))}", f"--origin={','.join(map(str, origin))}", "--connect", autopilot.observer, "--out", str(out)] + ([f"--truth={autopilot.truth}"] if autopilot.truth else [])
         self.log = open(out.with_suffix(".log"), "w")
         self.process = autopilot.inside(command, stdout=self.log, stderr=subprocess.STDOUT, env=os.environ | {"PYTHONPATH": str(ROOT / "tests")})
 
@@ -121,11 +136,22 @@ class Observer:
         self.log.close()
 
 
-def mission_scenario(path: Path, base: str, origin, extra: str = "") -> Path:
-    """The built-in scenario ``base`` flown from where the vehicle stands: its autopilot's local
-    origin put at ``origin`` in the world."""
+# The altitude loop for a SITL autopilot's climb-rate response, which lags the built-in
+# simulator's: with the paper's kp of 4 /s the altitude oscillated by ±0.3 m on ArduCopter.
+SITL_CONTROL = "\n[control.altitude]\nkp = 1.5\n"
+
+
+# The rates path closes the altitude loop on thrust, whose hover value is the airframe's, not
+# exactly the scenario's mavlink.hover_thrust: it needs the integral (PX4 held 0.58 m of 0.7 without).
+RATES_CONTROL = "\n[control.altitude]\nkp = 1.5\nki = 1.0\n"
+
+
+def mission_scenario(path: Path, base: str, origin, extra: str = "", control: str = SITL_CONTROL) -> Path:
+    """The built-in scenario ``base`` flown from where the vehicle stands (its autopilot's local
+    origin put at ``origin`` in the world), with the altitude loop ``control``; ``extra`` goes
+    into [mavlink] or after it."""
     text = (ROOT / "scenarios" / f"{base}.toml").read_text()
-    path.write_text(text + f"\n[mavlink]\norigin = [{origin[0]:.4f}, {origin[1]:.4f}, {origin[2]:.4f}]\n" + extra)
+    path.write_text(text + control + f"\n[mavlink]\norigin = [{origin[0]:.4f}, {origin[1]:.4f}, {origin[2]:.4f}]\n" + extra)
     return path
 
 
@@ -144,11 +170,19 @@ def pose_at(poses: list[dict], t: float) -> dict | None:
     return best if best is not None and abs(best["t"] - t) < 0.1 else None
 
 
+# How far a 0.6 m/s step that starts from a hover (or from another direction) must move the vehicle
+# the planned way: the SITL autopilots' velocity response lags (ArduCopter covered 0.23-0.33 m in
+# the first second from rest), where a step that continues one of the same direction covers
+# 0.6 ± 0.2 m.
+FROM_REST = 0.2
+
+
 def step_checks(record: dict, scenario_json: dict, poses: list[dict]) -> list[str]:
     """Each flown step against the observer: a forward, backward or roll step moves the vehicle
-    0.6 ± 0.2 m the right way, the heading stays within 3° of the plan's, the altitude within
-    0.15 m of the commanded one at the step's end, and no answer came after its deadline.
-    Returns the problems found (empty: all good)."""
+    0.6 ± 0.2 m the right way (at least FROM_REST when it starts from rest or a turn of
+    direction), the heading stays within 3° of the plan's, the altitude within 0.15 m of the
+    commanded one at the step's end, and no answer came after its deadline. Returns the problems
+    found (empty: all good)."""
     actions = {a["name"]: a for a in scenario_json["actions"]["list"]}
     duration = scenario_json["actions"]["duration"]
     t0 = record["timing"]["takeoff_unix_ns"] / 1e9 + record["flight_start"]
@@ -179,11 +213,40 @@ def step_checks(record: dict, scenario_json: dict, poses: list[dict]) -> list[st
             ux = (math.cos(heading) * action["forward"] - math.sin(heading) * action["lateral"]) / speed
             uy = (math.sin(heading) * action["forward"] + math.cos(heading) * action["lateral"]) / speed
             along = dx * ux + dy * uy
-            if not 0.4 <= along <= 0.8:
-                problems.append(f"step {i} ({step['action_name']}): moved {along:.2f} m the planned way (0.6 ± 0.2 expected)")
+            continues = i > 0 and steps[i - 1]["action_name"] == step["action_name"]
+            low = 0.6 - 0.2 if continues else FROM_REST
+            if not low <= along <= 0.8:
+                problems.append(f"step {i} ({step['action_name']}): moved {along:.2f} m the planned way ({low:.1f} to 0.8 expected)")
         if full and abs(b["position"][2] - altitude) > 0.15:
             problems.append(f"step {i} ({step['action_name']}): altitude {b['position'][2]:.2f} m, commanded {altitude:.2f} m")
     late = [e for e in record["events"] if e["kind"] == "planner_late"]
     if late:
         problems.append(f"{len(late)} plans came after their deadline: {late[:3]}")
     return problems
+
+
+PILOT = """
+import sys, time
+from pymavlink import mavutil
+link = mavutil.mavlink_connection(sys.argv[1], source_system=253, source_component=190)
+link.mav.heartbeat_send(6, 8, 0, 0, 4)
+link.wait_heartbeat(timeout=10)
+command, params = int(sys.argv[2]), [float(v) for v in sys.argv[3:]]
+for _ in range(5):
+    link.mav.command_long_send(link.target_system, 1, command, 0, *params, *[0.0] * (7 - len(params)))
+    ack = link.recv_match(type="COMMAND_ACK", blocking=True, timeout=2)
+    if ack is not None and ack.command == command:
+        sys.exit(0 if ack.result == 0 else ack.result)
+sys.exit(99)
+"""
+
+# A pilot's modes: ArduCopter LOITER (5); PX4 AUTO.LOITER (main mode 4, sub mode 3).
+LOITER = {"arducopter": [1, 5, 0], "px4": [1, 4, 3]}
+
+
+def pilot_command(autopilot: Autopilot, command: int, params: list[float]) -> int:
+    """A second MAVLink client (a pilot's ground station) sends ``command``: on ArduCopter's
+    SERIAL2 (port 5762 + 10 N), on PX4's ground-station link (UDP 18570); returns 0 when it
+    was accepted."""
+    address = f"tcp:127.0.0.1:{5762 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else "udpout:127.0.0.1:18570"
+    return autopilot.inside([sys.executable, "-c", PILOT, address, str(command), *map(str, params)]).wait(timeout=30)

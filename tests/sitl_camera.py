@@ -9,6 +9,10 @@ angles) when the downward camera sees it, and an AR tag (target_num = tag id, it
 relative to the vehicle in BODY_FRD) when the front camera does. The autopilot forwards them to
 the link ubnav flies on (both ArduCopter and PX4 forward broadcast messages between links).
 
+With ``--truth`` (PX4: the SIH simulator's HIL_STATE_QUATERNION on UDP 19410) the altitude above
+the ground the vehicle stood on when this process started and the heading are the simulator's
+true ones: PX4's local z is its estimator's, which sat 0.3 m above the range to the ground.
+
 It also writes every pose it reads, with the wall-clock time, the mode and the armed flag, one
 JSON object a line to ``--out``: the independent record the SITL tests check the mission record
 against. The conversions are written out here, independently of ``ubnav_core::frames``.
@@ -67,6 +71,9 @@ class Camera:
         self.model = UavModel(scenario, self.target)
         self.origin = triple(args.origin)
         self.link = connect(args.connect, args.timeout)
+        self.truth = mavutil.mavlink_connection(args.truth, source_system=254, source_component=MAV.MAV_COMP_ID_CAMERA) if args.truth else None
+        self.ground = None  # the simulator's altitude (m) where the vehicle stood at the start
+        self.true_height, self.true_yaw = None, None
         self.out = open(args.out, "a", buffering=1)
         self.ned = None
         self.yaw = None
@@ -76,8 +83,9 @@ class Camera:
 
     def world_pose(self) -> tuple[tuple[float, float, float], float]:
         north, east, down = self.ned
-        position = (self.origin[0] + east, self.origin[1] + north, self.origin[2] - down)
-        return position, math.atan2(math.cos(self.yaw), math.sin(self.yaw))  # heading = 90° − yaw
+        z = self.origin[2] - down if self.true_height is None else self.origin[2] + self.true_height
+        yaw = self.yaw if self.true_yaw is None else self.true_yaw
+        return (self.origin[0] + east, self.origin[1] + north, z), math.atan2(math.cos(yaw), math.sin(yaw))  # heading = 90° − yaw
 
     def absorb(self, msg) -> None:
         kind = msg.get_type()
@@ -90,6 +98,15 @@ class Camera:
             self.yaw = msg.yaw
         elif kind == "HEARTBEAT" and msg.autopilot != MAV.MAV_AUTOPILOT_INVALID:
             self.mode, self.armed = msg.custom_mode, bool(msg.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    def absorb_truth(self, msg) -> None:
+        if msg.get_type() != "HIL_STATE_QUATERNION":
+            return
+        altitude = msg.alt / 1000.0
+        self.ground = altitude if self.ground is None else self.ground
+        self.true_height = altitude - self.ground
+        w, x, y, z = msg.attitude_quaternion
+        self.true_yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
     def write(self) -> None:
         if self.yaw is None:
@@ -121,6 +138,8 @@ class Camera:
         while True:
             while (msg := self.link.recv_match(blocking=False)) is not None:
                 self.absorb(msg)
+            while self.truth is not None and (msg := self.truth.recv_match(blocking=False)) is not None:
+                self.absorb_truth(msg)
             now = time.monotonic()
             if now >= next_heartbeat:
                 # A heartbeat makes the autopilot route the other links' broadcasts here too.
@@ -140,6 +159,7 @@ def main() -> None:
     parser.add_argument("--connect", required=True)
     parser.add_argument("--out", required=True)
     parser.add_argument("--timeout", type=float, default=120.0)
+    parser.add_argument("--truth", help="the simulator's HIL_STATE_QUATERNION stream (PX4 SIH: udpin:127.0.0.1:19410)")
     args = parser.parse_args()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     Camera(args).run()

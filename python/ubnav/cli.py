@@ -130,9 +130,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     clock = {} if args.vehicle is not None else {"realtime": args.realtime}
     record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), solver=args.solver, seed=args.seed, threads=args.threads, **clock, **_budget(args))
     _print_mission(record, path)
-    if record["outcome"] == "aborted":
-        # Ctrl-C: the record and the flight log are complete; `ubnav report` makes the report.
-        errors.print(Text(f"interrupted: the mission record is kept (ubnav report {path.parent})"))
+    if _interrupted(record, path):
         return 130
     _report(args, path, scenario)
     return 0
@@ -164,8 +162,19 @@ def cmd_demo(args: argparse.Namespace) -> int:
     console.print(_summary_table(UavModel(scenario, DEMO_TARGET).summary(), scenario.target_locations))
     record, path = fly_logged(scenario, DEMO_TARGET, Path(args.out), **_live(args), solver="pomcp", seed=args.seed)
     _print_mission(record, path)
+    if _interrupted(record, path):
+        return 130
     _report(args, path, scenario)
     return 0 if record["outcome"] == "detected" else 1
+
+
+def _interrupted(record: dict, path: Path) -> bool:
+    """Whether Ctrl-C ended the mission (its record and flight log are complete: `ubnav report`
+    makes the report), said on stderr."""
+    if record["outcome"] != "aborted":
+        return False
+    errors.print(Text(f"interrupted: the mission record is kept (ubnav report {path.parent})"))
+    return True
 
 
 def _live(args: argparse.Namespace) -> dict:
