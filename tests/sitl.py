@@ -30,6 +30,8 @@ PX4_DIR = Path(os.environ.get("UBNAV_PX4", SITL_DIR / "px4"))
 CAMERA = ROOT / "tests" / "sitl_camera.py"
 # ubnav's parameters for ArduCopter, over its copter.parm (the file says why).
 ARDUCOPTER_PARAMETERS = ROOT / "tests" / "sitl_arducopter.parm"
+# The SITL's own GPS-denied set (no GPS; EKF on optical flow, rangefinder, barometer, compass).
+ARDUCOPTER_GPS_DENIED = ARDUCOPTER.parent / "gps-denied.parm"
 
 
 def missing(kind: str) -> str | None:
@@ -246,7 +248,7 @@ LOITER = {"arducopter": [1, 5, 0], "px4": [1, 4, 3]}
 
 def pilot_command(autopilot: Autopilot, command: int, params: list[float]) -> int:
     """A second MAVLink client (a pilot's ground station) sends ``command``: on ArduCopter's
-    SERIAL2 (port 5762 + 10 N), on PX4's ground-station link (UDP 18570); returns 0 when it
-    was accepted."""
-    address = f"tcp:127.0.0.1:{5762 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else "udpout:127.0.0.1:18570"
+    SERIAL2 (port 5763 + 10 N beside --serial1 tcp:1), on PX4's ground-station link (UDP 18570);
+    returns 0 when it was accepted."""
+    address = f"tcp:127.0.0.1:{5763 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else "udpout:127.0.0.1:18570"
     return autopilot.inside([sys.executable, "-c", PILOT, address, str(command), *map(str, params)]).wait(timeout=30)

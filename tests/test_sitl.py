@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_PARAMETERS, LOITER, RATES_CONTROL, SITL_CONTROL, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, LOITER, RATES_CONTROL, SITL_CONTROL, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -27,13 +27,16 @@ MAV_CMD_DO_SET_MODE, MAV_CMD_NAV_LAND = 176, 21
 class Vehicle:
     """One booted SITL and the missions flown on it, one after the other."""
 
-    def __init__(self, kind: str, instance: int, workdir: Path) -> None:
-        self.autopilot = Autopilot(kind, instance, workdir / "autopilot", (ARDUCOPTER_PARAMETERS,) if kind == "arducopter" else ())
+    def __init__(self, kind: str, instance: int, workdir: Path, defaults: tuple[Path, ...] | None = None) -> None:
+        if defaults is None:
+            defaults = (ARDUCOPTER_PARAMETERS,) if kind == "arducopter" else ()
+        self.autopilot = Autopilot(kind, instance, workdir / "autopilot", defaults)
         self.workdir = workdir
         self.origin = (START[0], START[1], 0.0)
         self.poses: list[dict] = []
         self.count = 0
         self.current: subprocess.Popen | None = None
+        self.observer: Observer | None = None
 
     def start(self, base: str, target, extra: str = "", *args: str, control: str = SITL_CONTROL) -> tuple[subprocess.Popen, Observer, Path, dict]:
         """Starts a mission of ``base`` from where the vehicle stands, with the cameras and the
@@ -47,7 +50,7 @@ class Vehicle:
         scenario_path = mission_scenario(run / "scenario.toml", base, self.origin, extra, control)
         log = open(run / "ubnav.log", "w")
         self.current = process = self.autopilot.inside(ubnav_command("run", str(scenario_path), "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args), stdout=log, stderr=subprocess.STDOUT)
-        observer = Observer(self.autopilot, scenario_path, target, self.origin, run / "poses.jsonl")
+        self.observer = observer = Observer(self.autopilot, scenario_path, target, self.origin, run / "poses.jsonl")
         return process, observer, run, json.loads(ubnav.load_scenario(scenario_path).to_json())
 
     def end_leftover(self) -> None:
@@ -60,6 +63,8 @@ class Vehicle:
                 self.current.kill()
                 self.current.wait()
             time.sleep(10.0)
+        if self.observer is not None and self.observer.process.poll() is None:
+            self.observer.stop()
 
     def finish(self, process: subprocess.Popen, observer: Observer, run: Path) -> tuple[int, dict | None]:
         """Waits for the mission's end and the vehicle on the ground, disarmed."""
@@ -226,3 +231,43 @@ def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, 
     assert code == 0 and record["outcome"] == "link_lost", record["events"]
     assert [e["kind"] for e in record["events"]][:2] == ["link_lost", "land"] or "link_hold" in [e["kind"] for e in record["events"]]
     assert record["steps"] >= 1 and (run / "mission.mcap").stat().st_size > 0
+
+
+# Where ArduCopter's SITL puts its home (and where a GPS-denied estimator is told its origin is).
+SITL_HOME = "\ngps_origin = [-35.363262, 149.165237, 584.0]\n"
+
+
+@pytest.fixture(scope="module")
+def arducopter_gps_denied(tmp_path_factory):
+    reason = missing("arducopter")
+    if reason:
+        pytest.skip(reason)
+    vehicle = Vehicle("arducopter", 4, tmp_path_factory.mktemp("arducopter-gps-denied"), (ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS))
+    yield vehicle
+    vehicle.close()
+
+
+def test_arducopter_without_gps_flies_on_optical_flow_to_detection(arducopter_gps_denied: Vehicle):
+    # No GPS: its EKF flies on the simulated optical flow and rangefinder, once told its origin.
+    assert_flown(*arducopter_gps_denied.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], SITL_HOME))
+
+
+STUDY_RUNS = 10
+
+
+@pytest.mark.study
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+@pytest.mark.parametrize(("base", "solver"), MISSIONS)
+def test_study_ten_missions_per_solver_and_scenario(fixture: str, base: str, solver: str, request):
+    """`pytest -m study tests/test_sitl.py -k study` (with the SITLs found): 10 missions per
+    solver and paper scenario on each SITL, seeds 0-9; at least 9 detected. Prints the flight
+    times for docs/vehicles.md's table."""
+    vehicle = request.getfixturevalue(fixture)
+    times = []
+    for seed in range(STUDY_RUNS):
+        _, record, _, _, _ = vehicle.fly(base, TARGETS[base], "", "--solver", solver, "--seed", str(seed))
+        if record["outcome"] == "detected":
+            times.append(record["flight_time"])
+    mean = sum(times) / len(times) if times else float("nan")
+    print(f"{fixture} {base} {solver}: {len(times)}/{STUDY_RUNS} detected, flight time {mean:.1f} s")
+    assert len(times) >= STUDY_RUNS - 1

@@ -134,6 +134,9 @@ impl MavlinkDriver {
         for request in protocol::telemetry_requests(TELEMETRY_RATE, target) {
             link.send(&request)?;
         }
+        if let Some(origin) = config.gps_origin {
+            link.send(&protocol::gps_origin(origin, target.0))?;
+        }
         Ok(Self {
             link,
             origin: config.origin(&scenario.uav),
@@ -200,8 +203,12 @@ impl MavlinkDriver {
         self.climb(None, &hover, abort)
     }
 
-    /// One try of GUIDED, arming and the take-off command, each skipped when already done.
+    /// One try of GUIDED, arming and the take-off command, each skipped when already done
+    /// (the GPS origin, when configured, sent again: an estimator still starting ignores it).
     fn guided_attempt(&self, altitude: f32) -> Result<(), MavlinkError> {
+        if let Some(origin) = self.config.gps_origin {
+            self.link.send(&protocol::gps_origin(origin, self.target.0))?;
+        }
         let heartbeat = self.link.shared().heartbeat;
         if !heartbeat.is_some_and(|h| self.autopilot.in_control_mode(h.custom_mode)) {
             self.switch_mode()?;

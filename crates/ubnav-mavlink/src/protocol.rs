@@ -175,6 +175,18 @@ pub fn telemetry_requests(rate: f64, (system, component): (u8, u8)) -> Vec<MavMe
         .collect()
 }
 
+/// `SET_GPS_GLOBAL_ORIGIN` for an estimator without GPS: [latitude, longitude (degrees),
+/// altitude (m)] as the message's 1e-7 degrees and millimetres.
+pub fn gps_origin(origin: Vec3, system: u8) -> MavMessage {
+    MavMessage::SET_GPS_GLOBAL_ORIGIN(SET_GPS_GLOBAL_ORIGIN_DATA {
+        latitude: (origin[0] * 1e7).round() as i32,
+        longitude: (origin[1] * 1e7).round() as i32,
+        altitude: (origin[2] * 1e3).round() as i32,
+        target_system: system,
+        time_usec: 0,
+    })
+}
+
 /// The largest speed (m/s) and distance from the origin (m) a reading may show: beyond them it
 /// is a broken value (an indoor multirotor does neither).
 const MAX_SPEED: f64 = 50.0;
@@ -370,6 +382,12 @@ mod tests {
         assert_eq!(m.thrust, 0.5);
         assert!(m.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE));
         assert!(!m.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE));
+    }
+
+    #[test]
+    fn the_gps_origin_is_in_1e7_degrees_and_millimetres() {
+        let MavMessage::SET_GPS_GLOBAL_ORIGIN(m) = gps_origin([-35.3632621, 149.1652374, 584.09], 1) else { panic!() };
+        assert_eq!((m.latitude, m.longitude, m.altitude, m.target_system), (-353632621, 1491652374, 584090, 1));
     }
 
     #[test]

@@ -389,6 +389,11 @@ pub struct Mavlink {
     /// descent rates of thrust 1 and 0 (m/s; 0.5 holds).
     pub ardupilot_climb_up: f64,
     pub ardupilot_climb_down: f64,
+    /// Without GPS (ArduCopter on optical flow and a rangefinder), the global position the
+    /// autopilot's estimator is told is its origin (`SET_GPS_GLOBAL_ORIGIN`): latitude and
+    /// longitude (degrees), altitude (m above mean sea level). It waits for one before arming.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gps_origin: Option<Vec3>,
     /// The autopilot's local NED origin in world coordinates (m); below `uav.start` when
     /// omitted, i.e. the vehicle takes off from under the mission's start.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -314,6 +314,14 @@ fn particle_counts_have_a_maximum() {
 }
 
 #[test]
+fn a_gps_origin_is_a_place_on_earth() {
+    let e = error_of(&with("[mavlink]\ngps_origin = [95.0, 10.0, 500.0]"));
+    assert_eq!(e.field, "mavlink.gps_origin");
+    assert!(e.problem.contains("latitude -90..90"), "{e}");
+    assert!(Scenario::from_toml(&with("[mavlink]\ngps_origin = [-35.36, 149.17, 584.0]"), "t.toml").is_ok());
+}
+
+#[test]
 fn the_planning_margin_fits_in_an_action() {
     let e = error_of(&with("[runtime]\nplanning_margin = 1.0"));
     assert_eq!(e.field, "runtime.planning_margin");
