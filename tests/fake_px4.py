@@ -351,7 +351,7 @@ class FakePx4:
         hdg = int(math.degrees(yaw) % 360 * 100)
         self.send(lambda m: m.global_position_int_send(t_ms, int(lat * 1e7), int(lon * 1e7), int((488.0 + z) * 1000), int(z * 1000), int(vy * 100), int(vx * 100), 0, hdg))
         distance = max(0, int(round(r["altitude"] * 100)))
-        self.send(lambda m: m.distance_sensor_send(t_ms, 2, 400, distance, MAV.MAV_DISTANCE_SENSOR_ULTRASOUND, 0, MAV.MAV_SENSOR_ROTATION_PITCH_270, 0))
+        self.send(lambda m: m.distance_sensor_send(t_ms, 0, 400, distance, MAV.MAV_DISTANCE_SENSOR_ULTRASOUND, 0, MAV.MAV_SENSOR_ROTATION_PITCH_270, 0))
         self.detections(t_ms * 1000, h)
 
     def detections(self, t_us: int, heading: float) -> None:

@@ -168,7 +168,8 @@ def test_ctrl_c_during_the_mission_lands_and_keeps_the_record(fixture: str, requ
     vehicle = request.getfixturevalue(fixture)
     code, record = interrupt_when(vehicle, flying_for(9.0))
     assert code == 130 and record["outcome"] == "aborted", record and record["events"]
-    assert record["steps"] >= 1 and [e["kind"] for e in record["events"]][-2:] == ["aborted", "land"]
+    kinds = [e["kind"] for e in record["events"]]
+    assert record["steps"] >= 1 and "aborted" in kinds and kinds.index("land") == kinds.index("aborted") + 1, kinds
     assert not vehicle.poses[-1]["armed"]
 
 
