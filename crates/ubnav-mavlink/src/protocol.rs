@@ -123,7 +123,7 @@ fn rates_setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, (sy
 pub fn hold_setpoint(config: &Mavlink, autopilot: Autopilot, yaw: f64, (system, component): (u8, u8)) -> MavMessage {
     let heading = frames::yaw_to_heading(yaw);
     match config.command {
-        CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::control::Reference { heading, ..Default::default() }, ..Default::default() }, heading, (system, component)),
+        CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::vehicle::Reference { heading, ..Default::default() }, ..Default::default() }, heading, (system, component)),
         CommandPath::Rates => {
             let (sin, cos) = (yaw / 2.0).sin_cos();
             let ignore_rates = AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE;
@@ -301,8 +301,8 @@ mod tests {
     use std::f64::consts::FRAC_PI_2;
 
     use super::*;
-    use ubnav_core::control::{ControlOutput, Reference};
     use ubnav_core::scenario::{Scenario, builtin};
+    use ubnav_core::vehicle::{ControlOutput, Reference};
 
     fn scenario() -> Scenario {
         Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap()

@@ -5,7 +5,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use pyo3::prelude::*;
-use ubnav_core::runtime::{self, Clock, MissionObserver, RuntimeError, SimulationOptions, SolverKind};
+use ubnav_core::runtime::{self, Clock, MissionObserver, RuntimeError, SimulationOptions};
+use ubnav_core::solvers::SolverKind;
 
 use crate::args::{fit, opt_int};
 use crate::errors::{model_error, scenario_error};

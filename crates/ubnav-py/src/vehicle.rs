@@ -6,11 +6,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use ubnav_core::control::ControlOutput;
 use ubnav_core::models::uav::UavModel;
-use ubnav_core::runtime::{Clock, MissionObserver, SimulationOptions, SolverKind};
+use ubnav_core::runtime::{Clock, MissionObserver, SimulationOptions};
+use ubnav_core::solvers::SolverKind;
 use ubnav_core::vehicle::sim::SimVehicle;
-use ubnav_core::vehicle::{Command, VehicleDriver, VehicleEvent};
+use ubnav_core::vehicle::{Command, ControlOutput, VehicleDriver, VehicleEvent};
 use ubnav_mavlink::FlightError;
 
 use crate::args::{fit, opt_int};

@@ -66,9 +66,10 @@ mod tree;
 use std::time::{Duration, Instant};
 
 use crate::belief::ParticleBelief;
+use crate::changes::{ChangeableModel, changed_particles};
 use crate::pomdp::{ActionId, Pomdp};
 
-pub use changes::{AffectedRegion, ChangeFlags, ChangeImpact, ChangeableModel, StateIndex};
+pub use changes::StateIndex;
 
 use super::SolverError;
 use super::search::{self, Budget, DepthRule, Prior, Reinvigoration, RolloutPolicy, UpdateReport};
@@ -339,25 +340,9 @@ where
         let start = Instant::now();
         let impact = self.model.apply_change(change)?;
         let mut report = ChangeReport::default();
-        // The root belief first: drop the impossible particles, remap the others if asked.
-        let mut kept = Vec::with_capacity(self.belief.len());
-        for s in self.belief.particles() {
-            if changes::flags_of(&self.model, &impact, s).contains(ChangeFlags::DELETED) {
-                report.removed_particles += 1;
-                continue;
-            }
-            if impact.remap {
-                match self.model.remap_state(s, &mut self.rng)? {
-                    Some(s) => {
-                        report.remapped_particles += 1;
-                        kept.push(s);
-                    }
-                    None => report.removed_particles += 1,
-                }
-            } else {
-                kept.push(s.clone());
-            }
-        }
+        let (kept, removed, remapped) = changed_particles(&self.model, &impact, self.belief.particles(), &mut self.rng)?;
+        report.removed_particles = removed;
+        report.remapped_particles = remapped;
         if kept.is_empty() {
             self.trees.iter_mut().for_each(Tree::reset);
             return Err(crate::ModelError::EmptyBelief("the change makes every particle of the root belief impossible".into()).into());
