@@ -176,7 +176,9 @@ pub fn telemetry_requests(rate: f64, (system, component): (u8, u8)) -> Vec<MavMe
 }
 
 /// `SET_GPS_GLOBAL_ORIGIN` for an estimator without GPS: [latitude, longitude (degrees),
-/// altitude (m)] as the message's 1e-7 degrees and millimetres.
+/// altitude (m)] as the message's 1e-7 degrees and millimetres. Superseded in the spec by
+/// `MAV_CMD_DO_SET_GLOBAL_ORIGIN`, but the message ArduCopter waits for.
+#[allow(deprecated)]
 pub fn gps_origin(origin: Vec3, system: u8) -> MavMessage {
     MavMessage::SET_GPS_GLOBAL_ORIGIN(SET_GPS_GLOBAL_ORIGIN_DATA {
         latitude: (origin[0] * 1e7).round() as i32,
@@ -385,6 +387,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(deprecated)]
     fn the_gps_origin_is_in_1e7_degrees_and_millimetres() {
         let MavMessage::SET_GPS_GLOBAL_ORIGIN(m) = gps_origin([-35.3632621, 149.1652374, 584.09], 1) else { panic!() };
         assert_eq!((m.latitude, m.longitude, m.altitude, m.target_system), (-353632621, 1491652374, 584090, 1));
