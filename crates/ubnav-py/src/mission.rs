@@ -56,8 +56,14 @@ pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: (f64, f64
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
 
 /// Runs `flight` in its own thread while this one takes Ctrl-C: a signal sets `abort` (the
-/// mission lands and returns its record, which a flight's user must not lose).
+/// mission lands and returns its record, which a flight's user must not lose). Only Python's
+/// main thread receives signals: elsewhere (an evaluation's worker) the flight just runs, and
+/// the main thread's KeyboardInterrupt stops what has not started.
 pub fn interruptible<T: Send>(py: Python<'_>, abort: &AtomicBool, flight: impl FnOnce() -> T + Send) -> PyResult<T> {
+    let threading = py.import("threading")?;
+    if !threading.call_method0("current_thread")?.is(&threading.call_method0("main_thread")?) {
+        return Ok(py.detach(flight));
+    }
     std::thread::scope(|scope| {
         let handle = scope.spawn(flight);
         while !handle.is_finished() {

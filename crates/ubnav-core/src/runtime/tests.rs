@@ -201,7 +201,7 @@ fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
     let sim = SimVehicle::new(&sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let mut vehicle = Stopwatch { sim, first: None, time: 0.0, worst: 0.0 };
     let budget = Budget::simulations(50);
-    let inner = Pomcp::new(model.clone(), pomcp_config(&sc, budget, 1, 2)).unwrap();
+    let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, budget, 1, 2))).unwrap();
     // Every plan takes 1.4 s in 1 s actions (and 0.5 s of hover): each is late by 0.4 s or more.
     let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::from_millis(1400), change_sleep: Duration::ZERO };
     let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver).unwrap();
@@ -429,7 +429,8 @@ fn a_link_back_in_time_resumes_the_mission() {
     let (r, landed) = failsafe_mission(&sc, |l| l.silent = Some((6.0, 8.5)));
     assert_eq!(kinds(&r)[..2], ["link_hold", "link_restored"]);
     assert_ne!(r.outcome, Outcome::LinkLost);
-    assert!(!landed);
+    // Landed at the end of the mission, as every flight is, not by the link failsafe.
+    assert!(landed && !kinds(&r).contains(&"land"), "{:?}", r.events);
     let restored = r.events[1].time;
     assert!(r.records.iter().any(|s| s.time > restored && s.action.is_some()), "actions resume");
 }
