@@ -302,7 +302,7 @@ def test_eval_keeps_the_flight_log_of_the_runs_it_keeps_in_full(tmp_path: Path):
     assert result.returncode == 0 and (runs / "pomcp-target0-run000.mission.rosbag2" / "metadata.yaml").is_file(), result.stderr
 
 
-def test_a_failing_observer_is_recorded_and_ctrl_c_is_raised_after_the_mission():
+def test_a_failing_observer_is_recorded_and_ctrl_c_aborts_the_mission_keeping_its_record():
     scenario = ubnav.load_scenario("paper-five-obstacles")
 
     def failing(kind: str, payload: str) -> None:
@@ -319,8 +319,9 @@ def test_a_failing_observer_is_recorded_and_ctrl_c_is_raised_after_the_mission()
         if kind == "step_started":
             raise KeyboardInterrupt
 
-    with pytest.raises(KeyboardInterrupt):
-        _core.simulate_mission(scenario, (5.0, 1.0, 0.15), simulations=100, observer=interrupted)
+    # Ctrl-C in the observer lands and ends the mission as aborted; the record is kept.
+    record = json.loads(_core.simulate_mission(scenario, (5.0, 1.0, 0.15), simulations=100, observer=interrupted))
+    assert record["outcome"] == "aborted" and record["steps"] == 1
     assert seen[-1] == "finished"
 
 

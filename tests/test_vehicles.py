@@ -42,6 +42,7 @@ link_hold_after = 1.5
 link_land_after = 3.0
 [mavlink]
 command_timeout = 1.0
+ready_timeout = 3.0
 """
 
 
@@ -140,7 +141,7 @@ def test_ubnav_run_flies_the_vehicle_and_ctrl_c_lands_it(tmp_path: Path):
     with fake_px4(path, FAR, port) as fake:
         run = subprocess.Popen([sys.executable, "-m", "ubnav", "run", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--target", "5,6,0.15", "--out", str(out), "--no-report"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         assert fake.wait_for("armed")
-        time.sleep(2.0)
+        time.sleep(5.0)  # the take-off, its settling and the 1 s hover: Ctrl-C mid-mission
         run.send_signal(signal.SIGINT)
         stdout, stderr = run.communicate(timeout=30)
         assert fake.wait_for("mode AUTO.LAND"), fake.lines
@@ -226,8 +227,11 @@ def test_denied_arming_and_a_silent_vehicle_are_clear_errors(tmp_path: Path):
     path = scenario_file(tmp_path)
     port = free_port()
     with fake_px4(path, BESIDE, port, "--deny-arm"):
-        with pytest.raises(VehicleError, match="denied arming: MAV_RESULT_DENIED"):
-            fly_mission(ubnav.load_scenario(path), f"udp:127.0.0.1:{port}", BESIDE)
+        # Refused for mavlink.ready_timeout: a record, the take-off failed, the vehicle told to land.
+        record = fly_mission(ubnav.load_scenario(path), f"udp:127.0.0.1:{port}", BESIDE)
+    assert record["outcome"] == "takeoff_failed" and record["steps"] == 0
+    assert kinds(record) == ["takeoff_failed", "land"]
+    assert "denied arming for 3 s" in record["events"][0]["detail"] and "MAV_RESULT_DENIED" in record["events"][0]["detail"]
     silent = ubnav.load_scenario(scenario_file(tmp_path, extra="heartbeat_timeout = 0.5\n"))
     with pytest.raises(VehicleError, match=r"no heartbeat from an autopilot on `udp:127.0.0.1:\d+` within 0.5 s"):
         fly_mission(silent, f"udp:127.0.0.1:{free_port()}", BESIDE)
