@@ -142,6 +142,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     with _flight_progress() as on_step:
         record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), on_step=on_step, solver=args.solver, seed=args.seed, threads=args.threads, **clock, **_budget(args))
     _print_mission(record, path)
+    if _interrupted(record, path):
+        return 130
     _report(args, path, scenario)
     return 0
 
@@ -173,6 +175,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     with _flight_progress() as on_step:
         record, path = fly_logged(scenario, DEMO_TARGET, Path(args.out), **_live(args), on_step=on_step, solver="pomcp", seed=args.seed)
     _print_mission(record, path)
+    if _interrupted(record, path):
+        return 130
     _report(args, path, scenario)
     return 0 if record["outcome"] == "detected" else 1
 
@@ -187,6 +191,15 @@ def _flight_progress():
             progress.update(task, description=f"flying: {step['index'] + 1} actions, the last {step['action_name']} at {step['time']:.1f} s")
 
         yield on_step
+
+
+def _interrupted(record: dict, path: Path) -> bool:
+    """Whether Ctrl-C ended the mission (its record and flight log are complete: `ubnav report`
+    makes the report), said on stderr."""
+    if record["outcome"] != "aborted":
+        return False
+    errors.print(Text(f"interrupted: the mission record is kept (ubnav report {path.parent})"))
+    return True
 
 
 def _live(args: argparse.Namespace) -> dict:

@@ -344,6 +344,9 @@ pub struct Runtime {
     pub time_limit: f64,
     /// Belief particles kept per step in mission records.
     pub record_particles: usize,
+    /// Real time: the planner's search stops this long before the action ends (s), so that
+    /// its answer is in by then; the runtime widens it to twice the worst overrun it measures.
+    pub planning_margin: f64,
 }
 
 /// The runtime's failsafes, the same for every vehicle driver.
@@ -384,12 +387,25 @@ pub struct Mavlink {
     pub command_timeout: f64,
     /// How long setpoints stream before the switch to the offboard/guided mode (s).
     pub stream_before_mode: f64,
-    /// Take-off: the hover altitude is reached within this distance (m) and this time (s).
+    /// How long arming is retried while the autopilot is not ready (s).
+    pub ready_timeout: f64,
+    /// Take-off: done once within `takeoff_tolerance` (m) of the hover altitude for
+    /// `takeoff_settle` (s) on end, given up after `takeoff_timeout` (s).
     pub takeoff_tolerance: f64,
+    pub takeoff_settle: f64,
     pub takeoff_timeout: f64,
-    /// The rates path: normalised thrust that hovers, and thrust per m/s of climb rate.
+    /// The rates path on PX4: normalised thrust that hovers, and thrust per m/s of climb rate.
     pub hover_thrust: f64,
     pub climb_thrust: f64,
+    /// The rates path on ArduCopter, whose thrust is a climb-rate demand: the climb and
+    /// descent rates of thrust 1 and 0 (m/s; 0.5 holds).
+    pub ardupilot_climb_up: f64,
+    pub ardupilot_climb_down: f64,
+    /// Without GPS (ArduCopter on optical flow and a rangefinder), the global position the
+    /// autopilot's estimator is told is its origin (`SET_GPS_GLOBAL_ORIGIN`): latitude and
+    /// longitude (degrees), altitude (m above mean sea level). It waits for one before arming.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gps_origin: Option<Vec3>,
     /// The autopilot's local NED origin in world coordinates (m); below `uav.start` when
     /// omitted, i.e. the vehicle takes off from under the mission's start.
     #[serde(default, skip_serializing_if = "Option::is_none")]

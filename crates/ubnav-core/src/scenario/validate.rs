@@ -191,6 +191,10 @@ fn flight_system(s: &Scenario) -> Check {
     let r = &s.runtime;
     rate("runtime.rate", r.rate)?;
     seconds("runtime.time_limit", r.time_limit)?;
+    non_negative("runtime.planning_margin", r.planning_margin)?;
+    if r.planning_margin >= s.actions.duration {
+        return fail("runtime.planning_margin", format!("must be shorter than actions.duration ({} s), got {} s", s.actions.duration, r.planning_margin));
+    }
     if r.record_particles > crate::belief::MAX_PARTICLES {
         return fail("runtime.record_particles", format!("must be at most {}, got {}", crate::belief::MAX_PARTICLES, r.record_particles));
     }
@@ -215,15 +219,20 @@ fn mavlink(m: &Mavlink) -> Check {
         return fail("mavlink.setpoint_rate", format!("must be at least 20 Hz (autopilots drop out of offboard control on slower streams), got {}", m.setpoint_rate));
     }
     rate("mavlink.setpoint_rate", m.setpoint_rate)?;
-    for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_timeout", m.takeoff_timeout)] {
+    for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_timeout", m.takeoff_timeout), ("ready_timeout", m.ready_timeout), ("takeoff_settle", m.takeoff_settle)] {
         seconds(&format!("mavlink.{field}"), x)?;
     }
-    for (field, x) in [("takeoff_tolerance", m.takeoff_tolerance), ("climb_thrust", m.climb_thrust)] {
+    for (field, x) in [("takeoff_tolerance", m.takeoff_tolerance), ("climb_thrust", m.climb_thrust), ("ardupilot_climb_up", m.ardupilot_climb_up), ("ardupilot_climb_down", m.ardupilot_climb_down)] {
         positive(&format!("mavlink.{field}"), x)?;
     }
     within("mavlink.hover_thrust", m.hover_thrust, 0.0, 1.0)?;
     if let Some(o) = &m.origin {
         each("mavlink.origin", o, finite)?;
+    }
+    if let Some([latitude, longitude, altitude]) = m.gps_origin {
+        if !(-90.0..=90.0).contains(&latitude) || !(-180.0..=180.0).contains(&longitude) || !altitude.is_finite() || altitude.abs() > 1e5 {
+            return fail("mavlink.gps_origin", format!("must be [latitude -90..90, longitude -180..180 (degrees), altitude (m, within 100 km)], got [{latitude}, {longitude}, {altitude}]"));
+        }
     }
     Ok(())
 }
