@@ -135,12 +135,14 @@ PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 10-14° off
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
 
 
+@pytest.mark.unverified
 @PX4_MODEL_MISMATCH
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
 def test_px4_flies_the_paper_scenarios_to_detection(px4: Vehicle, base: str, solver: str):
     assert_flown(*px4.fly(base, TARGETS[base], "", "--solver", solver, control=SITL_CONTROL + PX4_TIME_LIMIT))
 
 
+@pytest.mark.unverified
 @PX4_MODEL_MISMATCH
 def test_px4_flies_the_rates_path_to_detection(px4: Vehicle):
     assert_flown(*px4.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], '\ncommand = "rates"\n', control=RATES_CONTROL + PX4_TIME_LIMIT))
@@ -154,7 +156,7 @@ def interrupt_when(vehicle: Vehicle, condition, base="paper-five-obstacles"):
     return vehicle.finish(process, observer, run)
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
 def test_ctrl_c_during_the_take_off_lands_and_keeps_the_record(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     code, record = interrupt_when(vehicle, lambda p: p["armed"] and p["position"][2] > 0.2)
@@ -163,7 +165,7 @@ def test_ctrl_c_during_the_take_off_lands_and_keeps_the_record(fixture: str, req
     assert not vehicle.poses[-1]["armed"], "landed and disarmed"
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
 def test_ctrl_c_during_the_mission_lands_and_keeps_the_record(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     code, record = interrupt_when(vehicle, flying_for(9.0))
@@ -185,6 +187,7 @@ def flying_for(seconds: float):
     return condition
 
 
+@pytest.mark.unverified
 @pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_a_pilot_switching_the_mode_preempts_the_mission(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
@@ -203,6 +206,7 @@ def test_a_pilot_switching_the_mode_preempts_the_mission(fixture: str, request):
     assert not vehicle.poses[-1]["armed"]
 
 
+@pytest.mark.unverified
 @pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
@@ -219,6 +223,7 @@ def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
     assert kinds.index("link_restored") > kinds.index("link_hold") and "link_lost" not in kinds
 
 
+@pytest.mark.unverified
 @pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, request):
     # The last test of each autopilot: it kills the one booted for them.
@@ -248,6 +253,7 @@ def arducopter_gps_denied(tmp_path_factory):
     vehicle.close()
 
 
+@pytest.mark.unverified
 def test_arducopter_without_gps_flies_on_optical_flow_to_detection(arducopter_gps_denied: Vehicle):
     # No GPS: its EKF flies on the simulated optical flow and rangefinder, once told its origin.
     assert_flown(*arducopter_gps_denied.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], SITL_HOME))
