@@ -31,6 +31,12 @@ pub enum Outcome {
     Geofence,
     /// The operator aborted the mission.
     Aborted,
+    /// A pilot took the vehicle out of the external-control mode (or disarmed it): the mission
+    /// stopped commanding it.
+    Preempted,
+    /// The vehicle did not take off (arming refused, the take-off not reached or not steady in
+    /// time); it was told to land.
+    TakeoffFailed,
 }
 
 impl Outcome {
@@ -43,6 +49,8 @@ impl Outcome {
             Outcome::LinkLost => "link_lost",
             Outcome::Geofence => "geofence",
             Outcome::Aborted => "aborted",
+            Outcome::Preempted => "preempted",
+            Outcome::TakeoffFailed => "takeoff_failed",
         }
     }
 }
@@ -121,12 +129,19 @@ pub struct Timing {
     pub wall_seconds: f64,
     /// Planning time of each step's plan (s).
     pub planning_seconds: Vec<f64>,
+    /// Real time, per plan: how long before its deadline (the end of the action it was made
+    /// during) the answer came (s; negative when late), and the margin its search stopped short
+    /// of the deadline by (s).
+    pub planner_slack_seconds: Vec<f64>,
+    pub planning_margin_seconds: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct MissionRecord {
     pub scenario: String,
     /// The whole scenario as flown (TOML with every default filled in): reports draw from it.
+    /// Not required of a record: those written before it was kept are still read.
+    #[serde(skip_serializing_if = "String::is_empty")]
     pub scenario_toml: String,
     pub solver: String,
     pub seed: u64,

@@ -1,0 +1,280 @@
+"""Missions on the real autopilots: ArduCopter and PX4 (SIH) SITL binaries (tests/sitl.py finds
+them; the tests skip with the reason when they are absent). Each autopilot runs in its own network
+namespace and boots once for several missions flown back to back (ArduCopter needs 30-40 s before
+it can arm). tests/sitl_camera.py stands in for the cameras on the autopilot's second link and
+records the vehicle's own poses; every mission is checked against that record (tests/sitl.py's
+``step_checks``), and every fault ends in its documented outcome with a complete mission.json."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+import ubnav
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, LOITER, RATES_CONTROL, SITL_CONTROL, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+
+START = (3.0, 0.55, 0.7)
+TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
+MISSION_TIMEOUT = 240.0
+MAV_CMD_DO_SET_MODE, MAV_CMD_NAV_LAND = 176, 21
+
+
+class Vehicle:
+    """One booted SITL and the missions flown on it, one after the other."""
+
+    def __init__(self, kind: str, instance: int, workdir: Path, defaults: tuple[Path, ...] | None = None) -> None:
+        if defaults is None:
+            defaults = (ARDUCOPTER_PARAMETERS,) if kind == "arducopter" else ()
+        self.autopilot = Autopilot(kind, instance, workdir / "autopilot", defaults)
+        self.workdir = workdir
+        self.origin = (START[0], START[1], 0.0)
+        self.poses: list[dict] = []
+        self.count = 0
+        self.current: subprocess.Popen | None = None
+        self.observer: Observer | None = None
+
+    def start(self, base: str, target, extra: str = "", *args: str, control: str = SITL_CONTROL) -> tuple[subprocess.Popen, Observer, Path, dict]:
+        """Starts a mission of ``base`` from where the vehicle stands, with the cameras and the
+        observer on the second link; returns the ubnav process, the observer, the mission
+        directory and the scenario (JSON)."""
+        self.end_leftover()
+        self.count += 1
+        run = self.workdir / f"mission{self.count}"
+        run.mkdir()
+        self.origin = origin_for(START, self.poses, self.origin)
+        scenario_path = mission_scenario(run / "scenario.toml", base, self.origin, extra, control)
+        log = open(run / "ubnav.log", "w")
+        self.current = process = self.autopilot.inside(ubnav_command("run", str(scenario_path), "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args), stdout=log, stderr=subprocess.STDOUT)
+        self.observer = observer = Observer(self.autopilot, scenario_path, target, self.origin, run / "poses.jsonl")
+        return process, observer, run, json.loads(ubnav.load_scenario(scenario_path).to_json())
+
+    def end_leftover(self) -> None:
+        """A mission a failed test left flying is interrupted (it lands) before the next starts."""
+        if self.current is not None and self.current.poll() is None:
+            self.current.send_signal(signal.SIGINT)
+            try:
+                self.current.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                self.current.kill()
+                self.current.wait()
+            time.sleep(10.0)
+        if self.observer is not None and self.observer.process.poll() is None:
+            self.observer.stop()
+
+    def finish(self, process: subprocess.Popen, observer: Observer, run: Path) -> tuple[int, dict | None]:
+        """Waits for the mission's end and the vehicle on the ground, disarmed."""
+        try:
+            code = process.wait(timeout=MISSION_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            code = process.wait()
+        observer.wait_for(lambda p: not p["armed"], 60.0)
+        self.poses = observer.poses() or self.poses
+        observer.stop()
+        path = run / "mission.json"
+        return code, json.loads(path.read_text()) if path.exists() else None
+
+    def fly(self, base: str, target, extra: str = "", *args: str, control: str = SITL_CONTROL):
+        process, observer, run, scenario = self.start(base, target, extra, *args, control=control)
+        code, record = self.finish(process, observer, run)
+        assert record is not None, (run / "ubnav.log").read_text()[-3000:]
+        return code, record, scenario, self.poses, run
+
+    def close(self) -> None:
+        self.end_leftover()
+        self.autopilot.stop()
+
+
+def boot(kind: str, instance: int, tmp_path_factory):
+    reason = missing(kind)
+    if reason:
+        pytest.skip(reason)
+    vehicle = Vehicle(kind, instance, tmp_path_factory.mktemp(kind))
+    yield vehicle
+    vehicle.close()
+
+
+@pytest.fixture(scope="module")
+def arducopter(tmp_path_factory):
+    yield from boot("arducopter", 3, tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def px4(tmp_path_factory):
+    yield from boot("px4", 0, tmp_path_factory)
+
+
+def assert_flown(code: int, record: dict, scenario: dict, poses: list[dict], run: Path) -> None:
+    log = (run / "ubnav.log").read_text()
+    assert code == 0 and record["outcome"] == "detected", f"exit {code}, {record['outcome']}: {record['events']}\n{log[-2000:]}"
+    assert (run / "mission.mcap").stat().st_size > 0
+    problems = step_checks(record, scenario, poses)
+    assert not problems, "\n".join(problems)
+
+
+MISSIONS = [(base, solver) for base in TARGETS for solver in ("pomcp", "abt")]
+
+
+@pytest.mark.parametrize(("base", "solver"), MISSIONS)
+def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, base: str, solver: str):
+    assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", solver))
+
+
+# Measured on the PX4 SIH SITL: the simulator's true heading stayed 10-14° off the estimate the
+# vehicle holds at the plan's 90° (ATTITUDE read 88-90°), its velocity response lags (a step from
+# hover covered half of 0.6 m), and the planner's step-response tables are the built-in
+# simulator's: missions hovered on depleted beliefs and timed out or reached the target late.
+# Identifying the tables on the SITL (`ubnav identify --vehicle`) is not done yet.
+PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 10-14° off its estimate, step-response tables not identified on it", strict=False)
+# Bounds a PX4 mission that does not find the target (the paper's 120 s would take the suite's time).
+PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
+
+
+@pytest.mark.unverified
+@PX4_MODEL_MISMATCH
+@pytest.mark.parametrize(("base", "solver"), MISSIONS)
+def test_px4_flies_the_paper_scenarios_to_detection(px4: Vehicle, base: str, solver: str):
+    assert_flown(*px4.fly(base, TARGETS[base], "", "--solver", solver, control=SITL_CONTROL + PX4_TIME_LIMIT))
+
+
+@pytest.mark.unverified
+@PX4_MODEL_MISMATCH
+def test_px4_flies_the_rates_path_to_detection(px4: Vehicle):
+    assert_flown(*px4.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], '\ncommand = "rates"\n', control=RATES_CONTROL + PX4_TIME_LIMIT))
+
+
+def interrupt_when(vehicle: Vehicle, condition, base="paper-five-obstacles"):
+    """A mission Ctrl-C'd once the observer shows ``condition``; its exit code and record."""
+    process, observer, run, _ = vehicle.start(base, (1.0, 6.5, 0.15))
+    assert observer.wait_for(condition, 120.0), (run / "ubnav.log").read_text()[-2000:]
+    process.send_signal(signal.SIGINT)
+    return vehicle.finish(process, observer, run)
+
+
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+def test_ctrl_c_during_the_take_off_lands_and_keeps_the_record(fixture: str, request):
+    vehicle = request.getfixturevalue(fixture)
+    code, record = interrupt_when(vehicle, lambda p: p["armed"] and p["position"][2] > 0.2)
+    assert code == 130 and record["outcome"] == "aborted", record and record["events"]
+    assert record["steps"] == 0
+    assert not vehicle.poses[-1]["armed"], "landed and disarmed"
+
+
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+def test_ctrl_c_during_the_mission_lands_and_keeps_the_record(fixture: str, request):
+    vehicle = request.getfixturevalue(fixture)
+    code, record = interrupt_when(vehicle, flying_for(9.0))
+    assert code == 130 and record["outcome"] == "aborted", record and record["events"]
+    kinds = [e["kind"] for e in record["events"]]
+    assert record["steps"] >= 1 and "aborted" in kinds and kinds.index("land") == kinds.index("aborted") + 1, kinds
+    assert not vehicle.poses[-1]["armed"]
+
+
+def flying_for(seconds: float):
+    """An observer condition: airborne at the hover altitude for ``seconds``."""
+    since = {"t": None}
+
+    def condition(p):
+        if p["armed"] and abs(p["position"][2] - START[2]) < 0.1:
+            since["t"] = since["t"] or time.monotonic()
+        return since["t"] is not None and time.monotonic() - since["t"] > seconds
+
+    return condition
+
+
+@pytest.mark.unverified
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+def test_a_pilot_switching_the_mode_preempts_the_mission(fixture: str, request):
+    vehicle = request.getfixturevalue(fixture)
+    process, observer, run, _ = vehicle.start("paper-five-obstacles", (1.0, 6.5, 0.15))
+    assert observer.wait_for(flying_for(8.0), 150.0), (run / "ubnav.log").read_text()[-2000:]
+    assert pilot_command(vehicle.autopilot, MAV_CMD_DO_SET_MODE, LOITER[fixture]) == 0
+    code = process.wait(timeout=30)
+    record = json.loads((run / "mission.json").read_text())
+    assert code == 0 and record["outcome"] == "preempted", record["events"]
+    assert "land" not in [e["kind"] for e in record["events"]], "it never fights the pilot"
+    time.sleep(2.0)
+    assert observer.poses()[-1]["armed"] and abs(observer.poses()[-1]["position"][2] - START[2]) < 0.3, "still flying, the pilot's"
+    # The pilot lands it.
+    assert pilot_command(vehicle.autopilot, MAV_CMD_NAV_LAND, []) == 0
+    vehicle.finish(process, observer, run)
+    assert not vehicle.poses[-1]["armed"]
+
+
+@pytest.mark.unverified
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
+    vehicle = request.getfixturevalue(fixture)
+    # Paused during a long hover; the mission then goes on (bounded: PX4's may not detect).
+    process, observer, run, _ = vehicle.start("paper-five-obstacles", TARGETS["paper-five-obstacles"], "\n[vehicle]\nhover_time = 12.0\n[runtime]\ntime_limit = 30.0\n")
+    assert observer.wait_for(flying_for(3.0), 150.0), (run / "ubnav.log").read_text()[-2000:]
+    vehicle.autopilot.signal(signal.SIGSTOP)
+    time.sleep(3.0)
+    vehicle.autopilot.signal(signal.SIGCONT)
+    code, record = vehicle.finish(process, observer, run)
+    kinds = [e["kind"] for e in record["events"]]
+    assert "link_hold" in kinds and "link_restored" in kinds, record["events"]
+    assert record["outcome"] in ("detected", "timeout") and record["steps"] >= 1, record["events"]
+    assert kinds.index("link_restored") > kinds.index("link_hold") and "link_lost" not in kinds
+
+
+@pytest.mark.unverified
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, request):
+    # The last test of each autopilot: it kills the one booted for them.
+    vehicle = request.getfixturevalue(fixture)
+    process, observer, run, _ = vehicle.start("paper-five-obstacles", (1.0, 6.5, 0.15))
+    assert observer.wait_for(flying_for(8.0), 150.0), (run / "ubnav.log").read_text()[-2000:]
+    vehicle.autopilot.signal(signal.SIGKILL)
+    code = process.wait(timeout=60)
+    observer.stop()
+    record = json.loads((run / "mission.json").read_text())
+    assert code == 0 and record["outcome"] == "link_lost", record["events"]
+    assert [e["kind"] for e in record["events"]][:2] == ["link_lost", "land"] or "link_hold" in [e["kind"] for e in record["events"]]
+    assert record["steps"] >= 1 and (run / "mission.mcap").stat().st_size > 0
+
+
+# Where ArduCopter's SITL puts its home (and where a GPS-denied estimator is told its origin is).
+SITL_HOME = "\ngps_origin = [-35.363262, 149.165237, 584.0]\n"
+
+
+@pytest.fixture(scope="module")
+def arducopter_gps_denied(tmp_path_factory):
+    reason = missing("arducopter")
+    if reason:
+        pytest.skip(reason)
+    vehicle = Vehicle("arducopter", 4, tmp_path_factory.mktemp("arducopter-gps-denied"), (ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS))
+    yield vehicle
+    vehicle.close()
+
+
+@pytest.mark.unverified
+def test_arducopter_without_gps_flies_on_optical_flow_to_detection(arducopter_gps_denied: Vehicle):
+    # No GPS: its EKF flies on the simulated optical flow and rangefinder, once told its origin.
+    assert_flown(*arducopter_gps_denied.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], SITL_HOME))
+
+
+STUDY_RUNS = 10
+
+
+@pytest.mark.study
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+@pytest.mark.parametrize(("base", "solver"), MISSIONS)
+def test_study_ten_missions_per_solver_and_scenario(fixture: str, base: str, solver: str, request):
+    """`pytest -m study tests/test_sitl.py -k study` (with the SITLs found): 10 missions per
+    solver and paper scenario on each SITL, seeds 0-9; at least 9 detected. Prints the flight
+    times for docs/vehicles.md's table."""
+    vehicle = request.getfixturevalue(fixture)
+    times = []
+    for seed in range(STUDY_RUNS):
+        _, record, _, _, _ = vehicle.fly(base, TARGETS[base], "", "--solver", solver, "--seed", str(seed))
+        if record["outcome"] == "detected":
+            times.append(record["flight_time"])
+    mean = sum(times) / len(times) if times else float("nan")
+    print(f"{fixture} {base} {solver}: {len(times)}/{STUDY_RUNS} detected, flight time {mean:.1f} s")
+    assert len(times) >= STUDY_RUNS - 1
