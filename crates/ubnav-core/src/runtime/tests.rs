@@ -28,7 +28,11 @@ fn the_record_schema_requires_every_key_a_record_has() {
     let required = |s: &serde_json::Value| -> Vec<String> { s["required"].as_array().unwrap().iter().map(|k| k.as_str().unwrap().to_owned()).collect() };
     let keys = |v: &serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
     let sorted = |mut v: Vec<String>| { v.sort(); v };
-    assert_eq!(sorted(required(&schema)), sorted(keys(&record)));
+    // The scenario as flown is the one key a record may lack (records written before it was kept).
+    let mut required_top = required(&schema);
+    required_top.push("scenario_toml".into());
+    assert!(schema["properties"]["scenario_toml"].is_object());
+    assert_eq!(sorted(required_top), sorted(keys(&record)));
     assert_eq!(sorted(required(&schema["$defs"]["StepRecord"])), sorted(keys(&record["records"][0])));
     assert_eq!(schema["properties"]["outcome"]["$ref"], "#/$defs/Outcome");
     let outcomes: Vec<serde_json::Value> = schema["$defs"]["Outcome"]["oneOf"]
@@ -37,7 +41,7 @@ fn the_record_schema_requires_every_key_a_record_has() {
         .iter()
         .flat_map(|s| s["enum"].as_array().cloned().unwrap_or_else(|| vec![s["const"].clone()]))
         .collect();
-    let all = [Outcome::Detected, Outcome::Collision, Outcome::OutOfRegion, Outcome::Timeout, Outcome::LinkLost, Outcome::Geofence, Outcome::Aborted];
+    let all = [Outcome::Detected, Outcome::Collision, Outcome::OutOfRegion, Outcome::Timeout, Outcome::LinkLost, Outcome::Geofence, Outcome::Aborted, Outcome::Preempted, Outcome::TakeoffFailed];
     assert_eq!(outcomes, all.map(|o| serde_json::Value::from(o.name())));
 }
 
