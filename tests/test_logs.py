@@ -353,5 +353,7 @@ def test_records_are_checked_against_the_schema_the_core_generates(mission):
     assert check_mission_record(record, out / "mission.json") is record
     schema = mission_record_schema()
     assert schema == json.loads(_core.mission_record_schema())
-    assert sorted(schema["required"]) == sorted(record)
+    # scenario_toml is the one key a record may lack (records written before it was kept).
+    assert "scenario_toml" in schema["properties"]
+    assert sorted(schema["required"] + ["scenario_toml"]) == sorted(record)
     assert sorted(schema["$defs"]["StepRecord"]["required"]) == sorted(record["records"][0])

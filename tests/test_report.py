@@ -325,7 +325,7 @@ DAMAGE = [
     ("no_clock", lambda r: r.pop("clock"), "not a mission record: missing 'clock'"),
     ("time_nan", lambda r: r["records"][0].update(time=float("nan")), "records[0].time: must be a finite number, got NaN"),
     ("steps_negative", lambda r: r.update(steps=-1), "steps: must be a whole number ≥ 0, got -1"),
-    ("outcome_unknown", lambda r: r.update(outcome="crashed"), 'outcome: must be one of detected, collision, out_of_region, timeout, link_lost, geofence, aborted, got "crashed"'),
+    ("outcome_unknown", lambda r: r.update(outcome="crashed"), 'outcome: must be one of detected, collision, out_of_region, timeout, link_lost, geofence, aborted, preempted, takeoff_failed, got "crashed"'),
     ("observation_cell_short", lambda r: r["records"][1]["observation"].update(cell=[1, 2]), "records[1].observation.cell: must be a list of 3, got [1, 2]"),
 ]
 
