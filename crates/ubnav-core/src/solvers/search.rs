@@ -692,14 +692,20 @@ mod tests {
         let mut clock = BudgetClock::new(Instant::now(), None, Some(3));
         assert!(!clock.should_stop(2));
         assert!(clock.should_stop(3));
+        // The simulation budget stops a search long before a distant deadline.
+        let mut clock = BudgetClock::new(Instant::now(), Some(Duration::from_secs(3600)), Some(3));
+        assert!(!clock.should_stop(2));
+        assert!(clock.should_stop(3));
+        // A deadline alone stops the search, never before it has passed, and the clock is
+        // looked at again within `MAX_CHECK_INTERVAL` simulations whatever the measured rate.
         let start = Instant::now();
         let mut clock = BudgetClock::new(start, Some(Duration::from_millis(5)), None);
         let mut n = 0;
         while !clock.should_stop(n) {
+            assert!(clock.next_check <= n + MAX_CHECK_INTERVAL);
             n += 1;
         }
-        let elapsed = start.elapsed();
-        assert!(elapsed >= Duration::from_millis(5) && elapsed < Duration::from_millis(25), "{elapsed:?}");
+        assert!(start.elapsed() >= Duration::from_millis(5));
     }
 
     #[test]
