@@ -3,7 +3,9 @@
 //! - [`pomcp`]: Partially Observable Monte-Carlo Planning (Silver & Veness 2010).
 //! - [`abt`]: the Adaptive Belief Tree (Kurniawati & Yadav 2013), with policy re-use across
 //!   steps and model changes.
-//! - [`search`]: the pieces tree solvers share (UCB1, rollouts, depth rule, budget, statistics).
+//! - [`search`]: the pieces tree solvers share, one concern a module (budget, depth rule, UCB1,
+//!   priors, rollouts, observation edges, statistics, root parallelisation, reinvigoration,
+//!   seeding, set-up).
 //! - [`solver`]: the [`Solver`] shell both are, over their own [`solver::Search`].
 //! - [`registry`]: the one list of solvers users choose from by name ([`SolverKind`]), the
 //!   settings they are built from and [`AnySolver`], whichever was chosen.
