@@ -344,11 +344,26 @@ def test_a_damaged_record_is_named_by_report_and_export(tmp_path, mission_dir, l
         export_rosbag2(tmp_path)
 
 
-def test_a_mission_without_steps_is_refused_by_the_report(tmp_path, mission_dir):
-    record = json.loads((mission_dir / "mission.json").read_text()) | {"records": [], "steps": 0}
+def test_a_mission_that_ended_before_its_first_action_is_reported(tmp_path, mission_dir):
+    # An operator abort during the take-off hover: the hover flown, no action, no belief.
+    record = json.loads((mission_dir / "mission.json").read_text())
+    hover = [i for i, t in enumerate(record["trajectory"]["time"]) if t < record["flight_start"]]
+    record["trajectory"] = {k: [v[i] for i in hover] for k, v in record["trajectory"].items()}
+    detail = "operator abort (the abort flag was set); landing"
+    record |= {"records": [], "steps": 0, "outcome": "aborted", "flight_time": 0.0, "discounted_return": 0.0, "events": [{"time": 0.0, "kind": "aborted", "detail": detail}, {"time": 0.0, "kind": "land", "detail": "aborted"}]}
     (tmp_path / "mission.json").write_text(json.dumps(record))
-    with pytest.raises(ReportError, match="ended before its first action"):
-        make_report(tmp_path, animation="none")
+    out = ubnav_cli("report", str(tmp_path), "--animation", "none")
+    assert out.returncode == 0, out.stderr
+    report = tmp_path / "report"
+    assert sorted(p.name for p in report.iterdir()) == ["report.html", "summary.md", "table3.csv", "trajectory.png"]
+    summary = (report / "summary.md").read_text()
+    assert "aborted before its first action" in summary and f"| reason | {detail} |" in summary and "| actions | none |" in summary
+    page = (report / "report.html").read_text()
+    assert "the mission ended before its first action: aborted" in page and detail in page
+    # The scene is drawn without a path: above the legend, hardly a pixel of the solver's colour
+    # (the hover's climb is a faint dotted line).
+    img = assert_not_blank(report / "trajectory.png")
+    assert pixels_near(img[: int(0.85 * img.shape[0])], style.SOLVER_COLOURS["pomcp"], 30) < 50
 
 
 def test_report_command_errors(tmp_path, tag_mission):

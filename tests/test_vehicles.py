@@ -22,7 +22,7 @@ import ubnav
 from ubnav import VehicleError
 from ubnav._core import MissionAbort, builtin_scenarios
 from ubnav.cli import main
-from ubnav.missions import fly_mission
+from ubnav.missions import fly_mission, write_mission
 
 from conftest import ROOT
 
@@ -232,6 +232,11 @@ def test_denied_arming_and_a_silent_vehicle_are_clear_errors(tmp_path: Path):
     assert record["outcome"] == "takeoff_failed" and record["steps"] == 0
     assert kinds(record) == ["takeoff_failed", "land"]
     assert "denied arming for 3 s" in record["events"][0]["detail"] and "MAV_RESULT_DENIED" in record["events"][0]["detail"]
+    # A record without a step or a trajectory is still reported: its outcome and why.
+    write_mission(record, tmp_path / "refused")
+    assert main(["report", str(tmp_path / "refused"), "--animation", "none"]) == 0
+    summary = (tmp_path / "refused" / "report" / "summary.md").read_text()
+    assert "takeoff_failed before its first action" in summary and "| reason | take-off failed: the autopilot denied arming" in summary
     silent = ubnav.load_scenario(scenario_file(tmp_path, extra="heartbeat_timeout = 0.5\n"))
     with pytest.raises(VehicleError, match=r"no heartbeat from an autopilot on `udp:127.0.0.1:\d+` within 0.5 s"):
         fly_mission(silent, f"udp:127.0.0.1:{free_port()}", BESIDE)

@@ -99,8 +99,9 @@ def _lengths(r: dict) -> None:
     # A real vehicle's true pose is unknown: none at all, or one per time.
     if t["true_pose"] and len(t["true_pose"]) != len(t["time"]):
         raise _Bad("trajectory.true_pose", f"has {len(t['true_pose'])} poses for {len(t['time'])} times")
-    if not t["time"]:
-        raise _Bad("trajectory.time", "is empty: the mission has no flight to show")
+    # A mission that ended before its first action (a failed take-off) may have flown nothing.
+    if not t["time"] and r["steps"] > 0:
+        raise _Bad("trajectory.time", f"is empty, but the mission took {r['steps']} steps")
 
 
 def check_mission_record(record, path: Path, error: type[Exception] = ValueError) -> dict:

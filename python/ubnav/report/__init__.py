@@ -78,6 +78,8 @@ def _mission_figures(m: Mission, out: Path, animation: str, max_frames: int, pre
     from ubnav.report import figures
     from ubnav.report.animation import mission_animation
 
+    if not m.records:
+        return []  # no belief, estimate or flight to show: the mission ended before its first action
     scene = m.scene
     about = f"{m.record['scenario']}, {m.label}, seed {m.record['seed']}"
     figs = [
@@ -93,7 +95,8 @@ def _mission_report(m: Mission, out: Path, animation: str, html: bool, max_frame
     from ubnav.report import figures, tables
 
     scene = m.scene
-    title = f"{m.record['scenario']}: {m.label}, seed {m.record['seed']} — {m.outcome} after {m.record['flight_time']:.1f} s"
+    ended = f"after {m.record['flight_time']:.1f} s" if m.records else "before its first action"
+    title = f"{m.record['scenario']}: {m.label}, seed {m.record['seed']} — {m.outcome} {ended}"
     figs = [(f"Trajectory in 3D and from above (paper Figures 6, 7, 9, 10) — {m.label}.", figures.trajectories(scene, [(m.target, [m])], out / "trajectory.png", title))]
     figs += _mission_figures(m, out, animation, max_frames)
     summary = tables.mission_summary(m.record, _final_error(m))

@@ -272,10 +272,7 @@ def _read_json(path: Path, what: str):
 
 
 def read_mission_record(path: Path) -> dict:
-    record = check_mission_record(_read_json(path, "mission record"), path, ReportError)
-    if not record["records"]:
-        raise ReportError(f"{path}: the mission ended before its first action: no steps to draw")
-    return record
+    return check_mission_record(_read_json(path, "mission record"), path, ReportError)
 
 
 # --------------------------------------------------------------------------- evaluations

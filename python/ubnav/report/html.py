@@ -50,15 +50,17 @@ def _r(a) -> list:
 
 def step_states(scene: Scene, m: Mission) -> list[dict]:
     """What the slider shows at each step: the pose when action k started (and the final pose
-    after the last one), the belief then, the footprint, the path so far."""
+    after the last one), the belief then, the footprint, the path so far. A mission that ended
+    before its first action has only its end: the start pose, no belief, no path."""
     out = []
     n = len(m.records)
+    no_belief = (np.zeros((0, 3)), np.zeros((0, 3)))
     for k in range(n + 1):
         last = k == n
-        rec = m.records[min(k, n - 1)]
+        rec = m.records[min(k, n - 1)] if n else None
         pose = m.step_pose(k)
         est = m.step_pose(k, "est")
-        uav, tgt = m.belief(min(k, n - 1))
+        uav, tgt = m.belief(min(k, n - 1)) if n else no_belief
         upto = np.ones(len(m.t), dtype=bool) if last else m.t <= rec["time"] + 1e-9
         t = m.record["flight_time"] if last else rec["time"]
         tag = None
@@ -66,7 +68,7 @@ def step_states(scene: Scene, m: Mission) -> list[dict]:
             tag = m.visible_tags[int(np.argmin(np.abs(m.t - t)))]
         if last:
             label = "end"
-            text = f"t = {t:.1f} s — end of the mission: {m.outcome}"
+            text = f"t = {t:.1f} s — end of the mission: {m.outcome}" if n else f"the mission ended before its first action: {m.outcome}"
         else:
             label = str(k)
             text = f"step {k}, t = {t:.1f} s — next action: {rec['action_name']}; belief: {rec['belief'].get('particles', len(uav))} particles, UAV spread {m.belief_spread(k):.2f} m"

@@ -111,6 +111,13 @@ def mission_result(record: dict) -> dict:
     }
 
 
+def end_reason(record: dict) -> str | None:
+    """Why the mission ended, where an event says (a failsafe, a failed take-off, a pilot): the
+    detail of the last event of the outcome's kind."""
+    details = [e["detail"] for e in record.get("events", []) if e["kind"] == record["outcome"]]
+    return details[-1] if details else None
+
+
 def mission_summary(record: dict, final_error: float | None) -> list[list[str]]:
     """A mission's key figures as (item, value) rows."""
     timing = record.get("timing") or {}
@@ -122,8 +129,9 @@ def mission_summary(record: dict, final_error: float | None) -> list[list[str]]:
         ["start (m)", _pt(record["start"])],
         ["target (m)", _pt(record["target"]) if record["target"] else "unknown (a real vehicle)"],
         ["outcome", record["outcome"]],
+        *([["reason", reason]] if (reason := end_reason(record)) else []),
         ["flight time (s)", f"{record['flight_time']:.1f}"],
-        ["actions", f"{record['steps']}: " + ", ".join(r["action_name"] for r in record["records"])],
+        ["actions", f"{record['steps']}: " + ", ".join(r["action_name"] for r in record["records"]) if record["records"] else "none"],
         ["discounted return", f"{record['discounted_return']:.1f}"],
         ["AR-tag fixes (100 Hz samples)", str(record.get("tag_fixes", 0))],
         ["events", ", ".join(f"{e['kind']} at {e['time']:.1f} s" for e in record.get("events", [])) or "none"],
