@@ -326,6 +326,10 @@ DAMAGE = [
     ("time_nan", lambda r: r["records"][0].update(time=float("nan")), "records[0].time: must be a finite number, got NaN"),
     ("steps_negative", lambda r: r.update(steps=-1), "steps: must be a whole number ≥ 0, got -1"),
     ("outcome_unknown", lambda r: r.update(outcome="crashed"), 'outcome: must be one of detected, collision, out_of_region, timeout, link_lost, geofence, aborted, preempted, takeoff_failed, got "crashed"'),
+    ("planner_simulations_text", lambda r: r["records"][0]["planner"].update(simulations="many"), 'records[0].planner.simulations: must be a whole number ≥ 0, got "many"'),
+    ("root_action_no_visits", lambda r: r["records"][0]["planner"]["root_actions"][0].pop("visits"), "records[0].planner.root_actions[0].visits: missing"),
+    ("update_no_reused", lambda r: r["records"][1]["update"].pop("reused"), "records[1].update.reused: missing"),
+    ("update_node_in_tree_number", lambda r: r["records"][1]["update"].update(node_in_tree=1), "records[1].update.node_in_tree: must be true or false, got 1"),
     ("observation_cell_short", lambda r: r["records"][1]["observation"].update(cell=[1, 2]), "records[1].observation.cell: must be a list of 3, got [1, 2]"),
 ]
 

@@ -454,6 +454,41 @@ mod tests {
         assert!(smart > 0.7 * legal && smart > 8.0, "smart {smart}, legal {legal}");
     }
 
+    /// The smart prior a preferred action of the UAV problem starts with is one reward range,
+    /// 300 − (−70) = 370, over 10 virtual visits, for both solvers (an absolute 1 before).
+    #[test]
+    fn the_smart_prior_is_in_the_uav_models_reward_units() {
+        let Ok(Problem::Uav(model)) = Problem::parse("uav:paper-five-obstacles#3") else { panic!("uav") };
+        assert_eq!(model.reward_range(), (-70.0, 300.0));
+        let choices = SolverChoices { budget: Some(Budget::simulations(1)), knowledge: Some(Knowledge::Smart), ..SolverChoices::default() };
+        let settings = choices.settings(Some(model.scenario())).unwrap();
+        for kind in [SolverKind::Pomcp, SolverKind::Abt] {
+            let plan = AnySolver::new(kind, &model, &settings).unwrap().plan().unwrap();
+            // The one simulation visits one action; the preferred ones it left hold their prior.
+            let priors: Vec<_> = plan.stats.actions.iter().filter(|a| a.visits == 10).collect();
+            assert!(!priors.is_empty() && priors.iter().all(|a| a.value == 370.0), "{kind:?}: {:?}", plan.stats.actions);
+        }
+    }
+
+    /// On the UAV problem (rewards from −70 to 300, returns near 180) the smart prior, an
+    /// optimistic start of one reward range, must cost nothing of what the scenario's own
+    /// settings (preferred rollouts, no prior) reach.
+    #[test]
+    fn smart_knowledge_flies_the_uav_problem_as_well_as_its_scenario_settings() {
+        let Ok(Problem::Uav(model)) = Problem::parse("uav:paper-five-obstacles#3") else { panic!("uav") };
+        let default = SolverChoices { budget: Some(Budget::simulations(1000)), ..SolverChoices::default() };
+        let smart = SolverChoices { knowledge: Some(Knowledge::Smart), ..default };
+        for kind in [SolverKind::Pomcp, SolverKind::Abt] {
+            let mean = |c: &SolverChoices| {
+                let s = c.settings(Some(model.scenario())).unwrap();
+                (0..3).map(|seed| run_solver_episode(kind, &model, &s, 60, seed).unwrap().discounted_return).sum::<f64>() / 3.0
+            };
+            let (default, smart) = (mean(&default), mean(&smart));
+            // 150: the target found (300, discounted over some 15 steps, less their costs).
+            assert!(smart > 150.0 && smart > default - 10.0, "{kind:?}: smart {smart}, default {default}");
+        }
+    }
+
     #[test]
     fn abt_episodes_are_reproducible_and_throughput_is_measured() {
         let tiger = Tiger::new(TigerConfig::default()).unwrap();

@@ -77,10 +77,6 @@ pub struct BeliefRecord {
     pub target: Vec<Vec3>,
 }
 
-/// The solvers' statistics (a plan's, an update's) in the schema: an object of named figures,
-/// which the readers of a record display but do not interpret.
-type StatsObject = serde_json::Map<String, serde_json::Value>;
-
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct StepRecord {
     pub index: usize,
@@ -98,12 +94,10 @@ pub struct StepRecord {
     pub true_pose: Option<[f64; 4]>,
     pub estimated_pose: [f64; 4],
     /// The statistics of the plan that chose the action (its time is under `timing`).
-    #[schemars(with = "Option<StatsObject>")]
     pub planner: Option<PlanStats>,
     /// The belief when the action started.
     pub belief: BeliefRecord,
     /// How the belief followed the previous action's observation.
-    #[schemars(with = "Option<StatsObject>")]
     pub update: Option<UpdateReport>,
 }
 

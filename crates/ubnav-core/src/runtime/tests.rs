@@ -34,6 +34,11 @@ fn the_record_schema_requires_every_key_a_record_has() {
     assert!(schema["properties"]["scenario_toml"].is_object());
     assert_eq!(sorted(required_top), sorted(keys(&record)));
     assert_eq!(sorted(required(&schema["$defs"]["StepRecord"])), sorted(keys(&record["records"][0])));
+    // The solvers' statistics are described field by field, not as any object.
+    let step = &record["records"][1];
+    assert_eq!(sorted(required(&schema["$defs"]["PlanStats"])), sorted(keys(&step["planner"])));
+    assert_eq!(sorted(required(&schema["$defs"]["ActionStats"])), sorted(keys(&step["planner"]["root_actions"][0])));
+    assert_eq!(sorted(required(&schema["$defs"]["UpdateReport"])), sorted(keys(&step["update"])));
     assert_eq!(schema["properties"]["outcome"]["$ref"], "#/$defs/Outcome");
     let outcomes: Vec<serde_json::Value> = schema["$defs"]["Outcome"]["oneOf"]
         .as_array()

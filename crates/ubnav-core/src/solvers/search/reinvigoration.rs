@@ -25,7 +25,7 @@ impl Default for Reinvigoration {
 }
 
 /// How a solver rebuilt its belief after an update.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, schemars::JsonSchema)]
 pub struct UpdateReport {
     /// Whether a search tree had already produced the (action, observation) child.
     pub node_in_tree: bool,

@@ -7,7 +7,7 @@ use crate::pomdp::ActionId;
 use crate::solvers::SolverError;
 
 /// Statistics of one root action after a plan.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct ActionStats {
     pub action: ActionId,
     /// Visits (with any prior's virtual visits), summed over threads.
@@ -17,7 +17,7 @@ pub struct ActionStats {
 }
 
 /// What a plan did (serialised in mission records without its time, which they keep apart).
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, schemars::JsonSchema)]
 pub struct PlanStats {
     pub simulations: u64,
     /// Generative-model steps (in the tree and in rollouts).
