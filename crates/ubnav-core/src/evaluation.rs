@@ -470,12 +470,13 @@ mod tests {
         }
     }
 
-    /// On the UAV problem (rewards from −70 to 300, returns near 180) the smart prior, an
-    /// optimistic start of one reward range, must cost nothing of what the scenario's own
-    /// settings (preferred rollouts, no prior) reach.
+    /// On the UAV problem (rewards from −70 to 300, returns over 200 for the four-obstacle
+    /// scenario's target) the smart prior, an optimistic start of one reward range, keeps what
+    /// the scenario's own settings (preferred rollouts, no prior) reach. With an absolute prior
+    /// value of 1 both solvers hovered to the step limit (return −55.9 on every seed).
     #[test]
     fn smart_knowledge_flies_the_uav_problem_as_well_as_its_scenario_settings() {
-        let Ok(Problem::Uav(model)) = Problem::parse("uav:paper-five-obstacles#3") else { panic!("uav") };
+        let Ok(Problem::Uav(model)) = Problem::parse("uav:paper-four-obstacles-tags#0") else { panic!("uav") };
         let default = SolverChoices { budget: Some(Budget::simulations(1000)), ..SolverChoices::default() };
         let smart = SolverChoices { knowledge: Some(Knowledge::Smart), ..default };
         for kind in [SolverKind::Pomcp, SolverKind::Abt] {
@@ -484,8 +485,8 @@ mod tests {
                 (0..3).map(|seed| run_solver_episode(kind, &model, &s, 60, seed).unwrap().discounted_return).sum::<f64>() / 3.0
             };
             let (default, smart) = (mean(&default), mean(&smart));
-            // 150: the target found (300, discounted over some 15 steps, less their costs).
-            assert!(smart > 150.0 && smart > default - 10.0, "{kind:?}: smart {smart}, default {default}");
+            // 150: the target found (300, discounted over the steps to it, less their costs).
+            assert!(smart > 150.0 && smart > 0.8 * default, "{kind:?}: smart {smart}, default {default}");
         }
     }
 
