@@ -5,7 +5,11 @@ SHELL := /bin/bash
 VENV ?= .venv
 PYTHON ?= python3
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.ubnav-installed
+# The optional extras installed with the package: CI adds ray (`make test EXTRAS=test,ray`), so
+# that the Ray tests run there; without it they skip.
+EXTRAS ?= test
+comma := ,
+STAMP := $(VENV)/.ubnav-installed-$(subst $(comma),-,$(EXTRAS))
 SOURCES := $(shell find crates python scenarios -type f -not -name '*.pyc' 2>/dev/null) Cargo.toml Cargo.lock pyproject.toml
 
 .PHONY: demo test install clean
@@ -26,7 +30,7 @@ $(STAMP): $(SOURCES)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	@echo "ubnav: installing the Python dependencies and building the Rust core (a few minutes the first time)"
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	set -o pipefail; $(BIN)/python -m pip install --verbose ".[test]" 2>&1 | { grep --line-buffered -E "^ *(Compiling|Finished|Downloading|Successfully installed)|[Ee]rror" || true; }
+	set -o pipefail; $(BIN)/python -m pip install --verbose ".[$(EXTRAS)]" 2>&1 | { grep --line-buffered -E "^ *(Compiling|Finished|Downloading|Successfully installed)|[Ee]rror" || true; }
 	touch $@
 
 clean:

@@ -14,13 +14,14 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from rich.progress import Progress, SpinnerColumn, TextColumn
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from ubnav._core import MAX_THREADS, Error, UavModel, __version__, seconds_problem, solver_catalog
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
+from ubnav.engine import CampaignError
 from ubnav.identify import LOOPS, as_toml, identify
-from ubnav.missions import evaluate, fly_logged, outcome_line, parse_solvers, parse_target, parse_targets
+from ubnav.missions import SUMMARY_FIELDS, evaluate, fly_logged, outcome_line, parse_solvers, parse_target, parse_targets
 from ubnav.scenarios import builtin_names, load_scenario
 
 # Lines are not hard-wrapped at the console's width: piped into a log, where rich assumes 80
@@ -153,19 +154,67 @@ def cmd_eval(args: argparse.Namespace) -> int:
     targets = parse_targets(args.targets) if args.targets is not None else scenario.target_locations
     solvers = parse_solvers(args.solvers, SOLVERS)
     total = len(solvers) * len(targets) * args.runs
-    with Progress(console=errors, disable=not errors.is_terminal) as progress:
-        task = progress.add_task(f"{scenario.name}: {total} missions", total=total)
-        rows = evaluate(scenario, solvers=solvers, targets=targets, runs=args.runs, out_dir=Path(args.out), jobs=args.jobs, seed=args.seed, on_run=lambda: progress.advance(task), **_budget(args))
-    t = Table(title=Text(f"{scenario.name}: {args.runs} runs per solver and target"))
-    for col in ("solver", "target", "success", "collision", "out", "timeout", "flight time (s, mean ± SD)", "return (mean ± s.e.)"):
-        t.add_column(col)
-    for r in rows:
-        ft = f"{r['flight_time_mean']:.1f} ± {r['flight_time_sd']:.1f}" if r["flight_time_mean"] is not None else "—"
-        t.add_row(r["solver"], _fmt(r["target"]), f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['out_of_region_rate']:.0%}", f"{r['timeout_rate']:.0%}", ft, f"{r['return_mean']:.1f} ± {r['return_stderr']:.1f}")
-    console.print(t)
+    with _mission_progress(scenario.name) as (start, on_run):
+        start(total)
+        rows = evaluate(scenario, solvers=solvers, targets=targets, runs=args.runs, out_dir=Path(args.out), jobs=args.jobs, ray=args.ray, seed=args.seed, on_run=on_run, **_budget(args))
+    console.print(_results_table(f"{scenario.name}: {args.runs} runs per solver and target", rows))
     console.print(Text(f"summary: {Path(args.out) / 'summary.json'}, {Path(args.out) / 'summary.csv'}"))
     _report(args, Path(args.out), scenario)
     return 0
+
+
+def _results_table(title: str, rows: Sequence[dict], parameters: Sequence[str] = ()) -> Table:
+    """Evaluation summary rows as a table; with ``parameters``, a column for each first."""
+    t = Table(title=Text(title))
+    for col in (*parameters, "solver", "target", "success", "collision", "out", "timeout", "flight time (s, mean ± SD)", "return (mean ± s.e.)"):
+        t.add_column(col)
+    for r in rows:
+        ft = f"{r['flight_time_mean']:.1f} ± {r['flight_time_sd']:.1f}" if _present(r["flight_time_mean"]) else "—"
+        target = r["target"] if isinstance(r["target"], str) else _fmt(r["target"])
+        t.add_row(*(f"{r[p]:g}" if isinstance(r[p], float) else str(r[p]) for p in parameters), r["solver"], target, f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['out_of_region_rate']:.0%}", f"{r['timeout_rate']:.0%}", ft, f"{r['return_mean']:.1f} ± {r['return_stderr']:.1f}")
+    return t
+
+
+def _present(value) -> bool:
+    """Not None, nor a table's missing value (NaN)."""
+    return value is not None and value == value
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from ubnav.campaigns import sweep
+    from ubnav.report.sweep import sweep_report
+
+    scenario = load_scenario(args.scenario)
+    targets = parse_targets(args.targets) if args.targets is not None else scenario.target_locations
+    solvers = parse_solvers(args.solvers, SOLVERS)
+    out = Path(args.out)
+    with _mission_progress(f"{scenario.name} sweep") as (start, on_run):
+        table = sweep(scenario, args.set, solvers=solvers, targets=targets, runs=args.runs, out_dir=out, jobs=args.jobs, ray=args.ray, seed=args.seed, on_start=start, on_run=on_run, **_budget(args))
+    parameters = [c for c in table.columns if c not in ("cell", *SUMMARY_FIELDS)]
+    console.print(_results_table(f"{scenario.name}: {args.runs} runs per cell, solver and target", table.to_dict("records"), parameters))
+    console.print(Text(f"results: {out / 'sweep.csv'}, {out / 'sweep.parquet'}"))
+    if not args.no_report:
+        report = sweep_report(out)
+        console.print(Text(report.recommendation))
+        console.print(Text(f"report: {report.page} ({len(report.figures)} figures)"))
+    return 0
+
+
+@contextmanager
+def _mission_progress(title: str):
+    """A progress bar on stderr for a campaign: missions done / total, the success rate so far
+    and the estimated time left. Yields ``start(total)`` and ``on_run(run_summary)``."""
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("missions, {task.fields[success]}"), TimeElapsedColumn(), TextColumn("elapsed,"), TimeRemainingColumn(), TextColumn("left"))
+    with Progress(*columns, console=errors, disable=not errors.is_terminal) as progress:
+        task = progress.add_task(title, total=None, success="success so far —")
+        counts = {"runs": 0, "detected": 0}
+
+        def on_run(summary: dict) -> None:
+            counts["runs"] += 1
+            counts["detected"] += summary["outcome"] == "detected"
+            progress.update(task, advance=1, success=f"success so far {counts['detected'] / counts['runs']:.0%}")
+
+        yield (lambda total: progress.update(task, total=total)), on_run
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -316,6 +365,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_campaign(p: argparse.ArgumentParser, out: str) -> None:
+    """The options eval and sweep share: what to fly, how often, where and on what."""
+    p.add_argument("--solvers", "--solver", dest="solvers", default="pomcp", metavar="NAMES", help=f"comma-separated, from {','.join(SOLVERS)} (default pomcp); --solver is the same option")
+    p.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
+    p.add_argument("--runs", type=SIZE, default=100, help="missions per solver and target (seeds SEED .. SEED + N - 1)")
+    _add_budget(p)
+    p.add_argument("--seed", type=SEED, default=0)
+    p.add_argument("--jobs", type=SIZE, default=1, help="missions flown in parallel: local worker processes (with --ray local: the local Ray instance's workers)")
+    p.add_argument("--ray", metavar="ADDRESS", help="fly each mission as a task on the Ray cluster at ADDRESS, or 'local' to start a Ray instance here (bound to 127.0.0.1) with --jobs workers; needs pip install \".[ray]\"")
+    p.add_argument("--out", default=out, metavar="DIR")
+    _add_report(p)
+
+
 def _add_solver(p: argparse.ArgumentParser) -> None:
     # Spelt as eval's --solvers too: the commands take the same option name either way.
     p.add_argument("--solver", "--solvers", dest="solver", default="pomcp", choices=SOLVERS, help=_solver_help() + "; --solvers is the same option")
@@ -368,15 +430,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable with the same settings)")
     ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
-    ev.add_argument("--solvers", "--solver", dest="solvers", default="pomcp", metavar="NAMES", help=f"comma-separated, from {','.join(SOLVERS)} (default pomcp); --solver is the same option")
-    ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
-    ev.add_argument("--runs", type=SIZE, default=100)
-    ev.add_argument("--jobs", type=SIZE, default=1, help="missions flown in parallel")
-    _add_budget(ev)
-    ev.add_argument("--seed", type=SEED, default=0)
-    ev.add_argument("--out", default="out/eval", metavar="DIR")
-    _add_report(ev)
+    _add_campaign(ev, "out/eval")
     ev.set_defaults(run=cmd_eval)
+
+    sw = sub.add_parser("sweep", help="a parameter study: one evaluation per cell of a grid of scenario settings (sweep.csv, sweep.parquet, a report with the recommended setting; resumable with the same settings)")
+    sw.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
+    sw.add_argument("--set", action="append", required=True, metavar="KEY=V1,V2,...", help="a scenario key (dotted path, e.g. rewards.discount; KEY1+KEY2 sets both) and its values, or KEY=START:STOP:STEP (the stop included); repeat for a grid (every combination)")
+    _add_campaign(sw, "out/sweep")
+    sw.set_defaults(run=cmd_sweep)
 
     ident = sub.add_parser("identify", help="measure the closed-loop step responses and print the [step_response] tables")
     ident.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
@@ -432,11 +493,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Inside the try: a reader that has gone shows up on this flush at the latest.
         sys.stdout.flush()
         return code
-    except (Error, FileNotFoundError, ValueError) as e:
+    except (Error, FileNotFoundError, ValueError, CampaignError) as e:
         errors.print(Text.assemble(("error: ", "bold red"), str(e)))
         return 2
     except KeyboardInterrupt:
-        resume = f" (the finished runs are kept and summarised: `ubnav report {args.out}` reports them, the same command resumes)" if args.command == "eval" else ""
+        resume = f" (the finished runs are kept and summarised: `ubnav report {args.out}` reports them, the same command resumes)" if args.command in ("eval", "sweep") else ""
         errors.print(Text(f"interrupted{resume}"))
         return 130
     except BrokenPipeError:

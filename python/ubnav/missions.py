@@ -9,12 +9,12 @@ import json
 import math
 import re
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
-from contextlib import nullcontext
+from dataclasses import dataclass
 from pathlib import Path
 
 from ubnav import _core
 from ubnav._core import Scenario
+from ubnav.engine import MissionJob, MissionResult, fly, make_runner
 from ubnav.files import make_dir, read_json, write_text
 from ubnav.logs.mission_log import LogError, MissionLog
 from ubnav.logs.record import is_finite_number
@@ -189,10 +189,6 @@ def _check_target(scenario: Scenario, target: Target) -> None:
     _core.UavModel(scenario, target)
 
 
-def _mission_log(scenario: Scenario, target: Target, path: Path | None):
-    return MissionLog(scenario, target, path) if path is not None else nullcontext()
-
-
 def write_mission(record: dict, out_dir: Path) -> Path:
     """Writes ``record`` as ``out_dir/mission.json`` (the directory made as needed).
 
@@ -235,15 +231,14 @@ def _settings(scenario: Scenario, targets: Sequence[Target], seed: int, planning
     return {"scenario": scenario.to_toml(), "targets": [list(t) for t in targets], "seed": seed, "planning_time": planning_time, "simulations": simulations}
 
 
-def _check_settings(out_dir: Path, runs_dir: Path, settings: dict) -> None:
-    """Refuses to resume into ``out_dir`` when its runs were made with other settings (or by a
-    version that did not store them); otherwise stores ``settings`` beside the runs."""
-    path = out_dir / SETTINGS_FILE
-    has_runs = any(runs_dir.glob("*.json"))
+def check_settings(path: Path, has_runs: bool, settings: dict, what: str = "evaluation") -> None:
+    """Refuses to resume into ``path``'s directory when its runs were made with other settings
+    (or by a version that did not store them); otherwise stores ``settings`` at ``path``."""
+    out_dir = path.parent
     if path.exists():
-        stored = read_json(path, "evaluation settings")
+        stored = read_json(path, f"{what} settings")
         if not isinstance(stored, dict):
-            raise ValueError(f"{path}: the evaluation settings are not a JSON object; delete {out_dir} or choose another --out")
+            raise ValueError(f"{path}: the {what} settings are not a JSON object; delete {out_dir} or choose another --out")
         differ = [k for k in settings if stored.get(k) != settings[k]]
         if differ and has_runs:
             raise ValueError(
@@ -251,8 +246,8 @@ def _check_settings(out_dir: Path, runs_dir: Path, settings: dict) -> None:
                 f"choose another --out or delete {out_dir} to start again"
             )
     elif has_runs:
-        raise ValueError(f"{out_dir} holds runs but no {SETTINGS_FILE} saying how they were made; choose another --out or delete {out_dir} to start again")
-    write_text(path, json.dumps(settings, indent=2), "evaluation settings")
+        raise ValueError(f"{out_dir} holds runs but no {path.name} saying how they were made; choose another --out or delete {out_dir} to start again")
+    write_text(path, json.dumps(settings, indent=2), f"{what} settings")
 
 
 def _differences(stored: dict, settings: dict, keys: list[str]) -> str:
@@ -298,15 +293,19 @@ def evaluate(
     runs: int,
     out_dir: Path,
     jobs: int = 1,
+    ray: str | None = None,
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,
-    on_run: Callable[[], None] | None = None,
+    on_run: Callable[[dict], None] | None = None,
 ) -> list[dict]:
     """Runs ``runs`` missions per solver and target (seeds ``seed .. seed + runs − 1``, the same
-    for every solver and target). Each finished run is kept under ``out_dir/runs``, so an
+    for every solver and target) on ``jobs`` worker processes, or as Ray tasks with ``ray``
+    (a cluster's address, or ``"local"``: a Ray instance with ``jobs`` workers started for it;
+    :mod:`ubnav.engine`). Each finished run is kept under ``out_dir/runs``, so an
     interrupted evaluation resumes where it stopped; the first run of each solver and target
     keeps its full mission record and flight log (``.mission.json``, ``.mission.mcap``).
+    ``on_run(summary)`` is told of each run kept (those of an earlier evaluation first).
     Returns the summary rows, also written as ``summary.json`` and ``summary.csv``; rows of
     other solvers whose runs an earlier evaluation left in ``out_dir`` are kept. Interrupted
     (Ctrl-C), it summarises the runs finished so far before the ``KeyboardInterrupt`` goes on,
@@ -318,10 +317,57 @@ def evaluate(
     >>> rows[0]["runs"], 0.0 <= rows[0]["success_rate"] <= 1.0
     (2, True)
     """
+    runner = make_runner(jobs, ray)
+    plan = plan_evaluation(scenario, solvers=solvers, targets=targets, runs=runs, out_dir=out_dir, seed=seed, planning_time=planning_time, simulations=simulations)
+    return fly_evaluations([plan], runner, on_run)[0]
+
+
+@dataclass
+class EvaluationPlan:
+    """One evaluation directory: its settings checked, the runs kept from an earlier evaluation
+    (``finished``) and the missions still to fly (``todo``, keyed by their run file)."""
+
+    out_dir: Path
+    runs_dir: Path
+    solvers: list[str]
+    targets: list[Target]
+    runs: int
+    finished: dict[Path, dict]
+    todo: list[MissionJob]
+
+    def keep(self, job: MissionJob, result: MissionResult) -> dict:
+        """Writes a finished mission's run summary (and, for a logged run, its full record and
+        flight log); returns the summary."""
+        path = Path(job.key)
+        if result.mcap is not None:
+            path.with_suffix(".mission.mcap").write_bytes(result.mcap)
+            path.with_suffix(".mission.json").write_text(json.dumps(result.record))
+        summary = _summary_of(result.record)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(summary))
+        tmp.replace(path)
+        self.finished[path] = summary
+        return summary
+
+    def summarise(self, complete: bool) -> list[dict]:
+        return _write_summary(self.out_dir, self.runs_dir, self.solvers, self.targets, self.runs, self.finished, complete)
+
+
+def plan_evaluation(
+    scenario: Scenario,
+    *,
+    solvers: Sequence[str],
+    targets: Sequence[Target],
+    runs: int,
+    out_dir: Path,
+    seed: int = 0,
+    planning_time: float | None = None,
+    simulations: int | None = None,
+) -> EvaluationPlan:
+    """Checks an evaluation's settings against ``out_dir`` (see :func:`evaluate`), reads the runs
+    kept there and lists the missions still to fly; nothing flies."""
     if runs < 1:
         raise ValueError("runs must be at least 1")
-    if jobs < 1:
-        raise ValueError("jobs must be at least 1")
     # From Python as from the command line: an empty or repeated list is a mistake.
     for name, items in (("solvers", solvers), ("targets", [tuple(t) for t in targets])):
         if not items:
@@ -332,8 +378,9 @@ def evaluate(
     for target in targets:
         _check_target(scenario, target)
     runs_dir = make_dir(out_dir / "runs", "evaluation directory")
-    _check_settings(out_dir, runs_dir, _settings(scenario, targets, seed, planning_time, simulations))
+    check_settings(out_dir / SETTINGS_FILE, any(runs_dir.glob("*.json")), _settings(scenario, targets, seed, planning_time, simulations))
     # Runs kept from an earlier evaluation, checked before anything flies.
+    scenario_toml = scenario.to_toml()
     finished: dict[Path, dict] = {}
     todo = []
     for solver in solvers:
@@ -342,39 +389,33 @@ def evaluate(
                 path = runs_dir / f"{_run_key(solver, ti, run)}.json"
                 if path.exists():
                     finished[path] = _read_run(path)
-                    if on_run:
-                        on_run()
-                    continue
-                todo.append((solver, ti, target, run, path))
+                else:
+                    todo.append(MissionJob(str(path), scenario_toml, tuple(target), solver, seed + run, planning_time, simulations, log=run == 0))
+    return EvaluationPlan(out_dir, runs_dir, list(solvers), [tuple(t) for t in targets], runs, finished, todo)
 
-    def one(job):
-        solver, ti, target, run, path = job
-        with _mission_log(scenario, target, runs_dir / f"{_run_key(solver, ti, run)}.mission.mcap" if run == 0 else None) as log:
-            record = run_mission(scenario, target, solver=solver, seed=seed + run, planning_time=planning_time, simulations=simulations, observer=log)
-        if run == 0:
-            (runs_dir / f"{_run_key(solver, ti, run)}.mission.json").write_text(json.dumps(record))
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(_summary_of(record)))
-        tmp.replace(path)
+
+def fly_evaluations(plans: Sequence[EvaluationPlan], runner, on_run: Callable[[dict], None] | None = None) -> list[list[dict]]:
+    """Flies the missions of every plan with ``runner`` (:func:`ubnav.engine.make_runner`), all
+    at once, keeping each as it arrives; returns each plan's summary rows. Ctrl-C: the plans
+    are summarised as they stand and the ``KeyboardInterrupt`` goes on."""
+    plan_of = {job.key: plan for plan in plans for job in plan.todo}
+    if on_run:
+        for plan in plans:
+            for summary in plan.finished.values():
+                on_run(summary)
+
+    def arrived(job: MissionJob, result: MissionResult) -> None:
+        summary = plan_of[job.key].keep(job, result)
         if on_run:
-            on_run()
+            on_run(summary)
 
     try:
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            try:
-                for _ in pool.map(one, todo):
-                    pass
-            except BaseException:
-                # Ctrl-C (or a failed run): the missions in flight finish and are kept for the
-                # resume; the ones not started are dropped instead of flown before the exit.
-                pool.shutdown(cancel_futures=True)
-                raise
+        fly([job for plan in plans for job in plan.todo], runner, arrived)
     except KeyboardInterrupt:
-        # What finished is summarised, so that `ubnav report` works on it; then the interrupt
-        # goes on (the same command resumes).
-        _write_summary(out_dir, runs_dir, solvers, targets, runs, finished, complete=False)
+        for plan in plans:
+            plan.summarise(complete=False)
         raise
-    return _write_summary(out_dir, runs_dir, solvers, targets, runs, finished, complete=True)
+    return [plan.summarise(complete=True) for plan in plans]
 
 
 def _write_summary(out_dir: Path, runs_dir: Path, solvers: Sequence[str], targets: Sequence[Target], runs: int, finished: dict[Path, dict], complete: bool) -> list[dict]:

@@ -1,0 +1,206 @@
+"""Sweeps (`ubnav sweep`, `ubnav.campaigns.sweep`) and the engine under them and `ubnav eval`:
+the grid and its validation, results and report, resume, the same results from every runner,
+and workers that die mid-campaign. Ray runs only on 127.0.0.1, inside a subprocess with a
+time limit; without Ray those tests skip."""
+
+import importlib.util
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from ubnav.campaigns import grid, parse_set, sweep
+from ubnav.engine import CampaignError, make_runner
+
+HAS_RAY = importlib.util.find_spec("ray") is not None
+needs_ray = pytest.mark.skipif(not HAS_RAY, reason='Ray is not installed (pip install ".[ray]"; CI installs it)')
+TWO_TARGETS = [(5.0, 1.0, 0.15), (1.0, 3.0, 0.15)]
+TINY = {"targets": TWO_TARGETS, "runs": 2, "simulations": 150}
+
+
+def ubnav_cli(*args: str, timeout: int = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ubnav", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def kept_results(out: Path) -> dict:
+    """Every file a sweep kept per mission: the run summaries and the full records (outside
+    their wall-clock timing)."""
+    results = {}
+    for path in sorted(out.glob("cells/*/runs/*.json")):
+        data = json.loads(path.read_text())
+        if path.name.endswith(".mission.json"):
+            data.pop("timing")
+        results[str(path.relative_to(out))] = data
+    return results
+
+
+def test_set_parsing():
+    assert parse_set("rewards.move=0,-1,-2").values == (0, -1, -2)
+    assert parse_set("rewards.discount=0.95:1.0:0.01").values == (0.95, 0.96, 0.97, 0.98, 0.99, 1.0)
+    assert parse_set("runtime.time_limit=60:120:30").values == (60, 90, 120)
+    assert parse_set('planner.rollout=preferred,"uniform"').values == ("preferred", "uniform")
+    for bad, problem in [("rewards.discount", "KEY=V1"), ("=1,2", "KEY=V1"), ("rewards.move=1,,2", "empty value"), ("rewards.move=1:0:1", "START <= STOP"), ("rewards.move=0:1", "three numbers"), ("a..b=1", "dotted"), ("rewards.move=1,1", "value twice")]:
+        with pytest.raises(ValueError, match=problem) as e:
+            parse_set(bad)
+        assert f"--set {bad!r}" in str(e.value)
+    with pytest.raises(ValueError, match="same key"):
+        grid([parse_set("rewards.move=1,2"), parse_set("rewards.move+rewards.collision=3")])
+
+
+def test_every_cell_is_validated_before_anything_flies(tmp_path: Path):
+    cases = [
+        (["rewards.discout=0.9"], "--set rewards.discout=0.9: rewards.discout: no such scenario key (rewards has detection, collision"),
+        (["rewards.discount=0.97,1.5"], "--set rewards.discount=1.5"),
+        (["obstacles.9.max=[1,1,1]"], "obstacles is a list of 5"),
+        # A target inside the region for one value and outside for the other.
+        (["region.max=[6.0, 7.5, 2.2],[4.0, 7.5, 2.2]"], "--set region.max=[4.0, 7.5, 2.2]"),
+    ]
+    for sets, message in cases:
+        with pytest.raises(ValueError) as e:
+            sweep("paper-five-obstacles", sets, out_dir=tmp_path / "s", **TINY)
+        assert message in str(e.value)
+        assert not list(tmp_path.glob("s/cells/*/runs/*.json"))
+    # The discount is a field the core checks: the error names the field too.
+    with pytest.raises(ValueError, match=r"rewards\.discount"):
+        sweep("paper-five-obstacles", ["rewards.discount=1.5"], out_dir=tmp_path / "s", **TINY)
+
+
+def test_sweep_results_report_and_resume(tmp_path: Path):
+    out = tmp_path / "sw"
+    args = ["sweep", "paper-five-obstacles", "--set", "rewards.collision+rewards.out_of_region=-10,-300", "--set", "rewards.move=-2,-20", "--targets", "5,1,0.15;1,3,0.15", "--runs", "2", "--simulations", "150", "--out", str(out)]
+    first = ubnav_cli(*args)
+    assert first.returncode == 0, first.stderr
+    assert "recommended for pomcp: rewards.collision+rewards.out_of_region = " in first.stdout
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert len(table) == 4 * 2  # cells × targets, one solver
+    assert list(table.columns[:3]) == ["cell", "rewards.collision+rewards.out_of_region", "rewards.move"]
+    assert {"success_rate", "collision_rate", "timeout_rate", "flight_time_mean", "flight_time_sd", "return_mean", "return_stderr"} <= set(table.columns)
+    assert sorted(set(zip(table["rewards.collision+rewards.out_of_region"], table["rewards.move"]))) == [(-300, -20), (-300, -2), (-10, -20), (-10, -2)]
+    assert (table["runs"] == 2).all()
+    pd.testing.assert_frame_equal(pd.read_csv(out / "sweep.csv"), table, check_dtype=False)
+    # Each cell's scenario holds its values.
+    settings = json.loads((out / "cells" / "cell-001" / "settings.json").read_text())
+    assert "collision = -10.0" in settings["scenario"] and "move = -20.0" in settings["scenario"]
+    report = out / "report"
+    assert (report / "outcomes-vs-rewards-move.png").stat().st_size > 10_000
+    assert (report / "success-rewards-collision-rewards-out-of-region-rewards-move-pomcp.png").exists()
+    assert "## Recommended setting" in (report / "sweep.md").read_text()
+    # A resume with other settings is refused, naming what differs; with more runs it flies
+    # only the missing ones.
+    other = ubnav_cli(*[a if a != "rewards.move=-2,-20" else "rewards.move=-2,-5" for a in args])
+    assert other.returncode == 2
+    assert "other settings (parameters" in other.stderr and "-5" in other.stderr
+    before = kept_results(out)
+    more = ubnav_cli(*[a if a != "2" else "3" for a in args], "--no-report")
+    assert more.returncode == 0, more.stderr
+    after = kept_results(out)
+    assert {k: after[k] for k in before} == before
+    assert len(after) - len(before) == 4 * 2  # one more run per cell and target
+    assert (pd.read_parquet(out / "sweep.parquet")["runs"] == 3).all()
+
+
+def test_cells_share_their_seeds(tmp_path: Path):
+    """A key the missions do not read: every cell flies the same missions."""
+    table = sweep("paper-five-obstacles", ["scenario.notes=a,b"], out_dir=tmp_path, **TINY)
+    results = kept_results(tmp_path)
+    for name, data in results.items():
+        if "cell-000" in name:
+            twin = results[name.replace("cell-000", "cell-001")]
+            if name.endswith(".mission.json"):
+                data, twin = ({k: v for k, v in d.items() if k != "scenario_toml"} for d in (data, twin))
+            assert data == twin
+    assert table.groupby("target")["return_mean"].nunique().eq(1).all()
+
+
+def _three_runners(tmp_path: Path, ray: bool) -> dict:
+    common = ["sweep", "paper-five-obstacles", "--set", "rewards.discount=0.95,0.99", "--solvers", "pomcp,abt", "--targets", "5,1,0.15;1,3,0.15", "--runs", "1", "--simulations", "150", "--no-report"]
+    runners = {"jobs1": ["--jobs", "1"], "jobs2": ["--jobs", "2"]} | ({"ray": ["--ray", "local", "--jobs", "2"]} if ray else {})
+    results = {}
+    for name, options in runners.items():
+        done = ubnav_cli(*common, *options, "--out", str(tmp_path / name))
+        assert done.returncode == 0, done.stderr
+        results[name] = kept_results(tmp_path / name)
+    return results
+
+
+def test_jobs_1_and_2_fly_identical_missions(tmp_path: Path):
+    results = _three_runners(tmp_path, ray=False)
+    assert len([k for k in results["jobs1"] if k.endswith(".mission.json")]) == 2 * 2 * 2  # every mission's full record
+    assert results["jobs1"] == results["jobs2"]
+
+
+@needs_ray
+def test_ray_local_flies_the_same_missions_as_the_local_pool(tmp_path: Path):
+    results = _three_runners(tmp_path, ray=True)
+    assert results["jobs1"] == results["jobs2"] == results["ray"]
+
+
+KILL_SCRIPT = """
+import json, multiprocessing, os, signal, sys
+from pathlib import Path
+from ubnav.campaigns import sweep
+
+runs, killed, addresses = [], [], []
+
+def ray_workers():
+    # A Ray worker flying a mission shows the task's name as its command line.
+    for pid in os.listdir("/proc"):
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except (OSError, ValueError):
+            continue
+        if cmdline.startswith(b"ray::fly_job"):
+            yield int(pid)
+
+def pool_workers():
+    return [p.pid for p in multiprocessing.active_children()]
+
+def on_run(summary):
+    runs.append(summary)
+    if len(runs) == 2 and RAY:
+        import ray
+        addresses.extend(n["NodeManagerAddress"] for n in ray.nodes())
+    if len(runs) == 2:
+        for pid in WORKERS():
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+            break
+
+table = sweep("paper-five-obstacles", ["rewards.move=-2,-5"], out_dir=sys.argv[1], targets=[(5.0, 1.0, 0.15), (1.0, 3.0, 0.15)], runs=3, simulations=400, jobs=2, ray=RAY, on_run=on_run)
+print(json.dumps({"killed": killed, "runs": len(runs), "rows": table["runs"].tolist(), "addresses": addresses}))
+"""
+
+
+def _kill_a_worker_mid_sweep(tmp_path: Path, ray: str | None, workers: str) -> None:
+    script = textwrap.dedent(KILL_SCRIPT).replace("RAY", repr(ray)).replace("WORKERS", workers)
+    done = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert len(report["killed"]) == 1
+    total = 2 * 2 * 3
+    assert report["runs"] == total  # every mission handed on once
+    assert report["rows"] == [3, 3, 3, 3]
+    runs = [p for p in tmp_path.glob("cells/*/runs/*.json") if ".mission." not in p.name]
+    assert len(runs) == total
+    if ray == "local":
+        assert report["addresses"] == ["127.0.0.1"]  # the one node, on the loopback address
+
+
+def test_a_local_worker_killed_mid_sweep_loses_no_mission(tmp_path: Path):
+    _kill_a_worker_mid_sweep(tmp_path, None, "pool_workers")
+
+
+@needs_ray
+def test_a_ray_worker_killed_mid_sweep_loses_no_mission(tmp_path: Path):
+    _kill_a_worker_mid_sweep(tmp_path, "local", "ray_workers")
+
+
+def test_ray_missing_is_a_clear_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray fails, as where it is not installed
+    with pytest.raises(CampaignError, match=r'--ray needs the optional extra \(pip install "ubnav\[ray\]"'):
+        make_runner(2, "local")
+    assert str(make_runner(2)) == "2 local workers"
