@@ -5,6 +5,7 @@ time limit; without Ray those tests skip."""
 
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -101,6 +102,13 @@ def test_sweep_results_report_and_resume(tmp_path: Path):
     assert {k: after[k] for k in before} == before
     assert len(after) - len(before) == 4 * 2  # one more run per cell and target
     assert (pd.read_parquet(out / "sweep.parquet")["runs"] == 3).all()
+    # `ubnav report` makes a sweep's report again, from its results.
+    again = ubnav_cli("report", str(out), "--out", str(tmp_path / "again"))
+    assert again.returncode == 0, again.stderr
+    assert "recommended for pomcp" in again.stdout
+    pooled = pd.read_csv(tmp_path / "again" / "results.csv")
+    assert list(pooled["runs"]) == [6, 6, 6, 6]  # 3 runs of each of the 2 targets, per cell
+    assert "## Recommended setting" in (tmp_path / "again" / "sweep.md").read_text()
 
 
 def test_cells_share_their_seeds(tmp_path: Path):
@@ -204,3 +212,34 @@ def test_ray_missing_is_a_clear_error(monkeypatch):
     with pytest.raises(CampaignError, match=r'--ray needs the optional extra \(pip install "ubnav\[ray\]"'):
         make_runner(2, "local")
     assert str(make_runner(2)) == "2 local workers"
+
+
+def _in_a_terminal(*args: str) -> tuple[int, str]:
+    """Runs ``ubnav ARGS`` with its stderr on a pseudo-terminal (where the progress bars show);
+    returns the exit code and what the terminal showed."""
+    import pty
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "ubnav", *args], stdout=subprocess.DEVNULL, stderr=slave, env=os.environ | {"COLUMNS": "200"})
+    os.close(slave)
+    shown = b""
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:  # the other end closed
+            break
+        if not chunk:
+            break
+        shown += chunk
+    os.close(master)
+    return proc.wait(timeout=600), shown.decode(errors="replace")
+
+
+def test_sweep_and_eval_show_missions_success_and_time_left(tmp_path: Path):
+    common = ["--targets", "5,1,0.15", "--runs", "2", "--simulations", "150", "--no-report"]
+    code, shown = _in_a_terminal("sweep", "paper-five-obstacles", "--set", "rewards.move=-2,-5", *common, "--out", str(tmp_path / "sw"))
+    assert code == 0, shown
+    assert "4/4" in shown and "missions, success so far" in shown and "left" in shown
+    code, shown = _in_a_terminal("eval", "paper-five-obstacles", *common, "--out", str(tmp_path / "ev"))
+    assert code == 0, shown
+    assert "2/2" in shown and "missions, success so far" in shown

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
@@ -26,11 +25,7 @@ from ubnav._core import Scenario, ScenarioError, UavModel
 from ubnav.engine import make_runner
 from ubnav.files import make_dir, read_json, write_text
 from ubnav.missions import SUMMARY_FIELDS, Target, check_settings, fly_evaluations, plan_evaluation
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - the tomli backport has the same interface
-    import tomli as tomllib
+from ubnav.scenarios import load_scenario, tomllib
 
 SWEEP_FILE = "sweep.json"
 
@@ -210,8 +205,6 @@ def sweep(
     >>> list(table["rewards.move"]), list(table["runs"])
     ([-2, -5], [1, 1])
     """
-    from ubnav.scenarios import load_scenario
-
     base = load_scenario(scenario) if not isinstance(scenario, Scenario) else scenario
     parameters = [s if isinstance(s, Parameter) else parse_set(s) for s in sets]
     if not parameters:

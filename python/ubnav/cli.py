@@ -7,7 +7,7 @@ import json
 import os
 import sys
 from collections.abc import Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 from rich.console import Console
@@ -22,7 +22,7 @@ from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.engine import CampaignError
 from ubnav.identify import LOOPS, as_toml, identify
 from ubnav.missions import SUMMARY_FIELDS, evaluate, fly_logged, outcome_line, parse_solvers, parse_target, parse_targets
-from ubnav.scenarios import builtin_names, load_scenario
+from ubnav.scenarios import builtin_names, load_scenario, scenario_value
 
 # Lines are not hard-wrapped at the console's width: piped into a log, where rich assumes 80
 # columns, a one-line message stays one line.
@@ -140,7 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     target = parse_target(args.target) if args.target is not None else scenario.target_locations[0]
     # A real vehicle always flies in real time.
     clock = {} if args.vehicle is not None else {"realtime": args.realtime}
-    with _flight_progress() as on_step:
+    with _flight_progress(scenario) as on_step:
         record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), on_step=on_step, solver=args.solver, seed=args.seed, threads=args.threads, **clock, **_budget(args))
     _print_mission(record, path)
     if _interrupted(record, path):
@@ -182,7 +182,6 @@ def _present(value) -> bool:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ubnav.campaigns import sweep
-    from ubnav.report.sweep import sweep_report
 
     scenario = load_scenario(args.scenario)
     targets = parse_targets(args.targets) if args.targets is not None else scenario.target_locations
@@ -194,9 +193,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     console.print(_results_table(f"{scenario.name}: {args.runs} runs per cell, solver and target", table.to_dict("records"), parameters))
     console.print(Text(f"results: {out / 'sweep.csv'}, {out / 'sweep.parquet'}"))
     if not args.no_report:
-        report = sweep_report(out)
-        console.print(Text(report.recommendation))
-        console.print(Text(f"report: {report.page} ({len(report.figures)} figures)"))
+        _print_sweep_report(out)
+    return 0
+
+
+def _print_sweep_report(sweep_dir: Path, out_dir=None) -> int:
+    from ubnav.report.sweep import sweep_report
+
+    report = sweep_report(sweep_dir, out_dir)
+    console.print(Text(report.recommendation))
+    console.print(Text(f"report: {report.page} ({len(report.figures)} figures)"))
     return 0
 
 
@@ -221,7 +227,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     console.rule("ubnav demo: the paper's five-obstacle scenario, POMCP, target at (5.0, 6.0, 0.15)")
     scenario = load_scenario(DEMO_SCENARIO)
     console.print(_summary_table(UavModel(scenario, DEMO_TARGET).summary(), scenario.target_locations))
-    with _flight_progress() as on_step:
+    with _flight_progress(scenario) as on_step:
         record, path = fly_logged(scenario, DEMO_TARGET, Path(args.out), **_live(args), on_step=on_step, solver="pomcp", seed=args.seed)
     _print_mission(record, path)
     if _interrupted(record, path):
@@ -231,13 +237,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 @contextmanager
-def _flight_progress():
-    """A status line on stderr while a mission flies: the actions flown so far and the last one."""
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), console=errors, transient=True, disable=not errors.is_terminal) as progress:
-        task = progress.add_task("flying: taking off", total=None)
+def _flight_progress(scenario):
+    """A bar on stderr while a mission flies: its flight time against the scenario's time limit
+    (a mission ends at the latest there), the actions flown so far and the last one."""
+    limit = scenario_value(scenario, "runtime.time_limit")
+    columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed:.0f} of at most {task.total:.0f} s flown"), TimeElapsedColumn())
+    with Progress(*columns, console=errors, transient=True, disable=not errors.is_terminal) as progress:
+        task = progress.add_task("flying: taking off", total=limit)
 
         def on_step(step: dict) -> None:
-            progress.update(task, description=f"flying: {step['index'] + 1} actions, the last {step['action_name']} at {step['time']:.1f} s")
+            progress.update(task, completed=min(step["time"], limit), description=f"flying: {step['index'] + 1} actions, the last {step['action_name']}")
 
         yield on_step
 
@@ -280,7 +289,9 @@ def _report(args: argparse.Namespace, out: Path, scenario=None) -> None:
         return
     from ubnav.report import make_report
 
-    _print_report(make_report(out, scenario=scenario))
+    with errors.status("writing the report (figures, animation, HTML page)", spinner="dots") if errors.is_terminal else nullcontext():
+        report = make_report(out, scenario=scenario)
+    _print_report(report)
 
 
 def _print_report(report) -> None:
@@ -290,8 +301,11 @@ def _print_report(report) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from ubnav.campaigns import SWEEP_FILE
     from ubnav.report import make_report
 
+    if (Path(args.path) / SWEEP_FILE).exists():
+        return _print_sweep_report(Path(args.path), args.out)
     _print_report(make_report(args.path, scenario=args.scenario, out_dir=args.out, animation=args.animation))
     return 0
 
@@ -453,8 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_report(demo)
     demo.set_defaults(run=cmd_demo)
 
-    rep = sub.add_parser("report", help="figures, animation, tables and an interactive HTML page of a mission or an evaluation")
-    rep.add_argument("path", metavar="MISSION_OR_EVAL_DIR", help="a mission.json, the directory holding one, or an evaluation directory (summary.json, runs/)")
+    rep = sub.add_parser("report", help="figures, animation, tables and an interactive HTML page of a mission or an evaluation; the figures, tables and recommended setting of a sweep")
+    rep.add_argument("path", metavar="MISSION_EVAL_OR_SWEEP_DIR", help="a mission.json, the directory holding one, an evaluation directory (summary.json, runs/) or a sweep directory (sweep.json, sweep.parquet)")
     rep.add_argument("--scenario", metavar="FILE", help="the scenario file the missions flew: the records keep the scenario as flown and the report draws that one, warning when FILE differs (needed only for records made before ubnav kept it, of a scenario that is not built in)")
     rep.add_argument("--out", metavar="DIR", help="where to write the report; default: PATH/report/")
     rep.add_argument("--animation", default="gif", choices=["gif", "mp4", "none"], help="mp4 needs ffmpeg on PATH")

@@ -233,7 +233,16 @@ def _settings(scenario: Scenario, targets: Sequence[Target], seed: int, planning
 
 def check_settings(path: Path, has_runs: bool, settings: dict, what: str = "evaluation") -> None:
     """Refuses to resume into ``path``'s directory when its runs were made with other settings
-    (or by a version that did not store them); otherwise stores ``settings`` at ``path``."""
+    (or by a version that did not store them); otherwise stores ``settings`` at ``path``.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     check_settings(Path(d) / "settings.json", False, {"seed": 0})
+    ...     check_settings(Path(d) / "settings.json", True, {"seed": 3})
+    Traceback (most recent call last):
+    ...
+    ValueError: ... holds runs made with other settings (seed 0 then, 3 now); choose another --out or delete ... to start again
+    """
     out_dir = path.parent
     if path.exists():
         stored = read_json(path, f"{what} settings")
@@ -325,7 +334,14 @@ def evaluate(
 @dataclass
 class EvaluationPlan:
     """One evaluation directory: its settings checked, the runs kept from an earlier evaluation
-    (``finished``) and the missions still to fly (``todo``, keyed by their run file)."""
+    (``finished``) and the missions still to fly (``todo``, keyed by their run file).
+
+    >>> import tempfile, ubnav
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     plan = plan_evaluation(ubnav.load_scenario("paper-five-obstacles"), solvers=["pomcp"], targets=[(5.0, 1.0, 0.15)], runs=2, out_dir=Path(d), simulations=100)
+    ...     len(plan.finished), [Path(job.key).name for job in plan.todo]
+    (0, ['pomcp-target0-run000.json', 'pomcp-target0-run001.json'])
+    """
 
     out_dir: Path
     runs_dir: Path
@@ -337,7 +353,16 @@ class EvaluationPlan:
 
     def keep(self, job: MissionJob, result: MissionResult) -> dict:
         """Writes a finished mission's run summary (and, for a logged run, its full record and
-        flight log); returns the summary."""
+        flight log); returns the summary.
+
+        >>> import tempfile, ubnav
+        >>> from ubnav.engine import fly_job
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     plan = plan_evaluation(ubnav.load_scenario("paper-five-obstacles"), solvers=["pomcp"], targets=[(5.0, 1.0, 0.15)], runs=1, out_dir=Path(d), simulations=100)
+        ...     summary = plan.keep(plan.todo[0], fly_job(plan.todo[0]))
+        ...     sorted(p.name for p in plan.runs_dir.iterdir())
+        ['pomcp-target0-run000.json', 'pomcp-target0-run000.mission.json', 'pomcp-target0-run000.mission.mcap']
+        """
         path = Path(job.key)
         if result.mcap is not None:
             path.with_suffix(".mission.mcap").write_bytes(result.mcap)
@@ -350,6 +375,15 @@ class EvaluationPlan:
         return summary
 
     def summarise(self, complete: bool) -> list[dict]:
+        """Writes ``summary.json`` and ``summary.csv`` and returns their rows: of every run when
+        ``complete``, else of the runs finished so far.
+
+        >>> import tempfile, ubnav
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     plan = plan_evaluation(ubnav.load_scenario("paper-five-obstacles"), solvers=["pomcp"], targets=[(5.0, 1.0, 0.15)], runs=1, out_dir=Path(d), simulations=100)
+        ...     plan.summarise(complete=False)
+        []
+        """
         return _write_summary(self.out_dir, self.runs_dir, self.solvers, self.targets, self.runs, self.finished, complete)
 
 
@@ -365,7 +399,13 @@ def plan_evaluation(
     simulations: int | None = None,
 ) -> EvaluationPlan:
     """Checks an evaluation's settings against ``out_dir`` (see :func:`evaluate`), reads the runs
-    kept there and lists the missions still to fly; nothing flies."""
+    kept there and lists the missions still to fly; nothing flies.
+
+    >>> import tempfile, ubnav
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     len(plan_evaluation(ubnav.load_scenario("paper-five-obstacles"), solvers=["pomcp", "abt"], targets=[(5.0, 1.0, 0.15)], runs=3, out_dir=Path(d), simulations=100).todo)
+    6
+    """
     if runs < 1:
         raise ValueError("runs must be at least 1")
     # From Python as from the command line: an empty or repeated list is a mistake.
@@ -397,7 +437,16 @@ def plan_evaluation(
 def fly_evaluations(plans: Sequence[EvaluationPlan], runner, on_run: Callable[[dict], None] | None = None) -> list[list[dict]]:
     """Flies the missions of every plan with ``runner`` (:func:`ubnav.engine.make_runner`), all
     at once, keeping each as it arrives; returns each plan's summary rows. Ctrl-C: the plans
-    are summarised as they stand and the ``KeyboardInterrupt`` goes on."""
+    are summarised as they stand and the ``KeyboardInterrupt`` goes on.
+
+    >>> import tempfile, ubnav
+    >>> from ubnav.engine import ProcessPool
+    >>> scenario = ubnav.load_scenario("paper-five-obstacles")
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     plans = [plan_evaluation(scenario, solvers=["pomcp"], targets=[t], runs=1, out_dir=Path(d) / str(i), simulations=100) for i, t in enumerate([(5.0, 1.0, 0.15), (1.0, 3.0, 0.15)])]
+    ...     [rows[0]["runs"] for rows in fly_evaluations(plans, ProcessPool(2))]
+    [1, 1]
+    """
     plan_of = {job.key: plan for plan in plans for job in plan.todo}
     if on_run:
         for plan in plans:

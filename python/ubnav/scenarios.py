@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ubnav._core import Scenario, ScenarioError, builtin_scenarios
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - the tomli backport has the same interface
+    import tomli as tomllib
 
 
 def builtin_names() -> list[str]:
@@ -35,3 +41,15 @@ def load_scenario(spec: str | Path) -> Scenario:
         f"{spec}: no such scenario file, and not a built-in scenario "
         f"(built-in: {', '.join(builtin_names())})"
     )
+
+
+def scenario_value(scenario: Scenario, key: str):
+    """The value of a dotted ``key`` of ``scenario``, every default filled in.
+
+    >>> scenario_value(load_scenario("paper-five-obstacles"), "rewards.discount")
+    0.97
+    """
+    value = tomllib.loads(scenario.to_toml())
+    for part in key.split("."):
+        value = value[part]
+    return value

@@ -133,7 +133,8 @@ def parameter_figure(pooled, parameters: list[str], parameter: str, path: Path) 
             y = np.array([m[key] for m in merged], dtype=float)
             low = np.array([m[column + "_low"] for m in merged], dtype=float)
             high = np.array([m[column + "_high"] for m in merged], dtype=float)
-            ax.errorbar(xs, y, yerr=[y - low, high - y], color=colour, marker="o", capsize=3, label=solver)
+            # Clipped at 0: a rate of 1 and its interval's bound differ by rounding.
+            ax.errorbar(xs, y, yerr=np.maximum(0, [y - low, high - y]), color=colour, marker="o", capsize=3, label=solver)
             ax.set_title(label)
             if is_rate:
                 ax.set_ylim(-0.03, 1.03)
