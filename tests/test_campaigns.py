@@ -243,3 +243,14 @@ def test_sweep_and_eval_show_missions_success_and_time_left(tmp_path: Path):
     code, shown = _in_a_terminal("eval", "paper-five-obstacles", *common, "--out", str(tmp_path / "ev"))
     assert code == 0, shown
     assert "2/2" in shown and "missions, success so far" in shown
+
+
+def test_the_docs_python_example_runs(tmp_path: Path, monkeypatch):
+    import re
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "campaigns.md").read_text()
+    (snippet,) = re.findall(r"```python\n(.*?)```", doc, flags=re.S)
+    monkeypatch.chdir(tmp_path)
+    session: dict = {}
+    exec(compile(snippet, "docs/campaigns.md", "exec"), session)
+    assert list(session["table"]["rewards.discount"]) == [0.95, 0.97]

@@ -54,9 +54,9 @@ def test_every_public_function_has_a_docstring_with_an_example():
     import inspect
 
     import ubnav
-    from ubnav import missions, planning, scenarios
+    from ubnav import campaigns, missions, planning, scenarios
 
-    for module in (planning, scenarios, missions):
+    for module in (planning, scenarios, missions, campaigns):
         for name, obj in vars(module).items():
             if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__ or name in VEHICLE_ONLY:
                 continue
@@ -66,7 +66,7 @@ def test_every_public_function_has_a_docstring_with_an_example():
                 assert ">>>" in doc, f"{module.__name__}.{name}: no example in the docstring of {m}"
     finder = doctest.DocTestFinder()
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
-    for module in (planning, scenarios, missions):
+    for module in (planning, scenarios, missions, campaigns):
         for test in finder.find(module, extraglobs={"ubnav": ubnav}):
             runner.run(test)
     assert runner.failures == 0

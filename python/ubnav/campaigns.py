@@ -32,7 +32,11 @@ SWEEP_FILE = "sweep.json"
 
 @dataclass(frozen=True)
 class Parameter:
-    """One ``--set``: the text as given, the keys it sets and their values."""
+    """One ``--set``: the text as given, the keys it sets and their values.
+
+    >>> Parameter("rewards.move=-2,-5", ("rewards.move",), (-2, -5)).values
+    (-2, -5)
+    """
 
     spec: str
     keys: tuple[str, ...]
@@ -40,6 +44,11 @@ class Parameter:
 
     @property
     def name(self) -> str:
+        """The parameter's column in the results: its keys joined by ``+``.
+
+        >>> parse_set("rewards.collision+rewards.out_of_region=-70").name
+        'rewards.collision+rewards.out_of_region'
+        """
         return "+".join(self.keys)
 
 
@@ -150,7 +159,13 @@ def _set_key(doc: dict, key: str, value, spec: str) -> None:
 
 def cell_scenario(base_toml: str, cell: dict, parameters: Sequence[Parameter], targets: Sequence[Target]) -> Scenario:
     """The scenario of one cell, validated with its targets; an error names the --set options
-    and the key."""
+    and the key.
+
+    >>> from ubnav.scenarios import load_scenario, scenario_value
+    >>> move = parse_set("rewards.move=-5")
+    >>> scenario_value(cell_scenario(load_scenario("paper-five-obstacles").to_toml(), {"rewards.move": -5}, [move], []), "rewards.move")
+    -5.0
+    """
     doc = tomllib.loads(base_toml)
     for p in parameters:
         for key in p.keys:
@@ -253,7 +268,15 @@ def _write_results(out_dir: Path, parameters: Sequence[Parameter], cells: Sequen
 
 
 def read_sweep(out_dir: Path | str):
-    """A sweep's results (``DIR/sweep.parquet``) and its parameters' names, in order."""
+    """A sweep's results (``DIR/sweep.parquet``) and its parameters' names, in order.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = sweep("paper-five-obstacles", ["rewards.move=-2,-5"], targets=[(5.0, 1.0, 0.15)], runs=1, simulations=100, out_dir=d)
+    ...     table, parameters = read_sweep(d)
+    >>> parameters, len(table)
+    (['rewards.move'], 2)
+    """
     import pandas as pd
 
     out_dir = Path(out_dir)
