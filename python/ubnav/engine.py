@@ -177,12 +177,15 @@ def _import_ray(local: bool):
 
 class RayRunner:
     """Each mission a Ray task. ``address``: a running cluster's (``ray://HOST:PORT``, or
-    ``auto``), or ``"local"``: a Ray instance started here for the campaign, bound to 127.0.0.1,
-    with ``workers`` CPUs. The cluster's nodes need ubnav installed (the same version)."""
+    ``auto``), whose CPUs all take missions; or ``"local"``: a Ray instance started here for the
+    campaign, bound to 127.0.0.1, with ``workers`` CPUs. The cluster's nodes need ubnav installed
+    (the same version)."""
 
     def __init__(self, address: str, workers: int | None = None):
         if not address:
             raise ValueError("--ray: give a cluster address or 'local'")
+        if workers is not None and workers < 1:
+            raise ValueError("jobs must be at least 1")
         self.address = address
         self.workers = workers
         self._ray = _import_ray(address == "local")

@@ -140,7 +140,7 @@ def parameter_figure(pooled, parameters: list[str], parameter: str, path: Path) 
                 ax.set_ylim(-0.03, 1.03)
     for ax in axes.flat:
         ax.set_xlabel(parameter)
-        if not numeric:
+        if not numeric or len(values) <= 12:
             ax.set_xticks(xs, [_value(v) for v in values])
         ax.grid(alpha=0.3)
     axes.flat[0].legend()
