@@ -21,10 +21,10 @@ from pathlib import Path
 
 import tomli_w
 
-from ubnav._core import Scenario, ScenarioError, UavModel
+from ubnav._core import Scenario, ScenarioError
 from ubnav.engine import make_runner
 from ubnav.files import make_dir, read_json, write_text
-from ubnav.missions import SUMMARY_FIELDS, Target, check_settings, fly_evaluations, plan_evaluation
+from ubnav.missions import SUMMARY_FIELDS, Target, check_planning, check_settings, fly_evaluations, plan_evaluation
 from ubnav.scenarios import load_scenario, tomllib
 
 SWEEP_FILE = "sweep.json"
@@ -157,9 +157,10 @@ def _set_key(doc: dict, key: str, value, spec: str) -> None:
             node = node[part]
 
 
-def cell_scenario(base_toml: str, cell: dict, parameters: Sequence[Parameter], targets: Sequence[Target]) -> Scenario:
-    """The scenario of one cell, validated with its targets; an error names the --set options
-    and the key.
+def cell_scenario(base_toml: str, cell: dict, parameters: Sequence[Parameter], targets: Sequence[Target], solvers: Sequence[str] = (), budget: dict | None = None) -> Scenario:
+    """The scenario of one cell, validated with its targets and the planners of ``solvers``
+    (:func:`ubnav.missions.check_planning`, with the ``budget``: ``planning_time``,
+    ``simulations``); an error names the --set options and the key.
 
     >>> from ubnav.scenarios import load_scenario, scenario_value
     >>> move = parse_set("rewards.move=-5")
@@ -173,10 +174,12 @@ def cell_scenario(base_toml: str, cell: dict, parameters: Sequence[Parameter], t
     source = " ".join(f"--set {p.name}={_show(cell[p.name])}" for p in parameters)
     try:
         scenario = Scenario.from_toml(tomli_w.dumps(doc), source)
-        for target in targets:
-            UavModel(scenario, target)
     except ScenarioError as e:
         raise ValueError(str(e)) from None  # the core's message names the source: the --set options
+    try:
+        check_planning(scenario, targets, solvers, **(budget or {}))
+    except ValueError as e:
+        raise ValueError(f"{source}: {e}") from None
     return scenario
 
 
@@ -184,11 +187,11 @@ def _show(value) -> str:
     return json.dumps(value) if not isinstance(value, str) else value
 
 
-def _check_values(base_toml: str, parameters: Sequence[Parameter], targets: Sequence[Target]) -> None:
+def _check_values(base_toml: str, parameters: Sequence[Parameter], targets: Sequence[Target], solvers: Sequence[str], budget: dict) -> None:
     """Each value of each --set on its own, so that an error names the one at fault."""
     for p in parameters:
         for value in p.values:
-            cell_scenario(base_toml, {p.name: value}, [p], targets)
+            cell_scenario(base_toml, {p.name: value}, [p], targets, solvers, budget)
 
 
 def sweep(
@@ -228,8 +231,9 @@ def sweep(
     targets = [tuple(t) for t in (targets if targets is not None else base.target_locations)]
     runner = make_runner(jobs, ray)
     base_toml = base.to_toml()
-    _check_values(base_toml, parameters, targets)
-    scenarios = [cell_scenario(base_toml, cell, parameters, targets) for cell in cells]
+    budget = {"planning_time": planning_time, "simulations": simulations}
+    _check_values(base_toml, parameters, targets, solvers, budget)
+    scenarios = [cell_scenario(base_toml, cell, parameters, targets, solvers, budget) for cell in cells]
     out_dir = Path(out_dir)
     cells_dir = make_dir(out_dir / "cells", "sweep directory")
     settings = {

@@ -183,6 +183,23 @@ def _with_steps(log: MissionLog, on_step: Callable[[dict], None] | None) -> Call
     return observe
 
 
+def check_planning(scenario: Scenario, targets: Sequence[Target], solvers: Sequence[str], planning_time: float | None = None, simulations: int | None = None) -> None:
+    """What the core checks of each target (in the region, not inside an obstacle) and of each
+    solver's settings for the scenario (a search needs a horizon: with γ = 1 a maximum depth),
+    before anything flies; a ValueError naming the problem.
+
+    >>> import ubnav
+    >>> check_planning(ubnav.load_scenario("paper-five-obstacles"), [(5.0, 1.0, 0.15)], ["pomcp", "abt"], simulations=100)
+    """
+    for target in targets:
+        model = _core.UavModel(scenario, target)
+        for solver in solvers:
+            try:
+                _core.Planner(model, solver=solver, planning_time=planning_time, simulations=simulations)
+            except ValueError as e:
+                raise ValueError(f"the {solver} planner: {e}") from None
+
+
 def _check_target(scenario: Scenario, target: Target) -> None:
     """The core's check of a target (in the region, not inside an obstacle: a ScenarioError),
     before anything is written."""
@@ -415,8 +432,7 @@ def plan_evaluation(
         _no_duplicates(list(items), name, str)
     if seed + runs - 1 > 2**64 - 1:
         raise ValueError(f"the seeds seed .. seed + runs - 1 must stay below 2**64 (seed {seed}, runs {runs})")
-    for target in targets:
-        _check_target(scenario, target)
+    check_planning(scenario, targets, solvers, planning_time, simulations)
     runs_dir = make_dir(out_dir / "runs", "evaluation directory")
     check_settings(out_dir / SETTINGS_FILE, any(runs_dir.glob("*.json")), _settings(scenario, targets, seed, planning_time, simulations))
     # Runs kept from an earlier evaluation, checked before anything flies.
