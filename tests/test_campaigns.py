@@ -266,3 +266,22 @@ def test_eval_refuses_a_scenario_its_planner_cannot_search_before_flying(tmp_pat
     with pytest.raises(ValueError, match=r"the abt planner: with γ = 1 \(or no ε\) the search needs a maximum depth"):
         evaluate(undiscounted, solvers=["abt"], targets=[(5.0, 1.0, 0.15)], runs=2, out_dir=tmp_path, simulations=100)
     assert not list(tmp_path.glob("runs/*.json"))
+
+
+def test_the_recommended_setting_follows_the_stated_criterion():
+    from ubnav.report.sweep import pooled_table, recommend
+
+    def row(cell, move, target, success, flight):
+        return {"cell": cell, "rewards.move": move, "solver": "pomcp", "target": target, "runs": 40, "success_rate": success, "collision_rate": 1 - success, "out_of_region_rate": 0.0, "timeout_rate": 0.0, "flight_time_mean": flight, "flight_time_sd": 1.0, "return_mean": 100.0, "return_stderr": 1.0}
+
+    table = pd.DataFrame([
+        row("cell-000", -2, "5 1 0.15", 1.0, 12.0), row("cell-000", -2, "1 3 0.15", 1.0, 14.0),  # all detected, slower
+        row("cell-001", -5, "5 1 0.15", 1.0, 10.0), row("cell-001", -5, "1 3 0.15", 1.0, 11.0),  # all detected, faster: best
+        row("cell-002", -20, "5 1 0.15", 0.5, 5.0), row("cell-002", -20, "1 3 0.15", 0.5, 5.0),  # fast, but half collide
+    ])
+    pooled = pooled_table(table, ["rewards.move"])
+    assert list(pooled["runs"]) == [80, 80, 80]
+    assert pooled["flight_time_mean"].tolist() == [13.0, 10.5, 5.0]
+    (rec,) = recommend(pooled, ["rewards.move"])
+    assert rec.best["rewards.move"] == -5
+    assert [r["rewards.move"] for r in rec.indistinguishable] == [-2]

@@ -92,7 +92,8 @@ def recommend(pooled, parameters: list[str]) -> list[Recommendation]:
     for solver, rows in pooled.groupby("solver", sort=False):
         ranked = rows.assign(_time=rows["flight_time_mean"].fillna(math.inf)).sort_values(["success_rate", "_time"], ascending=[False, True])
         best = ranked.iloc[0]
-        same = ranked[(ranked["success_rate_high"] >= best["success_rate"]) & (ranked["cell"] != best["cell"])]
+        # The bound of a rate of 1 may fall short of 1 by rounding.
+        same = ranked[(ranked["success_rate_high"] >= best["success_rate"] - 1e-9) & (ranked["cell"] != best["cell"])]
         out.append(Recommendation(solver, best.to_dict(), [r.to_dict() for _, r in same.iterrows()]))
     return out
 
