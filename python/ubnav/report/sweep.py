@@ -144,7 +144,7 @@ def parameter_figure(pooled, parameters: list[str], parameter: str, path: Path) 
         if not numeric or len(values) <= 12:
             ax.set_xticks(xs, [_value(v) for v in values])
         ax.grid(alpha=0.3)
-    axes.flat[0].legend()
+    axes.flat[0].legend(loc="lower left")
     scope = "all targets" + (f", averaged over {', '.join(others)}" if others else "")
     fig.suptitle(f"Outcomes against {parameter} (95% intervals; {scope})")
     fig.tight_layout()
