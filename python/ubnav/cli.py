@@ -143,11 +143,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
         task = progress.add_task(f"{scenario.name}: {total} missions", total=total)
         rows = evaluate(scenario, solvers=solvers, targets=targets, runs=args.runs, out_dir=Path(args.out), jobs=args.jobs, seed=args.seed, on_run=lambda: progress.advance(task), **_budget(args))
     t = Table(title=Text(f"{scenario.name}: {args.runs} runs per solver and target"))
-    for col in ("solver", "target", "success", "collision", "out", "timeout", "flight time (s)", "return"):
+    for col in ("solver", "target", "success", "collision", "out", "timeout", "flight time (s)", "return", "tag fixes", "coverage 95%", "NEES"):
         t.add_column(col)
     for r in rows:
         ft = f"{r['flight_time_mean']:.1f} ± {r['flight_time_sd']:.1f}" if r["flight_time_mean"] is not None else "—"
-        t.add_row(r["solver"], _fmt(r["target"]), f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['out_of_region_rate']:.0%}", f"{r['timeout_rate']:.0%}", ft, f"{r['return_mean']:.1f} ± {r['return_stderr']:.1f}")
+        cover = f"{r['belief_coverage_95']:.0%}" if r["belief_coverage_95"] is not None else "—"
+        nees = f"{r['belief_nees_mean']:.2f}" if r["belief_nees_mean"] is not None else "—"
+        fixes = f"{r['tag_fix_rate']:.0%} of runs" if r["tag_fix_rate"] is not None else "—"
+        t.add_row(r["solver"], _fmt(r["target"]), f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['out_of_region_rate']:.0%}", f"{r['timeout_rate']:.0%}", ft, f"{r['return_mean']:.1f} ± {r['return_stderr']:.1f}", fixes, cover, nees)
     console.print(t)
     console.print(Text(f"summary: {Path(args.out) / 'summary.json'}, {Path(args.out) / 'summary.csv'}"))
     _report(args, Path(args.out), scenario)

@@ -35,6 +35,10 @@ SUMMARY_FIELDS = (
     "flight_time_sd",
     "return_mean",
     "return_stderr",
+    "tag_fixes_mean",
+    "tag_fix_rate",
+    "belief_coverage_95",
+    "belief_nees_mean",
 )
 
 
@@ -238,7 +242,18 @@ def _run_problem(run) -> str | None:
 
 
 def _summary_of(record: dict) -> dict:
-    return {k: record[k] for k in ("outcome", "flight_time", "discounted_return", "steps", "seed", "tag_fixes")} | {"events": len(record["events"])}
+    checked = sum(s.get("consistency") is not None for s in record["records"])
+    keep = ("outcome", "flight_time", "discounted_return", "steps", "seed", "tag_fixes", "belief_coverage_95", "belief_nees_mean")
+    return {k: record.get(k) for k in keep} | {"events": len(record["events"]), "belief_checked_steps": checked}
+
+
+def _consistency(results: list[dict]) -> tuple[float | None, float | None]:
+    """The belief's coverage and mean NEES over every checked step of ``results``."""
+    weighted = [(r["belief_checked_steps"], r["belief_coverage_95"], r["belief_nees_mean"]) for r in results if r.get("belief_checked_steps") and is_finite_number(r.get("belief_coverage_95")) and is_finite_number(r.get("belief_nees_mean"))]
+    steps = sum(n for n, _, _ in weighted)
+    if not steps:
+        return None, None
+    return sum(n * c for n, c, _ in weighted) / steps, sum(n * e for n, _, e in weighted) / steps
 
 
 def evaluate(
@@ -336,6 +351,8 @@ def _summarise(solver: str, target: Target, results: list[dict]) -> dict:
     rate = lambda outcome: sum(r["outcome"] == outcome for r in results) / n  # noqa: E731
     flight_mean, flight_sd = _mean_sd([r["flight_time"] for r in results if r["outcome"] == "detected"])
     return_mean, return_sd = _mean_sd([r["discounted_return"] for r in results])
+    coverage, nees = _consistency(results)
+    fixes = [r["tag_fixes"] for r in results if is_finite_number(r.get("tag_fixes"))]
     return {
         "solver": solver,
         "target": list(target),
@@ -351,4 +368,8 @@ def _summarise(solver: str, target: Target, results: list[dict]) -> dict:
         "flight_time_sd": flight_sd,
         "return_mean": return_mean,
         "return_stderr": return_sd / math.sqrt(n) if return_sd is not None else None,
+        "tag_fixes_mean": sum(fixes) / len(fixes) if fixes else None,
+        "tag_fix_rate": sum(f > 0 for f in fixes) / len(fixes) if fixes else None,
+        "belief_coverage_95": coverage,
+        "belief_nees_mean": nees,
     }

@@ -47,7 +47,7 @@ impl From<UavState> for PyUavState {
 
 impl From<&PyUavState> for UavState {
     fn from(s: &PyUavState) -> Self {
-        UavState { position: vec3(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: vec3(s.target) }
+        UavState { position: vec3(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: vec3(s.target), odometry: Default::default() }
     }
 }
 

@@ -19,7 +19,7 @@ pub struct Estimate {
 
 impl Estimate {
     fn as_state(&self, target: Vec3) -> UavState {
-        UavState { position: self.position, heading: self.heading, forward_velocity: self.forward_velocity, lateral_velocity: self.lateral_velocity, target }
+        UavState { position: self.position, heading: self.heading, forward_velocity: self.forward_velocity, lateral_velocity: self.lateral_velocity, target, odometry: Default::default() }
     }
 }
 
@@ -81,11 +81,12 @@ impl ObservationModule {
         Estimate { position: s.position, heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity }
     }
 
-    /// The POMDP observation of an estimated pose: its position cell and the tag the front
-    /// camera would read from it. The target part is empty: a mission ends when the downward
-    /// camera sees the target.
+    /// The POMDP observation of the pose predicted for the end of the action starting now: its
+    /// position cell and, under the drift model, the tag the front camera read in the latest
+    /// reading (under the paper's model, the tag it would read from the prediction). The target
+    /// part is empty: a mission ends when the downward camera sees the target.
     pub fn observation(&self, model: &UavModel, pose: &Estimate) -> UavObservation {
-        model.observation_of_estimate(&pose.as_state([0.0; 3]))
+        model.observation_of_prediction(&pose.as_state([0.0; 3]), self.last_tag)
     }
 
     /// The world position of a target seen in image cell `cell` from the current estimate: the
@@ -98,11 +99,17 @@ impl ObservationModule {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::{Scenario, builtin};
+    use crate::scenario::{OdometryModel, Scenario, builtin};
     use crate::vehicle::TagFix;
 
+    fn model_with(odometry: OdometryModel) -> UavModel {
+        let mut sc = Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap();
+        sc.planner.odometry_model = odometry;
+        UavModel::new(&sc, 0).unwrap()
+    }
+
     fn model() -> UavModel {
-        UavModel::new(&Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap(), 0).unwrap()
+        model_with(OdometryModel::Drift)
     }
 
     fn reading(vf: f64, vl: f64, heading_deg: f64) -> SensorReadings {
@@ -142,9 +149,25 @@ mod tests {
         assert!((p.position[1] - 1.48792).abs() < 1e-9);
         let o = m.observation(&model, &p);
         assert_eq!(o.cell, [10, 4, 2]);
-        // From (3.0, 1.488) the tag of T1 (3.0, 1.9, 0.8) is 0.4 m ahead: visible.
-        assert_eq!(o.tag, Some(1));
-        assert_eq!(o.target, None);
+        // The drift model's tag is the one the camera read: none yet.
+        assert_eq!((o.tag, o.target), (None, None));
+        // The paper's model predicts it: from (3.0, 1.488) the tag of T1 (3.0, 1.9, 0.8) is
+        // 0.4 m ahead, visible.
+        let paper = model_with(OdometryModel::Independent);
+        assert_eq!(m.observation(&paper, &p), UavObservation { cell: [10, 4, 2], tag: Some(1), target: None });
+    }
+
+    #[test]
+    fn the_drift_models_tag_is_the_latest_reading() {
+        let model = model();
+        let mut m = ObservationModule::new([3.0, 1.0, 0.7], 90f64.to_radians());
+        let mut r = reading(0.0, 0.0, 90.0);
+        r.tag_fix = Some(TagFix { tag: 4, position: [1.0, 2.0, 0.9] });
+        m.update(&r, 0.01);
+        let p = m.predict(&model, 6);
+        assert_eq!(m.observation(&model, &p).tag, Some(4));
+        m.update(&reading(0.0, 0.0, 90.0), 0.01);
+        assert_eq!(m.observation(&model, &p).tag, None);
     }
 
     #[test]

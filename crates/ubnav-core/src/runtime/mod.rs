@@ -17,6 +17,7 @@
 //! the flying region by more than the geofence margin lands (`geofence`); an operator abort lands
 //! (`aborted`); a late planner hovers (`planner_late`).
 
+pub mod consistency;
 mod observer;
 mod record;
 mod simulate;
@@ -197,7 +198,9 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let predicted = self.start_action(action);
             let observation = predicted.map(|p| self.observer.observation(&self.model, &p));
             let belief = self.record.belief_snapshot(solver.belief(), &mut rng);
-            let step = StepStart { index: k, time: self.flight_time(), action, predicted, observation, plan, belief };
+            let estimate = self.observer.estimate().position;
+            let consistency = self.driver.truth().and_then(|t| consistency::BeliefCheck::new(solver.belief(), [t.position[0], t.position[1]], [estimate[0], estimate[1]]));
+            let step = StepStart { index: k, time: self.flight_time(), action, predicted, observation, plan, belief, consistency };
             self.hook.step_started(&mut self.record, &step);
             pending = match (action, observation) {
                 (Some(a), Some(o)) => self.execute(ticks_per_action, || follow_and_plan(solver, a, &o))?,
@@ -407,7 +410,7 @@ where
     S::Model: Pomdp<State = UavState>,
 {
     let targets: Vec<Vec3> = solver.belief().particles().iter().map(|s| s.target).collect();
-    let state = UavState { position: estimate.position, heading: estimate.heading, forward_velocity: estimate.forward_velocity, lateral_velocity: estimate.lateral_velocity, target: [0.0; 3] };
+    let state = UavState { position: estimate.position, heading: estimate.heading, forward_velocity: estimate.forward_velocity, lateral_velocity: estimate.lateral_velocity, target: [0.0; 3], odometry: Default::default() };
     let n = solver.belief().len().max(1);
     let belief: ParticleBelief<UavState> = model.belief_around(&state, &targets, n, rng)?;
     solver.reset(belief)

@@ -46,7 +46,7 @@ pub struct Sample {
 impl Sample {
     pub(crate) fn at(model: &UavModel, time: f64, true_pose: Option<[f64; 4]>, estimated_pose: [f64; 4]) -> Self {
         let [x, y, z, heading] = true_pose.unwrap_or(estimated_pose);
-        let state = UavState { position: [x, y, z], heading, forward_velocity: 0.0, lateral_velocity: 0.0, target: [0.0; 3] };
+        let state = UavState { position: [x, y, z], heading, forward_velocity: 0.0, lateral_velocity: 0.0, target: [0.0; 3], odometry: Default::default() };
         Self { time, true_pose, estimated_pose, footprint: model.footprint(&state).corners() }
     }
 }

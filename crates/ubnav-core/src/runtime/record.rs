@@ -8,6 +8,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use super::Clock;
+use super::consistency::{self, BeliefCheck};
 use crate::belief::ParticleBelief;
 use crate::geometry::Vec3;
 use crate::models::uav::{UavModel, UavObservation, UavState};
@@ -88,6 +89,8 @@ pub struct StepRecord {
     pub planner: Option<PlanStats>,
     /// The belief when the action started.
     pub belief: BeliefRecord,
+    /// That belief against the true position (simulation only).
+    pub consistency: Option<BeliefCheck>,
     /// How the belief followed the previous action's observation.
     pub update: Option<UpdateReport>,
 }
@@ -136,6 +139,10 @@ pub struct MissionRecord {
     pub discounted_return: f64,
     pub steps: usize,
     pub tag_fixes: usize,
+    /// The fraction of steps whose true horizontal position lay inside the belief's 95% region,
+    /// and the mean NEES over the steps (`StepRecord::consistency`; simulation only).
+    pub belief_coverage_95: Option<f64>,
+    pub belief_nees_mean: Option<f64>,
     /// Where the observation module put the target when the camera saw it.
     pub detected_target_position: Option<Vec3>,
     pub records: Vec<StepRecord>,
@@ -159,6 +166,7 @@ pub(crate) struct StepStart {
     pub observation: Option<UavObservation>,
     pub plan: Option<Plan>,
     pub belief: BeliefRecord,
+    pub consistency: Option<BeliefCheck>,
 }
 
 pub(super) fn pose(e: &Estimate) -> [f64; 4] {
@@ -185,6 +193,8 @@ impl MissionRecord {
             discounted_return: 0.0,
             steps: 0,
             tag_fixes: 0,
+            belief_coverage_95: None,
+            belief_nees_mean: None,
             detected_target_position: None,
             records: Vec::new(),
             trajectory: Trajectory::default(),
@@ -234,6 +244,7 @@ impl MissionRecord {
             estimated_pose,
             planner,
             belief: start.belief,
+            consistency: start.consistency,
             update,
         });
         self.steps = self.records.len();
@@ -257,6 +268,8 @@ impl MissionRecord {
         self.outcome = outcome;
         self.flight_time = flight_time;
         self.tag_fixes = tag_fixes;
+        let summary = consistency::summarise(self.records.iter().filter_map(|s| s.consistency.as_ref()));
+        (self.belief_coverage_95, self.belief_nees_mean) = (summary.map(|s| s.0), summary.map(|s| s.1));
         self.timing.wall_seconds = wall.as_secs_f64();
     }
 

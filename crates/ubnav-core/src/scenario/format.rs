@@ -180,6 +180,9 @@ pub struct Observation {
     pub cell_size: Vec3,
     pub odometry_sd: Vec3,
     pub tag_sd: Vec3,
+    /// The horizontal error of the observation module's prediction of an action's end pose
+    /// against the dead reckoning at that end (m; the drift model's observation noise).
+    pub prediction_sd: f64,
     pub front_camera: FrontCamera,
     pub down_camera: DownCamera,
 }
@@ -238,6 +241,18 @@ pub struct Planner {
     pub safety_margin: f64,
     /// What ABT does with its tree when the environment changes.
     pub on_change: OnChange,
+    /// How the planner's model treats the dead reckoning's error.
+    pub odometry_model: OdometryModel,
+}
+
+/// The planner's model of the odometry error: a state component that drifts with the
+/// simulator's sensor biases between AR-tag fixes, or the paper's error drawn afresh at every
+/// observation (Section 4.5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OdometryModel {
+    Drift,
+    Independent,
 }
 
 /// ABT's handling of an environment change: revise the affected histories, discard the tree, or

@@ -491,6 +491,7 @@ fn observation(o: &Observation) -> Check {
     each("observation.cell_size", &o.cell_size, positive)?;
     each("observation.odometry_sd", &o.odometry_sd, non_negative)?;
     each("observation.tag_sd", &o.tag_sd, non_negative)?;
+    non_negative("observation.prediction_sd", o.prediction_sd)?;
     let f = &o.front_camera;
     positive("observation.front_camera.range", f.range)?;
     within("observation.front_camera.horizontal_fov_deg", f.horizontal_fov_deg, 0.0, 180.0)?;

@@ -86,7 +86,7 @@ impl SimVehicle {
 
     fn as_state(&self) -> UavState {
         let p = &self.pose;
-        UavState { position: p.position, heading: p.heading, forward_velocity: p.forward_velocity, lateral_velocity: p.lateral_velocity, target: self.target }
+        UavState { position: p.position, heading: p.heading, forward_velocity: p.forward_velocity, lateral_velocity: p.lateral_velocity, target: self.target, odometry: Default::default() }
     }
 
     /// What is wrong with the vehicle's pose as a place to start from, if anything: the runtime

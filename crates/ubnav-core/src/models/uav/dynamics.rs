@@ -278,7 +278,7 @@ impl Dynamics {
             };
             if event != Event::None {
                 let heading = base + turn * self.heading_mid[k];
-                return (UavState { position: p, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target: s.target }, event, c.trig_near(heading));
+                return (UavState { position: p, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target: s.target, odometry: s.odometry }, event, c.trig_near(heading));
             }
             p = next;
         }
@@ -295,6 +295,7 @@ impl Dynamics {
             forward_velocity: s.forward_velocity + (c.forward - s.forward_velocity) * self.velocity_final,
             lateral_velocity: s.lateral_velocity + (c.lateral - s.lateral_velocity) * self.velocity_final,
             target: s.target,
+            odometry: s.odometry,
         }
     }
 
@@ -417,6 +418,7 @@ mod tests {
                     forward_velocity: u(&mut rng, -0.7, 0.7),
                     lateral_velocity: u(&mut rng, -0.7, 0.7),
                     target: [0.0; 3],
+                    odometry: Default::default(),
                 };
                 let action = rng::index(&mut rng, d.commands.len());
                 let deviation = d.sample_deviation(&mut rng);

@@ -5,6 +5,8 @@
 //!   controllers' characteristic step responses (Figure 2), with the heading deviation σ_a.
 //! - [`sensing`]: the observation model of Section 4.5 — odometry and AR-tag position fixes,
 //!   and the downward camera's footprint.
+//! - [`odometry`]: the dead reckoning's drifting error as part of the state
+//!   (`planner.odometry_model = "drift"`), reset by AR-tag fixes.
 //! - [`changes`]: obstacles, tags and the target prior changing mid-mission, for ABT.
 //! - `airspace`: the region and its obstacles, indexed so that flights in open space skip their
 //!   tests.
@@ -13,6 +15,7 @@
 mod airspace;
 pub mod changes;
 pub mod dynamics;
+pub mod odometry;
 pub mod sensing;
 pub mod state;
 
@@ -21,7 +24,7 @@ use serde::Serialize;
 pub use changes::UavChange;
 pub use dynamics::{Command, Event};
 pub use sensing::{Footprint, UavObservation};
-pub use state::UavState;
+pub use state::{Odometry, UavState};
 
 use crate::belief::ParticleBelief;
 use crate::error::{ModelError, ScenarioError};
@@ -42,6 +45,8 @@ pub struct UavModel {
     action_names: Vec<String>,
     dynamics: dynamics::Dynamics,
     sensing: sensing::Sensing,
+    /// The drift of the dead reckoning; `None` under the paper's independent-error model.
+    drift: Option<odometry::Drift>,
     start: Vec3,
     start_sd: Vec3,
     heading: f64,
@@ -96,6 +101,7 @@ impl UavModel {
             action_names: scenario.actions.list.iter().map(|a| a.name.clone()).collect(),
             dynamics,
             sensing,
+            drift: odometry::Drift::new(scenario),
             airspace,
             start: scenario.uav.start,
             start_sd: scenario.uav.start_sd,
@@ -222,6 +228,22 @@ impl UavModel {
         UavObservation { cell: self.sensing.cell_of(estimate.position), tag, target: None }
     }
 
+    /// The planner's observation of an action whose end pose the observation module predicted
+    /// as `predicted`, the front camera having read `tag_read` when it started: under the drift
+    /// model that tag (what the camera read), under the paper's model the tag readable from the
+    /// prediction.
+    pub fn observation_of_prediction(&self, predicted: &UavState, tag_read: Option<u32>) -> UavObservation {
+        match self.drift {
+            Some(_) => UavObservation { cell: self.sensing.cell_of(predicted.position), tag: tag_read, target: None },
+            None => self.observation_of_estimate(predicted),
+        }
+    }
+
+    /// Whether the belief's odometry error drifts (`planner.odometry_model = "drift"`).
+    pub fn odometry_drifts(&self) -> bool {
+        self.drift.is_some()
+    }
+
     /// The floor point at the centre of image cell `[column, row]` seen from `state`.
     pub fn image_cell_center(&self, state: &UavState, cell: [u16; 2]) -> Vec3 {
         self.sensing.image_cell_center(state, state.heading.sin_cos(), cell)
@@ -239,15 +261,46 @@ impl UavModel {
                 0 => self.sample_initial_state(rng)?.target,
                 k => targets[rng::index(rng, k)],
             };
-            particles.push(UavState { position, target, ..*estimate });
+            let mut particle = UavState { position, target, ..*estimate };
+            if let Some(d) = &self.drift {
+                // Biases unknown again, and the estimate is where the dead reckoning puts the UAV.
+                let Odometry { velocity_bias, heading_bias, .. } = d.initial(estimate.heading, rng);
+                let error = [estimate.position[0] - position[0], estimate.position[1] - position[1]];
+                particle.odometry = Odometry { error, velocity_bias, heading_bias };
+            }
+            particles.push(particle);
         }
         Ok(ParticleBelief::new(particles))
     }
 
-    /// A noisy observation of `state` (Section 4.5).
+    /// A noisy observation of `state` (Section 4.5); under the drift model, of the position its
+    /// dead reckoning reports.
     pub fn observe(&self, state: &UavState, rng: &mut Rng) -> UavObservation {
         let trig = state.heading.sin_cos();
-        self.sensing.observe(state, trig, self.airspace.obstacles(), self.sensing.target_image_cell(state, trig), rng)
+        let target = self.sensing.target_image_cell(state, trig);
+        match self.drift {
+            Some(_) => UavObservation { cell: self.dead_reckoned_cell(state, rng), tag: self.tag_read(state).map(|i| self.sensing.tag_id(i)), target },
+            None => self.sensing.observe(state, trig, self.airspace.obstacles(), target, rng),
+        }
+    }
+
+    /// The tag the front camera reads from `state`, as its index.
+    #[inline]
+    fn tag_read(&self, state: &UavState) -> Option<usize> {
+        // Most scenarios carry no tags: no trigonometry for them.
+        if self.sensing.tag_count() == 0 {
+            return None;
+        }
+        self.sensing.visible_tag(state, state.heading.sin_cos(), self.airspace.obstacles())
+    }
+
+    /// The cell of the position the dead reckoning reports for `state` (the altitude is the
+    /// altimeter's, with `observation.odometry_sd`'s vertical error).
+    #[inline]
+    fn dead_reckoned_cell(&self, state: &UavState, rng: &mut Rng) -> [i32; 3] {
+        let mut p = odometry::estimated_position(state);
+        p[2] += self.sensing.odometry_sd()[2] * rng::standard_normal(rng);
+        self.sensing.cell_of(p)
     }
 
     fn sample_free<F: FnMut(&mut Rng) -> Vec3>(&self, what: &'static str, rng: &mut Rng, mut draw: F, ok: impl Fn(Vec3) -> bool) -> Result<Vec3, ModelError> {
@@ -336,7 +389,11 @@ impl Pomdp for UavModel {
         let inside_obstacle = |p: Vec3| self.airspace.obstacles().iter().any(|o| o.contains(p));
         let target = self.sample_free("the target (target.locations, target.sd)", rng, gaussian(self.target_mean, self.target_sd), |p| self.in_region(p) && !inside_obstacle(p))?;
         let heading = self.heading + self.heading_sd * rng::standard_normal(rng);
-        Ok(UavState::at_rest(position, heading, target))
+        let mut state = UavState::at_rest(position, heading, target);
+        if let Some(d) = &self.drift {
+            state.odometry = d.initial(heading, rng);
+        }
+        Ok(state)
     }
 
     /// Offered for inlining: a call's register saves and the copy of its result through memory
@@ -344,12 +401,27 @@ impl Pomdp for UavModel {
     #[inline]
     fn step(&self, state: &UavState, action: ActionId, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
         self.check_action(action)?;
-        let deviation = self.dynamics.sample_deviation(rng);
-        let (next, event, trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
-        // The target's image cell decides the reward and is part of the observation: found once.
+        let Some(drift) = &self.drift else {
+            let deviation = self.dynamics.sample_deviation(rng);
+            let (next, event, trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
+            // The target's image cell decides the reward and is part of the observation: found once.
+            let target = self.sensing.target_image_cell(&next, trig);
+            let (reward, terminal) = self.outcome_of(event, target.is_some());
+            let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
+            return Ok(Step { state: next, observation, reward, terminal });
+        };
+        // The controllers hold the measured heading: the UAV flies the heading bias off it.
+        let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
+        let (mut next, event, trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
+        let tag = self.tag_read(state);
+        let error = if tag.is_some() { drift.fix(rng) } else { state.odometry.error };
+        drift.advance(state, &mut next, error, trig, rng);
+        // The observation module predicted the action's end before the flight's own randomness.
+        let cell = self.dead_reckoned_cell(&next, rng);
+        drift.unpredicted_motion(&mut next, rng);
         let target = self.sensing.target_image_cell(&next, trig);
         let (reward, terminal) = self.outcome_of(event, target.is_some());
-        let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
+        let observation = UavObservation { cell, tag: tag.map(|i| self.sensing.tag_id(i)), target };
         Ok(Step { state: next, observation, reward, terminal })
     }
 
@@ -398,8 +470,13 @@ impl Pomdp for UavModel {
         Ok(())
     }
 
+    /// The paper's model only: under the drift model the tag part depends on the state an
+    /// action started from, which `next` does not hold.
     fn observation_probability(&self, next: &UavState, action: ActionId, observation: &UavObservation) -> Result<Option<f64>, ModelError> {
         self.check_action(action)?;
+        if self.drift.is_some() {
+            return Ok(None);
+        }
         Ok(Some(self.sensing.likelihood(next, next.heading.sin_cos(), self.airspace.obstacles(), observation)))
     }
 }

@@ -18,10 +18,23 @@ pub struct UavState {
     pub lateral_velocity: f64,
     /// Target position in the world frame (m).
     pub target: Vec3,
+    /// What the dead reckoning gets wrong (all zero under the paper's independent-error model).
+    pub odometry: Odometry,
+}
+
+/// The dead reckoning's error and the sensor biases that make it drift ([`super::odometry`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Odometry {
+    /// The estimated horizontal position minus the true one (m, world frame).
+    pub error: [f64; 2],
+    /// The optical flow's velocity bias (m/s, body frame: forward, left).
+    pub velocity_bias: [f64; 2],
+    /// The heading sensor's bias (rad).
+    pub heading_bias: f64,
 }
 
 impl UavState {
     pub fn at_rest(position: Vec3, heading: f64, target: Vec3) -> Self {
-        Self { position, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target }
+        Self { position, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target, odometry: Odometry::default() }
     }
 }

@@ -23,6 +23,13 @@ fn four() -> UavModel {
     UavModel::new(&scenario("paper-four-obstacles-tags"), 0).unwrap()
 }
 
+/// The scenario's model with the paper's independent odometry error (Section 4.5).
+fn paper_model(name: &str, target: usize) -> UavModel {
+    let mut sc = scenario(name);
+    sc.planner.odometry_model = crate::scenario::OdometryModel::Independent;
+    UavModel::new(&sc, target).unwrap()
+}
+
 fn at(position: Vec3) -> UavState {
     UavState::at_rest(position, 90.0 * DEG, [5.0, 6.0, 0.15])
 }
@@ -243,7 +250,7 @@ fn terminal_outcomes_are_a_scenario_setting() {
 
 #[test]
 fn odometry_noise_matches_its_cell_probabilities() {
-    let m = five();
+    let m = paper_model("paper-five-obstacles", 3);
     let s = at([3.15, 0.55, 0.7]);
     let mut rng = seeded(2);
     let n = 100_000;
@@ -266,7 +273,7 @@ fn odometry_noise_matches_its_cell_probabilities() {
 
 #[test]
 fn tag_fix_shrinks_the_error() {
-    let m = four();
+    let m = paper_model("paper-four-obstacles-tags", 0);
     let s = at([3.15, 1.15, 0.7]);
     let mut rng = seeded(3);
     for _ in 0..1000 {

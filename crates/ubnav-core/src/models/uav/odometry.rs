@@ -1,0 +1,267 @@
+//! The dead reckoning's error as part of the state (`planner.odometry_model = "drift"`).
+//!
+//! The observation module integrates the optical flow's body velocities rotated by the measured
+//! heading (Equation (4)), and the controllers hold the *measured* velocities and heading at
+//! their references. A velocity bias `b` (body frame) and a heading bias `δ` therefore move the
+//! vehicle itself: over an action of `T_a` seconds it flies `−R(Ψ)·b·T_a` off the nominal
+//! flight and at the heading `Ψ* − δ`, while the estimate follows the nominal flight. The
+//! estimate's error `e = estimate − truth` grows per action by
+//!
+//! `Δe = R(Ψ)·b·T_a + δ·(−Δy, Δx) + w`,
+//!
+//! `(Δx, Δy)` the true displacement and `w` the optical flow's white noise integrated over the
+//! action (`sensors.velocity_sd · √(T_a / runtime.rate)` per axis). The biases are drawn once
+//! per flight from `sensors.velocity_bias_sd` and `sensors.heading_bias_sd_deg`, as the
+//! simulator draws them, and the error at the end of the hover is what they left during
+//! `vehicle.hover_time`. The planner's position observation of an action is the position the
+//! dead reckoning will report at its end, predicted when it starts (Section 3.3): the model's
+//! flight plus the error. The real flight then differs from the prediction by
+//! `observation.prediction_sd` (the controllers' transients, the air), which moves the vehicle
+//! and its estimate alike. An AR tag read when the action starts resets the error it starts
+//! with to the tag's accuracy `observation.tag_sd`: the belief spreads between fixes and
+//! collapses at one.
+
+
+use crate::geometry::Vec3;
+use crate::rng::{self, Rng};
+use crate::scenario::{OdometryModel, Scenario};
+
+use super::state::{Odometry, UavState};
+
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Drift {
+    velocity_bias_sd: f64,
+    heading_bias_sd: f64,
+    /// The white noise's error over one action and over the hover (m per axis).
+    step_sd: f64,
+    hover_sd: f64,
+    duration: f64,
+    hover_time: f64,
+    tag_sd: [f64; 2],
+    prediction_sd: f64,
+}
+
+impl Drift {
+    /// The drift of the scenario's sensors; `None` under the paper's independent-error model.
+    pub(crate) fn new(s: &Scenario) -> Option<Self> {
+        if s.planner.odometry_model == OdometryModel::Independent {
+            return None;
+        }
+        let n = &s.sensors;
+        let white = |seconds: f64| n.velocity_sd * (seconds / s.runtime.rate).sqrt();
+        Some(Self {
+            velocity_bias_sd: n.velocity_bias_sd,
+            heading_bias_sd: n.heading_bias_sd_deg.to_radians(),
+            step_sd: white(s.actions.duration),
+            hover_sd: white(s.vehicle.hover_time),
+            duration: s.actions.duration,
+            hover_time: s.vehicle.hover_time,
+            tag_sd: [s.observation.tag_sd[0], s.observation.tag_sd[1]],
+            prediction_sd: s.observation.prediction_sd,
+        })
+    }
+
+    /// One flight's biases and the error they left at the end of the hover, at `heading`.
+    pub(crate) fn initial(&self, heading: f64, rng: &mut Rng) -> Odometry {
+        let velocity_bias = [self.velocity_bias_sd * rng::standard_normal(rng), self.velocity_bias_sd * rng::standard_normal(rng)];
+        let heading_bias = self.heading_bias_sd * rng::standard_normal(rng);
+        let [dx, dy] = world(velocity_bias, heading.sin_cos(), self.hover_time);
+        let error = [dx + self.hover_sd * rng::standard_normal(rng), dy + self.hover_sd * rng::standard_normal(rng)];
+        Odometry { error, velocity_bias, heading_bias }
+    }
+
+    /// What the flight does that the observation module's prediction of its end does not
+    /// foresee (`observation.prediction_sd`): the vehicle and its dead reckoning move alike.
+    #[inline]
+    pub(crate) fn unpredicted_motion(&self, next: &mut UavState, rng: &mut Rng) {
+        next.position[0] += self.prediction_sd * rng::standard_normal(rng);
+        next.position[1] += self.prediction_sd * rng::standard_normal(rng);
+    }
+
+    /// The error right after an AR-tag fix.
+    #[inline]
+    pub(crate) fn fix(&self, rng: &mut Rng) -> [f64; 2] {
+        [self.tag_sd[0] * rng::standard_normal(rng), self.tag_sd[1] * rng::standard_normal(rng)]
+    }
+
+    /// Moves `next`, flown from `state` by the model's dynamics, off the nominal flight by the
+    /// velocity bias, and sets its error: `error` (the error the action started with, after any
+    /// fix) grown by the action. `trig` is `(sin, cos)` of the heading at the end.
+    #[inline]
+    pub(crate) fn advance(&self, state: &UavState, next: &mut UavState, error: [f64; 2], trig: (f64, f64), rng: &mut Rng) {
+        let o = &state.odometry;
+        let [bx, by] = world(o.velocity_bias, trig, self.duration);
+        next.position[0] -= bx;
+        next.position[1] -= by;
+        let (dx, dy) = (next.position[0] - state.position[0], next.position[1] - state.position[1]);
+        let (wx, wy) = (rng::standard_normal(rng), rng::standard_normal(rng));
+        next.odometry.error = [error[0] + bx - o.heading_bias * dy + self.step_sd * wx, error[1] + by + o.heading_bias * dx + self.step_sd * wy];
+    }
+}
+
+/// A body-frame velocity held for `seconds` at the heading of `(sin, cos)`, as a world-frame
+/// horizontal displacement.
+#[inline]
+fn world(v: [f64; 2], (sin, cos): (f64, f64), seconds: f64) -> [f64; 2] {
+    [(cos * v[0] - sin * v[1]) * seconds, (sin * v[0] + cos * v[1]) * seconds]
+}
+
+/// The position the dead reckoning reports for `state`: the true one plus the error.
+pub fn estimated_position(state: &UavState) -> Vec3 {
+    let e = state.odometry.error;
+    [state.position[0] + e[0], state.position[1] + e[1], state.position[2]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::belief::ParticleBelief;
+    use crate::models::uav::UavModel;
+    use crate::pomdp::{ActionId, Pomdp};
+    use crate::runtime::consistency::BeliefCheck;
+    use crate::scenario::builtin;
+
+    const FORWARD: ActionId = 0;
+    const HOVER: ActionId = 6;
+
+    fn builtin_scenario(name: &str) -> Scenario {
+        Scenario::from_toml(builtin(name).unwrap(), name).unwrap()
+    }
+
+    /// The five-obstacle hall without its obstacles, with the given biases.
+    fn open_hall(velocity_bias_sd: f64, heading_bias_sd_deg: f64) -> Scenario {
+        let mut sc = builtin_scenario("paper-five-obstacles");
+        sc.obstacles.clear();
+        sc.sensors.velocity_bias_sd = velocity_bias_sd;
+        sc.sensors.heading_bias_sd_deg = heading_bias_sd_deg;
+        sc
+    }
+
+    fn sd(values: impl Iterator<Item = f64> + Clone) -> f64 {
+        let n = values.clone().count() as f64;
+        let mean = values.clone().sum::<f64>() / n;
+        (values.map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
+    }
+
+    #[test]
+    fn the_error_grows_as_the_biases_integrate_along_a_straight_flight() {
+        // 0.02 m/s and 2°: after the 5 s hover and k = 8 forward actions of 1 s (heading 90°,
+        // so the world x error is −b_l·t − δ·Δy and the y error b_f·t):
+        //   var(e_x) = σ_b²(T_h + k·T_a)² + σ_δ²·D² + σ_h² + k·σ_w²,  var(e_y) without the δ term,
+        // with the flight D = 0.48792 + 0.6·7 m (the first action from rest), the hover's white
+        // noise σ_h = 0.05·√(5/100) and an action's σ_w = 0.05·√(1/100).
+        let sc = open_hall(0.02, 2.0);
+        let model = UavModel::new(&sc, 0).unwrap();
+        let mut rng = rng::seeded(8);
+        let k = 8;
+        let states: Vec<UavState> = (0..20_000)
+            .map(|_| {
+                let mut s = model.sample_initial_state(&mut rng).unwrap();
+                for _ in 0..k {
+                    s = model.step(&s, FORWARD, &mut rng).unwrap().state;
+                }
+                s
+            })
+            .collect();
+        let (t, flown) = (5.0 + k as f64, 0.48792 + 0.6 * (k - 1) as f64);
+        let white = 0.05f64.powi(2) * (5.0 + k as f64) / 100.0;
+        let var_y = (0.02 * t).powi(2) + white;
+        let var_x = var_y + (2f64.to_radians() * flown).powi(2);
+        let (sd_x, sd_y) = (sd(states.iter().map(|s| s.odometry.error[0])), sd(states.iter().map(|s| s.odometry.error[1])));
+        assert!((sd_x / var_x.sqrt() - 1.0).abs() < 0.02, "{sd_x} against {}", var_x.sqrt());
+        assert!((sd_y / var_y.sqrt() - 1.0).abs() < 0.02, "{sd_y} against {}", var_y.sqrt());
+        // The vehicle flies the bias off its nominal flight, and its estimate follows the
+        // nominal one: the estimated positions spread by the motion's noise alone.
+        let estimated_y = sd(states.iter().map(|s| estimated_position(s)[1]));
+        assert!(estimated_y < 0.3 && sd(states.iter().map(|s| s.position[1])) > estimated_y, "{estimated_y}");
+    }
+
+    #[test]
+    fn a_tag_read_when_an_action_starts_resets_the_error() {
+        // From (3.15, 1.15) the front camera reads T1's tag: after a hover the error is the fix's
+        // and one action's drift, var = σ_tag² + σ_b²·T_a² + σ_w² = 0.03² + 0.02² + 0.005².
+        let mut sc = builtin_scenario("paper-four-obstacles-tags");
+        sc.sensors.velocity_bias_sd = 0.02;
+        let model = UavModel::new(&sc, 0).unwrap();
+        let mut rng = rng::seeded(9);
+        let mut errors = Vec::new();
+        for _ in 0..20_000 {
+            let mut s = model.sample_initial_state(&mut rng).unwrap();
+            s.position = [3.15, 1.15, 0.7];
+            s.heading = 90f64.to_radians();
+            s.odometry.error = [0.5, -0.4];
+            let step = model.step(&s, HOVER, &mut rng).unwrap();
+            assert_eq!(step.observation.tag, Some(1));
+            errors.push(step.state.odometry.error);
+        }
+        let expected = (0.03f64.powi(2) + 0.02f64.powi(2) + 0.005f64.powi(2)).sqrt();
+        for axis in 0..2 {
+            let spread = sd(errors.iter().map(|e| e[axis]));
+            assert!((spread / expected - 1.0).abs() < 0.02, "axis {axis}: {spread} against {expected}");
+        }
+    }
+
+    /// Particles of the filters below: three times the planner's default, which a belief that is
+    /// resampled at every action needs to keep its variety of errors and biases over ten actions
+    /// (with 1000, it collapses onto a few ancestors' draws and grows overconfident).
+    const PARTICLES: usize = 3000;
+
+    /// The filtered belief's checks along `actions` from one true flight of the model.
+    fn filtered(model: &UavModel, actions: &[ActionId], rng: &mut Rng) -> Vec<BeliefCheck> {
+        let mut truth = model.sample_initial_state(rng).unwrap();
+        let mut belief = ParticleBelief::initial(model, PARTICLES, rng).unwrap();
+        actions
+            .iter()
+            .map(|&a| {
+                let step = model.step(&truth, a, rng).unwrap();
+                truth = step.state;
+                belief = belief.update_by_rejection(model, a, &step.observation, PARTICLES, 100 * PARTICLES, rng).unwrap().0;
+                let e = estimated_position(&truth);
+                BeliefCheck::new(&belief, [truth.position[0], truth.position[1]], [e[0], e[1]]).unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_belief_spreads_on_odometry_and_collapses_at_a_fix() {
+        // Six hovers before T1 out of its tag's range, one action forward into it, one hover
+        // while the fix is read.
+        let mut sc = builtin_scenario("paper-four-obstacles-tags");
+        sc.sensors.velocity_bias_sd = 0.03;
+        sc.uav.start_sd = [0.05, 0.05, 0.05];
+        let model = UavModel::new(&sc, 0).unwrap();
+        let actions = [HOVER, HOVER, HOVER, HOVER, HOVER, HOVER, FORWARD, HOVER, HOVER];
+        let mut rng = rng::seeded(10);
+        let spread = filtered(&model, &actions, &mut rng).iter().map(|c| c.spread).collect::<Vec<_>>();
+        // On odometry the prior error of a 0.03 m/s bias grows as √2·0.03·(5 + k) in x–y, from
+        // 0.25 m to 0.47 m; the first observations pin the estimate's cell, not the error.
+        assert!(spread[6] > 2.0 * spread[0] && spread[6] > 0.2, "the spread grows on odometry: {spread:?}");
+        // Read at the start of the eighth action: the error is the tag's 3 cm and a second's drift,
+        // and what is left is the observation's 0.3 m cells (0.12 m in x–y for a uniform cell),
+        // narrowed as later observations cross cell boundaries.
+        assert!(spread[7] < 0.6 * spread[6] && spread[8] < 0.1, "the spread collapses at the fix: {spread:?}");
+        // The paper's model shrinks the spread on odometry alone.
+        sc.planner.odometry_model = OdometryModel::Independent;
+        let paper = UavModel::new(&sc, 0).unwrap();
+        let spread = filtered(&paper, &actions[..6], &mut rng).iter().map(|c| c.spread).collect::<Vec<_>>();
+        assert!(spread[5] < spread[0] && spread[5] < 0.15, "{spread:?}");
+    }
+
+    #[test]
+    fn the_belief_is_consistent_along_a_simulated_straight_flight() {
+        // 60 flights of eight forward actions, the model as the world: at each step the mean
+        // NEES over the flights of a consistent filter lies within the 99.9% bounds of χ²(120)/60.
+        let model = UavModel::new(&open_hall(0.02, 2.0), 0).unwrap();
+        let mut rng = rng::seeded(11);
+        let runs = 60;
+        let flights: Vec<Vec<BeliefCheck>> = (0..runs).map(|_| filtered(&model, &[FORWARD; 8], &mut rng)).collect();
+        // χ²(120) at 0.0005 and 0.9995 (Wilson–Hilferty): 75.4 and 177.7.
+        let (low, high) = (75.4 / runs as f64, 177.7 / runs as f64);
+        for k in 0..8 {
+            let mean = flights.iter().map(|f| f[k].nees).sum::<f64>() / runs as f64;
+            assert!((low..=high).contains(&mean), "step {k}: mean NEES {mean} outside {low}..{high}");
+        }
+        let inside = flights.iter().flatten().filter(|c| c.inside_95()).count() as f64 / (8 * runs) as f64;
+        assert!((0.9..=0.99).contains(&inside), "{inside}");
+    }
+}
