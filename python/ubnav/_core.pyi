@@ -7,15 +7,31 @@ from typing import Any, Literal, Protocol, TypeVar
 __version__: str
 MAX_THREADS: int
 
-Triple = tuple[float, float, float]
+SolverName = Literal["pomcp", "abt"]
+"""A registered solver's name (the core's list, ``SOLVERS``; a test keeps the two equal)."""
+SOLVERS: tuple[SolverName, ...]
 
-class ScenarioError(ValueError):
+def solver_catalog() -> list[dict[str, str]]:
+    """Each registered solver's ``name``, one-line ``summary`` and default ``leaf`` value
+    (``"rollout"`` or ``"heuristic"``)."""
+
+Triple = tuple[float, float, float]
+Point = Sequence[float]
+"""Three numbers (x, y, z): a tuple, a list or a numpy array."""
+
+UAV_STATE_FIELDS: tuple[str, ...]
+"""The columns of a UAV state as a row of numbers (Planner.belief, Episode.states)."""
+
+class Error(Exception):
+    """The base of every ubnav exception (ubnav.Error)."""
+
+class ScenarioError(Error, ValueError):
     """A scenario file or text is invalid; the message is ``source: field: problem``."""
 
-class ModelError(RuntimeError):
+class ModelError(Error, RuntimeError):
     """A model could not answer: invalid action, a failing Python callback, or an empty belief."""
 
-class VehicleError(RuntimeError):
+class VehicleError(Error, RuntimeError):
     """A vehicle could not be flown: a bad connection string, no heartbeat, a denied command, a
     failed take-off."""
 
@@ -26,6 +42,10 @@ class Rng:
     their type's range raise ``ValueError`` naming the argument; ``normal`` needs a finite mean
     and a finite ``sd >= 0``."""
     def __init__(self, seed: int) -> None: ...
+    @staticmethod
+    def world(seed: int) -> Rng:
+        """The world's generator in ``run_episode(model, seed=seed)``: stepping the model with it
+        while ``Planner(model, seed=seed)`` plans repeats that episode."""
     def uniform(self) -> float: ...
     def normal(self, mean: float = 0.0, sd: float = 1.0) -> float: ...
     def integer(self, n: int) -> int: ...
@@ -55,12 +75,18 @@ def defaults_toml() -> str:
     """The defaults every scenario is laid over (the paper's numbers), as TOML."""
 
 class UavState:
-    position: Triple
+    @property
+    def position(self) -> Triple: ...
+    @position.setter
+    def position(self, value: Point) -> None: ...
     heading: float
     forward_velocity: float
     lateral_velocity: float
-    target: Triple
-    def __init__(self, position: Triple, heading: float, target: Triple, forward_velocity: float = 0.0, lateral_velocity: float = 0.0) -> None: ...
+    @property
+    def target(self) -> Triple: ...
+    @target.setter
+    def target(self, value: Point) -> None: ...
+    def __init__(self, position: Point, heading: float, target: Point, forward_velocity: float = 0.0, lateral_velocity: float = 0.0) -> None: ...
 
 class UavObservation:
     """Observed position cell, AR tag read (or None), target (column, row) in the image (or None)."""
@@ -75,7 +101,7 @@ class UavObservation:
 
 class UavModel:
     """The paper's navigation and target-finding POMDP for one scenario and target belief."""
-    def __init__(self, scenario: Scenario, target: int | Triple | None = None) -> None: ...
+    def __init__(self, scenario: Scenario, target: int | Point | None = None) -> None: ...
     @property
     def num_actions(self) -> int: ...
     @property
@@ -94,7 +120,7 @@ class UavModel:
     def footprint(self, state: UavState) -> dict[str, Any]: ...
     def target_image_cell(self, state: UavState) -> tuple[int, int] | None: ...
     def visible_tag(self, state: UavState) -> int | None: ...
-    def collides(self, position: Triple) -> bool: ...
+    def collides(self, position: Point) -> bool: ...
     def tag_center(self, id: int) -> Triple | None: ...
     def image_cell_angles(self, cell: tuple[int, int]) -> tuple[float, float]: ...
 
@@ -126,30 +152,90 @@ class ParticleBelief:
         max_attempts: int | None = None,
     ) -> tuple[ParticleBelief, dict[str, int]]: ...
     def particles(self) -> Sequence[Any]: ...
+    def array(self) -> Any:
+        """The particles as a numpy array: (n, 9) floats for the UAV model (UAV_STATE_FIELDS)."""
     def __len__(self) -> int: ...
 
-ModelLike = UavModel | str | PythonModel[Any, Any]
+class BenchmarkState:
+    """A state of a benchmark problem (opaque: compares, prints)."""
+
+class BenchmarkObservation:
+    """An observation of a benchmark problem (opaque: compares, hashes, prints)."""
+    def __hash__(self) -> int: ...
+
+class BenchmarkModel:
+    """A benchmark problem by its command-line name: ``tiger``, ``rocksample-N-K`` or ``tag``."""
+    def __init__(self, name: str) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def num_actions(self) -> int: ...
+    @property
+    def action_names(self) -> list[str]: ...
+    @property
+    def discount(self) -> float: ...
+    @property
+    def reward_range(self) -> tuple[float, float]: ...
+    def sample_initial_state(self, rng: Rng) -> BenchmarkState: ...
+    def step(self, state: BenchmarkState, action: int, rng: Rng) -> tuple[BenchmarkState, BenchmarkObservation, float, bool]: ...
+
+ModelLike = UavModel | BenchmarkModel | str | PythonModel[Any, Any]
 """A core model, a benchmark problem name (``tiger``, ``rocksample-N-K``, ``tag``,
 ``uav:SCENARIO[#T]``), or a Python-defined model."""
+
+class Planner:
+    """A solver planning step by step on a model (``ubnav.Planner`` wraps it). ``seed`` is the
+    episode's seed (the solver draws from its stream 1, as in ``run_episode``); what is None
+    is the model's default: a UAV model's scenario ``[planner]`` settings, else the solver's
+    (a budget is then needed)."""
+    def __init__(
+        self,
+        model: ModelLike,
+        *,
+        solver: SolverName = "pomcp",
+        seed: int = 0,
+        planning_time: float | None = None,
+        simulations: int | None = None,
+        threads: int = 1,
+        knowledge: Literal["legal", "smart"] | None = None,
+        leaf: Literal["rollout", "heuristic"] | None = None,
+        exploration: float | None = None,
+        particles: int | None = None,
+    ) -> None: ...
+    def plan(self) -> int: ...
+    def update(self, action: int, observation: Any) -> dict[str, Any]: ...
+    def reset(self, rng: Rng, particles: int | None = None) -> None: ...
+    def set_budget(self, *, planning_time: float | None = None, simulations: int | None = None) -> None: ...
+    def belief_particles(self) -> tuple[list[Any], list[list[float]] | None]: ...
+    @property
+    def stats(self) -> dict[str, Any] | None: ...
+    @property
+    def solver(self) -> str: ...
+    @property
+    def num_actions(self) -> int: ...
+    def action_name(self, action: int) -> str: ...
 
 def run_episode(
     model: ModelLike,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,
     threads: int = 1,
     max_steps: int = 200,
-    knowledge: Literal["legal", "smart"] = "legal",
+    knowledge: Literal["legal", "smart"] | None = None,
     leaf: Literal["rollout", "heuristic"] | None = None,
     exploration: float | None = None,
-    particles: int = 1000,
+    particles: int | None = None,
+    history: bool = False,
 ) -> dict[str, Any]:
-    """One closed-loop POMCP episode: discounted_return, undiscounted_return, steps, terminal,
-    simulations, model_steps, belief_resets, and wall-clock figures under "timing"."""
+    """One closed-loop episode: discounted_return, undiscounted_return, steps, terminal,
+    simulations, model_steps, belief_resets, wall-clock figures under "timing", and with
+    ``history`` the states, actions, observations and rewards under "history". A UAV model
+    plans with its scenario's ``[planner]`` settings unless told otherwise."""
 
-def measure_search(model: ModelLike, *, solver: Literal["pomcp", "abt"] = "pomcp", seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float | None]:
+def measure_search(model: ModelLike, *, solver: SolverName = "pomcp", seconds: float = 1.0, threads: int = 1, knowledge: Literal["legal", "smart"] = "legal", seed: int = 0) -> dict[str, float | None]:
     """simulations_per_second (ABT: episodes), model_steps_per_second, simulations and seconds of
     one search, and bytes_per_entry (ABT: its stored policy per history entry; POMCP: None)."""
 
@@ -164,9 +250,9 @@ def seconds_problem(seconds: float) -> str | None:
 
 def simulate_mission(
     scenario: Scenario,
-    target: Triple,
+    target: Point,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,
@@ -181,6 +267,10 @@ def simulate_mission(
     it detaches it and is recorded as an ``observer_error`` event; a KeyboardInterrupt is
     raised once the mission is over."""
 
+def mission_record_schema() -> str:
+    """The JSON Schema (draft 2020-12) of the mission records ``simulate_mission`` and
+    ``fly_vehicle`` return, as JSON text, generated from the core's record types."""
+
 def identify_simulated(scenario: Scenario) -> dict[str, Any]:
     """The [step_response] tables (dt, velocity, heading, altitude) measured on the built-in
     simulator with the scenario's [vehicle] and [control] values."""
@@ -193,7 +283,7 @@ class SimVehicle:
     """The built-in multirotor simulator, stepped by hand: rate and climb commands in (the
     simulator's signs: positive pitch rate accelerates forward, positive roll rate to the left),
     sensor readings and the true pose out."""
-    def __init__(self, scenario: Scenario, start: Triple, heading: float, target: Triple, seed: int) -> None: ...
+    def __init__(self, scenario: Scenario, start: Point, heading: float, target: Point, seed: int) -> None: ...
     def send(self, pitch_rate: float, roll_rate: float, yaw_rate: float, climb_rate: float) -> None: ...
     def tick(self, dt: float) -> dict[str, Any]: ...
     def truth(self) -> tuple[float, float, float, float, float, float]: ...
@@ -209,9 +299,9 @@ class MissionAbort:
 def fly_vehicle(
     scenario: Scenario,
     connection: str,
-    target: Triple,
+    target: Point,
     *,
-    solver: Literal["pomcp", "abt"] = "pomcp",
+    solver: SolverName = "pomcp",
     seed: int = 0,
     planning_time: float | None = None,
     simulations: int | None = None,

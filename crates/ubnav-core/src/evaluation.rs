@@ -13,11 +13,11 @@ use crate::models::rocksample::{RockSample, RockSampleConfig};
 use crate::models::tag::{Tag, TagConfig};
 use crate::models::tiger::{Tiger, TigerConfig};
 use crate::models::uav::UavModel;
-use crate::pomdp::Pomdp;
+use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{self, Scenario};
 use crate::solvers::search::derive_seed;
-use crate::solvers::{Abt, AbtConfig, Budget, OnlineSolver, Pomcp, PomcpConfig, Prior, RolloutPolicy, SolverError};
+use crate::solvers::{AnySolver, Budget, OnlineSolver, Prior, RolloutPolicy, SolverError, SolverKind, SolverSettings};
 
 /// A benchmark problem built from its name.
 #[derive(Debug)]
@@ -57,6 +57,16 @@ impl Problem {
     }
 }
 
+impl Problem {
+    /// The scenario of a UAV problem (whose `[planner]` section its solvers follow), else None.
+    pub fn scenario(&self) -> Option<&Scenario> {
+        match self {
+            Problem::Uav(m) => Some(m.scenario()),
+            _ => None,
+        }
+    }
+}
+
 /// Runs `$body` with `$m` bound to the problem's model, whatever its type.
 #[macro_export]
 macro_rules! with_problem {
@@ -92,14 +102,9 @@ impl Knowledge {
         }
     }
 
-    pub fn apply(self, config: &mut PomcpConfig) {
-        (config.rollout, config.preferred_prior) = self.settings();
-    }
-
-    /// The same for ABT (its rollouts only run where the model has no heuristic or
-    /// `use_heuristic` is off).
-    pub fn apply_abt(self, config: &mut AbtConfig) {
-        (config.rollout, config.preferred_prior) = self.settings();
+    /// Sets the rollout policy and the preferred actions' prior of `settings`.
+    pub fn apply(self, settings: &mut SolverSettings) {
+        (settings.rollout, settings.preferred_prior) = self.settings();
     }
 
     fn settings(self) -> (RolloutPolicy, Option<Prior>) {
@@ -133,6 +138,60 @@ impl LeafValue {
     }
 }
 
+/// The particles of the initial belief when neither the caller nor a scenario says.
+pub const DEFAULT_PARTICLES: usize = 1000;
+
+/// What a caller chose of a solver; what it leaves `None` is the problem's default. A UAV
+/// problem (one with a scenario) plans as its scenario's `[planner]` section says: the planning
+/// time, the rollouts, the leaf values and the particles, as its missions do. Other problems
+/// take the solvers' defaults (uniform rollouts, no priors) and need a budget.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverChoices {
+    pub budget: Option<Budget>,
+    pub threads: usize,
+    pub knowledge: Option<Knowledge>,
+    pub leaf: Option<LeafValue>,
+    pub exploration: Option<f64>,
+    pub particles: Option<usize>,
+    pub seed: u64,
+}
+
+impl Default for SolverChoices {
+    fn default() -> Self {
+        Self { budget: None, threads: 1, knowledge: None, leaf: None, exploration: None, particles: None, seed: 0 }
+    }
+}
+
+impl SolverChoices {
+    /// The solver settings for a problem with `scenario` (or none): the scenario's planner
+    /// settings (else the solvers' defaults) with the choices made applied.
+    pub fn settings(&self, scenario: Option<&Scenario>) -> Result<SolverSettings, SolverError> {
+        let budget = self.budget(scenario)?;
+        let mut s = match scenario {
+            Some(sc) => crate::runtime::planner_settings(sc, budget, self.threads, self.seed),
+            None => SolverSettings::new(budget, self.threads, self.seed, DEFAULT_PARTICLES),
+        };
+        if let Some(k) = self.knowledge {
+            k.apply(&mut s);
+        }
+        s.use_heuristic = self.leaf.map(LeafValue::uses_heuristic).or(s.use_heuristic);
+        s.exploration = self.exploration.or(s.exploration);
+        s.initial_particles = self.particles.unwrap_or(s.initial_particles);
+        Ok(s)
+    }
+
+    /// The budget given, else the scenario's planning time.
+    fn budget(&self, scenario: Option<&Scenario>) -> Result<Budget, SolverError> {
+        let budget = match (self.budget, scenario) {
+            (Some(b), _) => b,
+            (None, Some(s)) => Budget::time(crate::seconds::duration("planner.planning_time", s.planner.planning_time).map_err(|e| SolverError::InvalidConfig(e.to_string()))?),
+            (None, None) => return Err(SolverError::InvalidConfig("this problem has no scenario planning time: give a planning time or a number of simulations".into())),
+        };
+        budget.validate()?;
+        Ok(budget)
+    }
+}
+
 /// One episode's result.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct EpisodeResult {
@@ -149,30 +208,17 @@ pub struct EpisodeResult {
     pub belief_resets: usize,
 }
 
-/// Plans with POMCP at every step, acts in a world simulated by the same model, and follows
-/// the real observation, until a terminal state or `max_steps`. The world and the solver draw
-/// from streams derived from `seed`, so a simulation budget makes the episode reproducible.
-pub fn run_pomcp_episode<M>(model: &M, mut config: PomcpConfig, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
+/// Plans with the solver `kind` at every step, acts in a world simulated by the same model,
+/// and follows the real observation, until a terminal state or `max_steps`. The world and the
+/// solver draw from streams derived from `seed` (the settings' seed is replaced), so a
+/// simulation budget makes the episode reproducible.
+pub fn run_solver_episode<M>(kind: SolverKind, model: &M, settings: &SolverSettings, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
 where
     M: Pomdp + Sync,
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    config.seed = derive_seed(seed, 1);
-    let mut solver = Pomcp::new(model, config)?;
-    run_episode(&mut solver, config.initial_particles, max_steps, seed)
-}
-
-/// Plans with ABT at every step, as [`run_pomcp_episode`] does with POMCP.
-pub fn run_abt_episode<M>(model: &M, mut config: AbtConfig, max_steps: usize, seed: u64) -> Result<EpisodeResult, SolverError>
-where
-    M: Pomdp + Sync,
-    M::State: Send + Sync,
-    M::Observation: Send + Sync,
-{
-    config.seed = derive_seed(seed, 1);
-    let mut solver = Abt::new(model, config)?;
-    run_episode(&mut solver, config.initial_particles, max_steps, seed)
+    record_episode(kind, model, settings, max_steps, seed).map(|(result, _)| result)
 }
 
 /// The closed loop with any on-line solver: plan, act in the world simulated by the solver's
@@ -191,13 +237,75 @@ pub fn run_episode_with<S: OnlineSolver>(
     particles: usize,
     max_steps: usize,
     seed: u64,
-    mut before_plan: impl FnMut(usize, &mut S, &<S::Model as Pomdp>::State) -> Result<(), SolverError>,
+    before_plan: impl FnMut(usize, &mut S, &<S::Model as Pomdp>::State) -> Result<(), SolverError>,
 ) -> Result<EpisodeResult, SolverError> {
-    let mut world = rng::seeded(derive_seed(seed, 2));
+    episode_loop(solver, particles, max_steps, seed, before_plan, None)
+}
+
+/// What happened in an episode: the states (the initial one, then one after each action), the
+/// actions, the observations and the rewards that followed them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeHistory<S, O> {
+    pub states: Vec<S>,
+    pub actions: Vec<ActionId>,
+    pub observations: Vec<O>,
+    pub rewards: Vec<f64>,
+}
+
+impl<S, O> Default for EpisodeHistory<S, O> {
+    fn default() -> Self {
+        Self { states: Vec::new(), actions: Vec::new(), observations: Vec::new(), rewards: Vec::new() }
+    }
+}
+
+/// [`run_episode`] keeping the episode's history.
+pub fn run_recorded_episode<S: OnlineSolver>(solver: &mut S, particles: usize, max_steps: usize, seed: u64) -> Result<(EpisodeResult, EpisodeHistory<<S::Model as Pomdp>::State, <S::Model as Pomdp>::Observation>), SolverError> {
+    let mut history = EpisodeHistory::default();
+    let result = episode_loop(solver, particles, max_steps, seed, |_, _, _| Ok(()), Some(&mut history))?;
+    Ok((result, history))
+}
+
+/// [`run_solver_episode`] keeping the episode's history.
+pub fn record_episode<M>(kind: SolverKind, model: &M, settings: &SolverSettings, max_steps: usize, seed: u64) -> Result<(EpisodeResult, EpisodeHistory<M::State, M::Observation>), SolverError>
+where
+    M: Pomdp + Sync,
+    M::State: Send + Sync,
+    M::Observation: Send + Sync,
+{
+    let settings = SolverSettings { seed: solver_seed(seed), ..*settings };
+    let mut solver = AnySolver::new(kind, model, &settings)?;
+    run_recorded_episode(&mut solver, settings.initial_particles, max_steps, seed)
+}
+
+/// The seed of the solver in the episode of `seed` (its initial belief and search).
+pub fn solver_seed(seed: u64) -> u64 {
+    derive_seed(seed, 1)
+}
+
+/// The seed of the simulated world in the episode of `seed` (its true state and the model's
+/// draws when it acts), which is also the stream a depleted belief is drawn again from.
+pub fn world_seed(seed: u64) -> u64 {
+    derive_seed(seed, 2)
+}
+
+type History<S> = EpisodeHistory<<<S as OnlineSolver>::Model as Pomdp>::State, <<S as OnlineSolver>::Model as Pomdp>::Observation>;
+
+fn episode_loop<S: OnlineSolver>(
+    solver: &mut S,
+    particles: usize,
+    max_steps: usize,
+    seed: u64,
+    mut before_plan: impl FnMut(usize, &mut S, &<S::Model as Pomdp>::State) -> Result<(), SolverError>,
+    mut history: Option<&mut History<S>>,
+) -> Result<EpisodeResult, SolverError> {
+    let mut world = rng::seeded(world_seed(seed));
     let mut state = solver.model().sample_initial_state(&mut world)?;
     let gamma = solver.model().discount();
     let mut result = EpisodeResult::default();
     let mut weight = 1.0;
+    if let Some(h) = history.as_deref_mut() {
+        h.states.push(state.clone());
+    }
     while result.steps < max_steps {
         before_plan(result.steps, solver, &state)?;
         let plan = solver.plan()?;
@@ -209,6 +317,12 @@ pub fn run_episode_with<S: OnlineSolver>(
         result.discounted_return += weight * step.reward;
         result.undiscounted_return += step.reward;
         weight *= gamma;
+        if let Some(h) = history.as_deref_mut() {
+            h.states.push(step.state.clone());
+            h.actions.push(plan.action);
+            h.observations.push(step.observation.clone());
+            h.rewards.push(step.reward);
+        }
         if step.terminal {
             result.terminal = true;
             break;
@@ -238,29 +352,20 @@ pub struct Throughput {
     pub bytes_per_entry: Option<f64>,
 }
 
-/// One POMCP search of `duration` from the model's initial belief.
-pub fn measure_pomcp<M>(model: &M, mut config: PomcpConfig, duration: Duration) -> Result<Throughput, SolverError>
+/// One search of `duration` by the solver `kind` from the model's initial belief.
+pub fn measure_search<M>(kind: SolverKind, model: &M, settings: &SolverSettings, duration: Duration) -> Result<Throughput, SolverError>
 where
     M: Pomdp + Sync,
     M::State: Send + Sync,
     M::Observation: Send + Sync,
 {
-    config.budget = Budget::time(duration);
-    let mut solver = Pomcp::new(model, config)?;
-    Ok(throughput(&solver.plan()?.stats))
-}
-
-/// One ABT search of `duration` from the model's initial belief.
-pub fn measure_abt<M>(model: &M, mut config: AbtConfig, duration: Duration) -> Result<Throughput, SolverError>
-where
-    M: Pomdp + Sync,
-    M::State: Send + Sync,
-    M::Observation: Send + Sync,
-{
-    config.budget = Budget::time(duration);
-    let mut solver = Abt::new(model, config)?;
+    let mut solver = AnySolver::new(kind, model, &SolverSettings { budget: Budget::time(duration), ..*settings })?;
     let stats = solver.plan()?.stats;
-    Ok(Throughput { bytes_per_entry: Some(solver.tree_stats().bytes_per_entry()), ..throughput(&stats) })
+    let bytes_per_entry = match &solver {
+        AnySolver::Abt(abt) => Some(abt.tree_stats().bytes_per_entry()),
+        _ => None,
+    };
+    Ok(Throughput { bytes_per_entry, ..throughput(&stats) })
 }
 
 fn throughput(stats: &crate::solvers::PlanStats) -> Throughput {
@@ -320,15 +425,15 @@ mod tests {
         assert!(Problem::parse("uav:/no/such/file.toml").unwrap_err().problem.contains("cannot be read"));
     }
 
-    fn tiger_config() -> PomcpConfig {
-        PomcpConfig { budget: Budget::simulations(2000), ..PomcpConfig::default() }
+    fn settings(simulations: u64) -> SolverSettings {
+        SolverSettings::new(Budget::simulations(simulations), 1, 0, 1000)
     }
 
     #[test]
     fn episodes_are_reproducible_with_a_simulation_budget() {
         let tiger = Tiger::new(TigerConfig::default()).unwrap();
-        let a = run_pomcp_episode(&tiger, tiger_config(), 20, 5).unwrap();
-        let b = run_pomcp_episode(&tiger, tiger_config(), 20, 5).unwrap();
+        let a = run_solver_episode(SolverKind::Pomcp, &tiger, &settings(2000), 20, 5).unwrap();
+        let b = run_solver_episode(SolverKind::Pomcp, &tiger, &settings(2000), 20, 5).unwrap();
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.steps, 20, "Tiger never ends: the episode runs to the step limit");
         assert!(!a.terminal);
@@ -337,13 +442,15 @@ mod tests {
     #[test]
     fn abt_episodes_are_reproducible_and_throughput_is_measured() {
         let tiger = Tiger::new(TigerConfig::default()).unwrap();
-        let config = AbtConfig { budget: Budget::simulations(1000), ..AbtConfig::default() };
-        let a = run_abt_episode(&tiger, config, 8, 5).unwrap();
-        let b = run_abt_episode(&tiger, config, 8, 5).unwrap();
+        let a = run_solver_episode(SolverKind::Abt, &tiger, &settings(1000), 8, 5).unwrap();
+        let b = run_solver_episode(SolverKind::Abt, &tiger, &settings(1000), 8, 5).unwrap();
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.simulations, 1000 * a.steps as u64);
-        let t = measure_abt(&tiger, config, Duration::from_millis(20)).unwrap();
+        let t = measure_search(SolverKind::Abt, &tiger, &settings(1000), Duration::from_millis(20)).unwrap();
         assert!(t.simulations > 0 && t.simulations_per_second > 0.0);
+        assert!(t.bytes_per_entry.is_some(), "ABT reports its policy's memory");
+        let t = measure_search(SolverKind::Pomcp, &tiger, &settings(1000), Duration::from_millis(20)).unwrap();
+        assert!(t.simulations > 0 && t.bytes_per_entry.is_none());
     }
 
     #[test]
@@ -352,8 +459,7 @@ mod tests {
             Problem::RockSample(m) => m,
             _ => unreachable!(),
         };
-        let config = PomcpConfig { budget: Budget::simulations(3000), ..PomcpConfig::default() };
-        let r = run_pomcp_episode(&m, config, 200, 1).unwrap();
+        let r = run_solver_episode(SolverKind::Pomcp, &m, &settings(3000), 200, 1).unwrap();
         // With a few thousand simulations a step POMCP samples and exits well within 200 steps.
         assert!(r.terminal && r.steps < 100, "{r:?}");
         assert!(r.discounted_return > 5.0, "{r:?}");

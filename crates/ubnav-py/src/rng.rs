@@ -8,6 +8,11 @@ use ubnav_core::rng::{self, Rng};
 use crate::args::int;
 
 /// A seeded random-number generator (Xoshiro256++). The same seed gives the same stream.
+///
+/// >>> import ubnav
+/// >>> a, b = ubnav.Rng(7), ubnav.Rng(7)
+/// >>> a.uniform() == b.uniform(), 0 <= a.integer(10) < 10
+/// (True, True)
 #[pyclass(name = "Rng", module = "ubnav._core", frozen)]
 pub struct PyRng {
     inner: Mutex<Rng>,
@@ -15,7 +20,17 @@ pub struct PyRng {
 
 impl PyRng {
     pub fn from_seed(seed: u64) -> Self {
-        Self { inner: Mutex::new(rng::seeded(seed)) }
+        Self::from_rng(rng::seeded(seed))
+    }
+
+    /// A generator continuing `rng`'s stream.
+    pub fn from_rng(rng: Rng) -> Self {
+        Self { inner: Mutex::new(rng) }
+    }
+
+    /// Where the stream is now (to continue it elsewhere).
+    pub fn snapshot(&self) -> Rng {
+        self.with(|r| r.clone())
     }
 
     /// Runs `f` with exclusive access to the generator.
@@ -30,6 +45,13 @@ impl PyRng {
     #[new]
     fn new(seed: &Bound<'_, PyAny>) -> PyResult<Self> {
         Ok(Self::from_seed(int("seed", seed)?))
+    }
+
+    /// The generator of the simulated world in `run_episode(model, seed=seed)`: a loop that
+    /// steps the model with it and plans with `Planner(model, seed=seed)` repeats that episode.
+    #[staticmethod]
+    fn world(seed: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self::from_seed(ubnav_core::evaluation::world_seed(int("seed", seed)?)))
     }
 
     /// A uniform deviate in [0, 1).

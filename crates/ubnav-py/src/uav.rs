@@ -7,7 +7,7 @@ use pyo3::types::PyDict;
 use ubnav_core::models::uav::{Event, UavModel, UavObservation, UavState};
 use ubnav_core::{Pomdp, geometry::Vec3};
 
-use crate::args::{int, ints, opt_int};
+use crate::args::{int, ints, opt_int, point};
 use crate::errors::{model_error, scenario_error};
 use crate::rng::PyRng;
 use crate::scenario::PyScenario;
@@ -22,20 +22,40 @@ pub fn vec3(t: Triple) -> Vec3 {
     [t.0, t.1, t.2]
 }
 
-/// The paper's navigation and target-finding POMDP for one scenario and target belief.
+/// The paper's navigation and target-finding POMDP for one scenario and target belief: the
+/// target prior is centred on location number `target` of the scenario, or on a point (a
+/// tuple or a numpy array).
+///
+/// >>> import numpy as np, ubnav
+/// >>> model = ubnav.UavModel(ubnav.load_scenario("paper-five-obstacles"), np.array([5.0, 6.0, 0.15]))
+/// >>> rng = ubnav.Rng(1)
+/// >>> state = model.sample_initial_state(rng)
+/// >>> state, observation, reward, terminal = model.step(state, model.action_names.index("forward"), rng)
+/// >>> reward < 0, terminal
+/// (True, False)
 #[pyclass(name = "UavModel", module = "ubnav._core", frozen)]
 pub struct PyUavModel {
     pub inner: Arc<UavModel>,
 }
 
 /// A state: UAV position (m), heading (rad), body velocities (m/s) and target position (m).
-#[pyclass(name = "UavState", module = "ubnav._core", get_all, set_all)]
+///
+/// >>> import numpy as np, ubnav
+/// >>> s = ubnav.UavState(np.array([1.0, 2.0, 0.7]), 0.0, (5.0, 6.0, 0.15))
+/// >>> s.position
+/// (1.0, 2.0, 0.7)
+#[pyclass(name = "UavState", module = "ubnav._core")]
 #[derive(Clone)]
 pub struct PyUavState {
+    #[pyo3(get)]
     pub position: Triple,
+    #[pyo3(get, set)]
     pub heading: f64,
+    #[pyo3(get, set)]
     pub forward_velocity: f64,
+    #[pyo3(get, set)]
     pub lateral_velocity: f64,
+    #[pyo3(get)]
     pub target: Triple,
 }
 
@@ -55,8 +75,20 @@ impl From<&PyUavState> for UavState {
 impl PyUavState {
     #[new]
     #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0))]
-    fn new(position: Triple, heading: f64, target: Triple, forward_velocity: f64, lateral_velocity: f64) -> Self {
-        Self { position, heading, forward_velocity, lateral_velocity, target }
+    fn new(position: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, forward_velocity: f64, lateral_velocity: f64) -> PyResult<Self> {
+        Ok(Self { position: point("position", position)?, heading, forward_velocity, lateral_velocity, target: point("target", target)? })
+    }
+
+    #[setter]
+    fn set_position(&mut self, position: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.position = point("position", position)?;
+        Ok(())
+    }
+
+    #[setter]
+    fn set_target(&mut self, target: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.target = point("target", target)?;
+        Ok(())
     }
 
     fn __repr__(&self) -> String {
@@ -73,6 +105,10 @@ impl PyUavState {
 
 /// A discrete observation: the observed position's cell, the AR tag read (if any) and the
 /// target's [column, row] in the downward image (if in view).
+///
+/// >>> import ubnav
+/// >>> ubnav.UavObservation((3, 1, 2), tag=None, target=(1, 1)) == ubnav.UavObservation((3, 1, 2), None, (1, 1))
+/// True
 #[pyclass(name = "UavObservation", module = "ubnav._core", frozen, get_all)]
 #[derive(Clone)]
 pub struct PyUavObservation {
@@ -129,7 +165,7 @@ impl PyUavModel {
         let model = match target {
             None => UavModel::new(&scenario.inner, 0),
             Some(t) if t.is_instance_of::<pyo3::types::PyInt>() => UavModel::new(&scenario.inner, int("target", t)?),
-            Some(t) => UavModel::with_target(&scenario.inner, vec3(t.extract::<Triple>()?)),
+            Some(t) => UavModel::with_target(&scenario.inner, vec3(point("target", t)?)),
         }
         .map_err(scenario_error)?;
         Ok(Self { inner: Arc::new(model) })
@@ -223,8 +259,8 @@ impl PyUavModel {
     }
 
     /// Whether a UAV centred at `position` touches an obstacle.
-    fn collides(&self, position: Triple) -> bool {
-        self.inner.collides(vec3(position))
+    fn collides(&self, position: &Bound<'_, PyAny>) -> PyResult<bool> {
+        Ok(self.inner.collides(vec3(point("position", position)?)))
     }
 
     /// The world position of AR tag `id`'s centre, or None.

@@ -4,6 +4,7 @@
 //! truth inside its 95% region (NEES ≤ χ²₂(0.95) = 5.991) on 95% of the steps and a mean NEES
 //! of 2 (the degrees of freedom).
 
+use schemars::JsonSchema;
 use serde::Serialize;
 
 use crate::belief::ParticleBelief;
@@ -16,7 +17,7 @@ pub const CHI2_2DOF_95: f64 = 5.991_464_547_107_979;
 const MIN_VARIANCE: f64 = 1e-6;
 
 /// The belief against the truth at one action's start (horizontal, m).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
 pub struct BeliefCheck {
     /// `√(σ_x² + σ_y²)` of the particles.
     pub spread: f64,

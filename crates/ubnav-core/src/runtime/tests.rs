@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use super::*;
 use crate::scenario::builtin;
-use crate::solvers::{Budget, Pomcp};
+use crate::solvers::{AbtConfig, Budget, FromSettings, Pomcp, PomcpConfig, SolverKind};
 use crate::vehicle::sim::SimVehicle;
 use crate::vehicle::VehicleDriver;
 
@@ -16,6 +16,29 @@ fn scenario(name: &str) -> Scenario {
 
 fn lockstep(seed: u64, simulations: u64) -> SimulationOptions {
     SimulationOptions { solver: SolverKind::Pomcp, budget: Some(Budget::simulations(simulations)), threads: 1, seed, clock: Clock::Lockstep }
+}
+
+#[test]
+fn the_record_schema_requires_every_key_a_record_has() {
+    // Required keys of the schema against the keys a flown record serialises, at the top and
+    // in a step: the schema describes the record, not a hand-kept copy of it.
+    let sc = scenario("paper-five-obstacles");
+    let record: serde_json::Value = serde_json::from_str(&simulate(&sc, [5.0, 1.0, 0.15], &lockstep(3, 200)).unwrap().to_json()).unwrap();
+    let schema = mission_record_schema();
+    let required = |s: &serde_json::Value| -> Vec<String> { s["required"].as_array().unwrap().iter().map(|k| k.as_str().unwrap().to_owned()).collect() };
+    let keys = |v: &serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
+    let sorted = |mut v: Vec<String>| { v.sort(); v };
+    assert_eq!(sorted(required(&schema)), sorted(keys(&record)));
+    assert_eq!(sorted(required(&schema["$defs"]["StepRecord"])), sorted(keys(&record["records"][0])));
+    assert_eq!(schema["properties"]["outcome"]["$ref"], "#/$defs/Outcome");
+    let outcomes: Vec<serde_json::Value> = schema["$defs"]["Outcome"]["oneOf"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|s| s["enum"].as_array().cloned().unwrap_or_else(|| vec![s["const"].clone()]))
+        .collect();
+    let all = [Outcome::Detected, Outcome::Collision, Outcome::OutOfRegion, Outcome::Timeout, Outcome::LinkLost, Outcome::Geofence, Outcome::Aborted];
+    assert_eq!(outcomes, all.map(|o| serde_json::Value::from(o.name())));
 }
 
 #[test]
@@ -110,7 +133,7 @@ fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: 
     let target = [5.0, 6.0, 0.15];
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
-    let inner = Pomcp::new(model.clone(), pomcp_config(sc, budget, 1, 2)).unwrap();
+    let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, budget, 1, 2))).unwrap();
     let mut solver = Faulty { inner, calls: 0, fail_on, sleep, change_sleep };
     Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).fly(&mut solver).unwrap()
 }
@@ -166,7 +189,7 @@ fn realtime_plans_arrive_by_the_deadline_or_the_vehicle_hovers() {
 /// Flies the vehicle under the controller toward `reference` for `seconds`, with the
 /// observation module following the sensors; returns the largest horizontal estimation error
 /// and the error at the end.
-fn fly_open_loop(sc: &Scenario, reference: crate::control::Reference, seconds: f64, seed: u64) -> (f64, f64, usize) {
+fn fly_open_loop(sc: &Scenario, reference: crate::vehicle::Reference, seconds: f64, seed: u64) -> (f64, f64, usize) {
     let target = [0.5, -2.5, 0.15];
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let heading = sc.uav.heading_deg.to_radians();
@@ -199,13 +222,13 @@ fn dead_reckoning_follows_the_true_path_within_the_sensor_drift() {
     // 8 s of hover then drift-free reckoning errors come from the optical-flow bias (sd 0.01 m/s)
     // and white noise (sd 0.05 m/s per 10 ms sample): over 8 s, a few centimetres.
     for seed in 0..5 {
-        let hold = crate::control::Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: 0.7 };
+        let hold = crate::vehicle::Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: 0.7 };
         let (worst, _, _) = fly_open_loop(&sc, hold, 8.0, seed);
         assert!(worst < 0.4, "seed {seed}: {worst} m");
     }
     let mut noiseless = sc.clone();
     noiseless.sensors = crate::scenario::Sensors::perfect();
-    let fly = crate::control::Reference { forward_velocity: 0.0, lateral_velocity: -0.4, heading, altitude: 0.7 };
+    let fly = crate::vehicle::Reference { forward_velocity: 0.0, lateral_velocity: -0.4, heading, altitude: 0.7 };
     let (worst, _, _) = fly_open_loop(&noiseless, fly, 3.0, 1);
     assert!(worst < 1e-2, "perfect sensors: Eq. (4) tracks the truth to the integration error, {worst} m");
 }
@@ -218,7 +241,7 @@ fn tag_fixes_correct_the_drift() {
     let heading = sc.uav.heading_deg.to_radians();
     // Creep towards T1's tag (3.0, 1.9, 0.8) at 0.2 m/s for 4 s from (3.0, 0.55): in range at
     // y ≈ 0.9, and the vehicle stops short of the obstacle's face.
-    let creep = crate::control::Reference { forward_velocity: 0.2, lateral_velocity: 0.0, heading, altitude: 0.7 };
+    let creep = crate::vehicle::Reference { forward_velocity: 0.2, lateral_velocity: 0.0, heading, altitude: 0.7 };
     let (worst, last, fixes) = fly_open_loop(&sc, creep, 4.0, 3);
     assert!(fixes > 0, "the tag was read");
     assert!(last < 0.1, "after the fix the error is the tag's (sd 0.03 m): {last}");
@@ -252,7 +275,7 @@ fn the_scenario_chooses_how_abt_meets_a_change() {
     use crate::solvers::ChangeHandling;
     let handling = |extra: &str| {
         let sc = Scenario::from_toml(&format!("{}\n{extra}", builtin("paper-five-obstacles").unwrap()), "t").unwrap();
-        abt_config(&sc, Budget::simulations(10), 1, 0).changes
+        AbtConfig::from_settings(&planner_settings(&sc, Budget::simulations(10), 1, 0)).changes
     };
     assert_eq!(handling(""), ChangeHandling::Auto);
     assert_eq!(handling("[planner]\non_change = \"reset\""), ChangeHandling::Reset);
@@ -321,7 +344,7 @@ fn failsafe_mission(sc: &Scenario, edit: impl FnOnce(&mut FaultyLink)) -> (Missi
     let mut link = FaultyLink::new(sim);
     edit(&mut link);
     let flag = link.abort.as_ref().map_or_else(|| Arc::new(AtomicBool::new(false)), |(_, f)| f.clone());
-    let mut solver = Pomcp::new(model.clone(), pomcp_config(sc, Budget::simulations(300), 1, 2)).unwrap();
+    let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, Budget::simulations(300), 1, 2))).unwrap();
     let r = Mission::new(sc, model, &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).with_abort(flag).fly(&mut solver).unwrap();
     (r, link.landed)
 }

@@ -127,6 +127,11 @@ impl UavModel {
         &self.name
     }
 
+    /// The scenario the model was built from, with the changes applied so far.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
     pub fn region(&self) -> &Aabb {
         self.airspace.region()
     }
@@ -169,7 +174,8 @@ impl UavModel {
         self.dynamics.fly(state, action, 0.0, &Airspace::unbounded(), self.collision_radius).0
     }
 
-    /// The downward camera's footprint on the floor.
+    /// The downward camera's footprint (on the floor, or on the target's plane with
+    /// `footprint_height = "above_target"`).
     pub fn footprint(&self, state: &UavState) -> Footprint {
         self.sensing.footprint(state, state.heading.sin_cos())
     }
@@ -208,6 +214,22 @@ impl UavModel {
     /// The reward and whether the episode ends, for reaching `next` with `event` on the way.
     pub fn outcome(&self, next: &UavState, event: Event) -> (f64, bool) {
         self.outcome_of(event, event == Event::None && self.target_image_cell(next).is_some())
+    }
+
+    /// Whether the flight of `action` from `state` may have the target in view before its end,
+    /// when a detection ends the episode (as the mission runtime ends a mission at the first
+    /// control tick with the target in view): the target then lies within the flight's path
+    /// length plus the footprint's reach at its highest of the start. Settles most steps
+    /// without flying the action interval by interval.
+    #[inline]
+    fn may_sight_during(&self, state: &UavState, action: ActionId) -> bool {
+        if !self.terminal.detection {
+            return false;
+        }
+        let (path, z_hi) = self.dynamics.reach(state, action);
+        let within = path + self.sensing.footprint_reach(self.sensing.camera_height(state) + z_hi - state.position[2]);
+        let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
+        dx * dx + dy * dy <= within * within
     }
 
     /// The reward and whether the episode ends, given whether the target is in view at the end.
@@ -396,31 +418,33 @@ impl Pomdp for UavModel {
         Ok(state)
     }
 
-    /// Offered for inlining: a call's register saves and the copy of its result through memory
-    /// are a noticeable share of a step (in the step benchmark and in POMCP's simulations).
+    /// Offered for inlining: the step is small next to a call's register saves and the copy of
+    /// its result through memory.
     #[inline]
     fn step(&self, state: &UavState, action: ActionId, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
         self.check_action(action)?;
+        // Under the drift model the controllers hold the measured heading: the UAV flies the
+        // heading bias off it (zero under the paper's model).
+        let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
+        let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
+        // The target's image cell decides the reward and is part of the observation: found once.
+        let mut target = self.sensing.target_image_cell(&next, trig);
+        if !(event == Event::None && target.is_some()) && self.may_sight_during(state, action) {
+            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig).is_some();
+            (next, event, trig) = self.dynamics.fly_watched(state, action, deviation, &self.airspace, self.collision_radius, &sees);
+            target = self.sensing.target_image_cell(&next, trig);
+        }
+        let (reward, terminal) = self.outcome_of(event, target.is_some());
         let Some(drift) = &self.drift else {
-            let deviation = self.dynamics.sample_deviation(rng);
-            let (next, event, trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
-            // The target's image cell decides the reward and is part of the observation: found once.
-            let target = self.sensing.target_image_cell(&next, trig);
-            let (reward, terminal) = self.outcome_of(event, target.is_some());
             let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
             return Ok(Step { state: next, observation, reward, terminal });
         };
-        // The controllers hold the measured heading: the UAV flies the heading bias off it.
-        let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
-        let (mut next, event, trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
         let tag = self.tag_read(state);
         let error = if tag.is_some() { drift.fix(rng) } else { state.odometry.error };
         drift.advance(state, &mut next, error, trig, rng);
         // The observation module predicted the action's end before the flight's own randomness.
         let cell = self.dead_reckoned_cell(&next, rng);
         drift.unpredicted_motion(&mut next, rng);
-        let target = self.sensing.target_image_cell(&next, trig);
-        let (reward, terminal) = self.outcome_of(event, target.is_some());
         let observation = UavObservation { cell, tag: tag.map(|i| self.sensing.tag_id(i)), target };
         Ok(Step { state: next, observation, reward, terminal })
     }
@@ -430,7 +454,7 @@ impl Pomdp for UavModel {
     /// until then and the detection reward on arrival.
     fn heuristic_value(&self, state: &UavState) -> Result<Option<f64>, ModelError> {
         let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
-        let reach = self.sensing.footprint_reach(state.position[2]);
+        let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));
         let gap = ((dx * dx + dy * dy).sqrt() - reach).max(0.0);
         let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);
         let gamma = self.rewards.discount;
@@ -441,7 +465,7 @@ impl Pomdp for UavModel {
     /// The spatial key of the model's changes (position and target), for ABT's record of where
     /// rollouts went.
     fn place(&self, state: &UavState, out: &mut [f64]) -> usize {
-        let key = crate::solvers::abt::changes::ChangeableModel::spatial_key(self, state);
+        let key = crate::changes::ChangeableModel::spatial_key(self, state);
         out[..key.len()].copy_from_slice(&key);
         key.len()
     }
@@ -450,22 +474,26 @@ impl Pomdp for UavModel {
     /// or leaving the region (all collision-free ones when none gets closer).
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         out.clear();
-        // Squared horizontal distances (this runs at every rollout step; `hypot` cost a tenth of
-        // a rollout): closer by more than 1 µm means below `(now − 1e-6)²`.
+        // Squared horizontal distances (this runs at every rollout step, where a square root per
+        // action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
         let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
         let closer = squared(state.position).sqrt() - 1e-6;
-        let mut safe = 0u64;
+        // `out` holds the collision-free actions, those that get closer first (in action order)
+        // and the others after them; the others are dropped when any gets closer.
+        let mut closing = 0;
         for a in 0..self.num_actions() {
             let (next, event) = self.fly(state, a, 0.0);
             if event == Event::None {
-                safe |= 1 << a.min(63);
+                out.push(a);
                 if closer > 0.0 && squared(next.position) < closer * closer {
-                    out.push(a);
+                    let last = out.len() - 1;
+                    out.swap(closing, last);
+                    closing += 1;
                 }
             }
         }
-        if out.is_empty() {
-            out.extend((0..self.num_actions()).filter(|a| safe >> a.min(&63) & 1 == 1));
+        if closing > 0 {
+            out.truncate(closing);
         }
         Ok(())
     }

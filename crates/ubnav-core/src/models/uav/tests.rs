@@ -132,6 +132,32 @@ fn camera_footprint_at_several_altitudes() {
     assert!(close(corners[0][0], -0.48, 1e-12) && close(corners[0][1], 0.5056, 1e-12));
 }
 
+/// `footprint_height = "above_target"`: the footprint at the target's plane, sized from the
+/// UAV's height above the target, (z_a − z_t)·α.
+#[test]
+fn camera_footprint_above_the_target() {
+    let mut sc = scenario("paper-five-obstacles");
+    assert_eq!(sc.observation.down_camera.footprint_height, crate::scenario::FootprintHeight::Altitude);
+    sc.observation.down_camera.footprint_height = crate::scenario::FootprintHeight::AboveTarget;
+    let m = UavModel::new(&sc, 3).unwrap();
+    // Target at z = 0.15: at z_a = 1.0 the height is 0.85: 0.85·0.96 = 0.816 wide,
+    // 0.85·0.56 = 0.476 high, centred 0.85·0.2256 = 0.19176 ahead.
+    let mut s = at([3.0, 1.0, 1.0]);
+    s.target[2] = 0.15;
+    let fp = m.footprint(&s);
+    assert!(close(2.0 * fp.half_width, 0.816, 1e-12) && close(2.0 * fp.half_height, 0.476, 1e-12), "{fp:?}");
+    assert!(close(fp.center[0], 3.0, 1e-12) && close(fp.center[1], 1.19176, 1e-12), "{fp:?}");
+    // The front edge is at 1.19176 + 0.238 = 1.42976: a target at y = 1.45 is out of view, in
+    // view with the altitude's footprint (front edge 1.5056).
+    s.target = [3.0, 1.45, 0.15];
+    assert_eq!(m.target_image_cell(&s), None);
+    assert_eq!(five().target_image_cell(&s), Some([1, 0]));
+    s.target = [3.0, 1.42, 0.15];
+    assert_eq!(m.target_image_cell(&s), Some([1, 0]));
+    // The centre of image cell [1, 1] lies on the target's plane.
+    assert!(close(m.image_cell_center(&s, [1, 1])[2], 0.15, 1e-12));
+}
+
 #[test]
 fn target_in_view_and_its_image_cell() {
     let m = five();
@@ -236,6 +262,37 @@ fn rewards_of_table_2() {
     assert_eq!(step.observation.target, Some([1, 1]));
     assert_eq!(m.reward_range(), (-70.0, 300.0));
     assert_eq!(m.discount(), 0.97);
+}
+
+/// The runtime ends a mission at the first control tick with the target in view: the model
+/// counts a target crossed in the middle of an action as detected too.
+#[test]
+fn a_target_crossed_within_an_action_is_detected() {
+    let m = five();
+    // Forward at steady state from y = 0.55 to y = 1.15 at z = 0.7: the footprint (0.392 m
+    // high, centred 0.15792 ahead) spans y ∈ [0.51192, 0.90392] at the start and
+    // [1.11192, 1.50392] at the end. A target at y = 1.0 is in view at neither, but while the
+    // UAV is between y = 1.0 − 0.15792 − 0.196 = 0.64608 and 1.0 − 0.15792 + 0.196 = 1.03808.
+    let mut s = at([3.0, 0.55, 0.7]);
+    s.forward_velocity = 0.6;
+    s.target = [3.0, 1.0, 0.15];
+    let (end, event) = m.fly(&s, FORWARD, 0.0);
+    assert_eq!(event, Event::None);
+    assert!(close(end.position[1], 1.15, 1e-12) && m.target_image_cell(&end).is_none());
+    let mut rng = seeded(2);
+    let step = m.step(&s, FORWARD, &mut rng).unwrap();
+    assert_eq!((step.reward, step.terminal), (300.0, true), "{step:?}");
+    // The flight stops at the first interval end (every 0.06 m) with the target in view:
+    // y = 0.55 + 0.06·2 = 0.67 (less 3e-5 for the sampled heading deviation), whose
+    // footprint's front edge is 1.02392; the target is in the image's front row.
+    assert!(close(step.state.position[1], 0.67, 1e-3), "{:?}", step.state.position);
+    assert_eq!(step.observation.target, Some([1, 0]));
+    // Without a detection that ends the mission the model keeps the end-of-action rule.
+    let mut sc = scenario("paper-five-obstacles");
+    sc.terminal.detection = false;
+    let m = UavModel::new(&sc, 3).unwrap();
+    let step = m.step(&s, FORWARD, &mut rng).unwrap();
+    assert_eq!((step.reward, step.terminal), (-2.0, false));
 }
 
 #[test]
@@ -394,6 +451,28 @@ fn preferred_actions_close_in_without_hitting_anything() {
     // Just short of the pillar B (y = 2.0) forward would collide: only rolling right is left.
     m.preferred_actions(&at([3.0, 1.4, 0.7]), &mut out).unwrap();
     assert_eq!(out, vec![3]);
+}
+
+/// With more actions than a 64-bit mask holds, the fallback (no action gets closer) still lists
+/// exactly the collision-free ones.
+#[test]
+fn preferred_actions_fall_back_to_the_safe_ones_among_many_actions() {
+    // 70 actions: `k` flies backward (−y) when k is even, forward (+y) when it is odd.
+    let list: String = (0..70)
+        .map(|k| format!("[[actions.list]]\nname = \"a{k}\"\nforward = {}\nlateral = 0.0\nclimb = 0.0\nheading_deg = 90.0\n", if k % 2 == 0 { -0.6 } else { 0.6 }))
+        .collect();
+    let text = format!("{}\n[actions]\nduration = 1.0\n{list}", builtin("paper-four-obstacles-tags").unwrap());
+    let m = UavModel::new(&Scenario::from_toml(&text, "many").unwrap(), 0).unwrap();
+    assert_eq!(m.num_actions(), 70);
+    // Just short of T1's face (y = 1.9): forward collides, backward is free; the target lies
+    // ahead, beyond T1, so no collision-free action gets closer.
+    let mut s = at([3.0, 1.15, 0.7]);
+    s.target = [3.0, 3.0, 0.15];
+    assert_eq!(m.fly(&s, 1, 0.0).1, Event::Collision);
+    assert_eq!(m.fly(&s, 0, 0.0).1, Event::None);
+    let mut out = vec![];
+    m.preferred_actions(&s, &mut out).unwrap();
+    assert_eq!(out, (0..70).step_by(2).collect::<Vec<_>>());
 }
 
 /// The promise that lets callers skip `legal_actions`: it lists every action wherever the UAV is.

@@ -500,12 +500,10 @@ where
     (mean, sd / (episodes as f64).sqrt())
 }
 
-/// Quality check on the benchmarks (slow in debug: run with
-/// `cargo test --release -p ubnav-core quality -- --ignored --nocapture`). For reference, the
-/// literature reports for POMCP about 16–20 on RockSample(7,8) and about −6 on Tag with larger
-/// budgets and domain knowledge. Measured (release, 20 episodes of ≤ 100 steps, 20k simulations per
-/// step): RockSample(7,8) 13.9 ± 1.2 uniform, 17.1 ± 1.5 with preferred rollouts and prior (10, 1);
-/// Tag −9.2 ± 1.7 uniform, −7.6 ± 1.2 with knowledge. About 2 minutes.
+/// Quality check on the benchmarks, 20 episodes of at most 100 steps at 20k simulations per step
+/// (about 2 minutes: `cargo test --release -p ubnav-core quality -- --ignored --nocapture`). For
+/// reference, the literature reports for POMCP about 16–20 on RockSample(7,8) and about −6 on
+/// Tag with larger budgets and domain knowledge.
 #[test]
 #[ignore]
 fn quality_on_rocksample_and_tag() {
@@ -526,4 +524,24 @@ fn quality_on_rocksample_and_tag() {
     println!("Tag, 20k simulations/step, preferred rollouts and prior: {tag_k:.2} ± {tag_k_se:.2}");
     assert!(rs > 8.0, "RockSample {rs}");
     assert!(tag > -15.0, "Tag {tag}");
+}
+
+#[test]
+fn a_new_target_prior_remaps_the_belief() {
+    use crate::models::uav::{UavChange, UavModel};
+    use crate::scenario::{Scenario, builtin};
+    let name = "paper-four-obstacles-tags";
+    let model = UavModel::new(&Scenario::from_toml(builtin(name).unwrap(), name).unwrap(), 0).unwrap();
+    let mut solver = Pomcp::new(model, PomcpConfig { initial_particles: 200, ..config(100, 3) }).unwrap();
+    let uav = |s: &crate::models::uav::UavState| (s.position, s.heading);
+    let before: Vec<_> = solver.belief().particles().iter().map(uav).collect();
+    let mean = [5.0, 5.0, 0.15];
+    solver.apply_change(&UavChange::TargetPrior { mean, sd: Some([0.1, 0.1, 0.0]) }).unwrap();
+    let particles = solver.belief().particles();
+    assert_eq!(particles.len(), 200);
+    // Every target redrawn from the new prior (within 6 sd), the UAV's part of each state kept.
+    let far = particles.iter().find(|s| (s.target[0] - mean[0]).hypot(s.target[1] - mean[1]) > 0.6);
+    assert!(far.is_none(), "a target of the old prior survives: {far:?}");
+    assert_eq!(particles.iter().map(uav).collect::<Vec<_>>(), before);
+    assert!(solver.plan().is_ok());
 }
