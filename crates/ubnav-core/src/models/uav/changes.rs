@@ -409,7 +409,11 @@ mod tests {
 
     #[test]
     fn stored_steps_replay_unchanged_unless_they_meet_the_change() {
-        let old = four();
+        // The paper's odometry model: the drift model moves a flight by its biases and
+        // unforeseen motion after the flight, which a replay does not redo.
+        let mut sc = Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap();
+        sc.planner.odometry_model = crate::scenario::OdometryModel::Independent;
+        let old = UavModel::new(&sc, 0).unwrap();
         let mut m = old.clone();
         m.change(&gap_block()).unwrap();
         let mut rng = rng::seeded(9);

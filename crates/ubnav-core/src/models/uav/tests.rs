@@ -268,7 +268,8 @@ fn rewards_of_table_2() {
 /// counts a target crossed in the middle of an action as detected too.
 #[test]
 fn a_target_crossed_within_an_action_is_detected() {
-    let m = five();
+    // The paper's odometry model: the drift model moves the flight by its biases afterwards.
+    let m = paper_model("paper-five-obstacles", 3);
     // Forward at steady state from y = 0.55 to y = 1.15 at z = 0.7: the footprint (0.392 m
     // high, centred 0.15792 ahead) spans y ∈ [0.51192, 0.90392] at the start and
     // [1.11192, 1.50392] at the end. A target at y = 1.0 is in view at neither, but while the
