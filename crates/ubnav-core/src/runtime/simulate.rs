@@ -45,17 +45,18 @@ pub fn planner_settings(scenario: &Scenario, budget: Budget, threads: usize, see
 /// Flies the scenario in simulation with the true target at `target` (the target prior is
 /// centred there too, with the scenario's spread).
 pub fn simulate(scenario: &Scenario, target: Vec3, options: &SimulationOptions) -> Result<MissionRecord, RuntimeError> {
-    simulate_observed(scenario, target, options, None)
+    simulate_observed(scenario, target, options, None, Arc::new(AtomicBool::new(false)))
 }
 
-/// [`simulate`], streaming the mission to `observer` while it flies.
-pub fn simulate_observed(scenario: &Scenario, target: Vec3, options: &SimulationOptions, observer: Option<&mut dyn MissionObserver>) -> Result<MissionRecord, RuntimeError> {
+/// [`simulate`], streaming the mission to `observer` while it flies; setting `abort` ends it
+/// as `aborted`, with its record.
+pub fn simulate_observed(scenario: &Scenario, target: Vec3, options: &SimulationOptions, observer: Option<&mut dyn MissionObserver>, abort: Arc<AtomicBool>) -> Result<MissionRecord, RuntimeError> {
     // The world collides with the true radius; the planner keeps its safety margin.
     let world = Arc::new(UavModel::with_target(scenario, target)?);
     let model = Arc::new(UavModel::for_planning(scenario, target)?);
     let heading = scenario.uav.heading_deg.to_radians();
     let mut vehicle = SimVehicle::new(scenario, world, scenario.uav.start, heading, target, derive_seed(options.seed, 10));
-    fly(scenario, model, &mut vehicle, options, Some(target), observer, Arc::new(AtomicBool::new(false)))
+    fly(scenario, model, &mut vehicle, options, Some(target), observer, abort)
 }
 
 /// Flies the scenario with `driver` and the chosen solver planning on `model`, streaming it to
@@ -65,7 +66,7 @@ pub fn fly<D: VehicleDriver>(scenario: &Scenario, model: Arc<UavModel>, driver: 
         Some(b) => b,
         None => Budget::time(crate::seconds::duration("planner.planning_time", scenario.planner.planning_time)?),
     };
-    let mission = Mission::new(scenario, model.clone(), driver, options.clock, options.seed, options.solver.name(), true_target).with_abort(abort);
+    let mission = Mission::new(scenario, model.clone(), driver, options.clock, options.seed, options.solver.name(), true_target).with_abort(abort).with_budget(budget);
     // The mission borrows the observer for less long than the caller lends it.
     let mission = mission.with_observer(observer.map(|o| o as &mut dyn MissionObserver));
     let settings = planner_settings(scenario, budget, options.threads, derive_seed(options.seed, 11));
