@@ -20,6 +20,12 @@ def four() -> UavModel:
     return UavModel(Scenario.builtin("paper-four-obstacles-tags"))
 
 
+def paper_model(name: str, target: int = 0) -> UavModel:
+    """The scenario under the paper's independent-error odometry model, which has a likelihood."""
+    text = Scenario.builtin(name).to_toml().replace('odometry_model = "drift"', 'odometry_model = "independent"')
+    return UavModel(Scenario.from_toml(text), target)
+
+
 def at(x, y, z, target=(5.0, 6.0, 0.15)) -> UavState:
     return UavState((x, y, z), math.radians(90.0), target)
 
@@ -78,7 +84,8 @@ def test_step_round_trip_and_determinism(five):
     assert hash(obs) == hash(UavObservation(obs.cell, obs.tag, obs.target))
 
 
-def test_observation_probability_sums_over_cells(five):
+def test_observation_probability_sums_over_cells():
+    five = paper_model("paper-five-obstacles", 3)
     s = at(3.15, 0.45, 0.75)
     total = sum(
         five.observation_probability(s, HOVER, UavObservation((cx, cy, cz)))
@@ -113,7 +120,8 @@ def test_target_inside_an_obstacle_is_refused_as_in_a_file():
         UavModel(Scenario.builtin("paper-five-obstacles"), target=(3.0, 2.4, 0.5))
 
 
-def test_uav_belief_update_keeps_consistent_particles(four):
+def test_uav_belief_update_keeps_consistent_particles():
+    four = paper_model("paper-four-obstacles-tags")
     rng = Rng(3)
     b0 = ParticleBelief.initial(four, 2000, rng)
     assert len(b0) == 2000
@@ -125,6 +133,34 @@ def test_uav_belief_update_keeps_consistent_particles(four):
         assert four.observation_probability(p, FORWARD, obs) > 0.0
     b2, _ = b0.update(FORWARD, obs, rng, n=500, method="importance")
     assert len(b2) == 500
+
+
+def test_the_drift_model_has_no_likelihood_and_says_so(four):
+    """Its observation depends on the state an action started from: no p(o | s', a), and the
+    importance update names what is missing instead of aborting Python."""
+    truth, obs, _, _ = four.step(at(3.0, 0.55, 0.7), FORWARD, Rng(4))
+    assert four.observation_probability(truth, FORWARD, obs) is None
+    with pytest.raises(ModelError, match="does not provide an observation likelihood"):
+        ParticleBelief.initial(four, 100, Rng(3)).update(FORWARD, obs, Rng(3), n=50, method="importance")
+
+
+def test_a_uav_state_keeps_its_odometry_through_python(five):
+    """A state through Python and back steps as the core's own: the dead reckoning's error and
+    the biases survive the round trip (they were dropped, and a Python loop flew without them)."""
+    state = five.sample_initial_state(Rng(7))
+    assert state.velocity_bias != (0.0, 0.0) and state.odometry_error != (0.0, 0.0)
+    copy = UavState(
+        state.position,
+        state.heading,
+        state.target,
+        odometry_error=state.odometry_error,
+        velocity_bias=state.velocity_bias,
+        heading_bias=state.heading_bias,
+    )
+    assert copy == state
+    assert five.step(copy, FORWARD, Rng(8))[0] == five.step(state, FORWARD, Rng(8))[0]
+    copy.velocity_bias = (0.0, 0.0)
+    assert copy != state
 
 
 class PythonTiger:

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use ubnav_core::models::uav::{Event, UavModel, UavObservation, UavState};
+use ubnav_core::models::uav::{Event, Odometry, UavModel, UavObservation, UavState};
 use ubnav_core::{Pomdp, geometry::Vec3};
 
 use crate::args::{int, ints, opt_int, point};
@@ -38,7 +38,9 @@ pub struct PyUavModel {
     pub inner: Arc<UavModel>,
 }
 
-/// A state: UAV position (m), heading (rad), body velocities (m/s) and target position (m).
+/// A state: UAV position (m), heading (rad), body velocities (m/s), target position (m) and,
+/// under the drift odometry model, the dead reckoning's error (m, estimate minus truth, world
+/// x–y) and the optical flow's velocity bias (m/s, body forward and left) and heading bias (rad).
 ///
 /// >>> import numpy as np, ubnav
 /// >>> s = ubnav.UavState(np.array([1.0, 2.0, 0.7]), 0.0, (5.0, 6.0, 0.15))
@@ -57,26 +59,44 @@ pub struct PyUavState {
     pub lateral_velocity: f64,
     #[pyo3(get)]
     pub target: Triple,
+    #[pyo3(get, set)]
+    pub odometry_error: (f64, f64),
+    #[pyo3(get, set)]
+    pub velocity_bias: (f64, f64),
+    #[pyo3(get, set)]
+    pub heading_bias: f64,
 }
 
 impl From<UavState> for PyUavState {
     fn from(s: UavState) -> Self {
-        Self { position: triple(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: triple(s.target) }
+        let o = s.odometry;
+        Self {
+            position: triple(s.position),
+            heading: s.heading,
+            forward_velocity: s.forward_velocity,
+            lateral_velocity: s.lateral_velocity,
+            target: triple(s.target),
+            odometry_error: (o.error[0], o.error[1]),
+            velocity_bias: (o.velocity_bias[0], o.velocity_bias[1]),
+            heading_bias: o.heading_bias,
+        }
     }
 }
 
 impl From<&PyUavState> for UavState {
     fn from(s: &PyUavState) -> Self {
-        UavState { position: vec3(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: vec3(s.target), odometry: Default::default() }
+        let odometry = Odometry { error: [s.odometry_error.0, s.odometry_error.1], velocity_bias: [s.velocity_bias.0, s.velocity_bias.1], heading_bias: s.heading_bias };
+        UavState { position: vec3(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: vec3(s.target), odometry }
     }
 }
 
 #[pymethods]
 impl PyUavState {
     #[new]
-    #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0))]
-    fn new(position: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, forward_velocity: f64, lateral_velocity: f64) -> PyResult<Self> {
-        Ok(Self { position: point("position", position)?, heading, forward_velocity, lateral_velocity, target: point("target", target)? })
+    #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0, odometry_error = (0.0, 0.0), velocity_bias = (0.0, 0.0), heading_bias = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(position: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, forward_velocity: f64, lateral_velocity: f64, odometry_error: (f64, f64), velocity_bias: (f64, f64), heading_bias: f64) -> PyResult<Self> {
+        Ok(Self { position: point("position", position)?, heading, forward_velocity, lateral_velocity, target: point("target", target)?, odometry_error, velocity_bias, heading_bias })
     }
 
     #[setter]
@@ -93,8 +113,8 @@ impl PyUavState {
 
     fn __repr__(&self) -> String {
         format!(
-            "UavState(position={:?}, heading={}, forward_velocity={}, lateral_velocity={}, target={:?})",
-            self.position, self.heading, self.forward_velocity, self.lateral_velocity, self.target
+            "UavState(position={:?}, heading={}, forward_velocity={}, lateral_velocity={}, target={:?}, odometry_error={:?}, velocity_bias={:?}, heading_bias={})",
+            self.position, self.heading, self.forward_velocity, self.lateral_velocity, self.target, self.odometry_error, self.velocity_bias, self.heading_bias
         )
     }
 
@@ -229,11 +249,11 @@ impl PyUavModel {
         Ok((next.into(), name))
     }
 
-    /// p(o | s', a).
-    fn observation_probability(&self, next_state: PyRef<'_, PyUavState>, action: &Bound<'_, PyAny>, observation: PyRef<'_, PyUavObservation>) -> PyResult<f64> {
+    /// p(o | s', a) under the paper's independent-error model; None under the drift model,
+    /// whose observation depends on the state the action started from too.
+    fn observation_probability(&self, next_state: PyRef<'_, PyUavState>, action: &Bound<'_, PyAny>, observation: PyRef<'_, PyUavObservation>) -> PyResult<Option<f64>> {
         let action: usize = int("action", action)?;
-        let p = self.inner.observation_probability(&UavState::from(&*next_state), action, &UavObservation::from(&*observation)).map_err(model_error)?;
-        Ok(p.expect("the UAV model has a likelihood"))
+        self.inner.observation_probability(&UavState::from(&*next_state), action, &UavObservation::from(&*observation)).map_err(model_error)
     }
 
     /// The downward camera footprint: dict with center, forward, width, height and corners.
