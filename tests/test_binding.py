@@ -156,6 +156,7 @@ def test_a_uav_state_keeps_its_odometry_through_python(five):
         odometry_error=state.odometry_error,
         velocity_bias=state.velocity_bias,
         heading_bias=state.heading_bias,
+        since_fix=state.since_fix,
     )
     assert copy == state
     assert five.step(copy, FORWARD, Rng(8))[0] == five.step(state, FORWARD, Rng(8))[0]

@@ -89,6 +89,7 @@ class UavState:
     odometry_error: tuple[float, float]
     velocity_bias: tuple[float, float]
     heading_bias: float
+    since_fix: float
     def __init__(
         self,
         position: Point,
@@ -99,6 +100,7 @@ class UavState:
         odometry_error: tuple[float, float] = (0.0, 0.0),
         velocity_bias: tuple[float, float] = (0.0, 0.0),
         heading_bias: float = 0.0,
+        since_fix: float = 0.0,
     ) -> None: ...
 
 class UavObservation:

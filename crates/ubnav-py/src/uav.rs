@@ -40,7 +40,8 @@ pub struct PyUavModel {
 
 /// A state: UAV position (m), heading (rad), body velocities (m/s), target position (m) and,
 /// under the drift odometry model, the dead reckoning's error (m, estimate minus truth, world
-/// x–y) and the optical flow's velocity bias (m/s, body forward and left) and heading bias (rad).
+/// x–y), the optical flow's velocity bias (m/s, body forward and left) and heading bias (rad),
+/// and the seconds since take-off or the last AR-tag fix.
 ///
 /// >>> import numpy as np, ubnav
 /// >>> s = ubnav.UavState(np.array([1.0, 2.0, 0.7]), 0.0, (5.0, 6.0, 0.15))
@@ -65,6 +66,8 @@ pub struct PyUavState {
     pub velocity_bias: (f64, f64),
     #[pyo3(get, set)]
     pub heading_bias: f64,
+    #[pyo3(get, set)]
+    pub since_fix: f64,
 }
 
 impl From<UavState> for PyUavState {
@@ -79,13 +82,14 @@ impl From<UavState> for PyUavState {
             odometry_error: (o.error[0], o.error[1]),
             velocity_bias: (o.velocity_bias[0], o.velocity_bias[1]),
             heading_bias: o.heading_bias,
+            since_fix: o.since_fix,
         }
     }
 }
 
 impl From<&PyUavState> for UavState {
     fn from(s: &PyUavState) -> Self {
-        let odometry = Odometry { error: [s.odometry_error.0, s.odometry_error.1], velocity_bias: [s.velocity_bias.0, s.velocity_bias.1], heading_bias: s.heading_bias };
+        let odometry = Odometry { error: [s.odometry_error.0, s.odometry_error.1], velocity_bias: [s.velocity_bias.0, s.velocity_bias.1], heading_bias: s.heading_bias, since_fix: s.since_fix };
         UavState { position: vec3(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: vec3(s.target), odometry }
     }
 }
@@ -93,10 +97,10 @@ impl From<&PyUavState> for UavState {
 #[pymethods]
 impl PyUavState {
     #[new]
-    #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0, odometry_error = (0.0, 0.0), velocity_bias = (0.0, 0.0), heading_bias = 0.0))]
+    #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0, odometry_error = (0.0, 0.0), velocity_bias = (0.0, 0.0), heading_bias = 0.0, since_fix = 0.0))]
     #[allow(clippy::too_many_arguments)]
-    fn new(position: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, forward_velocity: f64, lateral_velocity: f64, odometry_error: (f64, f64), velocity_bias: (f64, f64), heading_bias: f64) -> PyResult<Self> {
-        Ok(Self { position: point("position", position)?, heading, forward_velocity, lateral_velocity, target: point("target", target)?, odometry_error, velocity_bias, heading_bias })
+    fn new(position: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, forward_velocity: f64, lateral_velocity: f64, odometry_error: (f64, f64), velocity_bias: (f64, f64), heading_bias: f64, since_fix: f64) -> PyResult<Self> {
+        Ok(Self { position: point("position", position)?, heading, forward_velocity, lateral_velocity, target: point("target", target)?, odometry_error, velocity_bias, heading_bias, since_fix })
     }
 
     #[setter]
@@ -113,8 +117,8 @@ impl PyUavState {
 
     fn __repr__(&self) -> String {
         format!(
-            "UavState(position={:?}, heading={}, forward_velocity={}, lateral_velocity={}, target={:?}, odometry_error={:?}, velocity_bias={:?}, heading_bias={})",
-            self.position, self.heading, self.forward_velocity, self.lateral_velocity, self.target, self.odometry_error, self.velocity_bias, self.heading_bias
+            "UavState(position={:?}, heading={}, forward_velocity={}, lateral_velocity={}, target={:?}, odometry_error={:?}, velocity_bias={:?}, heading_bias={}, since_fix={})",
+            self.position, self.heading, self.forward_velocity, self.lateral_velocity, self.target, self.odometry_error, self.velocity_bias, self.heading_bias, self.since_fix
         )
     }
 

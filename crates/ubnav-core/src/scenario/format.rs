@@ -255,6 +255,9 @@ pub struct Planner {
     pub on_change: OnChange,
     /// How the planner's model treats the dead reckoning's error.
     pub odometry_model: OdometryModel,
+    /// Under the drift model, how many of the dead reckoning's error sds the preferred
+    /// rollouts keep off the obstacles.
+    pub rollout_clearance: f64,
 }
 
 /// The planner's model of the odometry error: a state component that drifts with the

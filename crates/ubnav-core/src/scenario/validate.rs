@@ -146,6 +146,7 @@ pub(super) fn check(s: &Scenario) -> Check {
     within("rewards.discount", r.discount, 0.0, 1.0)?;
     seconds("planner.planning_time", s.planner.planning_time)?;
     non_negative("planner.safety_margin", s.planner.safety_margin)?;
+    non_negative("planner.rollout_clearance", s.planner.rollout_clearance)?;
     start_clear_for_the_planner(s)?;
     if let Some(problem) = crate::belief::particle_count_problem(s.planner.particles) {
         return fail("planner.particles", problem);

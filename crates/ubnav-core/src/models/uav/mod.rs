@@ -286,9 +286,9 @@ impl UavModel {
             let mut particle = UavState { position, target, ..*estimate };
             if let Some(d) = &self.drift {
                 // Biases unknown again, and the estimate is where the dead reckoning puts the UAV.
-                let Odometry { velocity_bias, heading_bias, .. } = d.initial(estimate.heading, rng);
+                let Odometry { velocity_bias, heading_bias, since_fix, .. } = d.initial(estimate.heading, rng);
                 let error = [estimate.position[0] - position[0], estimate.position[1] - position[1]];
-                particle.odometry = Odometry { error, velocity_bias, heading_bias };
+                particle.odometry = Odometry { error, velocity_bias, heading_bias, since_fix };
             }
             particles.push(particle);
         }
@@ -404,7 +404,10 @@ impl Pomdp for UavModel {
     }
 
     /// Equation (1): the UAV Gaussian around the take-off point, the target Gaussian around its
-    /// believed location; draws inside obstacles or outside the region are redrawn.
+    /// believed location; draws inside obstacles or outside the region are redrawn. Under the
+    /// drift model the horizontal position is where the hover's drift left the vehicle: the dead
+    /// reckoning starts at the take-off point, where the vehicle is placed, so its error after
+    /// the hover is all it does not know (`uav.start_sd` stays the vertical spread).
     fn sample_initial_state(&self, rng: &mut Rng) -> Result<UavState, ModelError> {
         let gaussian = |mean: Vec3, sd: Vec3| move |rng: &mut Rng| std::array::from_fn(|i| mean[i] + sd[i] * rng::standard_normal(rng));
         let position = self.sample_free("the UAV's start (uav.start, uav.start_sd, uav.collision_radius, planner.safety_margin)", rng, gaussian(self.start, self.start_sd), |p| self.in_region(p) && !self.collides(p))?;
@@ -414,6 +417,8 @@ impl Pomdp for UavModel {
         let mut state = UavState::at_rest(position, heading, target);
         if let Some(d) = &self.drift {
             state.odometry = d.initial(heading, rng);
+            let e = state.odometry.error;
+            state.position = [self.start[0] - e[0], self.start[1] - e[1], position[2]];
         }
         Ok(state)
     }
@@ -440,8 +445,8 @@ impl Pomdp for UavModel {
             return Ok(Step { state: next, observation, reward, terminal });
         };
         let tag = self.tag_read(state);
-        let error = if tag.is_some() { drift.fix(rng) } else { state.odometry.error };
-        drift.advance(state, &mut next, error, trig, rng);
+        let start = if tag.is_some() { (drift.fix(rng), 0.0) } else { (state.odometry.error, state.odometry.since_fix) };
+        drift.advance(state, &mut next, start, trig, rng);
         // The observation module predicted the action's end before the flight's own randomness.
         let cell = self.dead_reckoned_cell(&next, rng);
         drift.unpredicted_motion(&mut next, rng);
@@ -471,8 +476,17 @@ impl Pomdp for UavModel {
     }
 
     /// The actions whose noiseless flight ends closer to the target without hitting anything
-    /// or leaving the region (all collision-free ones when none gets closer).
+    /// or leaving the region (all collision-free ones when none gets closer), flown from where
+    /// the dead reckoning puts the UAV, and under the drift model clear of the obstacles by the
+    /// error the estimate may have (`planner.rollout_clearance`).
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        // The vehicle knows where it is only from its dead reckoning: a rollout that steered by
+        // the particle's true position would thread every gap whatever the error, and value the
+        // belief as if it were certain, so that a tag fix would never be worth its detour. One
+        // that steers by the estimate but grazes the obstacles collides with half the particles
+        // beside it.
+        let radius = self.collision_radius + self.drift.as_ref().map_or(0.0, |d| d.clearance(state.odometry.since_fix));
+        let state = &odometry::as_estimated(state);
         out.clear();
         // Squared horizontal distances (this runs at every rollout step, where a square root per
         // action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
@@ -482,7 +496,7 @@ impl Pomdp for UavModel {
         // and the others after them; the others are dropped when any gets closer.
         let mut closing = 0;
         for a in 0..self.num_actions() {
-            let (next, event) = self.fly(state, a, 0.0);
+            let (next, event, _) = self.dynamics.fly(state, a, 0.0, &self.airspace, radius);
             if event == Event::None {
                 out.push(a);
                 if closer > 0.0 && squared(next.position) < closer * closer {

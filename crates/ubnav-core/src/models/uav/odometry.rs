@@ -39,6 +39,9 @@ pub(crate) struct Drift {
     hover_time: f64,
     tag_sd: [f64; 2],
     prediction_sd: f64,
+    /// The flow's white noise as an error variance per second flown (m²/s per axis).
+    white_rate: f64,
+    rollout_clearance: f64,
 }
 
 impl Drift {
@@ -58,6 +61,8 @@ impl Drift {
             hover_time: s.vehicle.hover_time,
             tag_sd: [s.observation.tag_sd[0], s.observation.tag_sd[1]],
             prediction_sd: s.observation.prediction_sd,
+            white_rate: n.velocity_sd.powi(2) / s.runtime.rate,
+            rollout_clearance: s.planner.rollout_clearance,
         })
     }
 
@@ -67,7 +72,17 @@ impl Drift {
         let heading_bias = self.heading_bias_sd * rng::standard_normal(rng);
         let [dx, dy] = world(velocity_bias, heading.sin_cos(), self.hover_time);
         let error = [dx + self.hover_sd * rng::standard_normal(rng), dy + self.hover_sd * rng::standard_normal(rng)];
-        Odometry { error, velocity_bias, heading_bias }
+        Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time }
+    }
+
+    /// How far a rollout steering by the estimate keeps off the obstacles, `since_fix` seconds
+    /// after a fix: `planner.rollout_clearance` times the error's prior sd per axis then (the
+    /// velocity bias and the white noise integrated since, from the tag's accuracy).
+    #[inline]
+    pub(crate) fn clearance(&self, since_fix: f64) -> f64 {
+        let tag = self.tag_sd[0].max(self.tag_sd[1]);
+        let variance = tag * tag + (self.velocity_bias_sd * since_fix).powi(2) + self.white_rate * since_fix;
+        self.rollout_clearance * variance.sqrt()
     }
 
     /// What the flight does that the observation module's prediction of its end does not
@@ -86,9 +101,10 @@ impl Drift {
 
     /// Moves `next`, flown from `state` by the model's dynamics, off the nominal flight by the
     /// velocity bias, and sets its error: `error` (the error the action started with, after any
-    /// fix) grown by the action. `trig` is `(sin, cos)` of the heading at the end.
+    /// fix) grown by the action, `since_fix` seconds after the last fix when it started. `trig`
+    /// is `(sin, cos)` of the heading at the end.
     #[inline]
-    pub(crate) fn advance(&self, state: &UavState, next: &mut UavState, error: [f64; 2], trig: (f64, f64), rng: &mut Rng) {
+    pub(crate) fn advance(&self, state: &UavState, next: &mut UavState, (error, since_fix): ([f64; 2], f64), trig: (f64, f64), rng: &mut Rng) {
         let o = &state.odometry;
         let [bx, by] = world(o.velocity_bias, trig, self.duration);
         next.position[0] -= bx;
@@ -96,6 +112,7 @@ impl Drift {
         let (dx, dy) = (next.position[0] - state.position[0], next.position[1] - state.position[1]);
         let (wx, wy) = (rng::standard_normal(rng), rng::standard_normal(rng));
         next.odometry.error = [error[0] + bx - o.heading_bias * dy + self.step_sd * wx, error[1] + by + o.heading_bias * dx + self.step_sd * wy];
+        next.odometry.since_fix = since_fix + self.duration;
     }
 }
 
@@ -110,6 +127,12 @@ fn world(v: [f64; 2], (sin, cos): (f64, f64), seconds: f64) -> [f64; 2] {
 pub fn estimated_position(state: &UavState) -> Vec3 {
     let e = state.odometry.error;
     [state.position[0] + e[0], state.position[1] + e[1], state.position[2]]
+}
+
+/// `state` at the position its dead reckoning reports.
+#[inline]
+pub(crate) fn as_estimated(state: &UavState) -> UavState {
+    UavState { position: estimated_position(state), ..*state }
 }
 
 #[cfg(test)]
@@ -199,6 +222,32 @@ mod tests {
             let spread = sd(errors.iter().map(|e| e[axis]));
             assert!((spread / expected - 1.0).abs() < 0.02, "axis {axis}: {spread} against {expected}");
         }
+    }
+
+    #[test]
+    fn the_rollouts_clearance_is_the_errors_prior_spread_since_the_last_fix() {
+        // 0.02 m/s: after the 5 s hover and eight actions t = 13 s, and (the default 1.5 sds)
+        // 1.5 · √(0.03² + (0.02 · 13)² + 0.05² · 13 / 100) = 1.5 · √0.068825; a tag read when
+        // the next action starts leaves t = 1 s, 1.5 · √(0.03² + 0.02² + 0.05² / 100).
+        let mut sc = builtin_scenario("paper-four-obstacles-tags");
+        sc.sensors.velocity_bias_sd = 0.02;
+        let model = UavModel::new(&sc, 0).unwrap();
+        let drift = Drift::new(&sc).unwrap();
+        let mut rng = rng::seeded(12);
+        let mut s = model.sample_initial_state(&mut rng).unwrap();
+        assert_eq!(s.odometry.since_fix, 5.0);
+        s.position = [5.0, 6.0, 0.7];
+        for _ in 0..8 {
+            s = model.step(&s, HOVER, &mut rng).unwrap().state;
+        }
+        assert!((s.odometry.since_fix - 13.0).abs() < 1e-12);
+        assert!((drift.clearance(s.odometry.since_fix) - 1.5 * 0.068825f64.sqrt()).abs() < 1e-12);
+        s.position = [3.15, 1.15, 0.7];
+        s.heading = 90f64.to_radians();
+        let fixed = model.step(&s, HOVER, &mut rng).unwrap();
+        assert_eq!(fixed.observation.tag, Some(1));
+        assert_eq!(fixed.state.odometry.since_fix, 1.0);
+        assert!((drift.clearance(1.0) - 1.5 * (0.03f64.powi(2) + 0.02f64.powi(2) + 0.0025 / 100.0).sqrt()).abs() < 1e-12);
     }
 
     /// Particles of the filters below: three times the planner's default, which a belief that is

@@ -31,6 +31,8 @@ pub struct Odometry {
     pub velocity_bias: [f64; 2],
     /// The heading sensor's bias (rad).
     pub heading_bias: f64,
+    /// Seconds the dead reckoning has run since take-off or the last AR-tag fix.
+    pub since_fix: f64,
 }
 
 impl UavState {

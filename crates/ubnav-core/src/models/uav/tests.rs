@@ -346,7 +346,7 @@ fn tag_fix_shrinks_the_error() {
 
 #[test]
 fn initial_belief_is_equation_1() {
-    let m = five();
+    let m = paper_model("paper-five-obstacles", 3);
     let mut rng = seeded(4);
     let n = 20_000;
     let states: Vec<UavState> = (0..n).map(|_| m.sample_initial_state(&mut rng).unwrap()).collect();
@@ -360,6 +360,17 @@ fn initial_belief_is_equation_1() {
     assert!(close(sd(&x, mx), 0.25, 0.01) && close(sd(&y, my), 0.25, 0.01));
     assert!(close(mt, 5.0, 0.01) && close(sd(&tx, mt), 0.25, 0.01));
     assert!(states.iter().all(|s| s.target[2] == 0.15 && s.forward_velocity == 0.0));
+    // Under the drift model the dead reckoning reads the take-off point after the hover, and the
+    // vehicle is off it by the hover's drift: 0.003 m/s for 5 s and the flow's white noise,
+    // √((0.003 · 5)² + 0.05² · 5 / 100) = 0.0187 m per axis.
+    let m = five();
+    let drifted: Vec<UavState> = (0..n).map(|_| m.sample_initial_state(&mut rng).unwrap()).collect();
+    assert!(drifted.iter().all(|s| close(odometry::estimated_position(s)[0], 3.0, 1e-12) && close(odometry::estimated_position(s)[1], 0.55, 1e-12)));
+    for axis in 0..2 {
+        let mu = drifted.iter().map(|s| s.position[axis]).sum::<f64>() / n as f64;
+        let spread = (drifted.iter().map(|s| (s.position[axis] - mu).powi(2)).sum::<f64>() / n as f64).sqrt();
+        assert!(close(spread, 0.0187, 0.0005), "axis {axis}: {spread}");
+    }
 }
 
 #[test]
@@ -500,4 +511,35 @@ fn a_start_that_cannot_be_sampled_names_its_fields() {
     let m = UavModel::centred_on(&sc, [5.0, 6.0, 0.15]).unwrap();
     let e = m.sample_initial_state(&mut seeded(1)).unwrap_err().to_string();
     assert!(e.contains("uav.start_sd") && e.contains("planner.safety_margin"), "{e}");
+}
+
+/// The preferred rollouts steer as the vehicle can, by the dead reckoning's estimate, and keep
+/// clear of the obstacles by the error it may have: an action only the true position shows safe
+/// is not preferred, and a gap closes to them as the time since a fix grows.
+#[test]
+fn preferred_actions_steer_by_the_estimate_clear_of_its_error() {
+    let mut sc = scenario("paper-four-obstacles-tags");
+    sc.sensors.velocity_bias_sd = 0.02;
+    let m = UavModel::new(&sc, 0).unwrap();
+    // Before the gap between T2 (x ≤ 2.0) and T3 (x ≥ 3.4), on its centre line, facing +y: the
+    // target (2.65, −2.33) lies behind, and backward enters the gap. Just after a fix the
+    // clearance is 1.5 sds (the default) of the tag's 0.03 m.
+    let mut s = at([2.7, -0.3, 0.7]);
+    s.target = [2.65, -2.33, 0.15];
+    let mut out = vec![];
+    m.preferred_actions(&s, &mut out).unwrap();
+    assert!(out.contains(&BACKWARD), "{out:?}");
+    // The estimate 0.5 m to the left (x = 2.2): backward from there grazes T2 (x ≤ 2.0 + 0.345 m).
+    let astray = UavState { odometry: Odometry { error: [-0.5, 0.0], ..s.odometry }, ..s };
+    m.preferred_actions(&astray, &mut out).unwrap();
+    assert!(!out.contains(&BACKWARD), "{out:?}");
+    // 20 s after a fix at 0.02 m/s the clearance is 1.5 · √(0.03² + 0.4² + 0.05² · 20 / 100) = 0.60 m:
+    // the 1.4 m gap is closed.
+    let late = UavState { odometry: Odometry { since_fix: 20.0, ..s.odometry }, ..s };
+    m.preferred_actions(&late, &mut out).unwrap();
+    assert!(!out.contains(&BACKWARD), "{out:?}");
+    // The paper's model has no error in the state and keeps no clearance.
+    let paper = paper_model("paper-four-obstacles-tags", 0);
+    paper.preferred_actions(&late, &mut out).unwrap();
+    assert!(out.contains(&BACKWARD), "{out:?}");
 }
