@@ -255,17 +255,26 @@ mod tests {
     /// (with 1000, it collapses onto a few ancestors' draws and grows overconfident).
     const PARTICLES: usize = 3000;
 
-    /// The filtered belief's checks along `actions` from one true flight of the model.
+    /// The filtered belief's checks along `actions` from one true flight of the model that does
+    /// not end (a drifting vehicle may reach T1 during the hovers; such a flight is flown
+    /// again). The dead reckoning starts at the take-off point, whose x (3.0 m) is a cell
+    /// boundary, and the altimeter's cell can be a 5% one: an update may take a thousand draws a
+    /// particle.
     fn filtered(model: &UavModel, actions: &[ActionId], rng: &mut Rng) -> Vec<BeliefCheck> {
-        let mut truth = model.sample_initial_state(rng).unwrap();
+        let flight = loop {
+            let mut truth = model.sample_initial_state(rng).unwrap();
+            let steps: Vec<_> = actions.iter().map(|&a| model.step(&truth, a, rng).inspect(|s| truth = s.state).unwrap()).collect();
+            if steps.iter().all(|s| !s.terminal) {
+                break steps;
+            }
+        };
         let mut belief = ParticleBelief::initial(model, PARTICLES, rng).unwrap();
         actions
             .iter()
-            .map(|&a| {
-                let step = model.step(&truth, a, rng).unwrap();
-                truth = step.state;
-                belief = belief.update_by_rejection(model, a, &step.observation, PARTICLES, 100 * PARTICLES, rng).unwrap().0;
-                let e = estimated_position(&truth);
+            .zip(&flight)
+            .map(|(&a, step)| {
+                belief = belief.update_by_rejection(model, a, &step.observation, PARTICLES, 1000 * PARTICLES, rng).unwrap().0;
+                let (truth, e) = (step.state, estimated_position(&step.state));
                 BeliefCheck::new(&belief, [truth.position[0], truth.position[1]], [e[0], e[1]]).unwrap()
             })
             .collect()
@@ -282,13 +291,18 @@ mod tests {
         let actions = [HOVER, HOVER, HOVER, HOVER, HOVER, HOVER, FORWARD, HOVER, HOVER];
         let mut rng = rng::seeded(10);
         let spread = filtered(&model, &actions, &mut rng).iter().map(|c| c.spread).collect::<Vec<_>>();
-        // On odometry the prior error of a 0.03 m/s bias grows as √2·0.03·(5 + k) in x–y, from
-        // 0.25 m to 0.47 m; the first observations pin the estimate's cell, not the error.
-        assert!(spread[6] > 2.0 * spread[0] && spread[6] > 0.2, "the spread grows on odometry: {spread:?}");
-        // Read at the start of the eighth action: the error is the tag's 3 cm and a second's drift,
-        // and what is left is the observation's 0.3 m cells (0.12 m in x–y for a uniform cell),
-        // narrowed as later observations cross cell boundaries.
-        assert!(spread[7] < 0.6 * spread[6] && spread[8] < 0.1, "the spread collapses at the fix: {spread:?}");
+        // The dead reckoning starts at the take-off point, so on odometry the spread is the prior
+        // error's: a 0.03 m/s bias for the 5 s hover and the k actions flown, √2·0.03·(5 + k) in
+        // x–y (the white noise adds under 1%), 0.255 m after the first action, 0.509 m after the
+        // seventh.
+        for (k, s) in spread[..7].iter().enumerate() {
+            let expected = 2f64.sqrt() * 0.03 * (6 + k) as f64;
+            assert!((s / expected - 1.0).abs() < 0.1, "the spread grows on odometry: {spread:?}, step {k} against {expected}");
+        }
+        // Read at the start of the eighth action: the error is the tag's 3 cm and a second's
+        // drift, √2·√(0.03² + 0.03²) = 0.06 m in x–y, beside what the observation's 0.3 m cells
+        // leave of the estimate (0.12 m in x–y for a uniform cell): √(0.12² + 0.06²) = 0.134 m.
+        assert!(spread[7] < 0.6 * spread[6] && (spread[8] / 0.134 - 1.0).abs() < 0.15, "the spread collapses at the fix: {spread:?}");
         // The paper's model shrinks the spread on odometry alone.
         sc.planner.odometry_model = OdometryModel::Independent;
         let paper = UavModel::new(&sc, 0).unwrap();
