@@ -166,12 +166,15 @@ def cmd_eval(args: argparse.Namespace) -> int:
 def _results_table(title: str, rows: Sequence[dict], parameters: Sequence[str] = ()) -> Table:
     """Evaluation summary rows as a table; with ``parameters``, a column for each first."""
     t = Table(title=Text(title))
-    for col in (*parameters, "solver", "target", "success", "collision", "out", "timeout", "flight time (s, mean ± SD)", "return (mean ± s.e.)"):
+    for col in (*parameters, "solver", "target", "success", "collision", "out", "timeout", "flight time (s, mean ± SD)", "return (mean ± s.e.)", "tag fixes", "coverage 95%", "NEES"):
         t.add_column(col)
     for r in rows:
         ft = f"{r['flight_time_mean']:.1f} ± {r['flight_time_sd']:.1f}" if _present(r["flight_time_mean"]) else "—"
         target = r["target"] if isinstance(r["target"], str) else _fmt(r["target"])
-        t.add_row(*(f"{r[p]:g}" if isinstance(r[p], float) else str(r[p]) for p in parameters), r["solver"], target, f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['out_of_region_rate']:.0%}", f"{r['timeout_rate']:.0%}", ft, f"{r['return_mean']:.1f} ± {r['return_stderr']:.1f}")
+        fixes = f"{r['tag_fix_rate']:.0%} of runs" if _present(r.get("tag_fix_rate")) else "—"
+        cover = f"{r['belief_coverage_95']:.0%}" if _present(r.get("belief_coverage_95")) else "—"
+        nees = f"{r['belief_nees_mean']:.2f}" if _present(r.get("belief_nees_mean")) else "—"
+        t.add_row(*(f"{r[p]:g}" if isinstance(r[p], float) else str(r[p]) for p in parameters), r["solver"], target, f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['out_of_region_rate']:.0%}", f"{r['timeout_rate']:.0%}", ft, f"{r['return_mean']:.1f} ± {r['return_stderr']:.1f}", fixes, cover, nees)
     return t
 
 
