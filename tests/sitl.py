@@ -242,8 +242,11 @@ for _ in range(5):
 sys.exit(99)
 """
 
-# A pilot's modes: ArduCopter LOITER (5); PX4 AUTO.LOITER (main mode 4, sub mode 3).
-LOITER = {"arducopter": [1, 5, 0], "px4": [1, 4, 3]}
+# A pilot's hold modes: ArduCopter BRAKE (17); PX4 AUTO.LOITER (main mode 4, sub mode 3). Both
+# hold the vehicle without stick input; ArduCopter's LOITER follows the throttle stick, which a
+# SITL without a radio holds at its minimum (a vehicle switched to LOITER at 1.5 m descended to
+# the ground at 2 m/s).
+PILOT_HOLD = {"arducopter": [1, 17, 0], "px4": [1, 4, 3]}
 
 
 def pilot_command(autopilot: Autopilot, command: int, params: list[float]) -> int:

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, LOITER, RATES_CONTROL, SITL_CONTROL, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, PILOT_HOLD, RATES_CONTROL, SITL_CONTROL, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -187,27 +187,27 @@ def flying_for(seconds: float):
     return condition
 
 
-@pytest.mark.unverified
-@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
 def test_a_pilot_switching_the_mode_preempts_the_mission(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     process, observer, run, _ = vehicle.start("paper-five-obstacles", (1.0, 6.5, 0.15))
     assert observer.wait_for(flying_for(8.0), 150.0), (run / "ubnav.log").read_text()[-2000:]
-    assert pilot_command(vehicle.autopilot, MAV_CMD_DO_SET_MODE, LOITER[fixture]) == 0
+    assert pilot_command(vehicle.autopilot, MAV_CMD_DO_SET_MODE, PILOT_HOLD[fixture]) == 0
+    taken = observer.poses()[-1]
     code = process.wait(timeout=30)
     record = json.loads((run / "mission.json").read_text())
     assert code == 0 and record["outcome"] == "preempted", record["events"]
     assert "land" not in [e["kind"] for e in record["events"]], "it never fights the pilot"
     time.sleep(2.0)
-    assert observer.poses()[-1]["armed"] and abs(observer.poses()[-1]["position"][2] - START[2]) < 0.3, "still flying, the pilot's"
+    held = observer.poses()[-1]
+    assert held["armed"] and abs(held["position"][2] - taken["position"][2]) < 0.3, f"still flying where the pilot took it: {taken} then {held}"
     # The pilot lands it.
     assert pilot_command(vehicle.autopilot, MAV_CMD_NAV_LAND, []) == 0
     vehicle.finish(process, observer, run)
     assert not vehicle.poses[-1]["armed"]
 
 
-@pytest.mark.unverified
-@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
 def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     # Paused during a long hover; the mission then goes on (bounded: PX4's may not detect).
@@ -223,8 +223,7 @@ def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
     assert kinds.index("link_restored") > kinds.index("link_hold") and "link_lost" not in kinds
 
 
-@pytest.mark.unverified
-@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
 def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, request):
     # The last test of each autopilot: it kills the one booted for them.
     vehicle = request.getfixturevalue(fixture)
