@@ -251,7 +251,8 @@ PILOT_HOLD = {"arducopter": [1, 17, 0], "px4": [1, 4, 3]}
 
 def pilot_command(autopilot: Autopilot, command: int, params: list[float]) -> int:
     """A second MAVLink client (a pilot's ground station) sends ``command``: on ArduCopter's
-    SERIAL2 (port 5763 + 10 N beside --serial1 tcp:1), on PX4's ground-station link (UDP 18570);
+    SERIAL2 (port 5763 + 10 N beside --serial1 tcp:1), on PX4's onboard-payload link (it sends to
+    UDP 14030; its ground-station link, which the observer listens to, sends only to 14550);
     returns 0 when it was accepted."""
-    address = f"tcp:127.0.0.1:{5763 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else "udpout:127.0.0.1:18570"
+    address = f"tcp:127.0.0.1:{5763 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else "udpin:127.0.0.1:14030"
     return autopilot.inside([sys.executable, "-c", PILOT, address, str(command), *map(str, params)]).wait(timeout=30)

@@ -42,6 +42,16 @@ class Vehicle:
         """Starts a mission of ``base`` from where the vehicle stands, with the cameras and the
         observer on the second link; returns the ubnav process, the observer, the mission
         directory and the scenario (JSON)."""
+        return self.launch(base, target, extra, control, lambda run, scenario: ("run", scenario, "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args))
+
+    def identify(self, base: str) -> tuple[int, Path, dict]:
+        """``ubnav identify --vehicle`` on ``base`` from where the vehicle stands (its tables
+        to ``tables.toml``, its logs to ``logs/``); its exit code, directory and scenario."""
+        process, observer, run, scenario = self.launch(base, (START[0], START[1] - 2.0, 0.15), "", SITL_CONTROL, lambda run, path: ("identify", path, "--vehicle", self.autopilot.connection, "--out", str(run / "tables.toml"), "--logs", str(run / "logs")))
+        code, _ = self.finish(process, observer, run)
+        return code, run, scenario
+
+    def launch(self, base: str, target, extra: str, control: str, command) -> tuple[subprocess.Popen, Observer, Path, dict]:
         self.end_leftover()
         self.count += 1
         run = self.workdir / f"mission{self.count}"
@@ -49,7 +59,7 @@ class Vehicle:
         self.origin = origin_for(START, self.poses, self.origin)
         scenario_path = mission_scenario(run / "scenario.toml", base, self.origin, extra, control)
         log = open(run / "ubnav.log", "w")
-        self.current = process = self.autopilot.inside(ubnav_command("run", str(scenario_path), "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args), stdout=log, stderr=subprocess.STDOUT)
+        self.current = process = self.autopilot.inside(ubnav_command(*command(run, str(scenario_path))), stdout=log, stderr=subprocess.STDOUT)
         self.observer = observer = Observer(self.autopilot, scenario_path, target, self.origin, run / "poses.jsonl")
         return process, observer, run, json.loads(ubnav.load_scenario(scenario_path).to_json())
 
@@ -118,6 +128,35 @@ def assert_flown(code: int, record: dict, scenario: dict, poses: list[dict], run
 
 
 MISSIONS = [(base, solver) for base in TARGETS for solver in ("pomcp", "abt")]
+
+
+# Measured on the SITLs: every manoeuvre flies and logs, but neither velocity loop settles within
+# the action as the planner's model demands: ArduCopter's mean response reached 0.87-0.91 of the
+# step at 1 s (with PSC_VELXY_P 2-6, ATC_INPUT_TC 0.05-0.15), PX4 SIH's 0.82 (MPC_XY_VEL_P_ACC 4).
+@pytest.mark.unverified
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request):
+    vehicle = request.getfixturevalue(fixture)
+    code, run, scenario = vehicle.identify("paper-five-obstacles")
+    assert code == 0, (run / "ubnav.log").read_text()[-3000:]
+    text = (run / "tables.toml").read_text()
+    identified = json.loads(ubnav.load_scenario(mission_scenario(run / "identified.toml", "paper-five-obstacles", vehicle.origin, "", text)).to_json())
+    tables = identified["step_response"]
+    for loop in ("velocity", "heading", "altitude"):
+        # Loaded as a scenario's: each starts at 0 and settles within 2% of 1 by the action's end.
+        assert all(b >= a - 0.05 for a, b in zip(tables[loop], tables[loop][1:])), f"{loop} rises: {tables[loop]}"
+    sensors = identified["sensors"]
+    assert 0.0 < sensors["velocity_sd"] < 0.2 and 0.0 < sensors["heading_sd_deg"] < 3.0 and 0.0 < sensors["altitude_sd"] < 0.1, sensors
+    # Each step's log: the state moved at least half way to its reference within the action.
+    logs = {p.stem: [[float(v) for v in line.split(",")] for line in p.read_text().splitlines()[1:]] for p in (run / "logs").glob("*.csv")}
+    assert sorted(logs) == sorted(["forward", "backward", "left", "right", "turn_left", "turn_right", "climb", "descend"])
+    for name, rows in logs.items():
+        changed = next(i for i, row in enumerate(rows) if row[1] != rows[0][1])
+        start, reference = rows[changed - 1][2], rows[changed][1]
+        end = next(row[2] for row in rows if row[0] >= rows[changed][0] + scenario["actions"]["duration"])
+        assert (end - start) / (reference - start) > 0.5, f"{name}: from {start:.3f} to {end:.3f} of {reference:.3f}"
+    assert not vehicle.poses[-1]["armed"], "landed and disarmed"
+
 
 
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)

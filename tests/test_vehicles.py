@@ -305,3 +305,35 @@ def test_mavsdk_sees_the_fake_as_a_px4_autopilot(tmp_path: Path):
             time.sleep(0.1)
         assert telemetry.armed() is True
         mavsdk.destroy()
+
+
+PERFECT_SENSORS = "[sensors]\nvelocity_sd = 0.0\nvelocity_bias_sd = 0.0\nheading_sd_deg = 0.0\nheading_bias_sd_deg = 0.0\naltitude_sd = 0.0\n"
+
+
+def test_identify_over_mavlink_measures_the_vehicles_own_tables(tmp_path: Path):
+    # The fake flies ubnav's own simulator on the rates path, under the same motion control
+    # module as the built-in identification, with noiseless sensors: the tables measured over
+    # the link are the built-in ones, up to the link's latency (a sample or two of the 50 Hz
+    # telemetry) and, for the altitude, the range's whole centimetres (0.033 of the 0.3 m step).
+    path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
+    port, out = free_port(), tmp_path / "tables.toml"
+    with fake_px4(path, FAR, port) as fake:
+        code = main(["identify", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--out", str(out), "--logs", str(tmp_path / "logs")])
+        assert fake.wait_for("mode AUTO.LAND"), fake.lines
+    assert code == 0
+    defaults = json.loads(ubnav.load_scenario(path).to_json())["step_response"]
+    identified = json.loads(ubnav.Scenario.from_toml(dict(builtin_scenarios())["paper-five-obstacles"] + out.read_text()).to_json())
+    for loop, tolerance in (("velocity", 0.05), ("heading", 0.05), ("altitude", 0.07)):
+        assert identified["step_response"][loop] == pytest.approx(defaults[loop], abs=tolerance), (loop, identified["step_response"][loop])
+    sensors = identified["sensors"]
+    assert sensors["velocity_sd"] < 0.01 and sensors["heading_sd_deg"] < 0.1 and sensors["altitude_sd"] < 0.01, sensors
+    assert sorted(p.stem for p in (tmp_path / "logs").glob("*.csv")) == sorted(["forward", "backward", "left", "right", "turn_left", "turn_right", "climb", "descend"])
+
+
+def test_identify_refuses_a_bad_vehicle_or_two_sources(tmp_path: Path, capsys):
+    assert main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:70000"]) == 2
+    assert "port `70000` must be a number from 1 to 65535" in capsys.readouterr().err
+    log = tmp_path / "step.csv"
+    log.write_text("time,reference,measured\n0,0,0\n")
+    assert main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:14540", "--log", str(log)]) == 2
+    assert "either --vehicle or --log" in capsys.readouterr().err

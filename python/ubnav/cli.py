@@ -16,10 +16,10 @@ from rich.text import Text
 
 from rich.progress import Progress, SpinnerColumn, TextColumn
 
-from ubnav._core import MAX_THREADS, Error, UavModel, __version__, seconds_problem, solver_catalog
+from ubnav._core import MAX_THREADS, Error, UavModel, __version__, check_connection, seconds_problem, solver_catalog
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
-from ubnav.identify import LOOPS, as_toml, identify
+from ubnav.identify import LOOPS, as_toml, identify, identify_vehicle
 from ubnav.missions import evaluate, fly_logged, outcome_line, parse_solvers, parse_target, parse_targets
 from ubnav.scenarios import builtin_names, load_scenario
 
@@ -261,7 +261,14 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
-    text = as_toml(identify(scenario, Path(args.log) if args.log else None, args.loop))
+    if args.vehicle is not None:
+        if args.log is not None:
+            raise ValueError("give either --vehicle or --log, not both")
+        check_connection(args.vehicle)
+        identified = identify_vehicle(scenario, args.vehicle, Path(args.logs) if args.logs else None)
+        text = as_toml(identified["step_response"], identified["noise"])
+    else:
+        text = as_toml(identify(scenario, Path(args.log) if args.log else None, args.loop))
     if args.out:
         write_text(Path(args.out), text, "step-response tables")
         console.print(Text(f"step-response tables written to {args.out}"))
@@ -382,6 +389,8 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
     ident.add_argument("--log", metavar="CSV", help="a flight log (columns time,reference,measured) of one step; default: the built-in simulator")
     ident.add_argument("--loop", choices=LOOPS, help="which loop the log's step is on (with --log)")
+    ident.add_argument("--vehicle", metavar="CONNECTION", help="fly the step-response manoeuvres on a MAVLink vehicle (as `ubnav run --vehicle`) and measure its tables and hover noise")
+    ident.add_argument("--logs", metavar="DIR", help="with --vehicle: write each step's log to DIR/STEP.csv")
     ident.add_argument("--out", metavar="FILE", help="write the tables to FILE instead of printing them")
     ident.set_defaults(run=cmd_identify)
 

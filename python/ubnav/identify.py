@@ -49,7 +49,28 @@ def identify(scenario: Scenario, log: Path | None = None, loop: str | None = Non
     return tables
 
 
-def as_toml(tables: dict) -> str:
+def identify_vehicle(scenario: Scenario, connection: str, logs: Path | None = None, abort: _core.MissionAbort | None = None) -> dict:
+    """The step-response tables and the hover noise measured by flying the manoeuvres on the
+    MAVLink vehicle at ``connection`` (docs/vehicles.md); each step's log is written to
+    ``logs/STEP.csv`` (columns time,reference,measured, readable by ``ubnav identify --log``)
+    when ``logs`` is given, also when a loop does not settle within an action (a ValueError
+    with each step's table)."""
+    identified = _core.identify_vehicle(scenario, connection, abort=abort)
+    if logs is not None:
+        logs.mkdir(parents=True, exist_ok=True)
+        for name, rows in identified["logs"].items():
+            text = "time,reference,measured\n" + "".join(f"{t:.4f},{r:.6f},{m:.6f}\n" for t, r, m in rows)
+            (logs / f"{name}.csv").write_text(text)
+    if identified["step_response"] is None:
+        raise ValueError(f"no step-response tables: {identified['problem']}" + (f" (the logs are in {logs})" if logs is not None else ""))
+    return identified
+
+
+def as_toml(tables: dict, noise: dict | None = None) -> str:
     row = lambda values: "[" + ", ".join(f"{v:.3f}" for v in values) + "]"  # noqa: E731
     body = "\n".join(f"{name} = {row(tables[name])}" for name in LOOPS)
-    return f"[step_response]\ndt = {tables['dt']}\n{body}\n"
+    text = f"[step_response]\ndt = {tables['dt']}\n{body}\n"
+    if noise is not None:
+        text += f"\n[sensors]\n# The spread of the vehicle's readings in a hover ({noise['samples']} samples).\n"
+        text += "".join(f"{key} = {noise[key]:.4f}\n" for key in ("velocity_sd", "heading_sd_deg", "altitude_sd"))
+    return text

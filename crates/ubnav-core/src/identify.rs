@@ -125,23 +125,55 @@ pub fn simulate_step(scenario: &Scenario, which: Loop, size: f64, duration: f64)
     Ok(log)
 }
 
+/// The sizes of the identification steps, Table 1's: the largest forward and lateral speeds
+/// of the actions, a 30° turn and the largest climb (m/s, m/s, rad, m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSizes {
+    pub forward: f64,
+    pub lateral: f64,
+    pub heading: f64,
+    pub climb: f64,
+}
+
+impl StepSizes {
+    pub fn of(scenario: &Scenario) -> Result<Self, String> {
+        let actions = &scenario.actions.list;
+        let largest = |f: fn(&crate::scenario::ActionSpec) -> f64| actions.iter().map(f).fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a });
+        let sizes = Self { forward: largest(|a| a.forward).abs(), lateral: largest(|a| a.lateral).abs(), heading: 30f64.to_radians(), climb: largest(|a| a.climb).abs() };
+        for (which, size) in [(Loop::Velocity, sizes.forward), (Loop::Altitude, sizes.climb)] {
+            if size == 0.0 {
+                return Err(format!("no action moves the {which:?} loop: nothing to identify"));
+            }
+        }
+        Ok(sizes)
+    }
+}
+
 /// The three tables of the scenario's vehicle and controllers, on the scenario's `dt`: steps of
 /// Table 1's sizes (the largest forward speed, a 30° turn, the largest climb).
 pub fn identify_simulated(scenario: &Scenario) -> Result<StepResponse, String> {
     let dt = scenario.step_response.dt;
     let duration = scenario.actions.duration;
-    let actions = &scenario.actions.list;
-    let largest = |f: fn(&crate::scenario::ActionSpec) -> f64| actions.iter().map(f).fold(0.0, |a: f64, b| if b.abs() > a.abs() { b } else { a });
-    let speed = largest(|a| a.forward);
-    let climb = largest(|a| a.climb);
+    let sizes = StepSizes::of(scenario)?;
     let table = |which: Loop, size: f64| -> Result<Vec<f64>, String> {
-        if size == 0.0 {
-            return Err(format!("no action moves the {which:?} loop: nothing to identify"));
-        }
         let log = simulate_step(scenario, which, size, duration).map_err(|e| e.to_string())?;
         response_from_log(&log, dt, duration)
     };
-    Ok(StepResponse { dt, velocity: table(Loop::Velocity, speed)?, heading: table(Loop::Heading, 30f64.to_radians())?, altitude: table(Loop::Altitude, climb)? })
+    Ok(StepResponse { dt, velocity: table(Loop::Velocity, sizes.forward)?, heading: table(Loop::Heading, sizes.heading)?, altitude: table(Loop::Altitude, sizes.climb)? })
+}
+
+/// The mean of several normalised responses of one loop (steps both ways, forward and
+/// sideways), which must settle: the planner's model holds each action's response to have
+/// reached its reference by the action's end (within 2%, as the scenario's validation demands).
+pub fn mean_response(which: Loop, tables: &[Vec<f64>]) -> Result<Vec<f64>, String> {
+    let n = tables.first().map(Vec::len).ok_or_else(|| format!("no {which:?} step was flown"))?;
+    let mean: Vec<f64> = (0..n).map(|k| tables.iter().map(|t| t[k]).sum::<f64>() / tables.len() as f64).collect();
+    let last = mean[n - 1];
+    if (last - 1.0).abs() > 0.02 {
+        let rounded: Vec<String> = mean.iter().map(|v| format!("{v:.3}")).collect();
+        return Err(format!("the {which:?} response reaches {last:.3} of its step by the end of the action, not 1 ± 0.02 ([{}]): the vehicle does not settle within an action; make its loop faster (docs/vehicles.md)", rounded.join(", ")));
+    }
+    Ok(mean)
 }
 
 #[cfg(test)]
@@ -186,6 +218,17 @@ mod tests {
         log[7].measured = 0.5;
         log[2].reference = f64::INFINITY;
         assert!(response_from_log(&log, 0.1, 1.0).unwrap_err().starts_with("row 3 (not counting the header): reference is inf"));
+    }
+
+    #[test]
+    fn responses_are_averaged_and_must_settle() {
+        let a = vec![0.0, 0.4, 0.98];
+        let b = vec![0.0, 0.6, 1.02];
+        assert_eq!(mean_response(Loop::Velocity, &[a, b.clone()]).unwrap(), vec![0.0, 0.5, 1.0]);
+        let slow = vec![0.0, 0.3, 0.9];
+        let e = mean_response(Loop::Heading, &[slow, b]).unwrap_err();
+        assert!(e.contains("Heading response reaches 0.960") && e.contains("[0.000, 0.450, 0.960]"), "{e}");
+        assert!(mean_response(Loop::Altitude, &[]).unwrap_err().contains("no Altitude step"));
     }
 
     #[test]

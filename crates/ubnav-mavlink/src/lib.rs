@@ -12,6 +12,7 @@
 //! `LANDING_TARGET` convention for camera detections and the failsafes.
 
 mod address;
+mod identify;
 mod link;
 mod protocol;
 
@@ -29,6 +30,7 @@ use ubnav_core::seconds::{self, SecondsError};
 use ubnav_core::vehicle::{Command, DriverError, Reference, SensorReadings, TruePose, VehicleDriver, VehicleEvent};
 
 pub use address::mavlink_address;
+pub use identify::{HoverNoise, Identified, IdentifyError, identify_vehicle};
 pub use protocol::{Autopilot, SEARCH_TARGET_NUM};
 
 use link::{Heartbeat, Link};

@@ -1,9 +1,16 @@
 //! System identification from Python: the closed-loop step-response tables.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use ubnav_core::identify::{self, LogSample};
 
+use crate::errors::VehicleError;
+use crate::mission::interruptible;
 use crate::scenario::PyScenario;
+use crate::vehicle::PyMissionAbort;
 
 /// The scenario's `[step_response]` tables measured on the built-in simulator with its
 /// `[vehicle]` and `[control]` values: a dict with dt, velocity, heading and altitude.
@@ -11,7 +18,7 @@ use crate::scenario::PyScenario;
 pub fn identify_simulated(py: Python<'_>, scenario: &PyScenario) -> PyResult<Py<PyAny>> {
     let sc = &scenario.inner;
     let tables = py.detach(|| identify::identify_simulated(sc)).map_err(pyo3::exceptions::PyValueError::new_err)?;
-    let d = pyo3::types::PyDict::new(py);
+    let d = PyDict::new(py);
     d.set_item("dt", tables.dt)?;
     d.set_item("velocity", tables.velocity)?;
     d.set_item("heading", tables.heading)?;
@@ -31,4 +38,52 @@ pub fn response_from_log(time: Vec<f64>, reference: Vec<f64>, measured: Vec<f64>
     }
     let log: Vec<LogSample> = time.iter().zip(&reference).zip(&measured).map(|((t, r), m)| LogSample { time: *t, reference: *r, measured: *m }).collect();
     identify::response_from_log(&log, dt, duration).map_err(pyo3::exceptions::PyValueError::new_err)
+}
+
+/// Flies the step-response manoeuvres on the MAVLink vehicle at `connection` (take-off, a
+/// hover, velocity steps forward, backward, left and right, a turn each way, a climb and a
+/// descent, landing) and returns a dict: `step_response` (dt, velocity, heading, altitude; None
+/// with the reason in `problem` when a loop does not settle within an action),
+/// `noise` (velocity_sd, heading_sd_deg, altitude_sd, samples: the spread of the readings in
+/// the hover) and `logs` (each step's name to its [time, reference, measured] rows). Ctrl-C (or
+/// `abort.abort()`) lands the vehicle and raises KeyboardInterrupt.
+#[pyfunction]
+#[pyo3(signature = (scenario, connection, *, abort = None))]
+pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, abort: Option<&PyMissionAbort>) -> PyResult<Py<PyAny>> {
+    let flag = abort.map_or_else(|| Arc::new(AtomicBool::new(false)), |a| a.flag.clone());
+    let sc = &scenario.inner;
+    let flown = interruptible(py, &flag, || ubnav_mavlink::identify_vehicle(connection, sc, &flag))?;
+    let identified = match flown {
+        Ok(identified) => identified,
+        Err(_) if flag.load(Ordering::Relaxed) => return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("the manoeuvres were interrupted; the vehicle was told to land")),
+        Err(e) => return Err(VehicleError::new_err(e.to_string())),
+    };
+    let d = PyDict::new(py);
+    match &identified.step_response {
+        Ok(sr) => {
+            let tables = PyDict::new(py);
+            tables.set_item("dt", sr.dt)?;
+            tables.set_item("velocity", sr.velocity.clone())?;
+            tables.set_item("heading", sr.heading.clone())?;
+            tables.set_item("altitude", sr.altitude.clone())?;
+            d.set_item("step_response", tables)?;
+        }
+        Err(problem) => {
+            d.set_item("step_response", py.None())?;
+            d.set_item("problem", problem)?;
+        }
+    }
+    let noise = PyDict::new(py);
+    let n = &identified.noise;
+    noise.set_item("velocity_sd", n.velocity_sd)?;
+    noise.set_item("heading_sd_deg", n.heading_sd_deg)?;
+    noise.set_item("altitude_sd", n.altitude_sd)?;
+    noise.set_item("samples", n.samples)?;
+    d.set_item("noise", noise)?;
+    let logs = PyDict::new(py);
+    for (name, log) in &identified.logs {
+        logs.set_item(name, log.iter().map(|s| [s.time, s.reference, s.measured]).collect::<Vec<_>>())?;
+    }
+    d.set_item("logs", logs)?;
+    Ok(d.into_any().unbind())
 }

@@ -52,5 +52,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vehicle::check_connection, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify_simulated, m)?)?;
     m.add_function(wrap_pyfunction!(identify::response_from_log, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify_vehicle, m)?)?;
     Ok(())
 }

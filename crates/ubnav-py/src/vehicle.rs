@@ -81,7 +81,7 @@ impl PySimVehicle {
 #[pyclass(name = "MissionAbort", module = "ubnav._core", frozen)]
 #[derive(Default)]
 pub struct PyMissionAbort {
-    flag: Arc<AtomicBool>,
+    pub(crate) flag: Arc<AtomicBool>,
 }
 
 #[pymethods]

@@ -1,0 +1,306 @@
+//! `ubnav identify --vehicle`: the step-response manoeuvres of the paper's Section 5.3 flown on
+//! the real vehicle, so that the planner's `[step_response]` tables are the vehicle's own. After
+//! the take-off the vehicle hovers (its readings there give the sensor noise), then flies each
+//! step from hover: a velocity step forward, backward, left and right, a turn each way and a climb
+//! and a descent, each of the scenario's largest size for one action, with a hover between them.
+//! Each step's log gives a normalised response (`ubnav_core::identify::response_from_log`); the
+//! steps of one loop are averaged. It lands at the end, and on any failure or interruption.
+
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use ubnav_core::control::{Measured, MotionController};
+use ubnav_core::geometry::Aabb;
+use ubnav_core::identify::{self, LogSample, Loop, StepSizes};
+use ubnav_core::scenario::{Scenario, StepResponse};
+use ubnav_core::vehicle::{Reference, SensorReadings, VehicleDriver};
+
+use crate::{MavlinkDriver, MavlinkError, TakeoffEnd};
+
+/// How long the vehicle hovers before the first step, its readings giving the noise (s).
+const NOISE_HOVER: f64 = 5.0;
+/// The hover before each step, so that it starts from rest (s), back over the start.
+const SETTLE: f64 = 3.0;
+/// The position hold of that hover: the velocity commanded towards the start per metre away
+/// (1/s), at most `HOLD_SPEED` (m/s). A velocity-commanded vehicle drifts otherwise (PX4's SIH
+/// ran 3.5 m off in the manoeuvres' 40 s).
+const HOLD_GAIN: f64 = 1.0;
+const HOLD_SPEED: f64 = 0.3;
+/// The hover logged before each step's reference change (s).
+const BEFORE_STEP: f64 = 0.5;
+
+/// One manoeuvre: a step of one loop from hover.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    name: &'static str,
+    which: Loop,
+    /// Forward and lateral velocity (m/s), or the heading (rad) or altitude (m) change.
+    forward: f64,
+    lateral: f64,
+    change: f64,
+}
+
+fn steps(sizes: &StepSizes) -> Vec<Step> {
+    let velocity = |name, forward, lateral| Step { name, which: Loop::Velocity, forward, lateral, change: 0.0 };
+    let lateral = if sizes.lateral > 0.0 { sizes.lateral } else { sizes.forward };
+    vec![
+        velocity("forward", sizes.forward, 0.0),
+        velocity("backward", -sizes.forward, 0.0),
+        velocity("left", 0.0, lateral),
+        velocity("right", 0.0, -lateral),
+        Step { name: "turn_left", which: Loop::Heading, forward: 0.0, lateral: 0.0, change: sizes.heading },
+        Step { name: "turn_right", which: Loop::Heading, forward: 0.0, lateral: 0.0, change: -sizes.heading },
+        Step { name: "climb", which: Loop::Altitude, forward: 0.0, lateral: 0.0, change: sizes.climb },
+        Step { name: "descend", which: Loop::Altitude, forward: 0.0, lateral: 0.0, change: -sizes.climb },
+    ]
+}
+
+/// The sensor noise seen in a hover: the standard deviations of the readings about their means.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoverNoise {
+    /// Forward and lateral velocity, pooled (m/s).
+    pub velocity_sd: f64,
+    pub heading_sd_deg: f64,
+    pub altitude_sd: f64,
+    pub samples: usize,
+}
+
+/// What the manoeuvres gave: the tables (or why they cannot be a scenario's: a loop that does
+/// not settle within an action, with each step's table), the noise, and each step's log (time
+/// from the log's start, the loop's reference and its measured state; heading in radians).
+#[derive(Debug, Clone)]
+pub struct Identified {
+    pub step_response: Result<StepResponse, String>,
+    pub noise: HoverNoise,
+    pub logs: Vec<(String, Vec<LogSample>)>,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IdentifyError {
+    #[error(transparent)]
+    Vehicle(#[from] MavlinkError),
+    #[error(transparent)]
+    Takeoff(#[from] TakeoffEnd),
+    #[error("the manoeuvres need room the scenario's region does not have: {0}")]
+    Room(String),
+    #[error("{0} during the manoeuvres; landing")]
+    Interrupted(String),
+    #[error("the vehicle left the scenario's flying region during the `{step}` step (estimated at {position}); landing")]
+    OutOfRegion { step: String, position: String },
+    #[error("`{step}` step: {problem}")]
+    Response { step: String, problem: String },
+}
+
+/// Flies the manoeuvres on the vehicle at `connection` and measures the `[step_response]`
+/// tables on the scenario's `dt` and action duration; lands at the end whatever happens.
+pub fn identify_vehicle(connection: &str, scenario: &Scenario, abort: &AtomicBool) -> Result<Identified, IdentifyError> {
+    let sizes = StepSizes::of(scenario).map_err(IdentifyError::Room)?;
+    let fence = Aabb::new(scenario.region.min, scenario.region.max).inflated(scenario.failsafe.geofence_margin);
+    check_room(scenario, &sizes)?;
+    let model = std::sync::Arc::new(ubnav_core::models::uav::UavModel::for_planning(scenario, scenario.uav.start).map_err(|e| IdentifyError::Room(e.to_string()))?);
+    let mut driver = MavlinkDriver::connect(connection, scenario, model)?;
+    let hover = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading: scenario.uav.heading_deg.to_radians(), altitude: scenario.uav.start[2] };
+    driver.take_off(hover, abort)?;
+    let flown = fly_steps(&mut driver, scenario, &sizes, hover, &fence, abort);
+    let _ = driver.land();
+    flown
+}
+
+/// The steps must fit in the region around the start: two steps' flight each way in x and y
+/// (a lagging vehicle runs on after its step), the climb above and the descent below.
+fn check_room(scenario: &Scenario, sizes: &StepSizes) -> Result<(), IdentifyError> {
+    let reach = 2.0 * sizes.forward.max(sizes.lateral) * scenario.actions.duration;
+    let [x, y, z] = scenario.uav.start;
+    let (min, max) = (scenario.region.min, scenario.region.max);
+    let needed = Aabb::new([x - reach, y - reach, z - sizes.climb], [x + reach, y + reach, z + sizes.climb]);
+    if (0..3).any(|i| needed.min[i] < min[i] || needed.max[i] > max[i]) {
+        return Err(IdentifyError::Room(format!("the steps from uav.start {:?} reach {:?} to {:?}, beyond region {:?} to {:?}", scenario.uav.start, needed.min, needed.max, min, max)));
+    }
+    Ok(())
+}
+
+fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, sizes: &StepSizes, hover: Reference, fence: &Aabb, abort: &AtomicBool) -> Result<Identified, IdentifyError> {
+    let mut controller = MotionController::new(&scenario.control);
+    let (dt, duration) = (scenario.step_response.dt, scenario.actions.duration);
+    let mut reference = hover;
+    let home = [scenario.uav.start[0], scenario.uav.start[1]];
+    let quiet = driver.fly_logged(&mut controller, &reference, NOISE_HOVER, abort, fence, "hover", Instant::now())?;
+    let noise = hover_noise(&quiet);
+    let mut tables: Vec<(Loop, &str, Vec<f64>)> = Vec::new();
+    let mut logs = Vec::new();
+    for step in steps(sizes) {
+        driver.hold_over(&mut controller, &reference, home, SETTLE - BEFORE_STEP, abort, fence, step.name)?;
+        let epoch = Instant::now();
+        let before = driver.fly_logged(&mut controller, &reference, BEFORE_STEP, abort, fence, step.name, epoch)?;
+        let during_reference = Reference { forward_velocity: step.forward, lateral_velocity: step.lateral, heading: reference.heading + if step.which == Loop::Heading { step.change } else { 0.0 }, altitude: reference.altitude + if step.which == Loop::Altitude { step.change } else { 0.0 } };
+        // A little past the action, so that its last sample is inside the log.
+        let during = driver.fly_logged(&mut controller, &during_reference, duration + 0.1, abort, fence, step.name, epoch)?;
+        let log = step_log(&step, &reference, &during_reference, &before, &during);
+        let table = identify::response_from_log(&log, dt, duration).map_err(|problem| IdentifyError::Response { step: step.name.to_owned(), problem })?;
+        tables.push((step.which, step.name, table));
+        logs.push((step.name.to_owned(), log));
+        // Velocity steps last one action, as the planner's; a turn or a climb holds its new
+        // heading or altitude, and the opposite step brings it back.
+        reference = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, ..during_reference };
+    }
+    driver.hold_over(&mut controller, &reference, home, SETTLE, abort, fence, "hover")?;
+    let of = |which: Loop| -> Result<Vec<f64>, String> {
+        let of_loop: Vec<&(Loop, &str, Vec<f64>)> = tables.iter().filter(|(w, _, _)| *w == which).collect();
+        identify::mean_response(which, &of_loop.iter().map(|(_, _, t)| t.clone()).collect::<Vec<_>>()).map_err(|problem| {
+            let each: Vec<String> = of_loop.iter().map(|(_, name, t)| format!("{name} [{}]", t.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>().join(", "))).collect();
+            format!("{problem}; the steps: {}", each.join("; "))
+        })
+    };
+    let step_response = (|| Ok(StepResponse { dt, velocity: of(Loop::Velocity)?, heading: of(Loop::Heading)?, altitude: of(Loop::Altitude)? }))();
+    Ok(Identified { step_response, noise, logs })
+}
+
+/// The loop's reference and measured state over the hover before a step and the step itself
+/// (their times on one clock), the heading unwrapped around the hover's so that a turn through
+/// ±180° stays continuous.
+fn step_log(step: &Step, before_reference: &Reference, during_reference: &Reference, before: &[(f64, SensorReadings)], during: &[(f64, SensorReadings)]) -> Vec<LogSample> {
+    let pick = |r: &Reference, s: &SensorReadings| -> (f64, f64) {
+        match step.which {
+            Loop::Velocity if step.forward != 0.0 => (r.forward_velocity, s.forward_velocity),
+            Loop::Velocity => (r.lateral_velocity, s.lateral_velocity),
+            Loop::Heading => (r.heading, before_reference.heading + wrap(s.heading - before_reference.heading)),
+            Loop::Altitude => (r.altitude, s.altitude),
+        }
+    };
+    let samples = |readings: &[(f64, SensorReadings)], reference: &Reference| -> Vec<LogSample> {
+        readings
+            .iter()
+            .map(|(time, s)| {
+                let (reference, measured) = pick(reference, s);
+                LogSample { time: *time, reference, measured }
+            })
+            .collect()
+    };
+    [samples(before, before_reference), samples(during, during_reference)].concat()
+}
+
+fn wrap(angle: f64) -> f64 {
+    angle.sin().atan2(angle.cos())
+}
+
+fn hover_noise(readings: &[(f64, SensorReadings)]) -> HoverNoise {
+    let sd = |values: &mut dyn Iterator<Item = f64>| -> f64 {
+        let v: Vec<f64> = values.collect();
+        let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len().max(2) - 1) as f64).sqrt()
+    };
+    let (forward, lateral) = (sd(&mut readings.iter().map(|(_, r)| r.forward_velocity)), sd(&mut readings.iter().map(|(_, r)| r.lateral_velocity)));
+    let heading0 = readings.first().map_or(0.0, |(_, r)| r.heading);
+    HoverNoise {
+        velocity_sd: ((forward * forward + lateral * lateral) / 2.0).sqrt(),
+        heading_sd_deg: sd(&mut readings.iter().map(|(_, r)| wrap(r.heading - heading0))).to_degrees(),
+        altitude_sd: sd(&mut readings.iter().map(|(_, r)| r.altitude)),
+        samples: readings.len(),
+    }
+}
+
+impl MavlinkDriver {
+    /// Hovers at `reference`'s heading and altitude for `seconds`, flying back towards `home`
+    /// (world x, y).
+    #[allow(clippy::too_many_arguments)]
+    fn hold_over(&mut self, controller: &mut MotionController, reference: &Reference, home: [f64; 2], seconds: f64, abort: &AtomicBool, fence: &Aabb, step: &str) -> Result<(), IdentifyError> {
+        let until = Instant::now() + Duration::from_secs_f64(seconds);
+        while Instant::now() < until {
+            let position = self.link.shared().telemetry.position_ned.map(|p| ubnav_core::frames::ned_to_world(p, self.origin));
+            let toward = position.map_or([0.0; 3], |p| {
+                let v = [HOLD_GAIN * (home[0] - p[0]), HOLD_GAIN * (home[1] - p[1]), 0.0];
+                let scale = (HOLD_SPEED / v[0].hypot(v[1])).min(1.0);
+                ubnav_core::frames::world_to_body([v[0] * scale, v[1] * scale, 0.0], reference.heading)
+            });
+            let back = Reference { forward_velocity: toward[0], lateral_velocity: toward[1], ..*reference };
+            self.fly_logged(controller, &back, 0.1, abort, fence, step, Instant::now())?;
+        }
+        Ok(())
+    }
+
+    /// Flies `reference` under the motion control module for `seconds`, as a mission's command
+    /// would be, and returns the readings of every control period with their time (s since
+    /// `epoch`); stops (and the caller lands) when the operator aborts, the link is
+    /// lost or the estimated position leaves `fence`.
+    fn fly_logged(&mut self, controller: &mut MotionController, reference: &Reference, seconds: f64, abort: &AtomicBool, fence: &Aabb, step: &str, epoch: Instant) -> Result<Vec<(f64, SensorReadings)>, IdentifyError> {
+        let dt = 1.0 / self.control.rate;
+        let start = Instant::now();
+        let mut log = Vec::new();
+        let mut next = start;
+        while start.elapsed().as_secs_f64() < seconds {
+            self.interruption(abort).map_err(|end| {
+                IdentifyError::Interrupted(match end {
+                    TakeoffEnd::LinkLost(why) => why,
+                    _ => "the operator aborted".to_owned(),
+                })
+            })?;
+            let readings = self.link.shared().telemetry.take_readings(&self.model, self.origin);
+            if let Some(p) = self.link.shared().telemetry.position_ned.map(|p| ubnav_core::frames::ned_to_world(p, self.origin))
+                && !fence.contains(p)
+            {
+                return Err(IdentifyError::OutOfRegion { step: step.to_owned(), position: format!("({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]) });
+            }
+            let measured = Measured { forward_velocity: readings.forward_velocity, lateral_velocity: readings.lateral_velocity, heading: readings.heading, altitude: readings.altitude };
+            let command = controller.command(reference, &measured, dt);
+            let at = epoch.elapsed().as_secs_f64();
+            self.send(&command).map_err(|e| MavlinkError::Io(e.to_string()))?;
+            log.push((at, readings));
+            next += Duration::from_secs_f64(dt);
+            if let Some(wait) = next.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
+        Ok(log)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ubnav_core::scenario::builtin;
+
+    fn readings(t: f64, forward: f64, heading: f64) -> (f64, SensorReadings) {
+        (t, SensorReadings { forward_velocity: forward, heading, altitude: 0.7, ..SensorReadings::default() })
+    }
+
+    #[test]
+    fn a_step_log_joins_the_hover_and_the_step_on_one_clock() {
+        let step = Step { name: "forward", which: Loop::Velocity, forward: 0.6, lateral: 0.0, change: 0.0 };
+        let hover = Reference { heading: 1.0, altitude: 0.7, ..Reference::default() };
+        let during = Reference { forward_velocity: 0.6, ..hover };
+        let log = step_log(&step, &hover, &during, &[readings(0.0, 0.0, 1.0), readings(0.5, 0.01, 1.0)], &[readings(0.51, 0.02, 1.0), readings(0.9, 0.3, 1.0)]);
+        let rows: Vec<(f64, f64, f64)> = log.iter().map(|s| (s.time, s.reference, s.measured)).collect();
+        assert_eq!(rows, vec![(0.0, 0.0, 0.0), (0.5, 0.0, 0.01), (0.51, 0.6, 0.02), (0.9, 0.6, 0.3)]);
+        // The step is found at the reference change.
+        assert_eq!(identify::response_from_log(&log, 0.39, 0.39).unwrap(), vec![0.0, (0.3 - 0.01) / (0.6 - 0.01)]);
+    }
+
+    #[test]
+    fn a_turn_through_south_stays_continuous() {
+        // Heading 170° turned 30° left: the readings wrap to −160°, the log reads 200°.
+        let step = Step { name: "turn_left", which: Loop::Heading, forward: 0.0, lateral: 0.0, change: 30f64.to_radians() };
+        let hover = Reference { heading: 170f64.to_radians(), ..Reference::default() };
+        let during = Reference { heading: 200f64.to_radians(), ..hover };
+        let log = step_log(&step, &hover, &during, &[readings(0.0, 0.0, 170f64.to_radians())], &[readings(0.0, 0.0, (-160f64).to_radians())]);
+        assert!((log[1].measured.to_degrees() - 200.0).abs() < 1e-9, "{}", log[1].measured.to_degrees());
+    }
+
+    #[test]
+    fn the_noise_is_the_spread_of_the_hover_readings() {
+        let quiet: Vec<(f64, SensorReadings)> = (0..4).map(|i| (i as f64, SensorReadings { forward_velocity: [0.1, -0.1, 0.1, -0.1][i], lateral_velocity: [0.1, -0.1, 0.1, -0.1][i], heading: 1.0 + [0.01, -0.01, 0.01, -0.01][i], altitude: 0.7 + [0.02, -0.02, 0.02, -0.02][i], ..SensorReadings::default() })).collect();
+        let noise = hover_noise(&quiet);
+        // The sample standard deviation of ±a, four samples: a · √(4/3).
+        let k = (4.0f64 / 3.0).sqrt();
+        assert!((noise.velocity_sd - 0.1 * k).abs() < 1e-12 && (noise.altitude_sd - 0.02 * k).abs() < 1e-12, "{noise:?}");
+        assert!((noise.heading_sd_deg - 0.01f64.to_degrees() * k).abs() < 1e-9 && noise.samples == 4, "{noise:?}");
+    }
+
+    #[test]
+    fn the_manoeuvres_must_fit_the_region() {
+        let mut sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+        check_room(&sc, &StepSizes::of(&sc).unwrap()).unwrap();
+        sc.uav.start = [0.5, 0.55, 0.7];
+        let e = check_room(&sc, &StepSizes::of(&sc).unwrap()).unwrap_err();
+        assert!(e.to_string().contains("beyond region"), "{e}");
+    }
+}
