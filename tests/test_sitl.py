@@ -130,9 +130,11 @@ def assert_flown(code: int, record: dict, scenario: dict, poses: list[dict], run
 MISSIONS = [(base, solver) for base in TARGETS for solver in ("pomcp", "abt")]
 
 
-# Measured on the SITLs: every manoeuvre flies and logs, but neither velocity loop settles within
-# the action as the planner's model demands: ArduCopter's mean response reached 0.87-0.91 of the
-# step at 1 s (with PSC_VELXY_P 2-6, ATC_INPUT_TC 0.05-0.15), PX4 SIH's 0.82 (MPC_XY_VEL_P_ACC 4).
+# Measured on the SITLs: every manoeuvre flies and logs, but the loops do not settle within the
+# action as the planner's model demands. ArduCopter: velocity 0.87-0.91 of the step at 1 s with
+# tests/sitl_arducopter.parm (PSC_VELXY_P 2-6, ATC_INPUT_TC 0.05-0.15 alike), 0.98 with
+# PSC_VELXY_P 4 and PSC_VELXY_FF 0.5; heading 1.10 (still rising, then overshooting), altitude
+# 0.72 (kp 1.5 over its climb response). PX4 SIH: velocity 0.82-0.90 (MPC_XY_VEL_P_ACC 4).
 @pytest.mark.unverified
 @pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request):
@@ -164,11 +166,12 @@ def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, 
     assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", solver))
 
 
-# Measured on the PX4 SIH SITL: the simulator's true heading stayed 10-14° off the estimate the
-# vehicle holds at the plan's 90° (ATTITUDE read 88-90°), its velocity response lags (a step from
-# hover covered half of 0.6 m), and the planner's step-response tables are the built-in
-# simulator's: missions hovered on depleted beliefs and timed out or reached the target late.
-# Identifying the tables on the SITL (`ubnav identify --vehicle`) is not done yet.
+# Measured on the PX4 SIH SITL: the simulator's true heading stayed 10-18° off the estimate the
+# vehicle holds at the plan's 90° (ATTITUDE read 88-90°; 18.4° and 14.9° from the first step in
+# two of four missions, 4° in a third), its velocity response lags (a step from hover covered half
+# of 0.6 m), and the planner's step-response tables are the built-in simulator's (`ubnav identify
+# --vehicle` measured a velocity response of 0.90 of the step at the action's end, not settled):
+# three of four missions detected their target, none passed the observer's step checks.
 PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 10-14° off its estimate, step-response tables not identified on it", strict=False)
 # Bounds a PX4 mission that does not find the target (the paper's 120 s would take the suite's time).
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
@@ -195,7 +198,7 @@ def interrupt_when(vehicle: Vehicle, condition, base="paper-five-obstacles"):
     return vehicle.finish(process, observer, run)
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_ctrl_c_during_the_take_off_lands_and_keeps_the_record(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     code, record = interrupt_when(vehicle, lambda p: p["armed"] and p["position"][2] > 0.2)
@@ -204,7 +207,7 @@ def test_ctrl_c_during_the_take_off_lands_and_keeps_the_record(fixture: str, req
     assert not vehicle.poses[-1]["armed"], "landed and disarmed"
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_ctrl_c_during_the_mission_lands_and_keeps_the_record(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     code, record = interrupt_when(vehicle, flying_for(9.0))
@@ -291,7 +294,6 @@ def arducopter_gps_denied(tmp_path_factory):
     vehicle.close()
 
 
-@pytest.mark.unverified
 def test_arducopter_without_gps_flies_on_optical_flow_to_detection(arducopter_gps_denied: Vehicle):
     # No GPS: its EKF flies on the simulated optical flow and rangefinder, once told its origin.
     assert_flown(*arducopter_gps_denied.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], SITL_HOME))

@@ -59,7 +59,7 @@ def identify_vehicle(scenario: Scenario, connection: str, logs: Path | None = No
     if logs is not None:
         logs.mkdir(parents=True, exist_ok=True)
         for name, rows in identified["logs"].items():
-            text = "time,reference,measured\n" + "".join(f"{t:.4f},{r:.6f},{m:.6f}\n" for t, r, m in rows)
+            text = "time,reference,measured\n" + "".join(f"{t:.6f},{r:.6f},{m:.6f}\n" for t, r, m in rows)
             (logs / f"{name}.csv").write_text(text)
     if identified["step_response"] is None:
         raise ValueError(f"no step-response tables: {identified['problem']}" + (f" (the logs are in {logs})" if logs is not None else ""))

@@ -245,9 +245,15 @@ impl MavlinkDriver {
             let at = epoch.elapsed().as_secs_f64();
             self.send(&command).map_err(|e| MavlinkError::Io(e.to_string()))?;
             log.push((at, readings));
+            // A period that ran late (a loaded machine) is followed by the next one period
+            // later, not at once: a burst would log the same telemetry twice.
             next += Duration::from_secs_f64(dt);
-            if let Some(wait) = next.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
+            match next.checked_duration_since(Instant::now()) {
+                Some(wait) => std::thread::sleep(wait),
+                None => {
+                    next = Instant::now() + Duration::from_secs_f64(dt);
+                    std::thread::sleep(Duration::from_secs_f64(dt));
+                }
             }
         }
         Ok(log)
