@@ -139,8 +139,13 @@ class Observer:
 
 
 # The altitude loop for a SITL autopilot's climb-rate response, which lags the built-in
-# simulator's: with the paper's kp of 4 /s the altitude oscillated by ±0.3 m on ArduCopter.
-SITL_CONTROL = "\n[control.altitude]\nkp = 1.5\n"
+# simulator's: with the paper's kp of 4 /s the altitude oscillated by ±0.3 m on ArduCopter with
+# its default climb shaping; with tests/sitl_arducopter.parm's, kp 1.9 settles a 0.3 m step within
+# the action (1.5 reached 0.72 of it on the defaults). PX4 keeps 1.5.
+CONTROL = {"arducopter": "\n[control.altitude]\nkp = 1.9\n", "px4": "\n[control.altitude]\nkp = 1.5\n"}
+# The [step_response] tables and hover noise `ubnav identify --vehicle` measured on a SITL, which
+# its missions fly with (PX4's do not settle within an action yet: none).
+STEP_RESPONSES = {"arducopter": ROOT / "tests" / "sitl_arducopter_step_response.toml"}
 
 
 # The rates path closes the altitude loop on thrust, whose hover value is the airframe's, not
@@ -148,7 +153,7 @@ SITL_CONTROL = "\n[control.altitude]\nkp = 1.5\n"
 RATES_CONTROL = "\n[control.altitude]\nkp = 1.5\nki = 1.0\n"
 
 
-def mission_scenario(path: Path, base: str, origin, extra: str = "", control: str = SITL_CONTROL) -> Path:
+def mission_scenario(path: Path, base: str, origin, extra: str = "", control: str = "") -> Path:
     """The built-in scenario ``base`` flown from where the vehicle stands (its autopilot's local
     origin put at ``origin`` in the world), with the altitude loop ``control``; ``extra`` goes
     into [mavlink] or after it."""

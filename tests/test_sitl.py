@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, PILOT_HOLD, RATES_CONTROL, SITL_CONTROL, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -38,16 +38,19 @@ class Vehicle:
         self.current: subprocess.Popen | None = None
         self.observer: Observer | None = None
 
-    def start(self, base: str, target, extra: str = "", *args: str, control: str = SITL_CONTROL) -> tuple[subprocess.Popen, Observer, Path, dict]:
+    def start(self, base: str, target, extra: str = "", *args: str, control: str | None = None) -> tuple[subprocess.Popen, Observer, Path, dict]:
         """Starts a mission of ``base`` from where the vehicle stands, with the cameras and the
-        observer on the second link; returns the ubnav process, the observer, the mission
-        directory and the scenario (JSON)."""
-        return self.launch(base, target, extra, control, lambda run, scenario: ("run", scenario, "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args))
+        observer on the second link, its altitude loop ``control`` (this SITL's by default) and
+        the step-response tables identified on this SITL; returns the ubnav process, the
+        observer, the mission directory and the scenario (JSON)."""
+        kind = self.autopilot.kind
+        tables = STEP_RESPONSES[kind].read_text() if kind in STEP_RESPONSES else ""
+        return self.launch(base, target, extra, (CONTROL[kind] if control is None else control) + tables, lambda run, scenario: ("run", scenario, "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args))
 
     def identify(self, base: str) -> tuple[int, Path, dict]:
         """``ubnav identify --vehicle`` on ``base`` from where the vehicle stands (its tables
         to ``tables.toml``, its logs to ``logs/``); its exit code, directory and scenario."""
-        process, observer, run, scenario = self.launch(base, (START[0], START[1] - 2.0, 0.15), "", SITL_CONTROL, lambda run, path: ("identify", path, "--vehicle", self.autopilot.connection, "--out", str(run / "tables.toml"), "--logs", str(run / "logs")))
+        process, observer, run, scenario = self.launch(base, (START[0], START[1] - 2.0, 0.15), "", CONTROL[self.autopilot.kind], lambda run, path: ("identify", path, "--vehicle", self.autopilot.connection, "--out", str(run / "tables.toml"), "--logs", str(run / "logs")))
         code, _ = self.finish(process, observer, run)
         return code, run, scenario
 
@@ -89,7 +92,7 @@ class Vehicle:
         path = run / "mission.json"
         return code, json.loads(path.read_text()) if path.exists() else None
 
-    def fly(self, base: str, target, extra: str = "", *args: str, control: str = SITL_CONTROL):
+    def fly(self, base: str, target, extra: str = "", *args: str, control: str | None = None):
         process, observer, run, scenario = self.start(base, target, extra, *args, control=control)
         code, record = self.finish(process, observer, run)
         assert record is not None, (run / "ubnav.log").read_text()[-3000:]
@@ -130,35 +133,35 @@ def assert_flown(code: int, record: dict, scenario: dict, poses: list[dict], run
 MISSIONS = [(base, solver) for base in TARGETS for solver in ("pomcp", "abt")]
 
 
-# Measured on the SITLs: every manoeuvre flies and logs, but the loops do not settle within the
-# action as the planner's model demands. ArduCopter: velocity 0.87-0.91 of the step at 1 s with
-# tests/sitl_arducopter.parm (PSC_VELXY_P 2-6, ATC_INPUT_TC 0.05-0.15 alike), 0.98 with
-# PSC_VELXY_P 4 and PSC_VELXY_FF 0.5; heading 1.10 (still rising, then overshooting), altitude
-# 0.72 (kp 1.5 over its climb response). PX4 SIH: velocity 0.82-0.90 (MPC_XY_VEL_P_ACC 4).
-@pytest.mark.unverified
-@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+# PX4 SIH: every manoeuvre flies, but its velocity response reached 0.82-0.90 of the step at the
+# action's end (MPC_XY_VEL_P_ACC 4; its default 1.8 lags more): not settled, as the planner's model
+# demands, so there are no PX4 tables to compare with.
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
 def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     code, run, scenario = vehicle.identify("paper-five-obstacles")
     assert code == 0, (run / "ubnav.log").read_text()[-3000:]
     text = (run / "tables.toml").read_text()
+    # Loaded as a scenario's: each table starts at 0 and settles within 2% of 1 by the action's end.
     identified = json.loads(ubnav.load_scenario(mission_scenario(run / "identified.toml", "paper-five-obstacles", vehicle.origin, "", text)).to_json())
     tables = identified["step_response"]
-    for loop in ("velocity", "heading", "altitude"):
-        # Loaded as a scenario's: each starts at 0 and settles within 2% of 1 by the action's end.
+    for loop in ("velocity", "altitude"):
         assert all(b >= a - 0.05 for a, b in zip(tables[loop], tables[loop][1:])), f"{loop} rises: {tables[loop]}"
+    # The committed tables are this SITL's: flown again, the response is the same within 0.05.
+    committed = json.loads(ubnav.load_scenario(mission_scenario(run / "committed.toml", "paper-five-obstacles", vehicle.origin, "", STEP_RESPONSES[fixture].read_text())).to_json())["step_response"]
+    for loop in ("velocity", "altitude"):
+        assert tables[loop] == pytest.approx(committed[loop], abs=0.05), (loop, tables[loop])
     sensors = identified["sensors"]
     assert 0.0 < sensors["velocity_sd"] < 0.2 and 0.0 < sensors["heading_sd_deg"] < 3.0 and 0.0 < sensors["altitude_sd"] < 0.1, sensors
     # Each step's log: the state moved at least half way to its reference within the action.
     logs = {p.stem: [[float(v) for v in line.split(",")] for line in p.read_text().splitlines()[1:]] for p in (run / "logs").glob("*.csv")}
-    assert sorted(logs) == sorted(["forward", "backward", "left", "right", "turn_left", "turn_right", "climb", "descend"])
+    assert sorted(logs) == sorted(["forward", "backward", "left", "right", "climb", "descend"]), "no action turns: no turn is flown"
     for name, rows in logs.items():
         changed = next(i for i, row in enumerate(rows) if row[1] != rows[0][1])
         start, reference = rows[changed - 1][2], rows[changed][1]
         end = next(row[2] for row in rows if row[0] >= rows[changed][0] + scenario["actions"]["duration"])
         assert (end - start) / (reference - start) > 0.5, f"{name}: from {start:.3f} to {end:.3f} of {reference:.3f}"
     assert not vehicle.poses[-1]["armed"], "landed and disarmed"
-
 
 
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
@@ -181,7 +184,7 @@ PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
 @PX4_MODEL_MISMATCH
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
 def test_px4_flies_the_paper_scenarios_to_detection(px4: Vehicle, base: str, solver: str):
-    assert_flown(*px4.fly(base, TARGETS[base], "", "--solver", solver, control=SITL_CONTROL + PX4_TIME_LIMIT))
+    assert_flown(*px4.fly(base, TARGETS[base], "", "--solver", solver, control=CONTROL["px4"] + PX4_TIME_LIMIT))
 
 
 @pytest.mark.unverified
@@ -249,7 +252,7 @@ def test_a_pilot_switching_the_mode_preempts_the_mission(fixture: str, request):
     assert not vehicle.poses[-1]["armed"]
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     # Paused during a long hover; the mission then goes on (bounded: PX4's may not detect).
@@ -265,7 +268,7 @@ def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
     assert kinds.index("link_restored") > kinds.index("link_hold") and "link_lost" not in kinds
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, request):
     # The last test of each autopilot: it kills the one booted for them.
     vehicle = request.getfixturevalue(fixture)

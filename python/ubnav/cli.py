@@ -266,7 +266,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
             raise ValueError("give either --vehicle or --log, not both")
         check_connection(args.vehicle)
         identified = identify_vehicle(scenario, args.vehicle, Path(args.logs) if args.logs else None)
-        text = as_toml(identified["step_response"], identified["noise"])
+        text = as_toml(identified["step_response"], identified["noise"], heading_flown=identified["heading_identified"])
     else:
         text = as_toml(identify(scenario, Path(args.log) if args.log else None, args.loop))
     if args.out:

@@ -66,9 +66,10 @@ def identify_vehicle(scenario: Scenario, connection: str, logs: Path | None = No
     return identified
 
 
-def as_toml(tables: dict, noise: dict | None = None) -> str:
+def as_toml(tables: dict, noise: dict | None = None, heading_flown: bool = True) -> str:
     row = lambda values: "[" + ", ".join(f"{v:.3f}" for v in values) + "]"  # noqa: E731
-    body = "\n".join(f"{name} = {row(tables[name])}" for name in LOOPS)
+    unflown = "# heading: the scenario's own table, not flown (no action turns the vehicle, so no mission steps this loop)\n"
+    body = "\n".join(("" if heading_flown or name != "heading" else unflown) + f"{name} = {row(tables[name])}" for name in LOOPS)
     text = f"[step_response]\ndt = {tables['dt']}\n{body}\n"
     if noise is not None:
         text += f"\n[sensors]\n# The spread of the vehicle's readings in a hover ({noise['samples']} samples).\n"

@@ -1,10 +1,11 @@
 //! `ubnav identify --vehicle`: the step-response manoeuvres of the paper's Section 5.3 flown on
 //! the real vehicle, so that the planner's `[step_response]` tables are the vehicle's own. After
 //! the take-off the vehicle hovers (its readings there give the sensor noise), then flies each
-//! step from hover: a velocity step forward, backward, left and right, a turn each way and a climb
-//! and a descent, each of the scenario's largest size for one action, with a hover between them.
-//! Each step's log gives a normalised response (`ubnav_core::identify::response_from_log`); the
-//! steps of one loop are averaged. It lands at the end, and on any failure or interruption.
+//! step from hover: a velocity step forward, backward, left and right, a turn each way (when an
+//! action turns the vehicle) and a climb and a descent, each of the scenario's largest size for
+//! one action, with a hover between them. Each step's log gives a normalised response
+//! (`ubnav_core::identify::response_from_log`); the steps of one loop are averaged. It lands at
+//! the end, and on any failure or interruption.
 
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
@@ -40,19 +41,23 @@ struct Step {
     change: f64,
 }
 
-fn steps(sizes: &StepSizes) -> Vec<Step> {
+/// The manoeuvres; the turns only when `turns` (an action changes the heading).
+fn steps(sizes: &StepSizes, turns: bool) -> Vec<Step> {
     let velocity = |name, forward, lateral| Step { name, which: Loop::Velocity, forward, lateral, change: 0.0 };
     let lateral = if sizes.lateral > 0.0 { sizes.lateral } else { sizes.forward };
-    vec![
-        velocity("forward", sizes.forward, 0.0),
-        velocity("backward", -sizes.forward, 0.0),
-        velocity("left", 0.0, lateral),
-        velocity("right", 0.0, -lateral),
-        Step { name: "turn_left", which: Loop::Heading, forward: 0.0, lateral: 0.0, change: sizes.heading },
-        Step { name: "turn_right", which: Loop::Heading, forward: 0.0, lateral: 0.0, change: -sizes.heading },
-        Step { name: "climb", which: Loop::Altitude, forward: 0.0, lateral: 0.0, change: sizes.climb },
-        Step { name: "descend", which: Loop::Altitude, forward: 0.0, lateral: 0.0, change: -sizes.climb },
-    ]
+    let turn = |name, change| Step { name, which: Loop::Heading, forward: 0.0, lateral: 0.0, change };
+    let mut steps = vec![velocity("forward", sizes.forward, 0.0), velocity("backward", -sizes.forward, 0.0), velocity("left", 0.0, lateral), velocity("right", 0.0, -lateral)];
+    if turns {
+        steps.extend([turn("turn_left", sizes.heading), turn("turn_right", -sizes.heading)]);
+    }
+    steps.extend([Step { name: "climb", which: Loop::Altitude, forward: 0.0, lateral: 0.0, change: sizes.climb }, Step { name: "descend", which: Loop::Altitude, forward: 0.0, lateral: 0.0, change: -sizes.climb }]);
+    steps
+}
+
+/// Whether an action flies another heading than the start's: otherwise no mission steps the
+/// heading loop, and its table never enters a prediction.
+fn actions_turn(scenario: &Scenario) -> bool {
+    scenario.actions.list.iter().any(|a| (a.heading_deg - scenario.uav.heading_deg).abs() > 1e-9)
 }
 
 /// The sensor noise seen in a hover: the standard deviations of the readings about their means.
@@ -71,6 +76,8 @@ pub struct HoverNoise {
 #[derive(Debug, Clone)]
 pub struct Identified {
     pub step_response: Result<StepResponse, String>,
+    /// Whether the heading table was flown; when no action turns, it is the scenario's own.
+    pub heading_flown: bool,
     pub noise: HoverNoise,
     pub logs: Vec<(String, Vec<LogSample>)>,
 }
@@ -128,7 +135,8 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, sizes: &StepSizes,
     let noise = hover_noise(&quiet);
     let mut tables: Vec<(Loop, &str, Vec<f64>)> = Vec::new();
     let mut logs = Vec::new();
-    for step in steps(sizes) {
+    let turns = actions_turn(scenario);
+    for step in steps(sizes, turns) {
         driver.hold_over(&mut controller, &reference, home, SETTLE - BEFORE_STEP, abort, fence, step.name)?;
         let epoch = Instant::now();
         let before = driver.fly_logged(&mut controller, &reference, BEFORE_STEP, abort, fence, step.name, epoch)?;
@@ -151,8 +159,9 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, sizes: &StepSizes,
             format!("{problem}; the steps: {}", each.join("; "))
         })
     };
-    let step_response = (|| Ok(StepResponse { dt, velocity: of(Loop::Velocity)?, heading: of(Loop::Heading)?, altitude: of(Loop::Altitude)? }))();
-    Ok(Identified { step_response, noise, logs })
+    let heading = || if turns { of(Loop::Heading) } else { Ok(scenario.step_response.heading.clone()) };
+    let step_response = (|| Ok(StepResponse { dt, velocity: of(Loop::Velocity)?, heading: heading()?, altitude: of(Loop::Altitude)? }))();
+    Ok(Identified { step_response, heading_flown: turns, noise, logs })
 }
 
 /// The loop's reference and measured state over the hover before a step and the step itself
@@ -299,6 +308,18 @@ mod tests {
         let k = (4.0f64 / 3.0).sqrt();
         assert!((noise.velocity_sd - 0.1 * k).abs() < 1e-12 && (noise.altitude_sd - 0.02 * k).abs() < 1e-12, "{noise:?}");
         assert!((noise.heading_sd_deg - 0.01f64.to_degrees() * k).abs() < 1e-9 && noise.samples == 4, "{noise:?}");
+    }
+
+    #[test]
+    fn the_turns_are_flown_only_when_an_action_turns() {
+        let mut sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+        let sizes = StepSizes::of(&sc).unwrap();
+        let names = |turns| steps(&sizes, turns).iter().map(|s| s.name).collect::<Vec<_>>();
+        assert!(!actions_turn(&sc), "Table 1's actions all fly the start's heading");
+        assert_eq!(names(false), ["forward", "backward", "left", "right", "climb", "descend"]);
+        sc.actions.list[0].heading_deg = 120.0;
+        assert!(actions_turn(&sc));
+        assert_eq!(names(true), ["forward", "backward", "left", "right", "turn_left", "turn_right", "climb", "descend"]);
     }
 
     #[test]

@@ -45,7 +45,9 @@ pub fn response_from_log(time: Vec<f64>, reference: Vec<f64>, measured: Vec<f64>
 /// descent, landing) and returns a dict: `step_response` (dt, velocity, heading, altitude; None
 /// with the reason in `problem` when a loop does not settle within an action),
 /// `noise` (velocity_sd, heading_sd_deg, altitude_sd, samples: the spread of the readings in
-/// the hover) and `logs` (each step's name to its [time, reference, measured] rows). Ctrl-C (or
+/// the hover), `heading_identified` (false when no action turns the vehicle: the heading table is
+/// then the scenario's own, not flown) and `logs` (each step's name to its [time, reference,
+/// measured] rows). Ctrl-C (or
 /// `abort.abort()`) lands the vehicle and raises KeyboardInterrupt.
 #[pyfunction]
 #[pyo3(signature = (scenario, connection, *, abort = None))]
@@ -80,6 +82,7 @@ pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str,
     noise.set_item("altitude_sd", n.altitude_sd)?;
     noise.set_item("samples", n.samples)?;
     d.set_item("noise", noise)?;
+    d.set_item("heading_identified", identified.heading_flown)?;
     let logs = PyDict::new(py);
     for (name, log) in &identified.logs {
         logs.set_item(name, log.iter().map(|s| [s.time, s.reference, s.measured]).collect::<Vec<_>>())?;
