@@ -104,7 +104,7 @@ def test_the_cores_classes_and_functions_have_examples_that_run():
 
 
 # Internal helpers of the CLI and of the flight tools, documented in the stubs.
-NO_EXAMPLE = {"check_connection", "seconds_problem", "measure_search", "measure_model_steps", "simulate_mission", "fly_vehicle", "identify_simulated", "response_from_log", "SimVehicle", "MissionAbort"}
+NO_EXAMPLE = {"check_connection", "seconds_problem", "measure_search", "measure_model_steps", "simulate_mission", "fly_vehicle", "identify_vehicle", "identify_simulated", "response_from_log", "SimVehicle", "MissionAbort"}
 
 
 def test_the_architecture_docs_python_model_runs():

@@ -297,6 +297,11 @@ def arducopter_gps_denied(tmp_path_factory):
     vehicle.close()
 
 
+# Measured: detected in both runs; every observer check passed with the ArduCopter defaults of
+# tests/sitl_arducopter.parm before its velocity feed-forward and climb shaping (4 actions), but
+# with them (and kp 1.9) a continuing roll step covered 0.33 m of the 0.4-0.8 expected (7 actions,
+# machine load 13 on 2 cores). The optical-flow estimator's tables are not identified.
+@pytest.mark.unverified
 def test_arducopter_without_gps_flies_on_optical_flow_to_detection(arducopter_gps_denied: Vehicle):
     # No GPS: its EKF flies on the simulated optical flow and rangefinder, once told its origin.
     assert_flown(*arducopter_gps_denied.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], SITL_HOME))

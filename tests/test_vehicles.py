@@ -317,6 +317,9 @@ def test_identify_over_mavlink_measures_the_vehicles_own_tables(tmp_path: Path):
     # on any machine: the tables are the mean of the logged steps' responses, each step moved the
     # state the commanded way, and the tables are a valid scenario's (settled by the action's end).
     path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
+    # A confirmation waits for the fake's next heartbeat, 1 s apart: QUICK's 1 s command time-out
+    # raced it (the arming was refused as unconfirmed under load).
+    path.write_text(path.read_text().replace("command_timeout = 1.0", "command_timeout = 3.0"))
     port, out, logs = free_port(), tmp_path / "tables.toml", tmp_path / "logs"
     with fake_px4(path, FAR, port) as fake:
         code = main(["identify", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--out", str(out), "--logs", str(logs)])

@@ -278,6 +278,13 @@ def identify_simulated(scenario: Scenario) -> dict[str, Any]:
 def response_from_log(time: Sequence[float], reference: Sequence[float], measured: Sequence[float], dt: float, duration: float) -> list[float]:
     """The normalised response after the log's first reference change, every dt for duration s."""
 
+def identify_vehicle(scenario: Scenario, connection: str, *, abort: MissionAbort | None = None) -> dict[str, Any]:
+    """The step-response manoeuvres flown on the MAVLink vehicle at ``connection``: a dict with
+    ``step_response`` (dt, velocity, heading, altitude; None with the reason in ``problem`` when a
+    loop does not settle within an action), ``noise`` (velocity_sd, heading_sd_deg, altitude_sd,
+    samples), ``heading_identified`` and ``logs`` (each step's [time, reference, measured] rows).
+    Ctrl-C or ``abort.abort()`` lands the vehicle (KeyboardInterrupt)."""
+
 
 class SimVehicle:
     """The built-in multirotor simulator, stepped by hand: rate and climb commands in (the

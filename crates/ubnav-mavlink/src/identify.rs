@@ -231,6 +231,7 @@ impl MavlinkDriver {
     /// would be, and returns the readings of every control period with their time (s since
     /// `epoch`); stops (and the caller lands) when the operator aborts, the link is
     /// lost or the estimated position leaves `fence`.
+    #[allow(clippy::too_many_arguments)]
     fn fly_logged(&mut self, controller: &mut MotionController, reference: &Reference, seconds: f64, abort: &AtomicBool, fence: &Aabb, step: &str, epoch: Instant) -> Result<Vec<(f64, SensorReadings)>, IdentifyError> {
         let dt = 1.0 / self.control.rate;
         let start = Instant::now();
