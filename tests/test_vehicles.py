@@ -22,6 +22,7 @@ import ubnav
 from ubnav import VehicleError
 from ubnav._core import MissionAbort, builtin_scenarios
 from ubnav.cli import main
+from ubnav.identify import identify
 from ubnav.missions import fly_mission, write_mission
 
 from conftest import ROOT
@@ -310,3 +311,47 @@ def test_mavsdk_sees_the_fake_as_a_px4_autopilot(tmp_path: Path):
             time.sleep(0.1)
         assert telemetry.armed() is True
         mavsdk.destroy()
+
+
+PERFECT_SENSORS = "[sensors]\nvelocity_sd = 0.0\nvelocity_bias_sd = 0.0\nheading_sd_deg = 0.0\nheading_bias_sd_deg = 0.0\naltitude_sd = 0.0\n"
+
+
+def test_identify_over_mavlink_measures_the_vehicles_own_tables(tmp_path: Path):
+    # The fake flies ubnav's own simulator on the rates path with noiseless sensors. Its pacing
+    # (and so the loop's latency) depends on the machine's load, so what is checked is what holds
+    # on any machine: the tables are the mean of the logged steps' responses, each step moved the
+    # state the commanded way, and the tables are a valid scenario's (settled by the action's end).
+    path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
+    # A confirmation waits for the fake's next heartbeat, 1 s apart: QUICK's 1 s command time-out
+    # raced it (the arming was refused as unconfirmed under load).
+    path.write_text(path.read_text().replace("command_timeout = 1.0", "command_timeout = 3.0"))
+    port, out, logs = free_port(), tmp_path / "tables.toml", tmp_path / "logs"
+    with fake_px4(path, FAR, port) as fake:
+        code = main(["identify", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--out", str(out), "--logs", str(logs)])
+        assert fake.wait_for("mode AUTO.LAND"), fake.lines
+    assert code == 0
+    identified = json.loads(ubnav.Scenario.from_toml(dict(builtin_scenarios())["paper-five-obstacles"] + out.read_text()).to_json())
+    # Table 1's actions all keep the start's heading: the turns are not flown, the heading table
+    # is the scenario's (and says so).
+    assert sorted(p.stem for p in logs.glob("*.csv")) == sorted(["forward", "backward", "left", "right", "climb", "descend"])
+    assert "# heading: the scenario's own table, not flown" in out.read_text()
+    steps = {"velocity": ["forward", "backward", "left", "right"], "altitude": ["climb", "descend"]}
+    for loop, names in steps.items():
+        responses = []
+        for name in names:
+            response = identify(ubnav.load_scenario(path), logs / f"{name}.csv", loop)[loop]
+            assert response[5] > 0.5 and response[-1] > 0.9, (name, response)
+            responses.append(response)
+        mean = [sum(r[k] for r in responses) / len(responses) for k in range(len(responses[0]))]
+        assert identified["step_response"][loop] == pytest.approx(mean, abs=1e-3), loop
+    sensors = identified["sensors"]
+    assert sensors["velocity_sd"] < 0.01 and sensors["heading_sd_deg"] < 0.1 and sensors["altitude_sd"] < 0.01, sensors
+
+
+def test_identify_refuses_a_bad_vehicle_or_two_sources(tmp_path: Path, capsys):
+    assert main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:70000"]) == 2
+    assert "port `70000` must be a number from 1 to 65535" in capsys.readouterr().err
+    log = tmp_path / "step.csv"
+    log.write_text("time,reference,measured\n0,0,0\n")
+    assert main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:14540", "--log", str(log)]) == 2
+    assert "either --vehicle or --log" in capsys.readouterr().err
