@@ -123,6 +123,7 @@ class UavModel:
     def collides(self, position: Point) -> bool: ...
     def tag_center(self, id: int) -> Triple | None: ...
     def image_cell_angles(self, cell: tuple[int, int]) -> tuple[float, float]: ...
+    def image_cell_of_angles(self, angles: tuple[float, float]) -> tuple[int, int] | None: ...
 
 S = TypeVar("S")
 O = TypeVar("O", bound=Hashable)
@@ -259,9 +260,12 @@ def simulate_mission(
     threads: int = 1,
     realtime: bool = False,
     observer: Callable[[str, str], object] | None = None,
+    camera: Any | None = None,
 ) -> str:
     """One simulated mission (built-in vehicle, four PID loops, observation module, the
-    solver planning one action ahead); returns the mission record as JSON text.
+    solver planning one action ahead); returns the mission record as JSON text. ``camera``
+    (``rate`` in frames/s and ``frame(time, truth, readings) -> (tag_fix, target_cell)``) reads
+    the tags and the target instead of the synthetic detections.
     ``observer(kind, payload_json)`` is called while it flies: ``started``, ``sample`` (10 Hz),
     ``step_started``, ``step_ended``, ``event``, ``world_changed``, ``finished`` (docs/logs.md). An exception in
     it detaches it and is recorded as an ``observer_error`` event; a KeyboardInterrupt is
@@ -308,7 +312,9 @@ def fly_vehicle(
     threads: int = 1,
     abort: MissionAbort | None = None,
     observer: Callable[[str, str], object] | None = None,
+    camera: Any | None = None,
 ) -> str:
     """One mission flown on the MAVLink vehicle at ``connection`` in real time; returns the
     mission record as JSON text. ``observer`` sees it while it flies, as in
-    ``simulate_mission``. Ctrl-C or ``abort.abort()`` lands the vehicle."""
+    ``simulate_mission``; ``camera`` as there, in place of LANDING_TARGET messages. Ctrl-C or
+    ``abort.abort()`` lands the vehicle."""

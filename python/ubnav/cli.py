@@ -21,6 +21,8 @@ from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
 from ubnav.missions import evaluate, fly_logged, outcome_line, parse_solvers, parse_target, parse_targets
+from ubnav.perception.commands import add_commands as add_perception_commands
+from ubnav.perception.commands import cmd_calibrate, cmd_detect, live_cameras
 from ubnav.scenarios import builtin_names, load_scenario
 
 # Lines are not hard-wrapped at the console's width: piped into a log, where rich assumes 80
@@ -139,8 +141,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     target = parse_target(args.target) if args.target is not None else scenario.target_locations[0]
     # A real vehicle always flies in real time.
     clock = {} if args.vehicle is not None else {"realtime": args.realtime}
-    with _flight_progress() as on_step:
-        record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), on_step=on_step, solver=args.solver, seed=args.seed, threads=args.threads, **clock, **_budget(args))
+    if (args.front_camera or args.down_camera) and args.vehicle is None:
+        raise ValueError("--front-camera and --down-camera are a real vehicle's cameras (with --vehicle); a simulated mission renders its own with sensors.camera = \"rendered\"")
+    cameras = live_cameras(scenario, args.front_camera, args.down_camera)
+    seen = {"camera": cameras} if cameras is not None else {}
+    try:
+        with _flight_progress() as on_step:
+            record, path = fly_logged(scenario, target, Path(args.out), vehicle=args.vehicle, **_live(args), on_step=on_step, solver=args.solver, seed=args.seed, threads=args.threads, **clock, **seen, **_budget(args))
+    finally:
+        if cameras is not None:
+            cameras.close()
     _print_mission(record, path)
     if _interrupted(record, path):
         return 130
@@ -357,6 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solver(run)
     run.add_argument("--target", metavar="X,Y,Z", help="the true target (and the prior's centre); default: the scenario's first target location")
     run.add_argument("--vehicle", metavar="CONNECTION", help="fly a MAVLink vehicle in real time instead of the simulator: udp:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT or serial:DEVICE:BAUD (docs/vehicles.md)")
+    run.add_argument("--front-camera", metavar="SOURCE", help="with --vehicle: read the AR tags from this camera (a device number, a video file, a folder of images or BAG:/TOPIC; docs/perception.md) instead of LANDING_TARGET messages")
+    run.add_argument("--down-camera", metavar="SOURCE", help="with --vehicle: look for the target in this camera's images")
     run.add_argument("--seed", type=SEED, default=0)
     _add_budget(run)
     run.add_argument("--threads", type=THREADS, default=1)
@@ -365,6 +377,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_live(run)
     _add_report(run)
     run.set_defaults(run=cmd_run)
+
+    add_perception_commands(sub)
+    for name, command in (("calibrate", cmd_calibrate), ("detect", cmd_detect)):
+        sub.choices[name].set_defaults(run=lambda args, command=command: command(args, console))
 
     ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable with the same settings)")
     ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")

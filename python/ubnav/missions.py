@@ -109,10 +109,13 @@ def run_mission(
     threads: int = 1,
     realtime: bool = False,
     observer: Callable[[str, str], None] | None = None,
+    camera=None,
 ) -> dict:
     """One simulated mission; returns its record (the content of ``mission.json``).
     ``observer(kind, payload_json)`` sees it while it flies (a :class:`MissionLog`). The
-    target is any three numbers (a tuple, a list, a numpy array).
+    target is any three numbers (a tuple, a list, a numpy array). With ``sensors.camera =
+    "rendered"`` the tags and the target are read from rendered images (or by ``camera``, a
+    :class:`ubnav.perception.RenderedCameras`).
 
     >>> import ubnav
     >>> record = run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), simulations=200)
@@ -129,8 +132,18 @@ def run_mission(
         threads=threads,
         realtime=realtime,
         observer=observer,
+        camera=camera if camera is not None else rendered_cameras(scenario, target, seed),
     )
     return json.loads(text)
+
+
+def rendered_cameras(scenario: Scenario, target: Target, seed: int):
+    """The rendered cameras of a scenario with ``sensors.camera = "rendered"``, else None."""
+    if json.loads(scenario.to_json())["sensors"]["camera"] != "rendered":
+        return None
+    from ubnav.perception import RenderedCameras, ScenarioPerception
+
+    return RenderedCameras(ScenarioPerception(scenario), target, seed=seed)
 
 
 def fly_mission(
@@ -145,11 +158,14 @@ def fly_mission(
     threads: int = 1,
     abort: _core.MissionAbort | None = None,
     observer: Callable[[str, str], None] | None = None,
+    camera=None,
 ) -> dict:
     """One mission flown on the MAVLink vehicle at ``connection`` (docs/vehicles.md), in real
     time, the target prior centred at ``target``; Ctrl-C or ``abort.abort()`` lands it.
-    ``observer`` sees it while it flies, as in :func:`run_mission`."""
-    text = _core.fly_vehicle(scenario, connection, target, solver=solver, seed=seed, planning_time=planning_time, simulations=simulations, threads=threads, abort=abort, observer=observer)
+    ``observer`` sees it while it flies, as in :func:`run_mission`. ``camera`` (a
+    :class:`ubnav.perception.LiveCameras`) reads the tags and the target from the vehicle's
+    cameras instead of LANDING_TARGET messages."""
+    text = _core.fly_vehicle(scenario, connection, target, solver=solver, seed=seed, planning_time=planning_time, simulations=simulations, threads=threads, abort=abort, observer=observer, camera=camera)
     return json.loads(text)
 
 

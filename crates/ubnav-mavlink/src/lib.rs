@@ -26,6 +26,7 @@ use ubnav_core::models::uav::UavModel;
 use ubnav_core::runtime::{self, MissionObserver, MissionRecord, Outcome, RuntimeError, SimulationOptions};
 use ubnav_core::scenario::{Mavlink, Scenario};
 use ubnav_core::seconds::{self, SecondsError};
+use ubnav_core::vehicle::camera::{Camera, WithCamera};
 use ubnav_core::vehicle::{Command, DriverError, Reference, SensorReadings, TruePose, VehicleDriver, VehicleEvent};
 
 pub use address::mavlink_address;
@@ -420,6 +421,12 @@ pub enum FlightError {
 /// `target_mean`, streaming it to `observer`; lands at the end whatever the outcome. `abort`
 /// lands early.
 pub fn fly_vehicle(connection: &str, scenario: &Scenario, target_mean: Vec3, options: &SimulationOptions, observer: Option<&mut dyn MissionObserver>, abort: Arc<AtomicBool>) -> Result<MissionRecord, FlightError> {
+    fly_vehicle_seen(connection, scenario, target_mean, options, None, observer, abort)
+}
+
+/// [`fly_vehicle`], the tag fixes and target detections read by `camera` (at `rate` Hz, from
+/// the vehicle's own cameras) instead of LANDING_TARGET messages when it is given.
+pub fn fly_vehicle_seen(connection: &str, scenario: &Scenario, target_mean: Vec3, options: &SimulationOptions, camera: Option<(&mut dyn Camera, f64)>, observer: Option<&mut dyn MissionObserver>, abort: Arc<AtomicBool>) -> Result<MissionRecord, FlightError> {
     let model = Arc::new(UavModel::for_planning(scenario, target_mean).map_err(RuntimeError::from)?);
     let mut driver = MavlinkDriver::connect(connection, scenario, model.clone())?;
     let hover = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading: scenario.uav.heading_deg.to_radians(), altitude: scenario.uav.start[2] };
@@ -428,7 +435,10 @@ pub fn fly_vehicle(connection: &str, scenario: &Scenario, target_mean: Vec3, opt
         return Ok(runtime::not_flown(scenario, &model, options.solver.name(), options.seed, observer, end.outcome(), kind, &end.to_string()));
     }
     let options = SimulationOptions { clock: runtime::Clock::Realtime, ..*options };
-    let flown = runtime::fly(scenario, model, &mut driver, &options, None, observer, abort);
+    let flown = match camera {
+        Some((camera, rate)) => runtime::fly(scenario, model, &mut WithCamera::new(&mut driver, camera, rate), &options, None, observer, abort),
+        None => runtime::fly(scenario, model, &mut driver, &options, None, observer, abort),
+    };
     // The runtime has landed the vehicle unless it failed (or a pilot has it: then this does
     // nothing, as the driver knows).
     if flown.is_err() {

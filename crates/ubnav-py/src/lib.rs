@@ -5,6 +5,7 @@
 mod args;
 mod belief;
 mod benchmark;
+mod camera;
 mod errors;
 mod identify;
 mod mission;

@@ -8,7 +8,10 @@ use pyo3::prelude::*;
 use ubnav_core::runtime::{self, Clock, MissionObserver, RuntimeError, SimulationOptions};
 use ubnav_core::solvers::SolverKind;
 
+use ubnav_core::vehicle::camera::Camera;
+
 use crate::args::{fit, opt_int};
+use crate::camera::PyCamera;
 use crate::errors::{model_error, scenario_error};
 use crate::observer::PyObserver;
 use crate::scenario::PyScenario;
@@ -27,11 +30,12 @@ pub fn runtime_error(e: RuntimeError) -> PyErr {
 /// centred there. Budget per plan: `planning_time` (s) and/or `simulations`, default the
 /// scenario's planning time. `observer(kind, payload_json)` sees the mission while it flies
 /// (see `observer.rs`). Ctrl-C ends the mission as `aborted` and still returns its record.
+/// `camera` (see `camera.rs`) reads the tags and the target instead of the synthetic sensors.
 /// Returns the mission record as JSON text.
 #[pyfunction]
-#[pyo3(signature = (scenario, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, realtime = false, observer = None))]
+#[pyo3(signature = (scenario, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, realtime = false, observer = None, camera = None))]
 #[allow(clippy::too_many_arguments)]
-pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, realtime: bool, observer: Option<Py<PyAny>>) -> PyResult<String> {
+pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, realtime: bool, observer: Option<Py<PyAny>>, camera: Option<Py<PyAny>>) -> PyResult<String> {
     let (seed, simulations, threads): (u64, Option<u64>, usize) = (fit("seed", seed)?, opt_int("simulations", simulations)?, fit("threads", threads)?);
     let target = crate::args::point("target", target)?;
     let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
@@ -43,8 +47,12 @@ pub fn simulate_mission(py: Python<'_>, scenario: &PyScenario, target: &Bound<'_
     let sc = &scenario.inner;
     let abort = Arc::new(AtomicBool::new(false));
     let mut observer = observer.map(|o| PyObserver::new(o, abort.clone()));
+    let mut camera = camera.map(|c| PyCamera::new(py, c, abort.clone())).transpose()?;
     let flag = abort.clone();
-    let flown = interruptible(py, &abort, || runtime::simulate_observed(sc, crate::uav::vec3(target), &options, observer.as_mut().map(|o| o as &mut dyn MissionObserver), flag))?;
+    let flown = interruptible(py, &abort, || {
+        let camera = camera.as_mut().map(|(c, rate)| (c as &mut dyn Camera, *rate));
+        runtime::simulate_seen(sc, crate::uav::vec3(target), &options, camera, observer.as_mut().map(|o| o as &mut dyn MissionObserver), flag)
+    })?;
     let interrupt = observer.and_then(PyObserver::into_interrupt);
     match (flown, interrupt) {
         (Ok(record), _) => Ok(record.to_json()),

@@ -268,6 +268,13 @@ impl PyUavModel {
         Ok(self.inner.tag_center(int("id", id)?).map(triple))
     }
 
+    /// The downward image's cell `(column, row)` of a detection at camera angles
+    /// `(angle_x, angle_y)` (rad from the image centre, towards the body's right and back);
+    /// None outside the image.
+    fn image_cell_of_angles(&self, angles: (f64, f64)) -> Option<(u16, u16)> {
+        self.inner.image_cell_of_angles([angles.0, angles.1]).map(|c| (c[0], c[1]))
+    }
+
     /// The camera angles (angle_x towards the body's right, angle_y towards its back, rad) of
     /// the centre of image cell (column, row): how a `LANDING_TARGET` reports a detection.
     fn image_cell_angles(&self, cell: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {

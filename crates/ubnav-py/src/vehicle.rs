@@ -13,7 +13,10 @@ use ubnav_core::vehicle::sim::SimVehicle;
 use ubnav_core::vehicle::{Command, ControlOutput, VehicleDriver, VehicleEvent};
 use ubnav_mavlink::FlightError;
 
+use ubnav_core::vehicle::camera::Camera;
+
 use crate::args::{fit, opt_int, point};
+use crate::camera::PyCamera;
 use crate::errors::{VehicleError, scenario_error};
 use crate::mission::{interruptible, runtime_error};
 use crate::observer::PyObserver;
@@ -104,11 +107,12 @@ impl PyMissionAbort {
 /// Flies `scenario` on the MAVLink vehicle at `connection` in real time, the target prior
 /// centred at `target`; returns the mission record as JSON text. `observer` sees the mission
 /// while it flies, as in `simulate_mission`. Ctrl-C (or `abort.abort()`) lands the vehicle and
-/// ends the mission as `aborted`.
+/// ends the mission as `aborted`. `camera` (see `camera.rs`) reads the tags and the target from
+/// the vehicle's own cameras instead of LANDING_TARGET messages.
 #[pyfunction]
-#[pyo3(signature = (scenario, connection, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, abort = None, observer = None))]
+#[pyo3(signature = (scenario, connection, target, *, solver = "pomcp", seed = 0, planning_time = None, simulations = None, threads = 1, abort = None, observer = None, camera = None))]
 #[allow(clippy::too_many_arguments)]
-pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, target: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, abort: Option<&PyMissionAbort>, observer: Option<Py<PyAny>>) -> PyResult<String> {
+pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, target: &Bound<'_, PyAny>, solver: &str, seed: i128, planning_time: Option<f64>, simulations: Option<&Bound<'_, PyAny>>, threads: i128, abort: Option<&PyMissionAbort>, observer: Option<Py<PyAny>>, camera: Option<Py<PyAny>>) -> PyResult<String> {
     let (seed, simulations, threads): (u64, Option<u64>, usize) = (fit("seed", seed)?, opt_int("simulations", simulations)?, fit("threads", threads)?);
     let target = point("target", target)?;
     let solver = SolverKind::parse(solver).map_err(pyo3::exceptions::PyValueError::new_err)?;
@@ -120,7 +124,11 @@ pub fn fly_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, targ
     let flag = abort.map_or_else(|| Arc::new(AtomicBool::new(false)), |a| a.flag.clone());
     let (sc, mission_flag) = (&scenario.inner, flag.clone());
     let mut observer = observer.map(|o| PyObserver::new(o, flag.clone()));
-    let flown = interruptible(py, &flag, || ubnav_mavlink::fly_vehicle(connection, sc, vec3(target), &options, observer.as_mut().map(|o| o as &mut dyn MissionObserver), mission_flag))?;
+    let mut camera = camera.map(|c| PyCamera::new(py, c, flag.clone())).transpose()?;
+    let flown = interruptible(py, &flag, || {
+        let camera = camera.as_mut().map(|(c, rate)| (c as &mut dyn Camera, *rate));
+        ubnav_mavlink::fly_vehicle_seen(connection, sc, vec3(target), &options, camera, observer.as_mut().map(|o| o as &mut dyn MissionObserver), mission_flag)
+    })?;
     let interrupt = observer.and_then(PyObserver::into_interrupt);
     match (flown, interrupt) {
         (Ok(record), _) => Ok(record.to_json()),

@@ -32,7 +32,7 @@ use std::time::Instant;
 
 pub use observer::{EventAt, MissionObserver, MissionStart, ObserverError, Sample, StepEnded, StepStarted, WorldChanged};
 pub use record::*;
-pub use simulate::{SimulationOptions, fly, planner_settings, simulate, simulate_observed};
+pub use simulate::{SimulationOptions, fly, planner_settings, simulate, simulate_observed, simulate_seen};
 
 use crate::belief::ParticleBelief;
 use crate::control::{Measured, MotionController};

@@ -11,6 +11,7 @@ use crate::scenario::{OnChange, Rollout, Scenario};
 use crate::solvers::search::derive_seed;
 use crate::solvers::{AnySolver, Budget, ChangeHandling, Reinvigoration, RolloutPolicy, SolverKind, SolverSettings};
 use crate::vehicle::VehicleDriver;
+use crate::vehicle::camera::{Camera, WithCamera};
 use crate::vehicle::sim::SimVehicle;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,12 +52,21 @@ pub fn simulate(scenario: &Scenario, target: Vec3, options: &SimulationOptions) 
 /// [`simulate`], streaming the mission to `observer` while it flies; setting `abort` ends it
 /// as `aborted`, with its record.
 pub fn simulate_observed(scenario: &Scenario, target: Vec3, options: &SimulationOptions, observer: Option<&mut dyn MissionObserver>, abort: Arc<AtomicBool>) -> Result<MissionRecord, RuntimeError> {
+    simulate_seen(scenario, target, options, None, observer, abort)
+}
+
+/// [`simulate_observed`], the tag fixes and target detections read by `camera` (at `rate` Hz)
+/// instead of the simulator's synthetic ones when it is given.
+pub fn simulate_seen(scenario: &Scenario, target: Vec3, options: &SimulationOptions, camera: Option<(&mut dyn Camera, f64)>, observer: Option<&mut dyn MissionObserver>, abort: Arc<AtomicBool>) -> Result<MissionRecord, RuntimeError> {
     // The world collides with the true radius; the planner keeps its safety margin.
     let world = Arc::new(UavModel::with_target(scenario, target)?);
     let model = Arc::new(UavModel::for_planning(scenario, target)?);
     let heading = scenario.uav.heading_deg.to_radians();
     let mut vehicle = SimVehicle::new(scenario, world, scenario.uav.start, heading, target, derive_seed(options.seed, 10));
-    fly(scenario, model, &mut vehicle, options, Some(target), observer, abort)
+    match camera {
+        Some((camera, rate)) => fly(scenario, model, &mut WithCamera::new(&mut vehicle, camera, rate), options, Some(target), observer, abort),
+        None => fly(scenario, model, &mut vehicle, options, Some(target), observer, abort),
+    }
 }
 
 /// Flies the scenario with `driver` and the chosen solver planning on `model`, streaming it to

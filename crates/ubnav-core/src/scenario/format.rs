@@ -27,6 +27,7 @@ pub struct Scenario {
     pub runtime: Runtime,
     pub failsafe: Failsafe,
     pub mavlink: Mavlink,
+    pub perception: super::perception::Perception,
     /// Changes of the environment during the mission, each at its time (none by default).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub changes: Vec<ScheduledChange>,
@@ -110,6 +111,12 @@ pub struct Tag {
     /// The tag's centre, on the face; the face's centre when omitted.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub center: Option<Vec3>,
+    /// Side length of the black square (m); `perception.tag_size` when omitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size: Option<f64>,
+    /// ArUco dictionary; `perception.dictionary` when omitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dictionary: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -301,12 +308,23 @@ pub struct Sensors {
     pub heading_sd_deg: f64,
     pub heading_bias_sd_deg: f64,
     pub altitude_sd: f64,
+    /// Where the simulator's tag fixes and target detections come from.
+    pub camera: CameraMode,
+}
+
+/// `synthetic`: the cameras' geometry on the true pose (the paper's model); `rendered`: images
+/// rendered from the true pose and read by `ubnav.perception`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraMode {
+    Synthetic,
+    Rendered,
 }
 
 impl Sensors {
     /// Sensors without noise or bias (for identification experiments and tests).
     pub fn perfect() -> Self {
-        Self { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0 }
+        Self { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0, camera: CameraMode::Synthetic }
     }
 }
 

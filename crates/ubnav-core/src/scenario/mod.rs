@@ -7,9 +7,11 @@
 //! Angles are degrees in files; models convert them to radians once, at construction.
 
 mod format;
+mod perception;
 mod validate;
 
 pub use format::*;
+pub use perception::*;
 pub(crate) use validate::{apply_change, target_location, validate_step_intervals};
 pub use validate::{MAX_ACTION_SPEED, MAX_HEADING_DEG, MAX_HEADING_SD_DEG, MAX_RATE};
 

@@ -449,3 +449,28 @@ fn blank_obstacle_names_are_refused_like_other_names() {
     let e = error_of(&with("[[changes]]\ntime = 1.0\nkind = \"add_obstacle\"\nname = \"\"\nmin = [4.0, 1.0, 0.0]\nmax = [5.0, 2.0, 1.0]"));
     assert_eq!(e.field, "changes[0].name");
 }
+
+#[test]
+fn perception_keys_are_validated() {
+    let sc = Scenario::from_toml(MINIMAL, "test.toml").unwrap();
+    assert_eq!((sc.perception.dictionary.as_str(), sc.sensors.camera), ("DICT_4X4_50", CameraMode::Synthetic));
+    assert_eq!(dictionary_size("DICT_4X4_50"), Ok(50));
+    let tagged = MINIMAL.replace("max = [3.0, 3.0, 1.0]", "max = [3.0, 3.0, 1.0]\ntags = [{ id = 60, face = \"-y\" }]");
+    let e = error_of(&tagged);
+    assert_eq!(e.field, "obstacles[0].tags[0].id");
+    assert!(e.problem.contains("DICT_4X4_50 holds markers 0 to 49, not id 60"), "{e}");
+    Scenario::from_toml(&tagged.replace("face = \"-y\"", "face = \"-y\", dictionary = \"DICT_4X4_100\""), "test.toml").unwrap();
+    let e = error_of(&tagged.replace("id = 60", "id = 0"));
+    assert_eq!(e.field, "perception.target.marker_id", "the target marker may not be a tag");
+    for (extra, field) in [
+        ("[perception]\ndictionary = \"DICT_4X4_51\"", "perception.dictionary"),
+        ("[perception]\ntag_size = -0.2", "perception.tag_size"),
+        ("[perception.front_camera]\nresolution = [640, 20000]", "perception.front_camera.resolution[1]"),
+        ("[perception.down_camera]\nrate = 5000.0", "perception.down_camera.rate"),
+        ("[perception.target]\ncolour = [300, 0, 0]", "perception.target.colour[0]"),
+        ("[perception.render]\nblur_sd = -1.0", "perception.render.blur_sd"),
+        ("[sensors]\ncamera = \"painted\"", "sensors.camera"),
+    ] {
+        assert_eq!(error_of(&with(extra)).field, field, "{extra}");
+    }
+}

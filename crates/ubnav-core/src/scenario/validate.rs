@@ -4,6 +4,7 @@
 use std::collections::HashSet;
 
 use super::format::*;
+use super::perception::*;
 use crate::geometry::{Aabb, Vec3};
 use crate::seconds::MAX_SECONDS;
 
@@ -151,6 +152,7 @@ pub(super) fn check(s: &Scenario) -> Check {
         return fail("planner.particles", problem);
     }
     flight_system(s)?;
+    perception(s)?;
     changes(s)
 }
 
@@ -364,6 +366,12 @@ fn obstacles(s: &Scenario) -> Check {
             if !tag_ids.insert(tag.id) {
                 return fail(format!("{tfield}.id"), format!("tag id {} is used twice", tag.id));
             }
+            if let Some(size) = tag.size {
+                positive(&format!("{tfield}.size"), size)?;
+            }
+            if let Some(d) = &tag.dictionary {
+                marker_in(&format!("{tfield}.dictionary"), d, tag.id)?;
+            }
             if let Some(c) = tag.center {
                 finite3(&format!("{tfield}.center"), &c)?;
                 if !on_face(&b, tag.face, c) {
@@ -373,6 +381,58 @@ fn obstacles(s: &Scenario) -> Check {
         }
     }
     Ok(())
+}
+
+/// Dictionary `name` exists and holds marker `id`.
+fn marker_in(field: &str, name: &str, id: u32) -> Check {
+    let size = dictionary_size(name).or_else(|problem| fail(field, problem))?;
+    if id < size { Ok(()) } else { fail(field, format!("{name} holds markers 0 to {}, not id {id}", size - 1)) }
+}
+
+/// The largest image side (pixels) a camera may have.
+pub const MAX_RESOLUTION: u32 = 16384;
+
+fn perception(s: &Scenario) -> Check {
+    let p = &s.perception;
+    positive("perception.tag_size", p.tag_size)?;
+    dictionary_size(&p.dictionary).or_else(|problem| fail("perception.dictionary", problem))?;
+    heading_sd_deg("perception.fix_heading_sd_deg", p.fix_heading_sd_deg)?;
+    for (i, o) in s.obstacles.iter().enumerate() {
+        for (j, tag) in o.tags.iter().enumerate() {
+            if tag.dictionary.is_none() {
+                marker_in(&format!("obstacles[{i}].tags[{j}].id"), &p.dictionary, tag.id)?;
+            }
+        }
+    }
+    let t = &p.target;
+    positive("perception.target.size", t.size)?;
+    within("perception.target.colour_tolerance", t.colour_tolerance, 0.0, 442.0)?;
+    if t.kind == TargetKind::Marker {
+        marker_in("perception.target.marker_id", &p.dictionary, t.marker_id)?;
+        let same_dictionary = |tag: &&Tag| tag.dictionary.as_deref().is_none_or(|d| d == p.dictionary);
+        if s.obstacles.iter().flat_map(|o| &o.tags).filter(same_dictionary).any(|tag| tag.id == t.marker_id) {
+            return fail("perception.target.marker_id", format!("{} is also an AR tag's id in {}: the target would be read as a tag", t.marker_id, p.dictionary));
+        }
+    }
+    for (name, c) in [("front_camera", &p.front_camera), ("down_camera", &p.down_camera)] {
+        let field = |key: &str| format!("perception.{name}.{key}");
+        each(&field("position"), &c.position, finite)?;
+        heading_deg(&field("yaw_deg"), c.yaw_deg)?;
+        if !(c.pitch_deg.is_finite() && c.pitch_deg.abs() <= 90.0) {
+            return fail(field("pitch_deg"), format!("must be between -90 and 90 degrees, got {}", c.pitch_deg));
+        }
+        for (k, v) in c.resolution.iter().enumerate() {
+            if *v < 16 || *v > MAX_RESOLUTION {
+                return fail(format!("{}[{k}]", field("resolution")), format!("must be between 16 and {MAX_RESOLUTION} pixels, got {v}"));
+            }
+        }
+        rate(&field("rate"), c.rate)?;
+    }
+    let r = &p.render;
+    non_negative("perception.render.noise_sd", r.noise_sd)?;
+    non_negative("perception.render.blur_sd", r.blur_sd)?;
+    positive("perception.render.exposure", r.exposure)?;
+    non_negative("perception.render.exposure_sd", r.exposure_sd)
 }
 
 fn on_face(b: &Aabb, face: Face, p: Vec3) -> bool {

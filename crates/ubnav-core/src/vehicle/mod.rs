@@ -3,6 +3,7 @@
 //! simulator; drivers for real vehicles implement the same trait, so the planner, controller,
 //! observation module and runtime do not change between simulation and flight.
 
+pub mod camera;
 pub mod sim;
 
 use thiserror::Error;

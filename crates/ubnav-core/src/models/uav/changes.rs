@@ -350,14 +350,14 @@ mod tests {
     #[test]
     fn new_tags_change_observations_within_camera_range() {
         let mut m = four();
-        let tag = Tag { id: 9, face: Face::NegY, center: Some([4.0, -1.5, 0.8]) };
+        let tag = Tag { id: 9, face: Face::NegY, center: Some([4.0, -1.5, 0.8]), size: None, dictionary: None };
         let impact = m.change(&UavChange::SetTags { obstacle: "T3-gap-right".into(), tags: vec![tag] }).unwrap();
         assert!(flags(&m, &impact, &at([4.0, -2.2, 0.8])).contains(ChangeFlags::OBSERVATION));
         assert!(!flags(&m, &impact, &at([4.0, -2.2, 0.8])).contains(ChangeFlags::TRANSITION));
         assert!(flags(&m, &impact, &at([4.0, -3.0, 0.8])).is_empty());
         // The old tag 3 disappeared: near it, observations change too.
         assert!(flags(&m, &impact, &at([3.9, -2.0, 0.8])).contains(ChangeFlags::OBSERVATION));
-        let dup = Tag { id: 1, face: Face::NegY, center: None };
+        let dup = Tag { id: 1, face: Face::NegY, center: None, size: None, dictionary: None };
         assert!(m.change(&UavChange::SetTags { obstacle: "T3-gap-right".into(), tags: vec![dup] }).unwrap_err().problem.contains("used twice"));
     }
 
