@@ -390,3 +390,23 @@ def test_live_cameras_read_a_folder_and_hand_the_newest_detection_once(tmp_path)
     (tmp_path / "empty").mkdir()
     with pytest.raises(ImageError, match="holds no images"):
         FolderSource(tmp_path / "empty")
+
+
+def test_a_video_file_is_a_camera_source(tmp_path):
+    from ubnav.perception import VideoSource, open_source
+
+    p = ScenarioPerception(scenario())
+    front = RenderedCameras(p, TARGET, seed=4).cameras["front"][1]
+    path = tmp_path / "front.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 15.0, (640, 360))
+    assert writer.isOpened()
+    for k in range(5):
+        writer.write(front.render(_front_pose(0.6 + 0.05 * k, 0.0)))
+    writer.release()
+    source = open_source(str(path))
+    assert isinstance(source, VideoSource)
+    frames = list(source)
+    assert len(frames) == 5 and frames[0][1].shape == (360, 640, 3)
+    assert [read(p, "front", image, t, math.pi / 2).fix.tag for t, image in frames] == [1] * 5
+    with pytest.raises(ImageError, match="cannot be opened"):
+        VideoSource(str(tmp_path / "none.avi"))

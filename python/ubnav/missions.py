@@ -138,7 +138,12 @@ def run_mission(
 
 
 def rendered_cameras(scenario: Scenario, target: Target, seed: int):
-    """The rendered cameras of a scenario with ``sensors.camera = "rendered"``, else None."""
+    """The rendered cameras of a scenario with ``sensors.camera = "rendered"``, else None.
+
+    >>> import ubnav
+    >>> rendered_cameras(ubnav.load_scenario("paper-four-obstacles-tags"), (2.65, -2.33, 0.15), 0) is None
+    True
+    """
     if json.loads(scenario.to_json())["sensors"]["camera"] != "rendered":
         return None
     from ubnav.perception import RenderedCameras, ScenarioPerception

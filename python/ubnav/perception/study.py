@@ -4,7 +4,7 @@
     python -m ubnav.perception.study robustness   # detection rate against blur and noise
     python -m ubnav.perception.study speed        # detection and pose per 640 × 480 frame
     python -m ubnav.perception.study missions --runs 40 --out out/perception-missions
-    python -m ubnav.perception.study replay --out out/perception-replay
+    python -m ubnav.perception.study replay --out out/perception-replay  # takes off near tag T1
 
 Every image is rendered from a known pose of the four-obstacle scenario's tag T1 (the front
 camera with the scenario's distorted test lens below, 640 × 360, noise 2, blur 0.5), seeded.
@@ -18,6 +18,7 @@ import json
 import math
 import statistics
 import time
+import warnings
 from pathlib import Path
 
 import cv2
@@ -41,7 +42,7 @@ def test_lens(width: int = 640, height: int = 360) -> Calibration:
     return Calibration(ideal.matrix, LENS, width, height)
 
 
-def perception(calibration: Calibration, out: Path, extra: str = "") -> ScenarioPerception:
+def perception(calibration: Calibration, out: Path) -> ScenarioPerception:
     """The four-obstacle scenario's perception with ``calibration`` for its front camera, the
     gate opened to 3.5 m and 80° so that every pose of the table gives a fix."""
     out.mkdir(parents=True, exist_ok=True)
@@ -50,7 +51,9 @@ def perception(calibration: Calibration, out: Path, extra: str = "") -> Scenario
     base = ubnav.Scenario.builtin(FOUR).to_toml()
     doc = base.replace('calibration = ""', f'calibration = "{path}"', 1)
     doc = doc.replace("range = 1.0", "range = 3.5", 1).replace("max_incidence_deg = 60.0", "max_incidence_deg = 80.0", 1)
-    p = ScenarioPerception(ubnav.Scenario.from_toml(doc + extra, "study"))
+    # The front camera's resolution is the calibration's (its table comes before the down camera's).
+    doc = doc.replace("resolution = [640, 360]", f"resolution = [{calibration.width}, {calibration.height}]", 1)
+    p = ScenarioPerception(ubnav.Scenario.from_toml(doc, "study"))
     # The stated uncertainty stays the scenario's, referred to the default 1 m range.
     p.uncertainty = dataclasses.replace(p.uncertainty, reference_distance=1.0, max_viewing_angle=math.radians(60))
     return p
@@ -114,7 +117,10 @@ def robustness(args) -> None:
 def speed(args) -> None:
     cv2.setNumThreads(1)
     calibration = test_lens(640, 480)
-    p = perception(calibration, Path(args.out), '\n[perception.front_camera]\nresolution = [640, 480]\n')
+    with warnings.catch_warnings():
+        # 4:3 frames are taller than the planner's 16:9 front camera, as meant here.
+        warnings.simplefilter("ignore")
+        p = perception(calibration, Path(args.out))
     camera = RenderedCameras(p, TARGET, seed=args.seed).cameras["front"][1]
     rng = np.random.default_rng(args.seed)
     frames = [camera.render(front_pose(0.6 + 0.1 * (k % 15), 10.0 * (k % 5)), rng) for k in range(args.frames)]
@@ -158,7 +164,9 @@ def replay(args) -> None:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    sc = ubnav.Scenario.from_toml(ubnav.Scenario.builtin(FOUR).to_toml().replace('camera = "synthetic"', 'camera = "rendered"', 1), FOUR)
+    # Taking off 0.75 m in front of T1's tag, so that the mission has tag fixes to replay.
+    text = ubnav.Scenario.builtin(FOUR).to_toml().replace('camera = "synthetic"', 'camera = "rendered"', 1)
+    sc = ubnav.Scenario.from_toml(text.replace("start = [3.0, 0.55, 0.7]", "start = [3.0, 1.0, 0.8]", 1), FOUR)
     p = ScenarioPerception(sc)
     cameras = RenderedCameras(p, TARGET, seed=args.seed, keep_frames=True)
     record = run_mission(sc, TARGET, simulations=args.simulations, seed=args.seed, camera=cameras)
