@@ -153,7 +153,7 @@ def missions(args) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for mode, summary in rows.items():
         for row in summary:
-            runs = [json.loads(path.read_text()) for path in sorted((out / mode / "runs").glob(f"{row['solver']}-*.json")) if not path.name.endswith(".mission.json")]
+            runs = [json.loads((out / mode / "runs" / f"{row['solver']}-target0-run{k:03}.json").read_text()) for k in range(args.runs)]
             fixes = statistics.fmean(r["tag_fixes"] for r in runs)
             print(f"| {row['solver']} | {mode} | {row['runs']} | {row['success_rate']:.1%} | {row['collision_rate']:.1%} | {row['timeout_rate']:.1%} | {row['flight_time_mean'] or float('nan'):.1f} | {fixes:.1f} |")
 
