@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import cv2
@@ -410,3 +411,48 @@ def test_a_video_file_is_a_camera_source(tmp_path):
     assert [read(p, "front", image, t, math.pi / 2).fix.tag for t, image in frames] == [1] * 5
     with pytest.raises(ImageError, match="cannot be opened"):
         VideoSource(str(tmp_path / "none.avi"))
+
+
+def test_a_real_vehicles_cameras_replace_its_landing_target_messages(tmp_path):
+    """The fake PX4 reports the target only beside it at FAR; the vehicle's own downward
+    camera (a source delivering a view of the target marker ten times a second) sees it at
+    once, so the mission ends detected as soon as the flight starts."""
+    from test_vehicles import FAR, fake_px4, free_port, scenario_file
+
+    from ubnav.missions import fly_mission
+    from ubnav.perception import LiveCameras
+
+    path = scenario_file(tmp_path)
+    sc = ubnav.load_scenario(path)
+    p = ScenarioPerception(sc)
+    below = (1.0, 1.0, 0.15)
+    view = RenderedCameras(p, below, seed=1).cameras["down"][1]
+    image = view.render((below[0], below[1] - 0.2, 0.9, math.pi / 2))
+
+    class Camera:
+        """A camera that keeps seeing the target, at 10 frames/s, until closed."""
+
+        def __init__(self):
+            self.closed = False
+
+        def __iter__(self):
+            k = 0
+            while not self.closed and k < 300:
+                time.sleep(0.1)
+                k += 1
+                yield k / 10.0, image
+
+        def close(self):
+            self.closed = True
+
+    assert p.read_down(image) is not None
+    port = free_port()
+    cameras = LiveCameras(p, down=Camera())
+    try:
+        with fake_px4(path, FAR, port):
+            record = fly_mission(sc, f"udp:127.0.0.1:{port}", FAR, seed=1, camera=cameras)
+    finally:
+        cameras.close()
+    assert record["outcome"] == "detected", record["events"]
+    assert record["flight_time"] < 1.0
+    assert any(r.target is not None for r in cameras.readings) and not cameras.errors
