@@ -115,10 +115,12 @@ mod tests {
         let mut seer = Seer(Vec::new());
         let mut driver = WithCamera::new(&mut sim, &mut seer, 20.0);
         let tags: Vec<Option<u32>> = (0..20).map(|_| driver.tick(0.01).unwrap().tag_fix.map(|f| f.tag)).collect();
-        assert_eq!(driver.frames(), 4);
-        let expected: Vec<Option<u32>> = (0..20).map(|i| (i % 5 == 0).then_some(7)).collect();
+        // Frames are due at 0, 0.05, 0.10, ... s: read by the first tick at or after each, the
+        // ticks ending at 0.01, 0.05, 0.10, 0.15 and 0.20 s.
+        assert_eq!(driver.frames(), 5);
+        let expected: Vec<Option<u32>> = (0..20).map(|i| [0, 4, 9, 14, 19].contains(&i).then_some(7)).collect();
         assert_eq!(tags, expected);
-        assert_eq!(seer.0.len(), 4);
-        assert!((seer.0[1] - seer.0[0] - 0.05).abs() < 1e-9);
+        let times: Vec<f64> = seer.0.iter().map(|t| (t * 100.0).round() / 100.0).collect();
+        assert_eq!(times, [0.01, 0.05, 0.1, 0.15, 0.2]);
     }
 }
