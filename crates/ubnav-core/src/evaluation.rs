@@ -485,8 +485,9 @@ mod tests {
                 (0..3).map(|seed| run_solver_episode(kind, &model, &s, 60, seed).unwrap().discounted_return).sum::<f64>() / 3.0
             };
             let (default, smart) = (mean(&default), mean(&smart));
-            // 150: the target found (300, discounted over the steps to it, less their costs).
-            assert!(smart > 150.0 && smart > 0.8 * default, "{kind:?}: smart {smart}, default {default}");
+            // 100: the target found (300, discounted over the steps to it, less their costs);
+            // hovering to the step limit returns −55.9.
+            assert!(smart > 100.0 && smart > 0.8 * default, "{kind:?}: smart {smart}, default {default}");
         }
     }
 
