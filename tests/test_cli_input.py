@@ -34,6 +34,8 @@ def assert_clean_error(out: subprocess.CompletedProcess, *needles: str) -> None:
         (["benchmark", "tiger", "--simulations", "10", "--max-steps", "-1"], "--max-steps", "from 1 to"),
         (["benchmark", "tiger", "--simulations", "10", "--max-steps", "0"], "--max-steps", "from 1 to"),
         (["eval", "paper-five-obstacles", "--runs", "0"], "--runs", "from 1 to"),
+        (["benchmark", "tiger", "--simulations", "10", "--exploration", "-1"], "--exploration", "not a finite number at least 0"),
+        (["benchmark", "tiger", "--simulations", "10", "--exploration", "inf"], "--exploration", "not a finite number at least 0"),
         (["run", "paper-five-obstacles", "--seed", "1.5"], "--seed", "'1.5' is not a whole number"),
     ],
 )

@@ -63,6 +63,16 @@ def test_benchmark_summary_statistics():
     assert s.stderr > 0 and s.terminal_rate == 1.0
 
 
+def test_benchmark_exploration_constant_reaches_the_solver():
+    # Tiger's random-rollout returns spread over hundreds: with c at one reward range (110, the
+    # default) POMCP opens doors blindly; at the returns' range (2200) it listens first
+    # (tests the core's evaluation::both_solvers_find_the_tiger_policy_with_c_at_the_return_range).
+    default = run_benchmark("tiger", runs=3, simulations=1000, max_steps=30)
+    wide = run_benchmark("tiger", runs=3, simulations=1000, max_steps=30, exploration=2200.0)
+    assert (default.exploration, wide.exploration) == (None, 2200.0)
+    assert wide.mean > default.mean + 20, (default.mean, wide.mean)
+
+
 def test_benchmark_and_bench_commands():
     out = subprocess.run([sys.executable, "-m", "ubnav", "benchmark", "tag", "--simulations", "500", "--runs", "2", "--json"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr

@@ -25,6 +25,7 @@ class BenchmarkSummary:
     terminal_rate: float
     knowledge: str | None
     leaf: str | None
+    exploration: float | None
     planning_time: float | None
     simulations: int | None
     threads: int
@@ -45,12 +46,14 @@ def run_benchmark(
     threads: int = 1,
     knowledge: str | None = None,
     leaf: str | None = None,
+    exploration: float | None = None,
     max_steps: int = 200,
     on_episode: Callable[[dict], None] | None = None,
 ) -> BenchmarkSummary:
     """Runs ``runs`` episodes (seeds ``seed``, ``seed + 1``, ...) and summarises the
     discounted return as mean ± standard error. ``leaf``: ``"rollout"`` or ``"heuristic"``
-    (the model's value estimate at new leaves); ``knowledge``: ``"legal"`` or ``"smart"``.
+    (the model's value estimate at new leaves); ``knowledge``: ``"legal"`` or ``"smart"``;
+    ``exploration``: the UCB1 constant c (default: the model's reward range ``r_max − r_min``).
     What is ``None`` is the problem's default: a UAV problem's scenario ``[planner]`` settings
     (its planning time too), else the solver's.
 
@@ -73,6 +76,7 @@ def run_benchmark(
             max_steps=max_steps,
             knowledge=knowledge,
             leaf=leaf,
+            exploration=exploration,
         )
         episodes.append(episode)
         if on_episode:
@@ -92,6 +96,7 @@ def run_benchmark(
         terminal_rate=sum(e["terminal"] for e in episodes) / runs,
         knowledge=knowledge,
         leaf=leaf,
+        exploration=exploration,
         planning_time=planning_time,
         simulations=simulations,
         threads=threads,

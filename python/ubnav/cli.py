@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -66,6 +67,17 @@ def _seconds(text: str) -> float:
     problem = seconds_problem(value)
     if problem:
         raise argparse.ArgumentTypeError(problem)
+    return value
+
+
+def _exploration(text: str) -> float:
+    """An argparse type: a UCB1 exploration constant (a finite number, at least 0)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number at least 0")
     return value
 
 
@@ -285,6 +297,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
             threads=args.threads,
             knowledge=args.knowledge,
             leaf=args.leaf,
+            exploration=args.exploration,
             max_steps=args.max_steps,
             on_episode=lambda _e: progress.advance(task),
         )
@@ -414,6 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
     bm.add_argument("--knowledge", choices=["legal", "smart"], help="legal: uniform random legal rollouts; smart: the model's preferred actions in rollouts and as tree priors; default: a UAV problem's scenario [planner] settings, else legal")
     leaf_defaults = ", ".join(f"{s['name']} {s['leaf']}" for s in solver_catalog())
     bm.add_argument("--leaf", choices=["rollout", "heuristic"], help=f"how new leaves are valued: a rollout, or the model's heuristic value (RockSample, Tag: the fully observed MDP's); default: a UAV problem's scenario [planner] settings, else the solver's ({leaf_defaults})")
+    bm.add_argument("--exploration", type=_exploration, metavar="C", help="the UCB1 exploration constant c; default: the problem's reward range r_max - r_min")
     bm.add_argument("--max-steps", type=SIZE, default=200, help="steps per episode before it is cut off (at least 1)")
     bm.add_argument("--json", action="store_true")
     bm.set_defaults(run=cmd_benchmark)

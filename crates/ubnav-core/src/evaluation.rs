@@ -408,6 +408,7 @@ pub fn measure_model_steps<M: Pomdp>(model: &M, steps: u64, seed: u64) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::tiger::{Door, TigerObservation};
 
     #[test]
     fn problem_names() {
@@ -516,4 +517,46 @@ mod tests {
         assert!(r.discounted_return > 5.0, "{r:?}");
         assert!(r.model_steps > r.simulations);
     }
+
+    /// The doors Tiger's agent opened with as many hearings of either door since the last
+    /// opening (at the uniform belief, where opening is worth −45 against listening's −1).
+    fn blind_openings(history: &EpisodeHistory<Door, TigerObservation>) -> usize {
+        let mut net = 0i32;
+        let mut blind = 0;
+        for observation in &history.observations {
+            match observation {
+                TigerObservation::HeardLeft => net -= 1,
+                TigerObservation::HeardRight => net += 1,
+                TigerObservation::Nothing => {
+                    blind += usize::from(net == 0);
+                    net = 0;
+                }
+            }
+        }
+        blind
+    }
+
+    /// The classic Tiger's known policy (listen until two more hearings agree than disagree,
+    /// then open the other door) earns 3.993 per cycle of 3.685 steps on average: 107 over 100
+    /// steps undiscounted, 19.37 discounted at γ = 0.95 (the optimal value). Random rollouts'
+    /// returns spread over hundreds, so the UCB1 constant must be of the returns' scale,
+    /// (r_max − r_min)/(1 − γ) = 2200: with the default, one reward range (110), both solvers
+    /// opened about five doors blindly in 100 steps and lost about 200 (1000 simulations, seeds 0–4).
+    #[test]
+    fn both_solvers_find_the_tiger_policy_with_c_at_the_return_range() {
+        let tiger = Tiger::new(TigerConfig::default()).unwrap();
+        for kind in [SolverKind::Pomcp, SolverKind::Abt] {
+            let (mut total, mut blind) = (0.0, 0);
+            for seed in 0..5 {
+                let s = SolverSettings { exploration: Some(2200.0), ..SolverSettings::new(Budget::simulations(1000), 1, seed, 1000) };
+                let (result, history) = record_episode(kind, &tiger, &s, 100, seed).unwrap();
+                total += result.undiscounted_return;
+                blind += blind_openings(&history);
+            }
+            // Measured: POMCP 78.2 a episode, ABT 95.8; no blind opening.
+            assert_eq!(blind, 0, "{kind:?} opened doors at the uniform belief");
+            assert!(total > 0.0, "{kind:?}: {} a episode, the known policy 107", total / 5.0);
+        }
+    }
 }
+
