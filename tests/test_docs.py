@@ -54,9 +54,9 @@ def test_every_public_function_has_a_docstring_with_an_example():
     import inspect
 
     import ubnav
-    from ubnav import missions, planning, scenarios
+    from ubnav import campaigns, missions, planning, scenarios
 
-    for module in (planning, scenarios, missions):
+    for module in (planning, scenarios, missions, campaigns):
         for name, obj in vars(module).items():
             if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__ or name in VEHICLE_ONLY:
                 continue
@@ -66,7 +66,7 @@ def test_every_public_function_has_a_docstring_with_an_example():
                 assert ">>>" in doc, f"{module.__name__}.{name}: no example in the docstring of {m}"
     finder = doctest.DocTestFinder()
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
-    for module in (planning, scenarios, missions):
+    for module in (planning, scenarios, missions, campaigns):
         for test in finder.find(module, extraglobs={"ubnav": ubnav}):
             runner.run(test)
     assert runner.failures == 0
@@ -104,7 +104,7 @@ def test_the_cores_classes_and_functions_have_examples_that_run():
 
 
 # Internal helpers of the CLI and of the flight tools, documented in the stubs.
-NO_EXAMPLE = {"check_connection", "seconds_problem", "measure_search", "measure_model_steps", "simulate_mission", "fly_vehicle", "identify_simulated", "response_from_log", "SimVehicle", "MissionAbort"}
+NO_EXAMPLE = {"check_connection", "seconds_problem", "measure_search", "measure_model_steps", "simulate_mission", "fly_vehicle", "identify_vehicle", "identify_simulated", "response_from_log", "SimVehicle", "MissionAbort"}
 
 
 def test_the_architecture_docs_python_model_runs():

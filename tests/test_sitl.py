@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, LOITER, RATES_CONTROL, SITL_CONTROL, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -38,10 +38,23 @@ class Vehicle:
         self.current: subprocess.Popen | None = None
         self.observer: Observer | None = None
 
-    def start(self, base: str, target, extra: str = "", *args: str, control: str = SITL_CONTROL) -> tuple[subprocess.Popen, Observer, Path, dict]:
+    def start(self, base: str, target, extra: str = "", *args: str, control: str | None = None) -> tuple[subprocess.Popen, Observer, Path, dict]:
         """Starts a mission of ``base`` from where the vehicle stands, with the cameras and the
-        observer on the second link; returns the ubnav process, the observer, the mission
-        directory and the scenario (JSON)."""
+        observer on the second link, its altitude loop ``control`` (this SITL's by default) and
+        the step-response tables identified on this SITL; returns the ubnav process, the
+        observer, the mission directory and the scenario (JSON)."""
+        kind = self.autopilot.kind
+        tables = STEP_RESPONSES[kind].read_text() if kind in STEP_RESPONSES else ""
+        return self.launch(base, target, extra, (CONTROL[kind] if control is None else control) + tables, lambda run, scenario: ("run", scenario, "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args))
+
+    def identify(self, base: str) -> tuple[int, Path, dict]:
+        """``ubnav identify --vehicle`` on ``base`` from where the vehicle stands (its tables
+        to ``tables.toml``, its logs to ``logs/``); its exit code, directory and scenario."""
+        process, observer, run, scenario = self.launch(base, (START[0], START[1] - 2.0, 0.15), "", CONTROL[self.autopilot.kind], lambda run, path: ("identify", path, "--vehicle", self.autopilot.connection, "--out", str(run / "tables.toml"), "--logs", str(run / "logs")))
+        code, _ = self.finish(process, observer, run)
+        return code, run, scenario
+
+    def launch(self, base: str, target, extra: str, control: str, command) -> tuple[subprocess.Popen, Observer, Path, dict]:
         self.end_leftover()
         self.count += 1
         run = self.workdir / f"mission{self.count}"
@@ -49,7 +62,7 @@ class Vehicle:
         self.origin = origin_for(START, self.poses, self.origin)
         scenario_path = mission_scenario(run / "scenario.toml", base, self.origin, extra, control)
         log = open(run / "ubnav.log", "w")
-        self.current = process = self.autopilot.inside(ubnav_command("run", str(scenario_path), "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args), stdout=log, stderr=subprocess.STDOUT)
+        self.current = process = self.autopilot.inside(ubnav_command(*command(run, str(scenario_path))), stdout=log, stderr=subprocess.STDOUT)
         self.observer = observer = Observer(self.autopilot, scenario_path, target, self.origin, run / "poses.jsonl")
         return process, observer, run, json.loads(ubnav.load_scenario(scenario_path).to_json())
 
@@ -79,7 +92,7 @@ class Vehicle:
         path = run / "mission.json"
         return code, json.loads(path.read_text()) if path.exists() else None
 
-    def fly(self, base: str, target, extra: str = "", *args: str, control: str = SITL_CONTROL):
+    def fly(self, base: str, target, extra: str = "", *args: str, control: str | None = None):
         process, observer, run, scenario = self.start(base, target, extra, *args, control=control)
         code, record = self.finish(process, observer, run)
         assert record is not None, (run / "ubnav.log").read_text()[-3000:]
@@ -120,16 +133,48 @@ def assert_flown(code: int, record: dict, scenario: dict, poses: list[dict], run
 MISSIONS = [(base, solver) for base in TARGETS for solver in ("pomcp", "abt")]
 
 
+# PX4 SIH: every manoeuvre flies, but its velocity response reached 0.82-0.90 of the step at the
+# action's end (MPC_XY_VEL_P_ACC 4; its default 1.8 lags more): not settled, as the planner's model
+# demands, so there are no PX4 tables to compare with.
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request):
+    vehicle = request.getfixturevalue(fixture)
+    code, run, scenario = vehicle.identify("paper-five-obstacles")
+    assert code == 0, (run / "ubnav.log").read_text()[-3000:]
+    text = (run / "tables.toml").read_text()
+    # Loaded as a scenario's: each table starts at 0 and settles within 2% of 1 by the action's end.
+    identified = json.loads(ubnav.load_scenario(mission_scenario(run / "identified.toml", "paper-five-obstacles", vehicle.origin, "", text)).to_json())
+    tables = identified["step_response"]
+    for loop in ("velocity", "altitude"):
+        assert all(b >= a - 0.05 for a, b in zip(tables[loop], tables[loop][1:])), f"{loop} rises: {tables[loop]}"
+    # The committed tables are this SITL's: flown again, the response is the same within 0.05.
+    committed = json.loads(ubnav.load_scenario(mission_scenario(run / "committed.toml", "paper-five-obstacles", vehicle.origin, "", STEP_RESPONSES[fixture].read_text())).to_json())["step_response"]
+    for loop in ("velocity", "altitude"):
+        assert tables[loop] == pytest.approx(committed[loop], abs=0.05), (loop, tables[loop])
+    sensors = identified["sensors"]
+    assert 0.0 < sensors["velocity_sd"] < 0.2 and 0.0 < sensors["heading_sd_deg"] < 3.0 and 0.0 < sensors["altitude_sd"] < 0.1, sensors
+    # Each step's log: the state moved at least half way to its reference within the action.
+    logs = {p.stem: [[float(v) for v in line.split(",")] for line in p.read_text().splitlines()[1:]] for p in (run / "logs").glob("*.csv")}
+    assert sorted(logs) == sorted(["forward", "backward", "left", "right", "climb", "descend"]), "no action turns: no turn is flown"
+    for name, rows in logs.items():
+        changed = next(i for i, row in enumerate(rows) if row[1] != rows[0][1])
+        start, reference = rows[changed - 1][2], rows[changed][1]
+        end = next(row[2] for row in rows if row[0] >= rows[changed][0] + scenario["actions"]["duration"])
+        assert (end - start) / (reference - start) > 0.5, f"{name}: from {start:.3f} to {end:.3f} of {reference:.3f}"
+    assert not vehicle.poses[-1]["armed"], "landed and disarmed"
+
+
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
 def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, base: str, solver: str):
     assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", solver))
 
 
-# Measured on the PX4 SIH SITL: the simulator's true heading stayed 10-14° off the estimate the
-# vehicle holds at the plan's 90° (ATTITUDE read 88-90°), its velocity response lags (a step from
-# hover covered half of 0.6 m), and the planner's step-response tables are the built-in
-# simulator's: missions hovered on depleted beliefs and timed out or reached the target late.
-# Identifying the tables on the SITL (`ubnav identify --vehicle`) is not done yet.
+# Measured on the PX4 SIH SITL: the simulator's true heading stayed 10-18° off the estimate the
+# vehicle holds at the plan's 90° (ATTITUDE read 88-90°; 18.4° and 14.9° from the first step in
+# two of four missions, 4° in a third), its velocity response lags (a step from hover covered half
+# of 0.6 m), and the planner's step-response tables are the built-in simulator's (`ubnav identify
+# --vehicle` measured a velocity response of 0.90 of the step at the action's end, not settled):
+# three of four missions detected their target, none passed the observer's step checks.
 PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 10-14° off its estimate, step-response tables not identified on it", strict=False)
 # Bounds a PX4 mission that does not find the target (the paper's 120 s would take the suite's time).
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
@@ -139,7 +184,7 @@ PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
 @PX4_MODEL_MISMATCH
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
 def test_px4_flies_the_paper_scenarios_to_detection(px4: Vehicle, base: str, solver: str):
-    assert_flown(*px4.fly(base, TARGETS[base], "", "--solver", solver, control=SITL_CONTROL + PX4_TIME_LIMIT))
+    assert_flown(*px4.fly(base, TARGETS[base], "", "--solver", solver, control=CONTROL["px4"] + PX4_TIME_LIMIT))
 
 
 @pytest.mark.unverified
@@ -156,7 +201,7 @@ def interrupt_when(vehicle: Vehicle, condition, base="paper-five-obstacles"):
     return vehicle.finish(process, observer, run)
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_ctrl_c_during_the_take_off_lands_and_keeps_the_record(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     code, record = interrupt_when(vehicle, lambda p: p["armed"] and p["position"][2] > 0.2)
@@ -165,7 +210,7 @@ def test_ctrl_c_during_the_take_off_lands_and_keeps_the_record(fixture: str, req
     assert not vehicle.poses[-1]["armed"], "landed and disarmed"
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_ctrl_c_during_the_mission_lands_and_keeps_the_record(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     code, record = interrupt_when(vehicle, flying_for(9.0))
@@ -187,26 +232,26 @@ def flying_for(seconds: float):
     return condition
 
 
-@pytest.mark.unverified
-@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
+@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
 def test_a_pilot_switching_the_mode_preempts_the_mission(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     process, observer, run, _ = vehicle.start("paper-five-obstacles", (1.0, 6.5, 0.15))
     assert observer.wait_for(flying_for(8.0), 150.0), (run / "ubnav.log").read_text()[-2000:]
-    assert pilot_command(vehicle.autopilot, MAV_CMD_DO_SET_MODE, LOITER[fixture]) == 0
+    assert pilot_command(vehicle.autopilot, MAV_CMD_DO_SET_MODE, PILOT_HOLD[fixture]) == 0
+    taken = observer.poses()[-1]
     code = process.wait(timeout=30)
     record = json.loads((run / "mission.json").read_text())
     assert code == 0 and record["outcome"] == "preempted", record["events"]
     assert "land" not in [e["kind"] for e in record["events"]], "it never fights the pilot"
     time.sleep(2.0)
-    assert observer.poses()[-1]["armed"] and abs(observer.poses()[-1]["position"][2] - START[2]) < 0.3, "still flying, the pilot's"
+    held = observer.poses()[-1]
+    assert held["armed"] and abs(held["position"][2] - taken["position"][2]) < 0.3, f"still flying where the pilot took it: {taken} then {held}"
     # The pilot lands it.
     assert pilot_command(vehicle.autopilot, MAV_CMD_NAV_LAND, []) == 0
     vehicle.finish(process, observer, run)
     assert not vehicle.poses[-1]["armed"]
 
 
-@pytest.mark.unverified
 @pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
@@ -223,7 +268,6 @@ def test_a_paused_autopilot_holds_then_resumes(fixture: str, request):
     assert kinds.index("link_restored") > kinds.index("link_hold") and "link_lost" not in kinds
 
 
-@pytest.mark.unverified
 @pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, request):
     # The last test of each autopilot: it kills the one booted for them.
@@ -253,6 +297,10 @@ def arducopter_gps_denied(tmp_path_factory):
     vehicle.close()
 
 
+# Measured: detected in both runs; every observer check passed with the ArduCopter defaults of
+# tests/sitl_arducopter.parm before its velocity feed-forward and climb shaping (4 actions), but
+# with them (and kp 1.9) a continuing roll step covered 0.33 m of the 0.4-0.8 expected (7 actions,
+# machine load 13 on 2 cores). The optical-flow estimator's tables are not identified.
 @pytest.mark.unverified
 def test_arducopter_without_gps_flies_on_optical_flow_to_detection(arducopter_gps_denied: Vehicle):
     # No GPS: its EKF flies on the simulated optical flow and rangefinder, once told its origin.

@@ -146,6 +146,7 @@ pub(super) fn check(s: &Scenario) -> Check {
     within("rewards.discount", r.discount, 0.0, 1.0)?;
     seconds("planner.planning_time", s.planner.planning_time)?;
     non_negative("planner.safety_margin", s.planner.safety_margin)?;
+    non_negative("planner.rollout_clearance", s.planner.rollout_clearance)?;
     start_clear_for_the_planner(s)?;
     if let Some(problem) = crate::belief::particle_count_problem(s.planner.particles) {
         return fail("planner.particles", problem);
@@ -500,6 +501,7 @@ fn observation(o: &Observation) -> Check {
     each("observation.cell_size", &o.cell_size, positive)?;
     each("observation.odometry_sd", &o.odometry_sd, non_negative)?;
     each("observation.tag_sd", &o.tag_sd, non_negative)?;
+    non_negative("observation.prediction_sd", o.prediction_sd)?;
     let f = &o.front_camera;
     positive("observation.front_camera.range", f.range)?;
     within("observation.front_camera.horizontal_fov_deg", f.horizontal_fov_deg, 0.0, 180.0)?;

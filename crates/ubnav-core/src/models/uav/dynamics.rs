@@ -306,7 +306,7 @@ impl Dynamics {
             };
             if event != Event::None {
                 let heading = base + turn * self.heading_mid[k];
-                return (UavState { position: p, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target: s.target }, event, c.trig_near(heading));
+                return (UavState { position: p, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target: s.target, odometry: s.odometry }, event, c.trig_near(heading));
             }
             p = next;
             if let Some(watch) = watch
@@ -318,6 +318,7 @@ impl Dynamics {
                     forward_velocity: s.forward_velocity + dvf * self.velocity_end[k],
                     lateral_velocity: s.lateral_velocity + dvl * self.velocity_end[k],
                     target: s.target,
+                    odometry: s.odometry,
                 };
                 let trig = c.trig_near(at.heading);
                 if watch(&at, trig) {
@@ -338,6 +339,7 @@ impl Dynamics {
             forward_velocity: s.forward_velocity + (c.forward - s.forward_velocity) * self.velocity_final,
             lateral_velocity: s.lateral_velocity + (c.lateral - s.lateral_velocity) * self.velocity_final,
             target: s.target,
+            odometry: s.odometry,
         }
     }
 
@@ -450,6 +452,7 @@ mod tests {
                     forward_velocity: u(&mut rng, -0.7, 0.7),
                     lateral_velocity: u(&mut rng, -0.7, 0.7),
                     target: [0.0; 3],
+                    odometry: Default::default(),
                 };
                 let action = rng::index(&mut rng, d.commands.len());
                 let deviation = d.sample_deviation(&mut rng);
