@@ -474,10 +474,14 @@ mod tests {
     /// On the UAV problem (rewards from −70 to 300, returns over 200 for the four-obstacle
     /// scenario's target) the smart prior, an optimistic start of one reward range, keeps what
     /// the scenario's own settings (preferred rollouts, no prior) reach. With an absolute prior
-    /// value of 1 both solvers hovered to the step limit (return −55.9 on every seed).
+    /// value of 1 both solvers hovered to the step limit (return −55.9 on every seed). The
+    /// paper's odometry model keeps the test about the prior: at this small budget the drift
+    /// model's missions collide on some seeds with either knowledge.
     #[test]
     fn smart_knowledge_flies_the_uav_problem_as_well_as_its_scenario_settings() {
-        let Ok(Problem::Uav(model)) = Problem::parse("uav:paper-four-obstacles-tags#0") else { panic!("uav") };
+        let mut sc = Scenario::from_toml(scenario::builtin("paper-four-obstacles-tags").unwrap(), "paper-four-obstacles-tags").unwrap();
+        sc.planner.odometry_model = scenario::OdometryModel::Independent;
+        let model = UavModel::new(&sc, 0).unwrap();
         let default = SolverChoices { budget: Some(Budget::simulations(1000)), ..SolverChoices::default() };
         let smart = SolverChoices { knowledge: Some(Knowledge::Smart), ..default };
         for kind in [SolverKind::Pomcp, SolverKind::Abt] {
@@ -486,9 +490,8 @@ mod tests {
                 (0..3).map(|seed| run_solver_episode(kind, &model, &s, 60, seed).unwrap().discounted_return).sum::<f64>() / 3.0
             };
             let (default, smart) = (mean(&default), mean(&smart));
-            // 100: the target found (300, discounted over the steps to it, less their costs);
-            // hovering to the step limit returns −55.9.
-            assert!(smart > 100.0 && smart > 0.8 * default, "{kind:?}: smart {smart}, default {default}");
+            // 150: the target found (300, discounted over the steps to it, less their costs).
+            assert!(smart > 150.0 && smart > 0.8 * default, "{kind:?}: smart {smart}, default {default}");
         }
     }
 
