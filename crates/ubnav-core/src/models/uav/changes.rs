@@ -94,6 +94,10 @@ impl UavModel {
         let mut model = UavModel::centred_on(&next, target)?;
         // A planning model keeps its safety margin (`for_planning`), the world its true radius.
         model.collision_radius = self.collision_radius;
+        if self.has_geodesic() {
+            // The route may have changed: the guide is built again now, not mid-search.
+            model.geodesic();
+        }
         let (old_boxes, new_boxes) = (boxes(&self.scenario), boxes(&next));
         let (old_tags, new_tags) = (tags(&self.scenario), tags(&next));
         let context = Context {

@@ -158,6 +158,14 @@ impl Dynamics {
         (speed * self.duration).max(1e-9)
     }
 
+    /// The fastest horizontal speed of the actions over their fastest climb or descent: what a
+    /// metre of altitude costs in flight time, in metres flown level. Large when no action
+    /// changes altitude.
+    pub(crate) fn climb_time_ratio(&self) -> f64 {
+        let climb = self.commands.iter().map(|c| c.climb.abs()).fold(0.0, f64::max);
+        if climb > 0.0 { self.max_horizontal_step() / climb } else { 1e6 }
+    }
+
     pub(crate) fn duration(&self) -> f64 {
         self.duration
     }

@@ -6,6 +6,8 @@
 //! - [`sensing`]: the observation model of Section 4.5 — odometry and AR-tag position fixes,
 //!   and the downward camera's footprint.
 //! - [`changes`]: obstacles, tags and the target prior changing mid-mission, for ABT.
+//! - [`geodesic`]: the route length to the target around obstacles, which guides the
+//!   preferred actions and the heuristic value.
 //! - `airspace`: the region and its obstacles, indexed so that flights in open space skip their
 //!   tests.
 //! - this module: the model itself (rewards of Table 2, the initial belief of Equation (1)).
@@ -13,8 +15,11 @@
 mod airspace;
 pub mod changes;
 pub mod dynamics;
+pub mod geodesic;
 pub mod sensing;
 pub mod state;
+
+use std::sync::{Arc, OnceLock};
 
 use serde::Serialize;
 
@@ -54,6 +59,8 @@ pub struct UavModel {
     scenario: Scenario,
     /// What the last change did, for [`changes`]' exact tests.
     change: Option<changes::Context>,
+    /// The geodesic guide, built on first use (a simulated world never needs it).
+    guide: OnceLock<Arc<geodesic::Geodesic>>,
 }
 
 /// Tries before the initial-belief sampler gives up on finding a collision-free state.
@@ -107,6 +114,7 @@ impl UavModel {
             terminal: scenario.terminal.clone(),
             scenario: scenario.clone(),
             change: None,
+            guide: OnceLock::new(),
         })
     }
 
@@ -114,6 +122,7 @@ impl UavModel {
     pub fn for_planning(scenario: &Scenario, target_mean: Vec3) -> Result<Self, ScenarioError> {
         let mut model = Self::with_target(scenario, target_mean)?;
         model.collision_radius += scenario.planner.safety_margin;
+        model.geodesic();
         Ok(model)
     }
 
@@ -149,6 +158,31 @@ impl UavModel {
     pub fn collides(&self, p: Vec3) -> bool {
         let r2 = self.collision_radius * self.collision_radius;
         self.airspace.obstacles().iter().any(|o| o.distance_squared(p) < r2)
+    }
+
+    /// The distance field to the target prior's mean for the model's collision sphere, built
+    /// the first time it is asked for.
+    pub fn geodesic(&self) -> &geodesic::Geodesic {
+        self.guide.get_or_init(|| {
+            let region = self.airspace.region();
+            Arc::new(geodesic::Geodesic::new(region, self.airspace.obstacles(), self.collision_radius, self.target_mean, self.dynamics.climb_time_ratio()))
+        })
+    }
+
+    /// Whether the guide has been built (a model rebuilt by a change builds it again if so).
+    pub(crate) fn has_geodesic(&self) -> bool {
+        self.guide.get().is_some()
+    }
+
+    /// The route length from `p` to the target when the straight line is not the route (`None`
+    /// where it is, near the target or in the open, and where no route leads from `p`).
+    /// Straight within the field's overestimate of a straight route (~8%, and two cells).
+    #[inline]
+    fn detour(&self, p: Vec3) -> Option<f64> {
+        let along = self.geodesic().distance(p);
+        let (dx, dy) = (self.target_mean[0] - p[0], self.target_mean[1] - p[1]);
+        let straight = ((dx * dx + dy * dy).sqrt() - self.collision_radius).max(0.0);
+        (along.is_finite() && along > 1.1 * straight + 2.0 * geodesic::CELL).then_some(along)
     }
 
     pub fn in_region(&self, p: Vec3) -> bool {
@@ -282,6 +316,30 @@ impl UavModel {
         Err(ModelError::Sampling { what, reason: format!("{MAX_INITIAL_TRIES} draws all fell outside the region or inside obstacles") })
     }
 
+    /// The collision-free actions whose noiseless flight ends where `closer` holds, in action
+    /// order; all collision-free ones when none does.
+    #[inline]
+    fn collect_preferred(&self, state: &UavState, out: &mut Vec<ActionId>, closer: impl Fn(Vec3) -> bool) {
+        out.clear();
+        // `out` holds the collision-free actions, those that get closer first (in action order)
+        // and the others after them; the others are dropped when any gets closer.
+        let mut closing = 0;
+        for a in 0..self.num_actions() {
+            let (next, event) = self.fly(state, a, 0.0);
+            if event == Event::None {
+                out.push(a);
+                if closer(next.position) {
+                    let last = out.len() - 1;
+                    out.swap(closing, last);
+                    closing += 1;
+                }
+            }
+        }
+        if closing > 0 {
+            out.truncate(closing);
+        }
+    }
+
     pub fn summary(&self) -> ModelSummary {
         let start = UavState::at_rest(self.start, self.heading, self.target_mean);
         let fp = self.footprint(&start);
@@ -380,13 +438,15 @@ impl Pomdp for UavModel {
         Ok(Step { state: next, observation, reward, terminal })
     }
 
-    /// An optimistic value: fly straight at the fastest horizontal speed of the actions until
-    /// the target is under the camera (obstacles and uncertainty ignored), paying the move cost
-    /// until then and the detection reward on arrival.
+    /// An optimistic value: fly the route (straight, or the geodesic's way round obstacles) at
+    /// the fastest horizontal speed of the actions until the target is under the camera
+    /// (uncertainty ignored), paying the move cost until then and the detection reward on
+    /// arrival.
     fn heuristic_value(&self, state: &UavState) -> Result<Option<f64>, ModelError> {
         let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
+        let route = self.detour(state.position).map_or_else(|| (dx * dx + dy * dy).sqrt(), |d| d + self.collision_radius);
         let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));
-        let gap = ((dx * dx + dy * dy).sqrt() - reach).max(0.0);
+        let gap = (route - reach).max(0.0);
         let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);
         let gamma = self.rewards.discount;
         let before = if gamma < 1.0 { (1.0 - gamma.powf(steps - 1.0)) / (1.0 - gamma) } else { steps - 1.0 };
@@ -402,29 +462,22 @@ impl Pomdp for UavModel {
     }
 
     /// The actions whose noiseless flight ends closer to the target without hitting anything
-    /// or leaving the region (all collision-free ones when none gets closer).
+    /// or leaving the region (all collision-free ones when none gets closer): closer along the
+    /// geodesic where the route is not straight, else closer in straight line to the state's
+    /// own target.
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
-        out.clear();
-        // Squared horizontal distances (this runs at every rollout step, where a square root per
-        // action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
-        let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
-        let closer = squared(state.position).sqrt() - 1e-6;
-        // `out` holds the collision-free actions, those that get closer first (in action order)
-        // and the others after them; the others are dropped when any gets closer.
-        let mut closing = 0;
-        for a in 0..self.num_actions() {
-            let (next, event) = self.fly(state, a, 0.0);
-            if event == Event::None {
-                out.push(a);
-                if closer > 0.0 && squared(next.position) < closer * closer {
-                    let last = out.len() - 1;
-                    out.swap(closing, last);
-                    closing += 1;
-                }
+        match self.detour(state.position) {
+            Some(now) => {
+                let guide = self.geodesic();
+                self.collect_preferred(state, out, |p| guide.distance(p) < now - 1e-6);
             }
-        }
-        if closing > 0 {
-            out.truncate(closing);
+            None => {
+                // Squared horizontal distances (this runs at every rollout step, where a square
+                // root per action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
+                let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
+                let closer = squared(state.position).sqrt() - 1e-6;
+                self.collect_preferred(state, out, |p| closer > 0.0 && squared(p) < closer * closer);
+            }
         }
         Ok(())
     }
