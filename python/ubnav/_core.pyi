@@ -242,6 +242,18 @@ def measure_search(model: ModelLike, *, solver: SolverName = "pomcp", seconds: f
 def measure_model_steps(model: ModelLike, *, steps: int = 1_000_000, seed: int = 0) -> dict[str, float | None]:
     """Generative-model steps per second with uniformly random legal actions (bytes_per_entry None)."""
 
+def measure_preferred_actions(model: ModelLike, *, calls: int = 200_000, seed: int = 0) -> float:
+    """Preferred-action look-ups per second over states of random legal walks."""
+
+def scenario_routes(scenario: Scenario) -> list[dict[str, Any]]:
+    """The geodesic route of the planner's sphere from uav.start to each target location
+    (target, length, straight, points, cells, build_seconds); raises ScenarioError naming the
+    first location no route reaches."""
+
+def geodesic_route(scenario: Scenario, target: Sequence[float], start: Sequence[float] | None = None) -> dict[str, Any] | None:
+    """The geodesic route of the planner's sphere from ``start`` (default uav.start) to
+    ``target``, as ``scenario_routes`` gives it; None when no route leads there."""
+
 def check_connection(connection: str) -> None:
     """Raises VehicleError naming the problem if ``connection`` is not a vehicle connection string."""
 

@@ -102,12 +102,14 @@ def run_benchmark(
 def run_bench(seconds: float = 1.0, problems: tuple[str, ...] = BENCH_PROBLEMS, model_steps: int = 2_000_000) -> list[dict]:
     """Simulations (ABT: episodes) and model steps per second per solver, problem and thread
     count, plus the raw generative-model speed (solver "model"); ABT rows also give the bytes
-    of its stored policy per history entry (``bytes_per_entry``, else None)."""
+    of its stored policy per history entry (``bytes_per_entry``, else None); model rows give the
+    preferred-action look-ups per second (``preferred_actions_per_second``) too."""
     thread_counts = sorted({1, os.cpu_count() or 1})
     rows = []
     for problem in problems:
         raw = _core.measure_model_steps(problem, steps=model_steps)
-        rows.append({"solver": "model", "problem": problem, "threads": 1, "simulations_per_second": 0.0, "model_steps_per_second": raw["model_steps_per_second"], "bytes_per_entry": None})
+        preferred = _core.measure_preferred_actions(problem)
+        rows.append({"solver": "model", "problem": problem, "threads": 1, "simulations_per_second": 0.0, "model_steps_per_second": raw["model_steps_per_second"], "preferred_actions_per_second": preferred, "bytes_per_entry": None})
         for solver in SOLVERS:
             for threads in thread_counts:
                 t = _core.measure_search(problem, solver=solver, seconds=seconds, threads=threads)

@@ -16,7 +16,7 @@ from rich.text import Text
 
 from rich.progress import Progress, SpinnerColumn, TextColumn
 
-from ubnav._core import MAX_THREADS, Error, UavModel, __version__, seconds_problem, solver_catalog
+from ubnav._core import MAX_THREADS, Error, UavModel, __version__, scenario_routes, seconds_problem, solver_catalog
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.identify import LOOPS, as_toml, identify
@@ -94,15 +94,26 @@ def _summary_table(summary: dict, targets: Sequence[Sequence[float]] | None = No
     return t
 
 
+def _routes_table(routes: list[dict]) -> Table:
+    t = Table(title="geodesic routes from the start (the planner's sphere)")
+    for col in ("target", "route (m)", "straight (m)", "guide cells", "built in (ms)"):
+        t.add_column(col)
+    for r in routes:
+        t.add_row(_fmt(r["target"]), f"{r['length']:.2f}", f"{r['straight']:.2f}", " × ".join(map(str, r["cells"])), f"{1000 * r['build_seconds']:.0f}")
+    return t
+
+
 def cmd_scenario_check(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.file)
     summaries = [UavModel(scenario, i).summary() for i in range(len(scenario.target_locations))]
+    routes = scenario_routes(scenario)
     if args.json:
-        print(json.dumps({"valid": True, "name": scenario.name, "models": summaries}, indent=2))
+        print(json.dumps({"valid": True, "name": scenario.name, "models": summaries, "routes": [{k: v for k, v in r.items() if k != "points"} for r in routes]}, indent=2))
         return 0
     console.print(Text.assemble(("✓ ", "green"), f"{args.file}: valid scenario ", (scenario.name, "bold"), f" — {scenario.description}"))
     # The models differ only in the target prior's centre: one table lists the locations.
     console.print(_summary_table(summaries[0], scenario.target_locations))
+    console.print(_routes_table(routes))
     return 0
 
 
@@ -149,7 +160,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
+    if len(args.scenario) > 1 or Path(args.scenario[0]).is_dir():
+        return _eval_suite(args)
+    scenario = load_scenario(args.scenario[0])
     targets = parse_targets(args.targets) if args.targets is not None else scenario.target_locations
     solvers = parse_solvers(args.solvers, SOLVERS)
     total = len(solvers) * len(targets) * args.runs
@@ -165,6 +178,47 @@ def cmd_eval(args: argparse.Namespace) -> int:
     console.print(t)
     console.print(Text(f"summary: {Path(args.out) / 'summary.json'}, {Path(args.out) / 'summary.csv'}"))
     _report(args, Path(args.out), scenario)
+    return 0
+
+
+def _eval_suite(args: argparse.Namespace) -> int:
+    """`ubnav eval` over a directory or list of scenarios: one table."""
+    from ubnav.suite import evaluate_suite
+
+    if args.targets is not None:
+        raise ValueError("--targets is for one scenario: a suite flies each scenario's own target locations")
+    solvers = parse_solvers(args.solvers, SOLVERS)
+    with Progress(console=errors, disable=not errors.is_terminal) as progress:
+
+        def on_scenario(scenario, total):
+            task = progress.add_task(f"{scenario.name}: {total} missions", total=total)
+            return lambda: progress.advance(task)
+
+        rows, groups = evaluate_suite(args.scenario, solvers=solvers, runs=args.runs, out_dir=Path(args.out), on_scenario=on_scenario, jobs=args.jobs, seed=args.seed, **_budget(args))
+    t = Table(title=Text(f"{len(rows) // len(solvers)} scenarios, {args.runs} runs per solver and target"))
+    for col in ("group", "scenario", "solver", "missions", "success", "collision", "timeout", "flight time (s, median)", "flight time / route time (median)"):
+        t.add_column(col)
+    for i, r in enumerate([*rows, *groups]):
+        if i == len(rows):
+            t.add_section()
+        median = lambda v, f: format(v, f) if v is not None else "—"  # noqa: E731
+        t.add_row(r["group"], r["scenario"], r["solver"], str(r["missions"]), f"{r['success_rate']:.0%}", f"{r['collision_rate']:.0%}", f"{r['timeout_rate']:.0%}", median(r["flight_time_median"], ".1f"), median(r["route_ratio_median"], ".2f"))
+    console.print(t)
+    console.print(Text(f"summary: {Path(args.out) / 'suite.json'}, {Path(args.out) / 'suite.csv'}; each scenario's evaluation in {Path(args.out)}/NAME/"))
+    return 0
+
+
+def cmd_scenario_generate(args: argparse.Namespace) -> int:
+    from ubnav.layouts import generate
+
+    try:
+        size = tuple(float(v) for v in args.size.split(","))
+    except ValueError:
+        raise ValueError(f"--size must be three lengths X,Y,Z in metres, not {args.size!r}") from None
+    command = f"ubnav scenario generate --layout {args.layout} --size {args.size} --seed {args.seed} --targets {args.targets}" + (" --tags" if args.tags else "")
+    text = generate(args.layout, size, args.seed, args.targets, args.tags, command)
+    write_text(Path(args.out), text, "scenario file")
+    console.print(Text(f"scenario: {args.out}"))
     return 0
 
 
@@ -306,12 +360,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(json.dumps(rows))
         return 0
     t = Table(title="ubnav bench")
-    for col in ("solver", "problem", "threads", "simulations/s", "model steps/s", "bytes/entry"):
+    for col in ("solver", "problem", "threads", "simulations/s", "model steps/s", "preferred actions/s", "bytes/entry"):
         t.add_column(col)
     for r in rows:
         sims = f"{r['simulations_per_second']:,.0f}" if r["solver"] != "model" else "—"
         memory = f"{r['bytes_per_entry']:.1f}" if r["bytes_per_entry"] is not None else "—"
-        t.add_row(r["solver"], r["problem"], str(r["threads"]), sims, f"{r['model_steps_per_second']:,.0f}", memory)
+        preferred = f"{r['preferred_actions_per_second']:,.0f}" if "preferred_actions_per_second" in r else "—"
+        t.add_row(r["solver"], r["problem"], str(r["threads"]), sims, f"{r['model_steps_per_second']:,.0f}", preferred, memory)
     console.print(t)
     return 0
 
@@ -344,6 +399,14 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--json", action="store_true", help="print the summary as JSON")
     check.set_defaults(run=cmd_scenario_check)
     ssub.add_parser("list", help="list the built-in scenarios").set_defaults(run=cmd_scenario_list)
+    gen = ssub.add_parser("generate", help="write a generated layout (shelves, maze, forest of poles, rooms with doors) whose targets all need a way round obstacles; same seed, same file")
+    gen.add_argument("--layout", required=True, choices=["shelves", "maze", "forest", "rooms"])
+    gen.add_argument("--size", required=True, metavar="X,Y,Z", help="the flying region (m), at least 3,4,1.5")
+    gen.add_argument("--seed", type=SEED, default=0)
+    gen.add_argument("--targets", type=SIZE, default=3, help="target locations (default 3)")
+    gen.add_argument("--tags", action="store_true", help="AR tags beside the doors (rooms only)")
+    gen.add_argument("--out", required=True, metavar="FILE")
+    gen.set_defaults(run=cmd_scenario_generate)
     show = ssub.add_parser("show", help="print a scenario as TOML with every default filled in")
     show.add_argument("file", help="scenario file, or the name of a built-in scenario")
     show.set_defaults(run=cmd_scenario_show)
@@ -367,7 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(run=cmd_run)
 
     ev = sub.add_parser("eval", help="Monte Carlo evaluation over targets and solvers (summary.json, summary.csv; resumable with the same settings)")
-    ev.add_argument("scenario", help="scenario file, or the name of a built-in scenario")
+    ev.add_argument("scenario", nargs="+", help="scenario file, or the name of a built-in scenario; several, or a directory of them, evaluates each (its own targets) and prints one table (OUT/suite.json, OUT/suite.csv)")
     ev.add_argument("--solvers", "--solver", dest="solvers", default="pomcp", metavar="NAMES", help=f"comma-separated, from {','.join(SOLVERS)} (default pomcp); --solver is the same option")
     ev.add_argument("--targets", metavar="X,Y,Z;...", help="default: the scenario's target locations")
     ev.add_argument("--runs", type=SIZE, default=100)

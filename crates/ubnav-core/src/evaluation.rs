@@ -403,6 +403,36 @@ pub fn measure_model_steps<M: Pomdp>(model: &M, steps: u64, seed: u64) -> Result
     Ok(Throughput { simulations_per_second: 0.0, model_steps_per_second: steps as f64 / seconds, simulations: 0, seconds, bytes_per_entry: None })
 }
 
+/// Preferred-action look-ups per second (as rollouts ask for them), timed over `calls` states
+/// visited by random legal walks from initial states.
+pub fn measure_preferred_actions<M: Pomdp>(model: &M, calls: usize, seed: u64) -> Result<f64, ModelError> {
+    let mut rng = rng::seeded(seed);
+    let mut legal = Vec::with_capacity(model.num_actions());
+    let mut states = Vec::with_capacity(calls);
+    let mut state = model.sample_initial_state(&mut rng)?;
+    while states.len() < calls {
+        states.push(state.clone());
+        let action = model
+            .sample_legal_action(&state, &mut rng, &mut legal)?
+            .ok_or_else(|| ModelError::Sampling { what: "an action", reason: "a state has no legal action".into() })?;
+        let step = model.step(&state, action, &mut rng)?;
+        state = if step.terminal { model.sample_initial_state(&mut rng)? } else { step.state };
+    }
+    // A first look-up outside the timing: a model may build its guide on first use.
+    if let Some(first) = states.first() {
+        model.preferred_actions(first, &mut legal)?;
+    }
+    let start = std::time::Instant::now();
+    let mut chosen = 0usize;
+    for s in &states {
+        model.preferred_actions(s, &mut legal)?;
+        chosen += legal.len();
+    }
+    let seconds = start.elapsed().as_secs_f64().max(1e-9);
+    std::hint::black_box(chosen);
+    Ok(calls as f64 / seconds)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

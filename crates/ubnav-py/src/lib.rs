@@ -43,6 +43,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solver::run_episode, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_search, m)?)?;
     m.add_function(wrap_pyfunction!(solver::measure_model_steps, m)?)?;
+    m.add_function(wrap_pyfunction!(solver::measure_preferred_actions, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::scenario_routes, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::geodesic_route, m)?)?;
     m.add_function(wrap_pyfunction!(solver::seconds_problem, m)?)?;
     m.add_function(wrap_pyfunction!(mission::simulate_mission, m)?)?;
     m.add_function(wrap_pyfunction!(mission::mission_record_schema, m)?)?;

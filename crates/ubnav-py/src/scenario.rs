@@ -94,3 +94,24 @@ pub fn builtin_scenarios() -> Vec<(&'static str, &'static str)> {
 pub fn defaults_toml() -> &'static str {
     scenario::DEFAULTS_TOML
 }
+
+/// The geodesic route of the planner's sphere from `uav.start` to each target location: a list
+/// of dicts (target, length, straight, points, cells, build_seconds). Raises ScenarioError
+/// naming the first location no route reaches.
+#[pyfunction]
+pub fn scenario_routes<'py>(py: Python<'py>, scenario: &PyScenario) -> PyResult<Bound<'py, PyAny>> {
+    let routes = py.detach(|| ubnav_core::models::uav::geodesic::routes(&scenario.inner)).map_err(scenario_error)?;
+    let json = serde_json::to_string(&routes).expect("routes serialise");
+    py.import("json")?.call_method1("loads", (json,))
+}
+
+/// The geodesic route of the planner's sphere from `start` (default `uav.start`) to `target` (a
+/// valid target location): a dict as `scenario_routes` gives, or None when none leads there.
+#[pyfunction]
+#[pyo3(signature = (scenario, target, start = None))]
+pub fn geodesic_route<'py>(py: Python<'py>, scenario: &PyScenario, target: [f64; 3], start: Option<[f64; 3]>) -> PyResult<Bound<'py, PyAny>> {
+    let from = start.unwrap_or(scenario.inner.uav.start);
+    let route = py.detach(|| ubnav_core::models::uav::geodesic::route(&scenario.inner, target, from)).map_err(scenario_error)?;
+    let json = serde_json::to_string(&route).expect("routes serialise");
+    py.import("json")?.call_method1("loads", (json,))
+}

@@ -154,6 +154,15 @@ pub fn measure_model_steps(py: Python<'_>, model: &Bound<'_, PyAny>, steps: i128
     throughput_dict(py, &t)
 }
 
+/// Preferred-action look-ups per second over states of random legal walks.
+#[pyfunction]
+#[pyo3(signature = (model, *, calls = 200_000, seed = 0))]
+pub fn measure_preferred_actions(py: Python<'_>, model: &Bound<'_, PyAny>, calls: i128, seed: i128) -> PyResult<f64> {
+    let (calls, seed): (usize, u64) = (fit("calls", calls)?, fit("seed", seed)?);
+    let model = AnyModel::from_py(model)?;
+    py.detach(|| with_any_model!(&model, m => evaluation::measure_preferred_actions(m, calls, seed))).map_err(model_error)
+}
+
 /// What is wrong with `seconds` as a time given on the command line (`must be …`), or None:
 /// the core's rule, for the CLI's `--planning-time` and `--seconds`.
 #[pyfunction]

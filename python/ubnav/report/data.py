@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ubnav._core import Error, Scenario, ScenarioError, UavModel, UavState
+from ubnav._core import Error, Scenario, ScenarioError, UavModel, UavState, geodesic_route
 from ubnav.files import read_json
 from ubnav.logs.record import check_mission_record
 from ubnav.scenarios import load_scenario
@@ -68,6 +68,7 @@ class Scene:
     target_locations: list[tuple[float, float, float]]
     collision_radius: float
     _models: dict = field(default_factory=dict, repr=False)
+    _routes: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def of(cls, scenario: Scenario, world: dict | None = None) -> Scene:
@@ -101,6 +102,18 @@ class Scene:
         if key not in self._models:
             self._models[key] = UavModel(self.scenario, key)
         return self._models[key]
+
+    def route(self, target) -> np.ndarray:
+        """The geodesic route of the planner's sphere from the start to ``target`` (points × 3;
+        empty when none leads there, or ``target`` is not a valid target location)."""
+        key = tuple(float(v) for v in target)
+        if key not in self._routes:
+            try:
+                found = geodesic_route(self.scenario, key)
+            except ScenarioError:
+                found = None
+            self._routes[key] = np.asarray(found["points"], dtype=float) if found else np.zeros((0, 3))
+        return self._routes[key]
 
     def footprint(self, pose, target) -> np.ndarray:
         """The downward camera's footprint on the floor from ``pose`` (x, y, z, heading): 4×2 corners."""

@@ -116,6 +116,10 @@ def trajectories(scene: Scene, groups: Sequence[tuple[tuple, Sequence[Mission]]]
         ax = fig.add_subplot(ctop)
         style.draw_top(ax, scene, labels=True, tag_labels=True)
         _markers_top(ax, scene, [target])
+        route = scene.route(target)
+        if len(route):
+            ax3.plot(route[:, 0], route[:, 1], route[:, 2], color=style.ROUTE, lw=1.2, ls="--", zorder=9)
+            ax.plot(route[:, 0], route[:, 1], color=style.ROUTE, lw=1.2, ls="--", zorder=5.4)
         lines, altitude = [], None
         for m in missions:
             c = style.solver_colour(m.solver, solvers)
@@ -133,6 +137,7 @@ def trajectories(scene: Scene, groups: Sequence[tuple[tuple, Sequence[Mission]]]
         else:
             ax.set_title("top view\n" + "\n".join(lines), fontsize=9)
     handles = [Line2D([], [], color=style.solver_colour(s, solvers), lw=2, label=f"{s} path") for s in solvers]
+    handles.append(Line2D([], [], color=style.ROUTE, lw=1.2, ls="--", label="geodesic route (planner's sphere)"))
     handles += style.scene_legend_handles(scene, footprint=True)
     if any(m.outcome in ("collision", "out_of_region") for _, ms in groups for m in ms):
         handles.append(Line2D([], [], marker="X", color="#555555", ls="none", ms=9, label="collision / left region"))

@@ -21,6 +21,7 @@ TARGET_PARTICLES = "#e41a1c"
 START = "#2ca02c"
 TARGET = "#ff7f0e"
 FOOTPRINT = "#009e73"
+ROUTE = "#1f77b4"  # the geodesic route the planner is guided along
 TRUE_PATH = "#111111"
 EST_PATH = "#d62728"  # Figure 8: on-board estimate red, VICON (here: the simulator's truth) black
 EVENT = "#8b4513"  # runtime events (hover fallback, planner late)

@@ -18,7 +18,13 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
+use serde::Serialize;
+
+use crate::error::ScenarioError;
 use crate::geometry::{Aabb, Vec3};
+use crate::scenario::Scenario;
+
+use super::UavModel;
 
 /// The largest cell edge (m).
 pub const CELL: f64 = 0.1;
@@ -246,6 +252,48 @@ impl Geodesic {
     }
 }
 
+/// The route of the planner's sphere from the take-off point to one target location.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Route {
+    pub target: Vec3,
+    /// Its length (m, climbs weighted as the field's) and the straight horizontal distance.
+    pub length: f64,
+    pub straight: f64,
+    /// Cell centres from the start to the target, for drawing.
+    pub points: Vec<Vec3>,
+    pub cells: [usize; 3],
+    /// How long the field took to build (s).
+    pub build_seconds: f64,
+}
+
+/// The route of the planner's sphere (`uav.collision_radius + planner.safety_margin`) from
+/// `from` to `target` (which must be a valid target location); `None` when none leads there.
+pub fn route(scenario: &Scenario, target: Vec3, from: Vec3) -> Result<Option<Route>, ScenarioError> {
+    let mut planning = UavModel::with_target(scenario, target)?;
+    planning.collision_radius += scenario.planner.safety_margin;
+    let clock = std::time::Instant::now();
+    let field = planning.geodesic();
+    let build_seconds = clock.elapsed().as_secs_f64();
+    let length = field.distance(from);
+    let straight = (target[0] - from[0]).hypot(target[1] - from[1]);
+    Ok(length.is_finite().then(|| Route { target, length: length + planning.collision_radius, straight, points: field.route(from), cells: field.dims, build_seconds }))
+}
+
+/// The route from `uav.start` to each of the scenario's target locations for the planner's
+/// sphere; an error naming the first location no route reaches.
+pub fn routes(scenario: &Scenario) -> Result<Vec<Route>, ScenarioError> {
+    let start = scenario.uav.start;
+    let r = scenario.uav.collision_radius + scenario.planner.safety_margin;
+    let unreachable = |i: usize, target: Vec3| {
+        ScenarioError::new(
+            &scenario.scenario.name,
+            format!("target.locations[{i}]"),
+            format!("{target:?} cannot be reached from uav.start {start:?} by the UAV's sphere of radius {r} m (uav.collision_radius + planner.safety_margin): every way there is narrower than {:.2} m or blocked", 2.0 * r),
+        )
+    };
+    scenario.target.locations.iter().enumerate().map(|(i, &target)| route(scenario, target, start)?.ok_or_else(|| unreachable(i, target))).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -259,6 +307,26 @@ mod tests {
     fn assert_near(found: f64, expected: f64, what: &str) {
         let tolerance = 0.08 * expected + 2.0 * CELL;
         assert!((found - expected).abs() <= tolerance, "{what}: {found:.3} m, hand-computed {expected:.3} m (± {tolerance:.3})");
+    }
+
+    /// A target walled in (a door narrower than the sphere) is refused, naming it; the paper's
+    /// are reached, the overflown ones by a route longer than the straight line.
+    #[test]
+    fn unreachable_targets_are_refused() {
+        use crate::scenario::builtin;
+        let mut sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+        let routes = routes(&sc).unwrap();
+        assert_eq!(routes.len(), 4);
+        for r in &routes {
+            assert!(r.length >= r.straight - 2.0 * CELL && r.points.len() > 2, "{r:?}");
+        }
+        // Two full-height walls close the corner of the region round (5.0, 6.0).
+        let walls = "[[obstacles]]\nname = \"W1\"\nmin = [4.0, 5.2, 0.0]\nmax = [6.0, 5.3, 2.2]\n[[obstacles]]\nname = \"W2\"\nmin = [4.0, 5.2, 0.0]\nmax = [4.1, 7.5, 2.2]";
+        let text = format!("{}\n{walls}", builtin("paper-five-obstacles").unwrap());
+        sc = Scenario::from_toml(&text, "walled").unwrap();
+        let e = super::routes(&sc).unwrap_err();
+        assert_eq!(e.field, "target.locations[3]");
+        assert!(e.problem.contains("[5.0, 6.0, 0.15]") && e.problem.contains("radius 0.3"), "{}", e.problem);
     }
 
     #[test]
