@@ -174,15 +174,19 @@ impl UavModel {
         self.guide.get().is_some()
     }
 
-    /// The route length from `p` to the target when the straight line is not the route (`None`
-    /// where it is, near the target or in the open, and where no route leads from `p`).
-    /// Straight within the field's overestimate of a straight route (~8%, and two cells).
+    /// The route length from `p` to the target, except on the final approach (`None`): within
+    /// the target prior's spread (three standard deviations) and one action of the prior's
+    /// mean along a route that is straight there (within the field's overestimate of a straight
+    /// route, ~8% and two cells), where each state's own target guides. `None` too where no
+    /// route leads from `p`.
     #[inline]
     fn detour(&self, p: Vec3) -> Option<f64> {
         let along = self.geodesic().distance(p);
         let (dx, dy) = (self.target_mean[0] - p[0], self.target_mean[1] - p[1]);
         let straight = ((dx * dx + dy * dy).sqrt() - self.collision_radius).max(0.0);
-        (along.is_finite() && along > 1.1 * straight + 2.0 * geodesic::CELL).then_some(along)
+        let near = 3.0 * self.target_sd[0].max(self.target_sd[1]) + self.dynamics.max_horizontal_step();
+        let approach = along <= near && along <= 1.1 * straight + 2.0 * geodesic::CELL;
+        (along.is_finite() && !approach).then_some(along)
     }
 
     pub fn in_region(&self, p: Vec3) -> bool {
@@ -438,13 +442,20 @@ impl Pomdp for UavModel {
         Ok(Step { state: next, observation, reward, terminal })
     }
 
-    /// An optimistic value: fly the route (straight, or the geodesic's way round obstacles) at
+    /// An optimistic value: fly the route (the geodesic's, straight on the final approach) at
     /// the fastest horizontal speed of the actions until the target is under the camera
     /// (uncertainty ignored), paying the move cost until then and the detection reward on
     /// arrival.
     fn heuristic_value(&self, state: &UavState) -> Result<Option<f64>, ModelError> {
         let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
-        let route = self.detour(state.position).map_or_else(|| (dx * dx + dy * dy).sqrt(), |d| d + self.collision_radius);
+        let straight = (dx * dx + dy * dy).sqrt();
+        // The guide leads to the prior's mean; a state's own target a little off it is reached
+        // by about as much more or less as its straight line is longer or shorter.
+        let off_mean = |d: f64| {
+            let (mx, my) = (self.target_mean[0] - state.position[0], self.target_mean[1] - state.position[1]);
+            (d + self.collision_radius + straight - (mx * mx + my * my).sqrt()).max(straight)
+        };
+        let route = self.detour(state.position).map_or(straight, off_mean);
         let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));
         let gap = (route - reach).max(0.0);
         let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);
@@ -463,8 +474,7 @@ impl Pomdp for UavModel {
 
     /// The actions whose noiseless flight ends closer to the target without hitting anything
     /// or leaving the region (all collision-free ones when none gets closer): closer along the
-    /// geodesic where the route is not straight, else closer in straight line to the state's
-    /// own target.
+    /// geodesic, and on the final approach closer in straight line to the state's own target.
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         match self.detour(state.position) {
             Some(now) => {

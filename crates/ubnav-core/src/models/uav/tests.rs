@@ -419,17 +419,43 @@ fn closed_form_flight_equals_the_interval_by_interval_flight() {
     }
 }
 
+/// The optimistic value of reaching the target `route` metres away (straight from `s`'s
+/// camera footprint): moves at −2 until the footprint is over it, then +300.
+fn flight_value(m: &UavModel, s: &UavState, route: f64) -> f64 {
+    let reach = 0.7 * (0.2256 + 0.5 * (0.96f64.powi(2) + 0.56f64.powi(2)).sqrt());
+    let steps = ((route - reach).max(0.0) / 0.6).ceil().max(1.0);
+    let gamma: f64 = m.discount();
+    -2.0 * (1.0 - gamma.powf(steps - 1.0)) / (1.0 - gamma) + 300.0 * gamma.powf(steps - 1.0)
+}
+
 #[test]
-fn heuristic_is_the_straight_flight_value() {
-    let m = five();
-    let s = at([3.0, 0.55, 0.7]);
-    // Distance to (5, 6) is 5.8064 m; the footprint reaches 0.7·(0.2256 + ½·√(0.96² + 0.56²))
-    // = 0.5469 m; 5.2595 m at 0.6 m per action is 9 actions: 8 moves at −2, then +300.
+fn heuristic_is_the_straight_flight_value_in_the_open() {
+    let m = UavModel::new(&scenario("paper-five-obstacles"), 2).unwrap();
+    let s = UavState::at_rest([3.0, 0.55, 0.7], 90.0 * DEG, [5.0, 1.0, 0.15]);
+    // Distance to (5, 1) is 2.0500 m; the footprint reaches 0.7·(0.2256 + ½·√(0.96² + 0.56²))
+    // = 0.5469 m; 1.5031 m at 0.6 m per action is 3 actions: 2 moves at −2, then +300.
     let gamma: f64 = 0.97;
-    let expected = -2.0 * (1.0 - gamma.powi(8)) / (1.0 - gamma) + 300.0 * gamma.powi(8);
+    let expected = -2.0 * (1.0 + gamma) + 300.0 * gamma.powi(2);
     let v = m.heuristic_value(&s).unwrap().unwrap();
     assert!((v - expected).abs() < 1e-9, "{v} vs {expected}");
+    assert!((flight_value(&m, &s, 2.05) - expected).abs() < 1e-9);
     // Already over the target: one step to the detection reward.
+    let over = UavState { target: [3.0, 0.7, 0.15], ..s };
+    assert_eq!(m.heuristic_value(&over).unwrap(), Some(300.0));
+}
+
+/// To (5, 6) the pillar and the low boxes are in the way: the heuristic flies the geodesic
+/// route, longer than the straight line (5.81 m).
+#[test]
+fn heuristic_flies_the_geodesic_round_obstacles() {
+    let m = five();
+    let s = at([3.0, 0.55, 0.7]);
+    let route = m.geodesic().distance(s.position) + m.collision_radius();
+    assert!(route > 5.81 + 0.3, "{route}");
+    let v = m.heuristic_value(&s).unwrap().unwrap();
+    assert!((v - flight_value(&m, &s, route)).abs() < 1e-9, "{v} vs {}", flight_value(&m, &s, route));
+    assert!(v < flight_value(&m, &s, 5.8064));
+    // A target off the prior's mean, over the UAV: the straight line, one step.
     let over = UavState { target: [3.0, 0.7, 0.15], ..s };
     assert_eq!(m.heuristic_value(&over).unwrap(), Some(300.0));
 }
