@@ -174,19 +174,20 @@ impl UavModel {
         self.guide.get().is_some()
     }
 
-    /// The route length from `p` to the target, except on the final approach (`None`): within
-    /// the target prior's spread (three standard deviations) and one action of the prior's
-    /// mean along a route that is straight there (within the field's overestimate of a straight
-    /// route, ~8% and two cells), where each state's own target guides. `None` too where no
+    /// The route length from `p` to the target where the straight line is not the way
+    /// (`None` where it is: the field's route is straight within its overestimate of a straight
+    /// route, ~8% and two cells, and the level line to the prior's mean clears every obstacle
+    /// by the collision radius; there each state's own target guides). `None` too where no
     /// route leads from `p`.
     #[inline]
     fn detour(&self, p: Vec3) -> Option<f64> {
         let along = self.geodesic().distance(p);
         let (dx, dy) = (self.target_mean[0] - p[0], self.target_mean[1] - p[1]);
         let straight = ((dx * dx + dy * dy).sqrt() - self.collision_radius).max(0.0);
-        let near = 3.0 * self.target_sd[0].max(self.target_sd[1]) + self.dynamics.max_horizontal_step();
-        let approach = along <= near && along <= 1.1 * straight + 2.0 * geodesic::CELL;
-        (along.is_finite() && !approach).then_some(along)
+        let towards = [self.target_mean[0], self.target_mean[1], p[2]];
+        let clear = || !self.airspace.obstacles().iter().any(|o| o.inflated(self.collision_radius).segment_crosses_interior(p, towards));
+        let straight_way = along <= 1.1 * straight + 2.0 * geodesic::CELL && clear();
+        (along.is_finite() && !straight_way).then_some(along)
     }
 
     pub fn in_region(&self, p: Vec3) -> bool {
@@ -442,7 +443,7 @@ impl Pomdp for UavModel {
         Ok(Step { state: next, observation, reward, terminal })
     }
 
-    /// An optimistic value: fly the route (the geodesic's, straight on the final approach) at
+    /// An optimistic value: fly the route (straight, or the geodesic's way round obstacles) at
     /// the fastest horizontal speed of the actions until the target is under the camera
     /// (uncertainty ignored), paying the move cost until then and the detection reward on
     /// arrival.
@@ -474,7 +475,8 @@ impl Pomdp for UavModel {
 
     /// The actions whose noiseless flight ends closer to the target without hitting anything
     /// or leaving the region (all collision-free ones when none gets closer): closer along the
-    /// geodesic, and on the final approach closer in straight line to the state's own target.
+    /// geodesic, and where the straight line is the way closer in straight line to the state's
+    /// own target.
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         match self.detour(state.position) {
             Some(now) => {
