@@ -139,8 +139,13 @@ class Observer:
 
 
 # The altitude loop for a SITL autopilot's climb-rate response, which lags the built-in
-# simulator's: with the paper's kp of 4 /s the altitude oscillated by ±0.3 m on ArduCopter.
-SITL_CONTROL = "\n[control.altitude]\nkp = 1.5\n"
+# simulator's: with the paper's kp of 4 /s the altitude oscillated by ±0.3 m on ArduCopter with
+# its default climb shaping; with tests/sitl_arducopter.parm's, kp 1.9 settles a 0.3 m step within
+# the action (1.5 reached 0.72 of it on the defaults). PX4 keeps 1.5.
+CONTROL = {"arducopter": "\n[control.altitude]\nkp = 1.9\n", "px4": "\n[control.altitude]\nkp = 1.5\n"}
+# The [step_response] tables and hover noise `ubnav identify --vehicle` measured on a SITL, which
+# its missions fly with (PX4's do not settle within an action yet: none).
+STEP_RESPONSES = {"arducopter": ROOT / "tests" / "sitl_arducopter_step_response.toml"}
 
 
 # The rates path closes the altitude loop on thrust, whose hover value is the airframe's, not
@@ -148,7 +153,7 @@ SITL_CONTROL = "\n[control.altitude]\nkp = 1.5\n"
 RATES_CONTROL = "\n[control.altitude]\nkp = 1.5\nki = 1.0\n"
 
 
-def mission_scenario(path: Path, base: str, origin, extra: str = "", control: str = SITL_CONTROL) -> Path:
+def mission_scenario(path: Path, base: str, origin, extra: str = "", control: str = "") -> Path:
     """The built-in scenario ``base`` flown from where the vehicle stands (its autopilot's local
     origin put at ``origin`` in the world), with the altitude loop ``control``; ``extra`` goes
     into [mavlink] or after it."""
@@ -242,13 +247,17 @@ for _ in range(5):
 sys.exit(99)
 """
 
-# A pilot's modes: ArduCopter LOITER (5); PX4 AUTO.LOITER (main mode 4, sub mode 3).
-LOITER = {"arducopter": [1, 5, 0], "px4": [1, 4, 3]}
+# A pilot's hold modes: ArduCopter BRAKE (17); PX4 AUTO.LOITER (main mode 4, sub mode 3). Both
+# hold the vehicle without stick input; ArduCopter's LOITER follows the throttle stick, which a
+# SITL without a radio holds at its minimum (a vehicle switched to LOITER at 1.5 m descended to
+# the ground at 2 m/s).
+PILOT_HOLD = {"arducopter": [1, 17, 0], "px4": [1, 4, 3]}
 
 
 def pilot_command(autopilot: Autopilot, command: int, params: list[float]) -> int:
     """A second MAVLink client (a pilot's ground station) sends ``command``: on ArduCopter's
-    SERIAL2 (port 5763 + 10 N beside --serial1 tcp:1), on PX4's ground-station link (UDP 18570);
+    SERIAL2 (port 5763 + 10 N beside --serial1 tcp:1), on PX4's onboard-payload link (it sends to
+    UDP 14030; its ground-station link, which the observer listens to, sends only to 14550);
     returns 0 when it was accepted."""
-    address = f"tcp:127.0.0.1:{5763 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else "udpout:127.0.0.1:18570"
+    address = f"tcp:127.0.0.1:{5763 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else "udpin:127.0.0.1:14030"
     return autopilot.inside([sys.executable, "-c", PILOT, address, str(command), *map(str, params)]).wait(timeout=30)

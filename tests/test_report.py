@@ -326,6 +326,10 @@ DAMAGE = [
     ("time_nan", lambda r: r["records"][0].update(time=float("nan")), "records[0].time: must be a finite number, got NaN"),
     ("steps_negative", lambda r: r.update(steps=-1), "steps: must be a whole number ≥ 0, got -1"),
     ("outcome_unknown", lambda r: r.update(outcome="crashed"), 'outcome: must be one of detected, collision, out_of_region, timeout, link_lost, geofence, aborted, preempted, takeoff_failed, got "crashed"'),
+    ("planner_simulations_text", lambda r: r["records"][0]["planner"].update(simulations="many"), 'records[0].planner.simulations: must be a whole number ≥ 0, got "many"'),
+    ("root_action_no_visits", lambda r: r["records"][0]["planner"]["root_actions"][0].pop("visits"), "records[0].planner.root_actions[0].visits: missing"),
+    ("update_no_reused", lambda r: r["records"][1]["update"].pop("reused"), "records[1].update.reused: missing"),
+    ("update_node_in_tree_number", lambda r: r["records"][1]["update"].update(node_in_tree=1), "records[1].update.node_in_tree: must be true or false, got 1"),
     ("observation_cell_short", lambda r: r["records"][1]["observation"].update(cell=[1, 2]), "records[1].observation.cell: must be a list of 3, got [1, 2]"),
 ]
 
@@ -344,11 +348,26 @@ def test_a_damaged_record_is_named_by_report_and_export(tmp_path, mission_dir, l
         export_rosbag2(tmp_path)
 
 
-def test_a_mission_without_steps_is_refused_by_the_report(tmp_path, mission_dir):
-    record = json.loads((mission_dir / "mission.json").read_text()) | {"records": [], "steps": 0}
+def test_a_mission_that_ended_before_its_first_action_is_reported(tmp_path, mission_dir):
+    # An operator abort during the take-off hover: the hover flown, no action, no belief.
+    record = json.loads((mission_dir / "mission.json").read_text())
+    hover = [i for i, t in enumerate(record["trajectory"]["time"]) if t < record["flight_start"]]
+    record["trajectory"] = {k: [v[i] for i in hover] for k, v in record["trajectory"].items()}
+    detail = "operator abort (the abort flag was set); landing"
+    record |= {"records": [], "steps": 0, "outcome": "aborted", "flight_time": 0.0, "discounted_return": 0.0, "events": [{"time": 0.0, "kind": "aborted", "detail": detail}, {"time": 0.0, "kind": "land", "detail": "aborted"}]}
     (tmp_path / "mission.json").write_text(json.dumps(record))
-    with pytest.raises(ReportError, match="ended before its first action"):
-        make_report(tmp_path, animation="none")
+    out = ubnav_cli("report", str(tmp_path), "--animation", "none")
+    assert out.returncode == 0, out.stderr
+    report = tmp_path / "report"
+    assert sorted(p.name for p in report.iterdir()) == ["report.html", "summary.md", "table3.csv", "trajectory.png"]
+    summary = (report / "summary.md").read_text()
+    assert "aborted before its first action" in summary and f"| reason | {detail} |" in summary and "| actions | none |" in summary
+    page = (report / "report.html").read_text()
+    assert "the mission ended before its first action: aborted" in page and detail in page
+    # The scene is drawn without a path: above the legend, hardly a pixel of the solver's colour
+    # (the hover's climb is a faint dotted line).
+    img = assert_not_blank(report / "trajectory.png")
+    assert pixels_near(img[: int(0.85 * img.shape[0])], style.SOLVER_COLOURS["pomcp"], 30) < 50
 
 
 def test_report_command_errors(tmp_path, tag_mission):

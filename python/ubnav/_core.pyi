@@ -86,7 +86,22 @@ class UavState:
     def target(self) -> Triple: ...
     @target.setter
     def target(self, value: Point) -> None: ...
-    def __init__(self, position: Point, heading: float, target: Point, forward_velocity: float = 0.0, lateral_velocity: float = 0.0) -> None: ...
+    odometry_error: tuple[float, float]
+    velocity_bias: tuple[float, float]
+    heading_bias: float
+    since_fix: float
+    def __init__(
+        self,
+        position: Point,
+        heading: float,
+        target: Point,
+        forward_velocity: float = 0.0,
+        lateral_velocity: float = 0.0,
+        odometry_error: tuple[float, float] = (0.0, 0.0),
+        velocity_bias: tuple[float, float] = (0.0, 0.0),
+        heading_bias: float = 0.0,
+        since_fix: float = 0.0,
+    ) -> None: ...
 
 class UavObservation:
     """Observed position cell, AR tag read (or None), target (column, row) in the image (or None)."""
@@ -116,7 +131,7 @@ class UavModel:
     def sample_initial_state(self, rng: Rng) -> UavState: ...
     def step(self, state: UavState, action: int, rng: Rng) -> tuple[UavState, UavObservation, float, bool]: ...
     def fly(self, state: UavState, action: int, deviation: float = 0.0) -> tuple[UavState, Literal["none", "collision", "out_of_region"]]: ...
-    def observation_probability(self, next_state: UavState, action: int, observation: UavObservation) -> float: ...
+    def observation_probability(self, next_state: UavState, action: int, observation: UavObservation) -> float | None: ...
     def footprint(self, state: UavState) -> dict[str, Any]: ...
     def target_image_cell(self, state: UavState) -> tuple[int, int] | None: ...
     def visible_tag(self, state: UavState) -> int | None: ...
@@ -289,6 +304,13 @@ def identify_simulated(scenario: Scenario) -> dict[str, Any]:
 
 def response_from_log(time: Sequence[float], reference: Sequence[float], measured: Sequence[float], dt: float, duration: float) -> list[float]:
     """The normalised response after the log's first reference change, every dt for duration s."""
+
+def identify_vehicle(scenario: Scenario, connection: str, *, abort: MissionAbort | None = None) -> dict[str, Any]:
+    """The step-response manoeuvres flown on the MAVLink vehicle at ``connection``: a dict with
+    ``step_response`` (dt, velocity, heading, altitude; None with the reason in ``problem`` when a
+    loop does not settle within an action), ``noise`` (velocity_sd, heading_sd_deg, altitude_sd,
+    samples), ``heading_identified`` and ``logs`` (each step's [time, reference, measured] rows).
+    Ctrl-C or ``abort.abort()`` lands the vehicle (KeyboardInterrupt)."""
 
 
 class SimVehicle:

@@ -53,9 +53,9 @@ def horizontal_speed(scenario: Scenario) -> float:
     return max(a["forward"] ** 2 + a["lateral"] ** 2 for a in actions["list"]) ** 0.5
 
 
-def evaluate_suite(specs: Sequence[str], *, solvers: Sequence[str], runs: int, out_dir: Path, on_scenario: Callable[[Scenario, int], Callable[[], None]] | None = None, **options) -> tuple[list[dict], list[dict]]:
+def evaluate_suite(specs: Sequence[str], *, solvers: Sequence[str], runs: int, out_dir: Path, on_scenario: Callable[[Scenario, int], Callable[[dict], None]] | None = None, **options) -> tuple[list[dict], list[dict]]:
     """Evaluates every scenario of ``specs`` (their own target locations) with ``evaluate``'s
-    ``options`` (jobs, seed, planning_time, simulations); returns the per-scenario rows and the
+    ``options`` (jobs, ray, seed, planning_time, simulations); returns the per-scenario rows and the
     per-group rows, also written to ``suite.json`` and ``suite.csv``."""
     scenarios = [load_scenario(s) for s in scenario_files(specs)]
     names = [s.name for s in scenarios]

@@ -89,8 +89,10 @@ pub enum Knowledge {
     Smart,
 }
 
-/// The virtual visits and value a preferred action starts with under `Knowledge::Smart`
-/// (Silver & Veness's `SmartTreeCount`/`SmartTreeValue`).
+/// The virtual visits and value (in units of the model's reward range) a preferred action
+/// starts with under `Knowledge::Smart` (Silver & Veness's `SmartTreeCount`/`SmartTreeValue`):
+/// the whole range, an optimistic start that real visits correct (a pessimistic one keeps the
+/// search off the preferred actions).
 pub const SMART_PRIOR: Prior = Prior { visits: 10, value: 1.0 };
 
 impl Knowledge {
@@ -467,6 +469,55 @@ mod tests {
         assert_eq!((a.discounted_return, a.steps, a.simulations), (b.discounted_return, b.steps, b.simulations));
         assert_eq!(a.steps, 20, "Tiger never ends: the episode runs to the step limit");
         assert!(!a.terminal);
+    }
+
+    /// The smart prior is in units of the model's reward range: on RockSample (rewards ±10,
+    /// leaf values near 20) an absolute prior value of 1 made ABT's preferred actions look worse
+    /// than every other, and it wandered without sampling or exiting (return 0).
+    #[test]
+    fn abt_with_smart_knowledge_solves_rocksample_as_well_as_without() {
+        let model = RockSample::new(RockSampleConfig::new(7, 8)).unwrap();
+        let mut smart = settings(1000);
+        Knowledge::Smart.apply(&mut smart);
+        let mean = |s: &SolverSettings| (0..3).map(|seed| run_solver_episode(SolverKind::Abt, &model, s, 200, seed).unwrap().discounted_return).sum::<f64>() / 3.0;
+        let (legal, smart) = (mean(&settings(1000)), mean(&smart));
+        assert!(smart > 0.7 * legal && smart > 8.0, "smart {smart}, legal {legal}");
+    }
+
+    /// The smart prior a preferred action of the UAV problem starts with is one reward range,
+    /// 300 − (−70) = 370, over 10 virtual visits, for both solvers (an absolute 1 before).
+    #[test]
+    fn the_smart_prior_is_in_the_uav_models_reward_units() {
+        let Ok(Problem::Uav(model)) = Problem::parse("uav:paper-five-obstacles#3") else { panic!("uav") };
+        assert_eq!(model.reward_range(), (-70.0, 300.0));
+        let choices = SolverChoices { budget: Some(Budget::simulations(1)), knowledge: Some(Knowledge::Smart), ..SolverChoices::default() };
+        let settings = choices.settings(Some(model.scenario())).unwrap();
+        for kind in [SolverKind::Pomcp, SolverKind::Abt] {
+            let plan = AnySolver::new(kind, &model, &settings).unwrap().plan().unwrap();
+            // The one simulation visits one action; the preferred ones it left hold their prior.
+            let priors: Vec<_> = plan.stats.actions.iter().filter(|a| a.visits == 10).collect();
+            assert!(!priors.is_empty() && priors.iter().all(|a| a.value == 370.0), "{kind:?}: {:?}", plan.stats.actions);
+        }
+    }
+
+    /// On the UAV problem (rewards from −70 to 300, returns over 200 for the four-obstacle
+    /// scenario's target) the smart prior, an optimistic start of one reward range, keeps what
+    /// the scenario's own settings (preferred rollouts, no prior) reach. With an absolute prior
+    /// value of 1 both solvers hovered to the step limit (return −55.9 on every seed).
+    #[test]
+    fn smart_knowledge_flies_the_uav_problem_as_well_as_its_scenario_settings() {
+        let Ok(Problem::Uav(model)) = Problem::parse("uav:paper-four-obstacles-tags#0") else { panic!("uav") };
+        let default = SolverChoices { budget: Some(Budget::simulations(1000)), ..SolverChoices::default() };
+        let smart = SolverChoices { knowledge: Some(Knowledge::Smart), ..default };
+        for kind in [SolverKind::Pomcp, SolverKind::Abt] {
+            let mean = |c: &SolverChoices| {
+                let s = c.settings(Some(model.scenario())).unwrap();
+                (0..3).map(|seed| run_solver_episode(kind, &model, &s, 60, seed).unwrap().discounted_return).sum::<f64>() / 3.0
+            };
+            let (default, smart) = (mean(&default), mean(&smart));
+            // 150: the target found (300, discounted over the steps to it, less their costs).
+            assert!(smart > 150.0 && smart > 0.8 * default, "{kind:?}: smart {smart}, default {default}");
+        }
     }
 
     #[test]
