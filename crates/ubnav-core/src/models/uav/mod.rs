@@ -8,6 +8,8 @@
 //! - [`odometry`]: the dead reckoning's drifting error as part of the state
 //!   (`planner.odometry_model = "drift"`), reset by AR-tag fixes.
 //! - [`changes`]: obstacles, tags and the target prior changing mid-mission, for ABT.
+//! - [`geodesic`]: the route length to the target around obstacles, which guides the
+//!   preferred actions and the heuristic value.
 //! - `airspace`: the region and its obstacles, indexed so that flights in open space skip their
 //!   tests.
 //! - this module: the model itself (rewards of Table 2, the initial belief of Equation (1)).
@@ -15,9 +17,12 @@
 mod airspace;
 pub mod changes;
 pub mod dynamics;
+pub mod geodesic;
 pub mod odometry;
 pub mod sensing;
 pub mod state;
+
+use std::sync::{Arc, OnceLock};
 
 use serde::Serialize;
 
@@ -59,6 +64,8 @@ pub struct UavModel {
     scenario: Scenario,
     /// What the last change did, for [`changes`]' exact tests.
     change: Option<changes::Context>,
+    /// The geodesic guide, built on first use (a simulated world never needs it).
+    guide: OnceLock<Arc<geodesic::Geodesic>>,
 }
 
 /// Tries before the initial-belief sampler gives up on finding a collision-free state.
@@ -113,6 +120,7 @@ impl UavModel {
             terminal: scenario.terminal.clone(),
             scenario: scenario.clone(),
             change: None,
+            guide: OnceLock::new(),
         })
     }
 
@@ -120,6 +128,7 @@ impl UavModel {
     pub fn for_planning(scenario: &Scenario, target_mean: Vec3) -> Result<Self, ScenarioError> {
         let mut model = Self::with_target(scenario, target_mean)?;
         model.collision_radius += scenario.planner.safety_margin;
+        model.geodesic();
         Ok(model)
     }
 
@@ -155,6 +164,36 @@ impl UavModel {
     pub fn collides(&self, p: Vec3) -> bool {
         let r2 = self.collision_radius * self.collision_radius;
         self.airspace.obstacles().iter().any(|o| o.distance_squared(p) < r2)
+    }
+
+    /// The distance field to the target prior's mean for the model's collision sphere, built
+    /// the first time it is asked for.
+    pub fn geodesic(&self) -> &geodesic::Geodesic {
+        self.guide.get_or_init(|| {
+            let region = self.airspace.region();
+            Arc::new(geodesic::Geodesic::new(region, self.airspace.obstacles(), self.collision_radius, self.target_mean, self.dynamics.climb_time_ratio()))
+        })
+    }
+
+    /// Whether the guide has been built (a model rebuilt by a change builds it again if so).
+    pub(crate) fn has_geodesic(&self) -> bool {
+        self.guide.get().is_some()
+    }
+
+    /// The route length from `p` to the target where the straight line is not the way
+    /// (`None` where it is: the field's route is straight within its overestimate of a straight
+    /// route, ~8% and two cells, and the level line to the prior's mean clears every obstacle
+    /// by the collision radius; there each state's own target guides). `None` too where no
+    /// route leads from `p`.
+    #[inline]
+    fn detour(&self, p: Vec3) -> Option<f64> {
+        let along = self.geodesic().distance(p);
+        let (dx, dy) = (self.target_mean[0] - p[0], self.target_mean[1] - p[1]);
+        let straight = ((dx * dx + dy * dy).sqrt() - self.collision_radius).max(0.0);
+        let towards = [self.target_mean[0], self.target_mean[1], p[2]];
+        let clear = || !self.airspace.obstacles().iter().any(|o| o.inflated(self.collision_radius).segment_crosses_interior(p, towards));
+        let straight_way = along <= 1.1 * straight + 2.0 * geodesic::CELL && clear();
+        (along.is_finite() && !straight_way).then_some(along)
     }
 
     pub fn in_region(&self, p: Vec3) -> bool {
@@ -335,6 +374,30 @@ impl UavModel {
         Err(ModelError::Sampling { what, reason: format!("{MAX_INITIAL_TRIES} draws all fell outside the region or inside obstacles") })
     }
 
+    /// The actions whose noiseless flight clears every obstacle by `radius` and ends where
+    /// `closer` holds, in action order; all those clear of the obstacles when none does.
+    #[inline]
+    fn collect_preferred(&self, state: &UavState, out: &mut Vec<ActionId>, radius: f64, closer: impl Fn(Vec3) -> bool) {
+        out.clear();
+        // `out` holds the collision-free actions, those that get closer first (in action order)
+        // and the others after them; the others are dropped when any gets closer.
+        let mut closing = 0;
+        for a in 0..self.num_actions() {
+            let (next, event, _) = self.dynamics.fly(state, a, 0.0, &self.airspace, radius);
+            if event == Event::None {
+                out.push(a);
+                if closer(next.position) {
+                    let last = out.len() - 1;
+                    out.swap(closing, last);
+                    closing += 1;
+                }
+            }
+        }
+        if closing > 0 {
+            out.truncate(closing);
+        }
+    }
+
     pub fn summary(&self) -> ModelSummary {
         let start = UavState::at_rest(self.start, self.heading, self.target_mean);
         let fp = self.footprint(&start);
@@ -454,13 +517,22 @@ impl Pomdp for UavModel {
         Ok(Step { state: next, observation, reward, terminal })
     }
 
-    /// An optimistic value: fly straight at the fastest horizontal speed of the actions until
-    /// the target is under the camera (obstacles and uncertainty ignored), paying the move cost
-    /// until then and the detection reward on arrival.
+    /// An optimistic value: fly the route (straight, or the geodesic's way round obstacles) at
+    /// the fastest horizontal speed of the actions until the target is under the camera
+    /// (uncertainty ignored), paying the move cost until then and the detection reward on
+    /// arrival.
     fn heuristic_value(&self, state: &UavState) -> Result<Option<f64>, ModelError> {
         let (dx, dy) = (state.target[0] - state.position[0], state.target[1] - state.position[1]);
+        let straight = (dx * dx + dy * dy).sqrt();
+        // The guide leads to the prior's mean; a state's own target a little off it is reached
+        // by about as much more or less as its straight line is longer or shorter.
+        let off_mean = |d: f64| {
+            let (mx, my) = (self.target_mean[0] - state.position[0], self.target_mean[1] - state.position[1]);
+            (d + self.collision_radius + straight - (mx * mx + my * my).sqrt()).max(straight)
+        };
+        let route = self.detour(state.position).map_or(straight, off_mean);
         let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));
-        let gap = ((dx * dx + dy * dy).sqrt() - reach).max(0.0);
+        let gap = (route - reach).max(0.0);
         let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);
         let gamma = self.rewards.discount;
         let before = if gamma < 1.0 { (1.0 - gamma.powf(steps - 1.0)) / (1.0 - gamma) } else { steps - 1.0 };
@@ -478,7 +550,8 @@ impl Pomdp for UavModel {
     /// The actions whose noiseless flight ends closer to the target without hitting anything
     /// or leaving the region (all collision-free ones when none gets closer), flown from where
     /// the dead reckoning puts the UAV, and under the drift model clear of the obstacles by the
-    /// error the estimate may have (`planner.rollout_clearance`).
+    /// error the estimate may have (`planner.rollout_clearance`): closer along the geodesic, and
+    /// where the straight line is the way closer in straight line to the state's own target.
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         // The vehicle knows where it is only from its dead reckoning: a rollout that steered by
         // the particle's true position would thread every gap whatever the error, and value the
@@ -487,27 +560,18 @@ impl Pomdp for UavModel {
         // beside it.
         let radius = self.collision_radius + self.drift.as_ref().map_or(0.0, |d| d.clearance(state.odometry.since_fix));
         let state = &odometry::as_estimated(state);
-        out.clear();
-        // Squared horizontal distances (this runs at every rollout step, where a square root per
-        // action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
-        let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
-        let closer = squared(state.position).sqrt() - 1e-6;
-        // `out` holds the collision-free actions, those that get closer first (in action order)
-        // and the others after them; the others are dropped when any gets closer.
-        let mut closing = 0;
-        for a in 0..self.num_actions() {
-            let (next, event, _) = self.dynamics.fly(state, a, 0.0, &self.airspace, radius);
-            if event == Event::None {
-                out.push(a);
-                if closer > 0.0 && squared(next.position) < closer * closer {
-                    let last = out.len() - 1;
-                    out.swap(closing, last);
-                    closing += 1;
-                }
+        match self.detour(state.position) {
+            Some(now) => {
+                let guide = self.geodesic();
+                self.collect_preferred(state, out, radius, |p| guide.distance(p) < now - 1e-6);
             }
-        }
-        if closing > 0 {
-            out.truncate(closing);
+            None => {
+                // Squared horizontal distances (this runs at every rollout step, where a square
+                // root per action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
+                let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
+                let closer = squared(state.position).sqrt() - 1e-6;
+                self.collect_preferred(state, out, radius, |p| closer > 0.0 && squared(p) < closer * closer);
+            }
         }
         Ok(())
     }
