@@ -150,7 +150,7 @@ def test_ray_local_flies_the_same_missions_as_the_local_pool(tmp_path: Path):
 
 
 KILL_SCRIPT = """
-import json, multiprocessing, os, signal, sys
+import json, multiprocessing, os, signal, sys, time
 from pathlib import Path
 from ubnav.campaigns import sweep
 
@@ -179,14 +179,17 @@ def on_run(summary):
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)
             break
+        time.sleep(PAUSE)
 
 table = sweep("paper-five-obstacles", ["rewards.move=-2,-5"], out_dir=sys.argv[1], targets=[(5.0, 1.0, 0.15), (1.0, 3.0, 0.15)], runs=3, simulations=400, jobs=2, ray=RAY, on_run=on_run)
 print(json.dumps({"killed": killed, "runs": len(runs), "rows": table["runs"].tolist(), "addresses": addresses}))
 """
 
 
-def _kill_a_worker_mid_sweep(tmp_path: Path, ray: str | None, workers: str) -> None:
-    script = textwrap.dedent(KILL_SCRIPT).replace("RAY", repr(ray)).replace("WORKERS", workers)
+def _kill_a_worker_mid_sweep(tmp_path: Path, ray: str | None, workers: str, pause: float = 0.0) -> None:
+    """``pause``: seconds the driver waits after the kill, so that the pool knows it is broken
+    before it hands out the next mission."""
+    script = textwrap.dedent(KILL_SCRIPT).replace("RAY", repr(ray)).replace("WORKERS", workers).replace("PAUSE", repr(pause))
     done = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout.strip().splitlines()[-1])
@@ -202,6 +205,10 @@ def _kill_a_worker_mid_sweep(tmp_path: Path, ray: str | None, workers: str) -> N
 
 def test_a_local_worker_killed_mid_sweep_loses_no_mission(tmp_path: Path):
     _kill_a_worker_mid_sweep(tmp_path, None, "pool_workers")
+
+
+def test_a_pool_broken_while_missions_are_handed_out_loses_no_mission(tmp_path: Path):
+    _kill_a_worker_mid_sweep(tmp_path, None, "pool_workers", pause=1.0)
 
 
 @needs_ray

@@ -116,7 +116,12 @@ class ProcessPool:
             while pending or in_flight:
                 while pending and len(in_flight) < 2 * self.jobs:
                     job = pending.pop()
-                    in_flight[pool.submit(fly_job, job)] = job
+                    try:
+                        in_flight[pool.submit(fly_job, job)] = job
+                    except BrokenProcessPool:
+                        # A worker died before this job was handed out: it never flew.
+                        pending.append(job)
+                        return _salvage(in_flight, on_result)
                 done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
                 for future in done:
                     job = in_flight.pop(future)
