@@ -279,7 +279,9 @@ def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, 
     observer.stop()
     record = json.loads((run / "mission.json").read_text())
     assert code == 0 and record["outcome"] == "link_lost", record["events"]
-    assert [e["kind"] for e in record["events"]][:2] == ["link_lost", "land"] or "link_hold" in [e["kind"] for e in record["events"]]
+    # A plan may fail and hold (hover_fallback) in the moments before the silence is noticed.
+    kinds = [e["kind"] for e in record["events"] if e["kind"] != "hover_fallback"]
+    assert kinds[:2] == ["link_lost", "land"] or "link_hold" in kinds
     assert record["steps"] >= 1 and (run / "mission.mcap").stat().st_size > 0
 
 
