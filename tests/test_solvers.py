@@ -1,6 +1,7 @@
 """POMCP from Python: on core problems, the UAV model and a Python-defined model."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -92,7 +93,7 @@ def test_benchmark_and_bench_commands():
         # upper bound: in 0.05 s a slow machine stores few entries for the tree's fixed cost).
         assert (r["bytes_per_entry"] is not None) == (r["solver"] == "abt")
         if r["solver"] == "abt":
-            assert 24 < r["bytes_per_entry"] < float("inf")
+            assert r["bytes_per_entry"] > 24 and math.isfinite(r["bytes_per_entry"])
 
 
 def test_abt_runs_on_benchmarks_the_uav_model_and_python_models():

@@ -440,7 +440,7 @@ fn closed_form_flight_equals_the_interval_by_interval_flight() {
 
 /// The optimistic value of reaching the target `route` metres away (straight from `s`'s
 /// camera footprint): moves at −2 until the footprint is over it, then +300.
-fn flight_value(m: &UavModel, s: &UavState, route: f64) -> f64 {
+fn flight_value(m: &UavModel, route: f64) -> f64 {
     let reach = 0.7 * (0.2256 + 0.5 * (0.96f64.powi(2) + 0.56f64.powi(2)).sqrt());
     let steps = ((route - reach).max(0.0) / 0.6).ceil().max(1.0);
     let gamma: f64 = m.discount();
@@ -457,7 +457,7 @@ fn heuristic_is_the_straight_flight_value_in_the_open() {
     let expected = -2.0 * (1.0 + gamma) + 300.0 * gamma.powi(2);
     let v = m.heuristic_value(&s).unwrap().unwrap();
     assert!((v - expected).abs() < 1e-9, "{v} vs {expected}");
-    assert!((flight_value(&m, &s, 2.05) - expected).abs() < 1e-9);
+    assert!((flight_value(&m, 2.05) - expected).abs() < 1e-9);
     // Already over the target: one step to the detection reward.
     let over = UavState { target: [3.0, 0.7, 0.15], ..s };
     assert_eq!(m.heuristic_value(&over).unwrap(), Some(300.0));
@@ -472,8 +472,8 @@ fn heuristic_flies_the_geodesic_round_obstacles() {
     let route = m.geodesic().distance(s.position) + m.collision_radius();
     assert!(route > 5.81 + 0.3, "{route}");
     let v = m.heuristic_value(&s).unwrap().unwrap();
-    assert!((v - flight_value(&m, &s, route)).abs() < 1e-9, "{v} vs {}", flight_value(&m, &s, route));
-    assert!(v < flight_value(&m, &s, 5.8064));
+    assert!((v - flight_value(&m, route)).abs() < 1e-9, "{v} vs {}", flight_value(&m, route));
+    assert!(v < flight_value(&m, 5.8064));
     // A target off the prior's mean, over the UAV: the straight line, one step.
     let over = UavState { target: [3.0, 0.7, 0.15], ..s };
     assert_eq!(m.heuristic_value(&over).unwrap(), Some(300.0));
