@@ -9,6 +9,13 @@
 //! `vertical_cost` times their length: with the actions' horizontal speed over their climb
 //! speed the field is the flight time at the horizontal speed, climbs included.
 //!
+//! The guide keeps off the walls where it has room: a step into a cell whose centre clears the
+//! obstacles (less the radius) or the region's sides by less than `comfort` costs up to
+//! [`CROWDING_COST`] times more, so the field's descent runs down the middle of a corridor and
+//! through a door's centre instead of grazing its edge at the radius (a rollout grazing a wall
+//! collides at the first wobble). The model's guide has [`COMFORT`]; with `comfort` 0 the field is
+//! the shortest route's length.
+//!
 //! Cells are tested with the radius less half a cell, so a gap the sphere fits through always
 //! holds a row of free centres (the field never calls a passable gap closed; gaps narrower than
 //! the sphere by less than half a cell may pass). Diagonal steps are 26-neighbour chords: in
@@ -28,6 +35,14 @@ use super::UavModel;
 
 /// The largest cell edge (m).
 pub const CELL: f64 = 0.1;
+
+/// The model's guide keeps this far (m) beyond its collision radius off obstacles and the
+/// region's sides where it can: half of what the generated layouts' narrowest passage (1.4 m)
+/// leaves the paper's 0.6 m sphere, less a little.
+pub const COMFORT: f64 = 0.3;
+
+/// What a step costs, per metre, at the least clearance (at `comfort` and beyond: 1).
+pub const CROWDING_COST: f32 = 2.0;
 
 /// Cells at the most (4 bytes each): past this the cells grow, so the field stays within 16 MB.
 const MAX_CELLS: f64 = 4.0e6;
@@ -53,8 +68,9 @@ impl std::fmt::Debug for Geodesic {
 }
 
 impl Geodesic {
-    /// The field of `region` with `obstacles`, for a sphere of `radius`, to `target`.
-    pub fn new(region: &Aabb, obstacles: &[Aabb], radius: f64, target: Vec3, vertical_cost: f64) -> Self {
+    /// The field of `region` with `obstacles`, for a sphere of `radius`, to `target`, keeping
+    /// `comfort` beyond the radius where it can.
+    pub fn new(region: &Aabb, obstacles: &[Aabb], radius: f64, target: Vec3, vertical_cost: f64, comfort: f64) -> Self {
         let extent: Vec3 = std::array::from_fn(|a| (region.max[a] - region.min[a]).max(0.0));
         let volume = extent.iter().map(|e| e.max(CELL)).product::<f64>();
         let largest = CELL.max((volume / MAX_CELLS).cbrt());
@@ -69,8 +85,8 @@ impl Geodesic {
             neighbours: Vec::new(),
         };
         field.neighbours = field.neighbour_steps(vertical_cost);
-        let free = field.free_cells(obstacles, radius);
-        field.search(&free, radius, target);
+        let crowding = field.crowding(region, obstacles, radius, comfort);
+        field.search(&crowding, radius, target);
         field
     }
 
@@ -189,32 +205,53 @@ impl Geodesic {
         })
     }
 
-    /// Which cells a sphere of `radius`, less half a cell, fits in: each obstacle blocks the
-    /// cells in its box grown by that radius whose centre lies that close to it.
-    fn free_cells(&self, obstacles: &[Aabb], radius: f64) -> Vec<bool> {
-        let mut free = vec![true; self.distance.len()];
+    /// Per cell, the factor on the cost of a step into it: infinite where a sphere of `radius`,
+    /// less half a cell, does not fit (each obstacle blocks the cells in its box grown by that
+    /// radius whose centre lies that close to it), from [`CROWDING_COST`] down to 1 as the
+    /// centre's clearance beyond the radius grows to `comfort`.
+    fn crowding(&self, region: &Aabb, obstacles: &[Aabb], radius: f64, comfort: f64) -> Vec<f32> {
         let half = 0.5 * self.edge.iter().copied().fold(0.0, f64::max);
         let reach = (radius - half).max(0.0);
+        // The clearance beyond the radius, capped at `comfort`: first to the region's sides.
+        let mut surplus: Vec<f64> = (0..self.distance.len())
+            .map(|i| {
+                let c = self.centre(i);
+                (0..2).map(|a| (c[a] - region.min[a]).min(region.max[a] - c[a])).fold(comfort, f64::min)
+            })
+            .collect();
+        let mut blocked = vec![false; self.distance.len()];
         for o in obstacles {
-            let grown = o.inflated(reach);
+            let grown = o.inflated(reach.max(radius + comfort));
             let (lo, hi) = (self.index_of(grown.min), self.index_of(grown.max));
             for k in lo[2]..=hi[2] {
                 for j in lo[1]..=hi[1] {
                     for i in lo[0]..=hi[0] {
                         let index = i + self.dims[0] * (j + self.dims[1] * k);
-                        let d2 = o.distance_squared(self.centre(index));
-                        if d2 < reach * reach || (reach == 0.0 && o.contains(self.centre(index))) {
-                            free[index] = false;
+                        let centre = self.centre(index);
+                        let d2 = o.distance_squared(centre);
+                        if d2 < reach * reach || (reach == 0.0 && o.contains(centre)) {
+                            blocked[index] = true;
                         }
+                        surplus[index] = surplus[index].min(d2.sqrt() - radius);
                     }
                 }
             }
         }
-        free
+        let extra = f64::from(CROWDING_COST) - 1.0;
+        surplus
+            .iter()
+            .zip(&blocked)
+            .map(|(&s, &b)| match (b, comfort > 0.0) {
+                (true, _) => f32::INFINITY,
+                (false, true) => (1.0 + extra * (1.0 - s / comfort).clamp(0.0, 1.0)) as f32,
+                (false, false) => 1.0,
+            })
+            .collect()
     }
 
-    /// Dijkstra from the free cells within `radius` of the target horizontally.
-    fn search(&mut self, free: &[bool], radius: f64, target: Vec3) {
+    /// Dijkstra from the free cells within `radius` of the target horizontally, a step costing
+    /// its length times the `crowding` of the cell it enters.
+    fn search(&mut self, crowding: &[f32], radius: f64, target: Vec3) {
         let mut distance = std::mem::take(&mut self.distance);
         // Distances are non-negative, so their bit patterns order as the numbers do.
         let mut queue: BinaryHeap<Reverse<(u32, u32)>> = BinaryHeap::new();
@@ -228,7 +265,7 @@ impl Geodesic {
                     let index = i + self.dims[0] * (j + self.dims[1] * k);
                     let c = self.centre(index);
                     let near = (c[0] - target[0]).powi(2) + (c[1] - target[1]).powi(2) <= rho * rho;
-                    if free[index] && near {
+                    if crowding[index].is_finite() && near {
                         distance[index] = 0.0;
                         queue.push(Reverse((0, index as u32)));
                     }
@@ -241,8 +278,8 @@ impl Geodesic {
                 continue;
             }
             for (n, cost) in self.neighbours_of(index) {
-                let candidate = d + cost;
-                if free[n] && candidate < distance[n] {
+                let candidate = d + cost * crowding[n];
+                if candidate < distance[n] {
                     distance[n] = candidate;
                     queue.push(Reverse((candidate.to_bits(), n as u32)));
                 }
@@ -272,7 +309,8 @@ pub fn route(scenario: &Scenario, target: Vec3, from: Vec3) -> Result<Option<Rou
     let mut planning = UavModel::with_target(scenario, target)?;
     planning.collision_radius += scenario.planner.safety_margin;
     let clock = std::time::Instant::now();
-    let field = planning.geodesic();
+    // The shortest route, not the guide's (which keeps off the walls where it can).
+    let field = planning.field(0.0);
     let build_seconds = clock.elapsed().as_secs_f64();
     let length = field.distance(from);
     let straight = (target[0] - from[0]).hypot(target[1] - from[1]);
@@ -332,7 +370,7 @@ mod tests {
     #[test]
     fn open_room_is_the_straight_line_less_the_radius() {
         let region = boxed([0.0, 0.0, 0.0], [6.0, 4.0, 2.0]);
-        let g = Geodesic::new(&region, &[], 0.3, [5.0, 2.0, 0.1], 1.0);
+        let g = Geodesic::new(&region, &[], 0.3, [5.0, 2.0, 0.1], 1.0, 0.0);
         // Along an axis the field is exact to the cell: 4 m less the source disc's 0.3 m.
         assert_near(g.distance([1.0, 2.0, 1.0]), 3.7, "along x");
         assert!((g.distance([1.0, 2.0, 1.0]) - 3.7).abs() < 0.1);
@@ -347,7 +385,7 @@ mod tests {
         let region = boxed([0.0, 0.0, 0.0], [4.0, 4.0, 2.0]);
         let block = boxed([1.0, -1.0, -1.0], [5.0, 3.0, 3.0]);
         let r = 0.3;
-        let g = Geodesic::new(&region, &[block], r, [3.5, 3.5, 0.0], 1.0);
+        let g = Geodesic::new(&region, &[block], r, [3.5, 3.5, 0.0], 1.0, 0.0);
         // The inner corner (1, 3) grown by r: up beside the wall to (0.7, 3.0), a quarter
         // circle of radius r round the corner to (1.0, 3.3), then on to the target disc.
         let leg = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
@@ -366,7 +404,7 @@ mod tests {
         let left = boxed([0.0, 2.9, 0.0], [4.5, 3.1, 2.0]);
         let right = boxed([5.5, 2.9, 0.0], [6.0, 3.1, 2.0]);
         let (r, start, target) = (0.3, [1.0, 1.0, 1.0], [1.0, 5.0, 0.0]);
-        let g = Geodesic::new(&region, &[left, right], r, target, 1.0);
+        let g = Geodesic::new(&region, &[left, right], r, target, 1.0, 0.0);
         // Through the door's centre (5.0, 3.0) (it is 1 m wide, the sphere 0.6 m: the route may
         // pass 0.2 m off-centre, a shortcut of a few cm): two straight legs, less the disc.
         let leg = |a: Vec3, b: Vec3| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
@@ -378,6 +416,26 @@ mod tests {
         assert!(route.iter().any(|p| (p[1] - 3.0).abs() < 0.1 && p[0] > 4.5 && p[0] < 5.5), "{route:?}");
     }
 
+    /// With comfort the guide's route keeps off the wall where it has room: through the middle
+    /// of a door 1.4 m wide (the shortest route grazes its near edge at the radius), and along a
+    /// corridor's middle.
+    #[test]
+    fn the_guide_keeps_off_the_walls_where_it_has_room() {
+        let region = boxed([0.0, 0.0, 0.0], [6.0, 6.0, 2.0]);
+        // Wall at y ∈ [2.9, 3.1], door x ∈ [3.3, 4.7]; start and target left of the door.
+        let walls = [boxed([0.0, 2.9, 0.0], [3.3, 3.1, 2.0]), boxed([4.7, 2.9, 0.0], [6.0, 3.1, 2.0])];
+        let (r, start, target) = (0.3, [1.0, 1.0, 1.0], [1.0, 5.0, 0.0]);
+        let x_in_door = |g: &Geodesic| g.route(start).iter().find(|p| (p[1] - 3.0).abs() < 0.06).map(|p| p[0]).unwrap();
+        let shortest = Geodesic::new(&region, &walls, r, target, 1.0, 0.0);
+        assert!(x_in_door(&shortest) < 3.3 + r + 2.0 * CELL, "the shortest route grazes the door's edge: x {}", x_in_door(&shortest));
+        let guide = Geodesic::new(&region, &walls, r, target, 1.0, COMFORT);
+        let x = x_in_door(&guide);
+        assert!(x >= 3.3 + r + COMFORT - CELL && x <= 4.7 - r - COMFORT + CELL, "the guide passes the door's middle 0.8 m: x {x}");
+        // Its cost is the length where it keeps the comfort, more where it cannot.
+        assert!(guide.distance(start) > shortest.distance(start));
+        assert!(guide.distance(start) < f64::from(CROWDING_COST) * shortest.distance(start));
+    }
+
     /// A low box across a narrow room: going round it is impossible, flying over it is the
     /// route (up, across, and the target disc reached at any altitude).
     #[test]
@@ -386,7 +444,7 @@ mod tests {
         // A box 0.8 m high across the whole width, y ∈ [2.5, 3.5].
         let low = boxed([0.0, 2.5, 0.0], [2.0, 3.5, 0.8]);
         let (r, start, target) = (0.3, [1.0, 1.0, 0.7], [1.0, 5.0, 0.0]);
-        let g = Geodesic::new(&region, &[low], r, target, 1.0);
+        let g = Geodesic::new(&region, &[low], r, target, 1.0, 0.0);
         // The centre must clear the box's top edge by r: up from 0.7 to 1.1 while closing in on
         // the box, over the edge's rounded corner, then down is not needed (the disc is at any
         // altitude). Shortest: straight to the point (1, 2.5 − …) is within the tolerance of
@@ -405,11 +463,11 @@ mod tests {
         let region = boxed([0.0, 0.0, 0.0], [8.0, 6.0, 2.5]);
         let low = boxed([1.0, 2.5, 0.0], [7.0, 3.5, 0.8]);
         let (r, start, target) = (0.3, [4.0, 1.0, 0.7], [4.0, 5.0, 0.0]);
-        let over = Geodesic::new(&region, &[low], r, target, 1.0);
+        let over = Geodesic::new(&region, &[low], r, target, 1.0, 0.0);
         let climb = ((2.5 - 1.0f64).powi(2) + 0.4f64.powi(2)).sqrt();
         assert_near(over.distance(start), climb + 1.0 + (1.5 - r), "over");
         // Round the end: to the corner (0.7, 2.5) beside the box's end, along it, and on.
-        let round = Geodesic::new(&region, &[low], r, target, 20.0);
+        let round = Geodesic::new(&region, &[low], r, target, 20.0, 0.0);
         let leg = |a: [f64; 2], b: [f64; 2]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
         let expected = leg([4.0, 1.0], [0.7, 2.5]) + 1.0 + leg([0.7, 3.5], [4.0, 5.0]) - r;
         assert_near(round.distance(start), expected, "round, when climbing is dear");
@@ -423,10 +481,10 @@ mod tests {
     fn narrow_doors() {
         let region = boxed([0.0, 0.0, 0.0], [6.0, 6.0, 2.0]);
         let wall = |door: f64| [boxed([0.0, 2.9, 0.0], [3.0 - door / 2.0, 3.1, 2.0]), boxed([3.0 + door / 2.0, 2.9, 0.0], [6.0, 3.1, 2.0])];
-        let closed = Geodesic::new(&region, &wall(0.45), 0.3, [3.0, 5.0, 0.0], 1.0);
+        let closed = Geodesic::new(&region, &wall(0.45), 0.3, [3.0, 5.0, 0.0], 1.0, 0.0);
         assert!(closed.distance([3.0, 1.0, 1.0]).is_infinite());
         assert!(closed.route([3.0, 1.0, 1.0]).is_empty());
-        let open = Geodesic::new(&region, &wall(0.61), 0.3, [3.0, 5.0, 0.0], 1.0);
+        let open = Geodesic::new(&region, &wall(0.61), 0.3, [3.0, 5.0, 0.0], 1.0, 0.0);
         assert_near(open.distance([3.0, 1.0, 1.0]), 4.0 - 0.3, "through a door just wide enough");
     }
 }

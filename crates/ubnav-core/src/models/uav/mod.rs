@@ -71,6 +71,18 @@ pub struct UavModel {
 /// Tries before the initial-belief sampler gives up on finding a collision-free state.
 const MAX_INITIAL_TRIES: usize = 1000;
 
+/// Along the guide, an action gets well closer when it shortens the route by this share of the
+/// actions' longest flight (chosen by simulation on the generated mazes: docs/missions.md).
+const GOOD_PROGRESS: f64 = 0.4;
+
+/// How much closer a preferred action's flight ends.
+#[derive(Clone, Copy)]
+enum Progress {
+    Good,
+    Some,
+    None,
+}
+
 impl UavModel {
     /// The model for the scenario's target location number `target` (index into
     /// `target.locations`).
@@ -169,10 +181,13 @@ impl UavModel {
     /// The distance field to the target prior's mean for the model's collision sphere, built
     /// the first time it is asked for.
     pub fn geodesic(&self) -> &geodesic::Geodesic {
-        self.guide.get_or_init(|| {
-            let region = self.airspace.region();
-            Arc::new(geodesic::Geodesic::new(region, self.airspace.obstacles(), self.collision_radius, self.target_mean, self.dynamics.climb_time_ratio()))
-        })
+        self.guide.get_or_init(|| Arc::new(self.field(geodesic::COMFORT)))
+    }
+
+    /// A distance field to the target prior's mean for the model's collision sphere, keeping
+    /// `comfort` (m) beyond it off the walls where it can.
+    fn field(&self, comfort: f64) -> geodesic::Geodesic {
+        geodesic::Geodesic::new(self.airspace.region(), self.airspace.obstacles(), self.collision_radius, self.target_mean, self.dynamics.climb_time_ratio(), comfort)
     }
 
     /// Whether the guide has been built (a model rebuilt by a change builds it again if so).
@@ -180,20 +195,25 @@ impl UavModel {
         self.guide.get().is_some()
     }
 
-    /// The route length from `p` to the target where the straight line is not the way
-    /// (`None` where it is: the field's route is straight within its overestimate of a straight
-    /// route, ~8% and two cells, and the level line to the prior's mean clears every obstacle
-    /// by the collision radius; there each state's own target guides). `None` too where no
-    /// route leads from `p`.
+    /// The guide's value at `p` where the straight line is not the way (`None` where it is: the
+    /// field's route is straight within its overestimate of a straight route, ~8% and two
+    /// cells, and its crowding cost near walls, and the level line to the prior's mean clears
+    /// every obstacle by the collision radius; there each state's own target guides). `None`
+    /// too where no route leads from `p`.
     #[inline]
     fn detour(&self, p: Vec3) -> Option<f64> {
         let along = self.geodesic().distance(p);
         let (dx, dy) = (self.target_mean[0] - p[0], self.target_mean[1] - p[1]);
         let straight = ((dx * dx + dy * dy).sqrt() - self.collision_radius).max(0.0);
-        let towards = [self.target_mean[0], self.target_mean[1], p[2]];
-        let clear = || !self.airspace.obstacles().iter().any(|o| o.inflated(self.collision_radius).segment_crosses_interior(p, towards));
-        let straight_way = along <= 1.1 * straight + 2.0 * geodesic::CELL && clear();
+        let straight_way = along <= f64::from(geodesic::CROWDING_COST) * (1.1 * straight + 2.0 * geodesic::CELL) && self.level_line_clear(p, self.target_mean);
         (along.is_finite() && !straight_way).then_some(along)
+    }
+
+    /// Whether the level line from `p` to above `to` clears every obstacle by the collision
+    /// radius.
+    fn level_line_clear(&self, p: Vec3, to: Vec3) -> bool {
+        let towards = [to[0], to[1], p[2]];
+        !self.airspace.obstacles().iter().any(|o| o.inflated(self.collision_radius).segment_crosses_interior(p, towards))
     }
 
     pub fn in_region(&self, p: Vec3) -> bool {
@@ -374,28 +394,53 @@ impl UavModel {
         Err(ModelError::Sampling { what, reason: format!("{MAX_INITIAL_TRIES} draws all fell outside the region or inside obstacles") })
     }
 
-    /// The actions whose noiseless flight clears every obstacle by `radius` and ends where
-    /// `closer` holds, in action order; all those clear of the obstacles when none does.
+    /// The actions whose noiseless flight clears every obstacle by `radius`, and leaves the UAV
+    /// able to stop clear of them, and ends where `progress` is [`Progress::Good`], in action
+    /// order; those where it is [`Progress::Some`] when none is good; all the clear ones when
+    /// none gets closer.
     #[inline]
-    fn collect_preferred(&self, state: &UavState, out: &mut Vec<ActionId>, radius: f64, closer: impl Fn(Vec3) -> bool) {
+    fn collect_preferred(&self, state: &UavState, out: &mut Vec<ActionId>, radius: f64, progress: impl Fn(Vec3) -> Progress) {
         out.clear();
-        // `out` holds the collision-free actions, those that get closer first (in action order)
-        // and the others after them; the others are dropped when any gets closer.
-        let mut closing = 0;
+        // `out` holds the clear actions: the good ones first, then those that get closer a
+        // little, then the others; the later groups are dropped when an earlier one has any.
+        let (mut good, mut some) = (0, 0);
         for a in 0..self.num_actions() {
-            let (next, event, _) = self.dynamics.fly(state, a, 0.0, &self.airspace, radius);
-            if event == Event::None {
+            let (next, event, trig) = self.dynamics.fly(state, a, 0.0, &self.airspace, radius);
+            // An action that ends flying at a wall too close to brake for leaves no action after
+            // it that does not collide: a rollout choosing it is lost a step later.
+            if event == Event::None && self.stops_clear(&next, trig, radius) {
                 out.push(a);
-                if closer(next.position) {
-                    let last = out.len() - 1;
-                    out.swap(closing, last);
-                    closing += 1;
+                let last = out.len() - 1;
+                match progress(next.position) {
+                    Progress::Good => {
+                        out.swap(some, last);
+                        out.swap(good, some);
+                        good += 1;
+                        some += 1;
+                    }
+                    Progress::Some => {
+                        out.swap(some, last);
+                        some += 1;
+                    }
+                    Progress::None => {}
                 }
             }
         }
-        if closing > 0 {
-            out.truncate(closing);
+        let kept = if good > 0 { good } else { some };
+        if kept > 0 {
+            out.truncate(kept);
+            out.sort_unstable();
         }
+    }
+
+    /// Whether the UAV in `state` (heading `trig`), commanded to stop, comes to rest inside the
+    /// region and clear of every obstacle by `radius`.
+    #[inline]
+    fn stops_clear(&self, state: &UavState, trig: (f64, f64), radius: f64) -> bool {
+        let rest = self.dynamics.stopping_point(state, trig);
+        let p = state.position;
+        let coast = Aabb::new(std::array::from_fn(|a| p[a].min(rest[a])), std::array::from_fn(|a| p[a].max(rest[a])));
+        self.airspace.is_free(&coast, radius, rest) || (self.in_region(rest) && !self.airspace.obstacles().iter().any(|o| o.distance_squared(rest) < radius * radius))
     }
 
     pub fn summary(&self) -> ModelSummary {
@@ -517,7 +562,7 @@ impl Pomdp for UavModel {
         Ok(Step { state: next, observation, reward, terminal })
     }
 
-    /// An optimistic value: fly the route (straight, or the geodesic's way round obstacles) at
+    /// An optimistic value: fly the route (straight, or the guide's way round obstacles) at
     /// the fastest horizontal speed of the actions until the target is under the camera
     /// (uncertainty ignored), paying the move cost until then and the detection reward on
     /// arrival.
@@ -530,7 +575,12 @@ impl Pomdp for UavModel {
             let (mx, my) = (self.target_mean[0] - state.position[0], self.target_mean[1] - state.position[1]);
             (d + self.collision_radius + straight - (mx * mx + my * my).sqrt()).max(straight)
         };
-        let route = self.detour(state.position).map_or(straight, off_mean);
+        // The guide's value is a cost, above the length where the route is crowded: a state's
+        // own target in straight view is valued by the straight line.
+        let route = match self.detour(state.position) {
+            Some(d) if !self.level_line_clear(state.position, state.target) => off_mean(d),
+            _ => straight,
+        };
         let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));
         let gap = (route - reach).max(0.0);
         let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);
@@ -562,15 +612,22 @@ impl Pomdp for UavModel {
         let state = &odometry::as_estimated(state);
         match self.detour(state.position) {
             Some(now) => {
-                let guide = self.geodesic();
-                self.collect_preferred(state, out, radius, |p| guide.distance(p) < now - 1e-6);
+                // Along the guide the actions that make a good part of an action's flight: those
+                // that get closer only by coasting on (a climb after a forward flight) or by a
+                // side-step along a wall make a rollout several times longer than the route.
+                let (guide, good) = (self.geodesic(), GOOD_PROGRESS * self.dynamics.max_horizontal_step());
+                self.collect_preferred(state, out, radius, |p| match guide.distance(p) {
+                    d if d < now - good => Progress::Good,
+                    d if d < now - 1e-6 => Progress::Some,
+                    _ => Progress::None,
+                });
             }
             None => {
                 // Squared horizontal distances (this runs at every rollout step, where a square
                 // root per action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
                 let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
                 let closer = squared(state.position).sqrt() - 1e-6;
-                self.collect_preferred(state, out, radius, |p| closer > 0.0 && squared(p) < closer * closer);
+                self.collect_preferred(state, out, radius, |p| if closer > 0.0 && squared(p) < closer * closer { Progress::Good } else { Progress::None });
             }
         }
         Ok(())
