@@ -394,12 +394,12 @@ impl UavModel {
         Err(ModelError::Sampling { what, reason: format!("{MAX_INITIAL_TRIES} draws all fell outside the region or inside obstacles") })
     }
 
-    /// The actions whose noiseless flight clears every obstacle by `radius`, and leaves the UAV
-    /// able to stop clear of them, and ends where `progress` is [`Progress::Good`], in action
-    /// order; those where it is [`Progress::Some`] when none is good; all the clear ones when
-    /// none gets closer.
+    /// The actions whose noiseless flight clears every obstacle by `radius` (and with `stop`
+    /// leaves the UAV able to stop clear of them) and ends where `progress` is
+    /// [`Progress::Good`], in action order; those where it is [`Progress::Some`] when none is
+    /// good; all the clear ones when none gets closer.
     #[inline]
-    fn collect_preferred(&self, state: &UavState, out: &mut Vec<ActionId>, radius: f64, progress: impl Fn(Vec3) -> Progress) {
+    fn collect_preferred(&self, state: &UavState, out: &mut Vec<ActionId>, radius: f64, stop: bool, progress: impl Fn(Vec3) -> Progress) {
         out.clear();
         // `out` holds the clear actions: the good ones first, then those that get closer a
         // little, then the others; the later groups are dropped when an earlier one has any.
@@ -407,8 +407,10 @@ impl UavModel {
         for a in 0..self.num_actions() {
             let (next, event, trig) = self.dynamics.fly(state, a, 0.0, &self.airspace, radius);
             // An action that ends flying at a wall too close to brake for leaves no action after
-            // it that does not collide: a rollout choosing it is lost a step later.
-            if event == Event::None && self.stops_clear(&next, trig, radius) {
+            // it that does not collide: a rollout choosing it is lost a step later. Checked along
+            // the guide only, which leads along walls; the straight line is taken only where it
+            // clears them, and there the paper's rollouts (and flights) stay as they were.
+            if event == Event::None && (!stop || self.stops_clear(&next, trig, radius)) {
                 out.push(a);
                 let last = out.len() - 1;
                 match progress(next.position) {
@@ -616,7 +618,7 @@ impl Pomdp for UavModel {
                 // that get closer only by coasting on (a climb after a forward flight) or by a
                 // side-step along a wall make a rollout several times longer than the route.
                 let (guide, good) = (self.geodesic(), GOOD_PROGRESS * self.dynamics.max_horizontal_step());
-                self.collect_preferred(state, out, radius, |p| match guide.distance(p) {
+                self.collect_preferred(state, out, radius, true, |p| match guide.distance(p) {
                     d if d < now - good => Progress::Good,
                     d if d < now - 1e-6 => Progress::Some,
                     _ => Progress::None,
@@ -627,7 +629,7 @@ impl Pomdp for UavModel {
                 // root per action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
                 let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
                 let closer = squared(state.position).sqrt() - 1e-6;
-                self.collect_preferred(state, out, radius, |p| if closer > 0.0 && squared(p) < closer * closer { Progress::Good } else { Progress::None });
+                self.collect_preferred(state, out, radius, false, |p| if closer > 0.0 && squared(p) < closer * closer { Progress::Good } else { Progress::None });
             }
         }
         Ok(())
