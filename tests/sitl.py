@@ -32,6 +32,9 @@ CAMERA = ROOT / "tests" / "sitl_camera.py"
 ARDUCOPTER_PARAMETERS = ROOT / "tests" / "sitl_arducopter.parm"
 # The SITL's own GPS-denied set (no GPS; EKF on optical flow, rangefinder, barometer, compass).
 ARDUCOPTER_GPS_DENIED = ARDUCOPTER.parent / "gps-denied.parm"
+# ubnav's parameters for it on top of both (the file says why), and the tables identified on it.
+ARDUCOPTER_GPS_DENIED_PARAMETERS = ROOT / "tests" / "sitl_arducopter_gps_denied.parm"
+ARDUCOPTER_GPS_DENIED_STEP_RESPONSE = ROOT / "tests" / "sitl_arducopter_gps_denied_step_response.toml"
 
 
 def missing(kind: str) -> str | None:

@@ -8,15 +8,18 @@ records the vehicle's own poses; every mission is checked against that record (t
 from __future__ import annotations
 
 import json
+import math
+import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -27,10 +30,14 @@ MAV_CMD_DO_SET_MODE, MAV_CMD_NAV_LAND = 176, 21
 class Vehicle:
     """One booted SITL and the missions flown on it, one after the other."""
 
-    def __init__(self, kind: str, instance: int, workdir: Path, defaults: tuple[Path, ...] | None = None) -> None:
+    def __init__(self, kind: str, instance: int, workdir: Path, defaults: tuple[Path, ...] | None = None, extra: str = "", tables: Path | None = None) -> None:
+        """``extra`` goes into every scenario's [mavlink]; ``tables`` are the step responses
+        identified on this vehicle (this SITL's by default)."""
         if defaults is None:
             defaults = (ARDUCOPTER_PARAMETERS,) if kind == "arducopter" else ()
         self.autopilot = Autopilot(kind, instance, workdir / "autopilot", defaults)
+        self.extra = extra
+        self.tables = tables if tables is not None else STEP_RESPONSES.get(kind)
         self.workdir = workdir
         self.origin = (START[0], START[1], 0.0)
         self.poses: list[dict] = []
@@ -44,7 +51,7 @@ class Vehicle:
         the step-response tables identified on this SITL; returns the ubnav process, the
         observer, the mission directory and the scenario (JSON)."""
         kind = self.autopilot.kind
-        tables = STEP_RESPONSES[kind].read_text() if kind in STEP_RESPONSES else ""
+        tables = self.tables.read_text() if self.tables is not None else ""
         return self.launch(base, target, extra, (CONTROL[kind] if control is None else control) + tables, lambda run, scenario: ("run", scenario, "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args))
 
     def identify(self, base: str) -> tuple[int, Path, dict]:
@@ -60,7 +67,7 @@ class Vehicle:
         run = self.workdir / f"mission{self.count}"
         run.mkdir()
         self.origin = origin_for(START, self.poses, self.origin)
-        scenario_path = mission_scenario(run / "scenario.toml", base, self.origin, extra, control)
+        scenario_path = mission_scenario(run / "scenario.toml", base, self.origin, self.extra + extra, control)
         log = open(run / "ubnav.log", "w")
         self.current = process = self.autopilot.inside(ubnav_command(*command(run, str(scenario_path))), stdout=log, stderr=subprocess.STDOUT)
         self.observer = observer = Observer(self.autopilot, scenario_path, target, self.origin, run / "poses.jsonl")
@@ -148,7 +155,7 @@ def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request)
     for loop in ("velocity", "altitude"):
         assert all(b >= a - 0.05 for a, b in zip(tables[loop], tables[loop][1:])), f"{loop} rises: {tables[loop]}"
     # The committed tables are this SITL's: flown again, the response is the same within 0.05.
-    committed = json.loads(ubnav.load_scenario(mission_scenario(run / "committed.toml", "paper-five-obstacles", vehicle.origin, "", STEP_RESPONSES[fixture].read_text())).to_json())["step_response"]
+    committed = json.loads(ubnav.load_scenario(mission_scenario(run / "committed.toml", "paper-five-obstacles", vehicle.origin, "", vehicle.tables.read_text())).to_json())["step_response"]
     for loop in ("velocity", "altitude"):
         assert tables[loop] == pytest.approx(committed[loop], abs=0.05), (loop, tables[loop])
     sensors = identified["sensors"]
@@ -294,37 +301,64 @@ def arducopter_gps_denied(tmp_path_factory):
     reason = missing("arducopter")
     if reason:
         pytest.skip(reason)
-    vehicle = Vehicle("arducopter", 4, tmp_path_factory.mktemp("arducopter-gps-denied"), (ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS))
+    defaults = (ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, ARDUCOPTER_GPS_DENIED_PARAMETERS)
+    vehicle = Vehicle("arducopter", 4, tmp_path_factory.mktemp("arducopter-gps-denied"), defaults, SITL_HOME, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE)
     yield vehicle
     vehicle.close()
 
 
-# Measured: detected in both runs; every observer check passed with the ArduCopter defaults of
-# tests/sitl_arducopter.parm before its velocity feed-forward and climb shaping (4 actions), but
-# with them (and kp 1.9) a continuing roll step covered 0.33 m of the 0.4-0.8 expected (7 actions,
-# machine load 13 on 2 cores). The optical-flow estimator's tables are not identified.
-@pytest.mark.unverified
-def test_arducopter_without_gps_flies_on_optical_flow_to_detection(arducopter_gps_denied: Vehicle):
+# Both scenarios with POMCP (ABT's are in the study): the vehicle boots once more, ~1.5 min added.
+@pytest.mark.parametrize("base", TARGETS)
+def test_arducopter_without_gps_flies_on_optical_flow_to_detection(arducopter_gps_denied: Vehicle, base: str):
     # No GPS: its EKF flies on the simulated optical flow and rangefinder, once told its origin.
-    assert_flown(*arducopter_gps_denied.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], SITL_HOME))
+    assert_flown(*arducopter_gps_denied.fly(base, TARGETS[base], "", "--solver", "pomcp"))
 
 
-STUDY_RUNS = 10
+# The study's size: missions per solver and paper scenario (seeds 0 .. N - 1) on each SITL.
+STUDY_RUNS = int(os.environ.get("UBNAV_STUDY_RUNS", "10"))
+# A JSON-lines file each study row is appended to (docs/vehicles.md's table), beside the printout.
+STUDY_OUT = os.environ.get("UBNAV_SITL_STUDY")
+
+
+def simulated_summary(base: str, solver: str, runs: int, out: Path) -> dict:
+    """`ubnav eval` of ``base`` on the built-in simulator: the same target, solver and seeds as
+    the SITL's missions; its summary row."""
+    target = ",".join(map(str, TARGETS[base]))
+    command = [sys.executable, "-m", "ubnav", "eval", base, "--solvers", solver, "--targets", target, "--runs", str(runs), "--seed", "0", "--out", str(out), "--no-report"]
+    subprocess.run(command, check=True, capture_output=True)
+    return json.loads((out / "summary.json").read_text())[0]
+
+
+def study(vehicle: Vehicle, label: str, base: str, solver: str, out: Path) -> list[float]:
+    """STUDY_RUNS missions of ``base`` with ``solver`` on ``vehicle``, seeds 0 .. N - 1, and the
+    same on the built-in simulator; prints (and appends to STUDY_OUT) the row and returns the
+    SITL's flight times of the detected missions."""
+    outcomes = [vehicle.fly(base, TARGETS[base], "", "--solver", solver, "--seed", str(seed))[1] for seed in range(STUDY_RUNS)]
+    times = [r["flight_time"] for r in outcomes if r["outcome"] == "detected"]
+    sim = simulated_summary(base, solver, STUDY_RUNS, out)
+    row = {"autopilot": label, "scenario": base, "solver": solver, "runs": STUDY_RUNS, "detected": len(times), "outcomes": [r["outcome"] for r in outcomes], "flight_times": times, "simulated_detected": round(sim["success_rate"] * sim["runs"]), "simulated_flight_time_mean": sim["flight_time_mean"], "simulated_flight_time_sd": sim["flight_time_sd"]}
+    print(json.dumps(row))
+    if STUDY_OUT:
+        with open(STUDY_OUT, "a") as f:
+            f.write(json.dumps(row) + "\n")
+    return times
 
 
 @pytest.mark.study
 @pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
-def test_study_ten_missions_per_solver_and_scenario(fixture: str, base: str, solver: str, request):
-    """`pytest -m study tests/test_sitl.py -k study` (with the SITLs found): 10 missions per
-    solver and paper scenario on each SITL, seeds 0-9; at least 9 detected. Prints the flight
-    times for docs/vehicles.md's table."""
-    vehicle = request.getfixturevalue(fixture)
-    times = []
-    for seed in range(STUDY_RUNS):
-        _, record, _, _, _ = vehicle.fly(base, TARGETS[base], "", "--solver", solver, "--seed", str(seed))
-        if record["outcome"] == "detected":
-            times.append(record["flight_time"])
-    mean = sum(times) / len(times) if times else float("nan")
-    print(f"{fixture} {base} {solver}: {len(times)}/{STUDY_RUNS} detected, flight time {mean:.1f} s")
-    assert len(times) >= STUDY_RUNS - 1
+def test_study_ten_missions_per_solver_and_scenario(fixture: str, base: str, solver: str, request, tmp_path):
+    """`UBNAV_SITL_STUDY=study.jsonl pytest -m study tests/test_sitl.py -k study` (with the SITLs
+    found): 10 missions per solver and paper scenario on each SITL with GPS, flown with the
+    tables identified on it, seeds 0-9, at least 9 detected; beside them `ubnav eval` of the same
+    on the built-in simulator."""
+    times = study(request.getfixturevalue(fixture), fixture, base, solver, tmp_path / "eval")
+    assert len(times) >= math.ceil(0.9 * STUDY_RUNS)
+
+
+@pytest.mark.study
+@pytest.mark.parametrize(("base", "solver"), MISSIONS)
+def test_study_without_gps(arducopter_gps_denied: Vehicle, base: str, solver: str, tmp_path):
+    """The same missions on ArduCopter without GPS (optical flow and rangefinder)."""
+    times = study(arducopter_gps_denied, "arducopter-gps-denied", base, solver, tmp_path / "eval")
+    assert len(times) >= math.ceil(0.9 * STUDY_RUNS)
