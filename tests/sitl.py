@@ -80,8 +80,9 @@ class Autopilot:
             program = f"PATH={bin_dir}:$PATH PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim exec {bin_dir / 'px4'} -d {PX4_DIR / 'etc'}"
             self.connection = "udp:127.0.0.1:14540"
             self.observer = "udpin:127.0.0.1:14550"
-        # The simulator's true state, where it has one apart from the autopilot's estimate.
-        self.truth = "udpin:127.0.0.1:19410" if kind == "px4" else None
+        # The simulator's true state apart from the autopilot's estimate: PX4 SIH sends it to a port of
+        # its own, ArduCopter's SITL sends SIM_STATE on the observer's link when asked.
+        self.truth = "udpin:127.0.0.1:19410" if kind == "px4" else "link"
         with open(self.log_path, "w") as log:
             self.process = subprocess.Popen(["unshare", "-n", "sh", "-c", f"ip link set lo up && {program}"], cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         time.sleep(0.5)

@@ -9,9 +9,12 @@ angles) when the downward camera sees it, and an AR tag (target_num = tag id, it
 relative to the vehicle in BODY_FRD) when the front camera does. The autopilot forwards them to
 the link ubnav flies on (both ArduCopter and PX4 forward broadcast messages between links).
 
-With ``--truth`` (PX4: the SIH simulator's HIL_STATE_QUATERNION on UDP 19410) the altitude above
-the ground the vehicle stood on when this process started and the heading are the simulator's
-true ones: PX4's local z is its estimator's, which sat 0.3 m above the range to the ground.
+With ``--truth`` (PX4: the SIH simulator's HIL_STATE_QUATERNION on UDP 19410; ArduCopter:
+``link``, the SITL's SIM_STATE requested on the same link) the altitude above the ground the
+vehicle stood on when this process started and the heading are the simulator's true ones: PX4's
+local z is its estimator's, which sat 0.3 m above the range to the ground, and ArduCopter's
+without GPS is its barometer's, which sank 0.2 m below the true height (and the rangefinder's) in
+a seven-step flight.
 
 It also writes every pose it reads, with the wall-clock time, the mode and the armed flag, one
 JSON object a line to ``--out``: the independent record the SITL tests check the mission record
@@ -71,14 +74,15 @@ class Camera:
         self.model = UavModel(scenario, self.target)
         self.origin = triple(args.origin)
         self.link = connect(args.connect, args.timeout)
-        self.truth = mavutil.mavlink_connection(args.truth, source_system=254, source_component=MAV.MAV_COMP_ID_CAMERA) if args.truth else None
+        # The simulator's truth on a link of its own (PX4 SIH), or on this one (ArduPilot's SIM_STATE).
+        self.truth = mavutil.mavlink_connection(args.truth, source_system=254, source_component=MAV.MAV_COMP_ID_CAMERA) if args.truth not in (None, "link") else None
         self.ground = None  # the simulator's altitude (m) where the vehicle stood at the start
         self.true_height, self.true_yaw = None, None
         self.out = open(args.out, "a", buffering=1)
         self.ned = None
         self.yaw = None
         self.mode, self.armed = None, False
-        for message in TELEMETRY:
+        for message in TELEMETRY + ((MAV.MAVLINK_MSG_ID_SIM_STATE,) if args.truth == "link" else ()):
             self.link.mav.command_long_send(self.link.target_system, self.link.target_component, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 0, message, 20000, 0, 0, 0, 0, 0)
 
     def world_pose(self) -> tuple[tuple[float, float, float], float]:
@@ -98,15 +102,20 @@ class Camera:
             self.yaw = msg.yaw
         elif kind == "HEARTBEAT" and msg.autopilot != MAV.MAV_AUTOPILOT_INVALID:
             self.mode, self.armed = msg.custom_mode, bool(msg.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+        elif kind == "SIM_STATE":
+            self.true_state(msg.alt, msg.yaw)
 
     def absorb_truth(self, msg) -> None:
         if msg.get_type() != "HIL_STATE_QUATERNION":
             return
-        altitude = msg.alt / 1000.0
+        w, x, y, z = msg.attitude_quaternion
+        self.true_state(msg.alt / 1000.0, math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+    def true_state(self, altitude: float, yaw: float) -> None:
+        """The simulator's true altitude (m above sea level) and NED yaw (rad)."""
         self.ground = altitude if self.ground is None else self.ground
         self.true_height = altitude - self.ground
-        w, x, y, z = msg.attitude_quaternion
-        self.true_yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        self.true_yaw = yaw
 
     def write(self) -> None:
         if self.yaw is None:
@@ -159,7 +168,7 @@ def main() -> None:
     parser.add_argument("--connect", required=True)
     parser.add_argument("--out", required=True)
     parser.add_argument("--timeout", type=float, default=120.0)
-    parser.add_argument("--truth", help="the simulator's HIL_STATE_QUATERNION stream (PX4 SIH: udpin:127.0.0.1:19410)")
+    parser.add_argument("--truth", help="the simulator's HIL_STATE_QUATERNION stream (PX4 SIH: udpin:127.0.0.1:19410), or `link` for an ArduPilot SITL's SIM_STATE on --connect")
     args = parser.parse_args()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     Camera(args).run()

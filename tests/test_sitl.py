@@ -329,6 +329,20 @@ def simulated_summary(base: str, solver: str, runs: int, out: Path) -> dict:
     return json.loads((out / "summary.json").read_text())[0]
 
 
+def mean_sd(values: list[float]) -> str:
+    if not values:
+        return "—"
+    mean = sum(values) / len(values)
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1)) if len(values) > 1 else 0.0
+    return f"{mean:.1f} ± {sd:.1f}"
+
+
+def study_line(row: dict) -> str:
+    """A study row as a line of docs/vehicles.md's table."""
+    simulated = f"{row['simulated_flight_time_mean']:.1f} ± {row['simulated_flight_time_sd']:.1f}" if row["simulated_detected"] else "—"
+    return f"| {row['autopilot']} | {row['scenario']} | {row['solver']} | {row['detected']}/{row['runs']} | {mean_sd(row['flight_times'])} | {row['simulated_detected']}/{row['runs']} | {simulated} |"
+
+
 def study(vehicle: Vehicle, label: str, base: str, solver: str, out: Path) -> list[float]:
     """STUDY_RUNS missions of ``base`` with ``solver`` on ``vehicle``, seeds 0 .. N - 1, and the
     same on the built-in simulator; prints (and appends to STUDY_OUT) the row and returns the
@@ -338,6 +352,7 @@ def study(vehicle: Vehicle, label: str, base: str, solver: str, out: Path) -> li
     sim = simulated_summary(base, solver, STUDY_RUNS, out)
     row = {"autopilot": label, "scenario": base, "solver": solver, "runs": STUDY_RUNS, "detected": len(times), "outcomes": [r["outcome"] for r in outcomes], "flight_times": times, "simulated_detected": round(sim["success_rate"] * sim["runs"]), "simulated_flight_time_mean": sim["flight_time_mean"], "simulated_flight_time_sd": sim["flight_time_sd"]}
     print(json.dumps(row))
+    print(study_line(row))
     if STUDY_OUT:
         with open(STUDY_OUT, "a") as f:
             f.write(json.dumps(row) + "\n")
