@@ -363,8 +363,8 @@ def study(vehicle: Vehicle, label: str, base: str, solver: str, out: Path) -> li
 @pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
 def test_study_ten_missions_per_solver_and_scenario(fixture: str, base: str, solver: str, request, tmp_path):
-    """`UBNAV_SITL_STUDY=study.jsonl pytest -m study tests/test_sitl.py -k study` (with the SITLs
-    found): 10 missions per solver and paper scenario on each SITL with GPS, flown with the
+    """`UBNAV_SITL_STUDY=study.jsonl pytest -m study tests/test_sitl.py -k "study and not px4" -s`
+    (docs/vehicles.md's table; with the SITLs found): 10 missions per solver and paper scenario on each SITL with GPS, flown with the
     tables identified on it, seeds 0-9, at least 9 detected; beside them `ubnav eval` of the same
     on the built-in simulator."""
     times = study(request.getfixturevalue(fixture), fixture, base, solver, tmp_path / "eval")
