@@ -59,8 +59,8 @@ def test_every_cell_is_validated_before_anything_flies(tmp_path: Path):
         (["obstacles.9.max=[1,1,1]"], "obstacles is a list of 5"),
         # A target inside the region for one value and outside for the other.
         (["region.max=[6.0, 7.5, 2.2],[4.0, 7.5, 2.2]"], "--set region.max=[4.0, 7.5, 2.2]"),
-        # A valid scenario the planner cannot search: no horizon without discounting.
-        (["rewards.discount=0.99,1.0"], "--set rewards.discount=1.0: the pomcp planner: with γ = 1 (or no ε) the search needs a maximum depth"),
+        # No horizon without discounting, unless the search depth is capped.
+        (["rewards.discount=0.99,1.0"], "--set rewards.discount=1.0: planner.max_depth: must be set when rewards.discount is 1"),
     ]
     for sets, message in cases:
         with pytest.raises(ValueError) as e:
@@ -265,14 +265,20 @@ def test_the_docs_python_example_runs(tmp_path: Path, monkeypatch):
     assert list(session["table"]["rewards.discount"]) == [0.95, 0.97]
 
 
-def test_eval_refuses_a_scenario_its_planner_cannot_search_before_flying(tmp_path: Path):
-    from ubnav import Scenario
+def test_an_undiscounted_scenario_flies_with_a_capped_search_depth(tmp_path: Path):
+    from ubnav import Scenario, ScenarioError
     from ubnav.missions import evaluate
 
-    undiscounted = Scenario.from_toml('[scenario]\nname = "undiscounted"\n[rewards]\ndiscount = 1.0\n[target]\nlocations = [[5.0, 1.0, 0.15]]\n[region]\nmin = [0.0, 0.0, 0.0]\nmax = [6.0, 6.0, 2.2]\n[uav]\nstart = [3.0, 0.55, 0.7]\n')
-    with pytest.raises(ValueError, match=r"the abt planner: with γ = 1 \(or no ε\) the search needs a maximum depth"):
-        evaluate(undiscounted, solvers=["abt"], targets=[(5.0, 1.0, 0.15)], runs=2, out_dir=tmp_path, simulations=100)
-    assert not list(tmp_path.glob("runs/*.json"))
+    text = '[scenario]\nname = "undiscounted"\n[rewards]\ndiscount = 1.0\n[target]\nlocations = [[5.0, 1.0, 0.15]]\n[region]\nmin = [0.0, 0.0, 0.0]\nmax = [6.0, 6.0, 2.2]\n[uav]\nstart = [3.0, 0.55, 0.7]\n'
+    with pytest.raises(ScenarioError, match=r"planner\.max_depth: must be set when rewards\.discount is 1"):
+        Scenario.from_toml(text)
+    capped = Scenario.from_toml(text + "[planner]\nmax_depth = 30\n")
+    evaluate(capped, solvers=["pomcp", "abt"], targets=[(5.0, 1.0, 0.15)], runs=1, out_dir=tmp_path, simulations=300)
+    missions = [json.loads(p.read_text()) for p in sorted(tmp_path.glob("runs/*.mission.json"))]
+    assert [m["solver"] for m in missions] == ["abt", "pomcp"]
+    for mission in missions:
+        # The simulations go exactly as deep as the cap allows, never deeper.
+        assert max(step["planner"]["max_depth"] for step in mission["records"]) == 30, mission["solver"]
 
 
 def test_the_recommended_setting_follows_the_stated_criterion():

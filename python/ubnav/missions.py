@@ -210,8 +210,8 @@ def _with_steps(log: MissionLog, on_step: Callable[[dict], None] | None) -> Call
 
 def check_planning(scenario: Scenario, targets: Sequence[Target], solvers: Sequence[str], planning_time: float | None = None, simulations: int | None = None) -> None:
     """What the core checks of each target (in the region, not inside an obstacle) and of each
-    solver's settings for the scenario (a search needs a horizon: with γ = 1 a maximum depth),
-    before anything flies; a ValueError naming the problem.
+    solver's settings for the scenario (a budget it can plan with), before anything flies; a
+    ValueError naming the problem.
 
     >>> import ubnav
     >>> check_planning(ubnav.load_scenario("paper-five-obstacles"), [(5.0, 1.0, 0.15)], ["pomcp", "abt"], simulations=100)

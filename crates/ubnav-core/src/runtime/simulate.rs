@@ -39,6 +39,7 @@ pub fn planner_settings(scenario: &Scenario, budget: Budget, threads: usize, see
             OnChange::Reset => ChangeHandling::Reset,
             OnChange::Auto => ChangeHandling::Auto,
         }),
+        max_depth: p.max_depth,
         ..SolverSettings::new(budget, threads, seed, p.particles)
     }
 }

@@ -265,6 +265,10 @@ pub struct Planner {
     /// Under the drift model, how many of the dead reckoning's error sds the preferred
     /// rollouts keep off the obstacles.
     pub rollout_clearance: f64,
+    /// The most steps a simulation goes below the root; without it the horizon is the smallest
+    /// d with γ^d < 0.01, which γ = 1 does not have.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_depth: Option<usize>,
 }
 
 /// The planner's model of the odometry error: a state component that drifts with the

@@ -474,3 +474,20 @@ fn perception_keys_are_validated() {
         assert_eq!(error_of(&with(extra)).field, field, "{extra}");
     }
 }
+
+#[test]
+fn an_undiscounted_search_needs_a_maximum_depth() {
+    let e = error_of(&with("[rewards]\ndiscount = 1.0"));
+    assert_eq!(e.field, "planner.max_depth");
+    assert!(e.problem.contains("rewards.discount is 1"), "{e}");
+    for bad in ["0", "100001"] {
+        let e = error_of(&with(&format!("[planner]\nmax_depth = {bad}")));
+        assert_eq!(e.field, "planner.max_depth");
+        assert!(e.problem.contains(bad), "{e}");
+    }
+    let s = Scenario::from_toml(&with("[rewards]\ndiscount = 1.0\n[planner]\nmax_depth = 40"), "t.toml").unwrap();
+    assert_eq!(s.planner.max_depth, Some(40));
+    let settings = crate::runtime::planner_settings(&s, crate::solvers::Budget::simulations(10), 1, 0);
+    assert_eq!(settings.max_depth, Some(40));
+    assert_eq!(Scenario::from_toml(MINIMAL, "t.toml").unwrap().planner.max_depth, None);
+}

@@ -30,6 +30,24 @@ fn non_negative(field: &str, v: f64) -> Check {
     if v >= 0.0 { Ok(()) } else { fail(field, format!("must not be negative, got {v}")) }
 }
 
+/// The deepest a simulation may go: past it a search would only spend its budget on one long
+/// rollout.
+const MAX_SEARCH_DEPTH: usize = 100_000;
+
+/// A search needs a horizon: γ^d < ε gives one only for γ < 1, else `planner.max_depth` must.
+fn search_horizon(s: &Scenario) -> Check {
+    match s.planner.max_depth {
+        Some(d) if d == 0 || d > MAX_SEARCH_DEPTH => {
+            fail("planner.max_depth", format!("must be 1 to {MAX_SEARCH_DEPTH} steps, got {d}"))
+        }
+        None if s.rewards.discount >= 1.0 => fail(
+            "planner.max_depth",
+            "must be set when rewards.discount is 1: without discounting the search has no horizon of its own",
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// A time in seconds that a `Duration` (and a deadline from now) can hold: see [`MAX_SECONDS`].
 fn seconds(field: &str, v: f64) -> Check {
     match crate::seconds::seconds_problem(v) {
@@ -148,6 +166,7 @@ pub(super) fn check(s: &Scenario) -> Check {
     seconds("planner.planning_time", s.planner.planning_time)?;
     non_negative("planner.safety_margin", s.planner.safety_margin)?;
     non_negative("planner.rollout_clearance", s.planner.rollout_clearance)?;
+    search_horizon(s)?;
     start_clear_for_the_planner(s)?;
     if let Some(problem) = crate::belief::particle_count_problem(s.planner.particles) {
         return fail("planner.particles", problem);

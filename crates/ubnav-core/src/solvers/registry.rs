@@ -13,7 +13,7 @@ use crate::belief::ParticleBelief;
 use crate::pomdp::{ActionId, Pomdp};
 
 use super::{
-    Abt, AbtConfig, AdaptiveSolver, Budget, ChangeHandling, OnlineSolver, Plan, Pomcp, PomcpConfig, Prior, Reinvigoration,
+    Abt, AbtConfig, AdaptiveSolver, Budget, ChangeHandling, DepthRule, OnlineSolver, Plan, Pomcp, PomcpConfig, Prior, Reinvigoration,
     RolloutPolicy, SolverError, UpdateReport,
 };
 
@@ -37,6 +37,8 @@ pub struct SolverSettings {
     pub reinvigoration: Option<Reinvigoration>,
     /// What a solver that keeps its policy across model changes does with it at a change.
     pub on_change: Option<ChangeHandling>,
+    /// The most steps a simulation goes below the root, on top of the solver's accuracy rule.
+    pub max_depth: Option<usize>,
 }
 
 impl SolverSettings {
@@ -54,6 +56,7 @@ impl SolverSettings {
             exploration: None,
             reinvigoration: None,
             on_change: None,
+            max_depth: None,
         }
     }
 }
@@ -83,6 +86,7 @@ macro_rules! from_settings {
                     use_heuristic: s.use_heuristic.unwrap_or(d.use_heuristic),
                     exploration: s.exploration.or(d.exploration),
                     reinvigoration: s.reinvigoration.unwrap_or(d.reinvigoration),
+                    depth: DepthRule { max_depth: s.max_depth.or(d.depth.max_depth), ..d.depth },
                     $($field: s.$setting.unwrap_or(d.$field),)*
                     ..d
                 }
@@ -269,6 +273,10 @@ mod tests {
         let chosen = SolverSettings { use_heuristic: Some(false), on_change: Some(ChangeHandling::Reset), exploration: Some(3.0), ..s };
         let abt = AbtConfig::from_settings(&chosen);
         assert!(!abt.use_heuristic && abt.changes == ChangeHandling::Reset && abt.exploration == Some(3.0));
+        let capped = SolverSettings { max_depth: Some(12), ..s };
+        let rule = DepthRule { max_depth: Some(12), ..DepthRule::default() };
+        assert_eq!((PomcpConfig::from_settings(&capped).depth, AbtConfig::from_settings(&capped).depth), (rule, rule));
+        assert_eq!(rule.horizon(1.0), Ok(12));
     }
 
     #[test]
