@@ -54,13 +54,15 @@ def test_set_parsing():
 
 def test_every_cell_is_validated_before_anything_flies(tmp_path: Path):
     cases = [
-        (["rewards.discout=0.9"], "--set rewards.discout=0.9: rewards.discout: no such scenario key (rewards has detection, collision"),
+        (["rewards.discout=0.9"], "--set rewards.discout=0.9: rewards.discout: unknown field `discout`, expected one of `detection`, `collision`"),
+        (["rewardz.move=0.9"], "--set rewardz.move=0.9: rewardz.move: no such scenario key (the scenario has scenario, "),
         (["rewards.discount=0.97,1.5"], "--set rewards.discount=1.5"),
         (["obstacles.9.max=[1,1,1]"], "obstacles is a list of 5"),
         # A target inside the region for one value and outside for the other.
         (["region.max=[6.0, 7.5, 2.2],[4.0, 7.5, 2.2]"], "--set region.max=[4.0, 7.5, 2.2]"),
         # No horizon without discounting, unless the search depth is capped.
         (["rewards.discount=0.99,1.0"], "--set rewards.discount=1.0: planner.max_depth: must be set when rewards.discount is 1"),
+        (["rewards.discount=0.99,1.0", "planner.max_depth=0,60"], "--set rewards.discount=0.99 --set planner.max_depth=0: planner.max_depth: must be 1 to 100000 steps, got 0"),
     ]
     for sets, message in cases:
         with pytest.raises(ValueError) as e:

@@ -138,8 +138,9 @@ def grid(parameters: Sequence[Parameter]) -> list[dict]:
 
 
 def _set_key(doc: dict, key: str, value, spec: str) -> None:
-    """Sets the dotted ``key`` of the scenario document ``doc``; the key must exist (every key of
-    the scenario is in its full TOML)."""
+    """Sets the dotted ``key`` of the scenario document ``doc``. Its tables must exist (every
+    table of the scenario is in its full TOML); a key missing from its table may be an optional
+    one (``planner.max_depth``), left to the core to accept or to name as unknown."""
     *path, last = key.split(".")
     node = doc
     for depth, part in enumerate([*path, last]):
@@ -148,7 +149,7 @@ def _set_key(doc: dict, key: str, value, spec: str) -> None:
             if not part.isdigit() or int(part) >= len(node):
                 raise ValueError(f"--set {spec}: {key}: {where} is a list of {len(node)}; use an index from 0 to {len(node) - 1}")
             part = int(part)
-        elif not isinstance(node, dict) or part not in node:
+        elif not isinstance(node, dict) or (part not in node and depth < len(path)):
             known = ", ".join(node) if isinstance(node, dict) else "no keys"
             raise ValueError(f"--set {spec}: {key}: no such scenario key ({where} has {known})")
         if depth == len(path):
@@ -187,11 +188,18 @@ def _show(value) -> str:
     return json.dumps(value) if not isinstance(value, str) else value
 
 
-def _check_values(base_toml: str, parameters: Sequence[Parameter], targets: Sequence[Target], solvers: Sequence[str], budget: dict) -> None:
-    """Each value of each --set on its own, so that an error names the one at fault."""
-    for p in parameters:
-        for value in p.values:
-            cell_scenario(base_toml, {p.name: value}, [p], targets, solvers, budget)
+def _cell_scenarios(base_toml: str, parameters: Sequence[Parameter], cells: Sequence[dict], targets: Sequence[Target], solvers: Sequence[str], budget: dict) -> list[Scenario]:
+    """Every cell's scenario, validated (values can depend on each other: ``rewards.discount=1``
+    needs ``planner.max_depth``), with the targets and planners checked once per value, in the
+    first cell that holds it: building each target's model is the costly part, and it then
+    grows with the values, not the cells. An error names the cell's --set options."""
+    checked: set[tuple[str, str]] = set()
+    scenarios = []
+    for cell in cells:
+        fresh = {(p.name, _show(cell[p.name])) for p in parameters} - checked
+        scenarios.append(cell_scenario(base_toml, cell, parameters, targets if fresh else [], solvers if fresh else [], budget))
+        checked |= fresh
+    return scenarios
 
 
 def sweep(
@@ -232,8 +240,7 @@ def sweep(
     runner = make_runner(jobs, ray)
     base_toml = base.to_toml()
     budget = {"planning_time": planning_time, "simulations": simulations}
-    _check_values(base_toml, parameters, targets, solvers, budget)
-    scenarios = [cell_scenario(base_toml, cell, parameters, targets, solvers, budget) for cell in cells]
+    scenarios = _cell_scenarios(base_toml, parameters, cells, targets, solvers, budget)
     out_dir = Path(out_dir)
     cells_dir = make_dir(out_dir / "cells", "sweep directory")
     settings = {
