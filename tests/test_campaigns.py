@@ -6,6 +6,8 @@ time limit; without Ray those tests skip."""
 import importlib.util
 import json
 import os
+import secrets
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -128,12 +130,14 @@ def test_cells_share_their_seeds(tmp_path: Path):
     assert table.groupby("target")["return_mean"].nunique().eq(1).all()
 
 
+COMMON_SWEEP = ["sweep", "paper-five-obstacles", "--set", "rewards.discount=0.95,0.99", "--solvers", "pomcp,abt", "--targets", "5,1,0.15;1,3,0.15", "--runs", "1", "--simulations", "150", "--no-report"]
+
+
 def _three_runners(tmp_path: Path, ray: bool) -> dict:
-    common = ["sweep", "paper-five-obstacles", "--set", "rewards.discount=0.95,0.99", "--solvers", "pomcp,abt", "--targets", "5,1,0.15;1,3,0.15", "--runs", "1", "--simulations", "150", "--no-report"]
     runners = {"jobs1": ["--jobs", "1"], "jobs2": ["--jobs", "2"]} | ({"ray": ["--ray", "local", "--jobs", "2"]} if ray else {})
     results = {}
     for name, options in runners.items():
-        done = ubnav_cli(*common, *options, "--out", str(tmp_path / name))
+        done = ubnav_cli(*COMMON_SWEEP, *options, "--out", str(tmp_path / name))
         assert done.returncode == 0, done.stderr
         results[name] = kept_results(tmp_path / name)
     return results
@@ -149,6 +153,41 @@ def test_jobs_1_and_2_fly_identical_missions(tmp_path: Path):
 def test_ray_local_flies_the_same_missions_as_the_local_pool(tmp_path: Path):
     results = _three_runners(tmp_path, ray=True)
     assert results["jobs1"] == results["jobs2"] == results["ray"]
+
+
+CLUSTER_SCRIPT = """
+set -e
+ip link set lo up
+trap '@RAY@ stop --force > /dev/null 2>&1' EXIT
+@RAY@ start --head --node-ip-address=127.0.0.1 --port=6390 --num-cpus=2 --include-dashboard=false --disable-usage-stats > "$OUT/ray-start.log" 2>&1
+@SWEEP@ --ray 127.0.0.1:6390 --out "$OUT/cluster"
+RAY_AUTH_TOKEN_PATH="$OUT/wrong-token" @SWEEP@ --ray 127.0.0.1:6390 --out "$OUT/refused" 2> "$OUT/refused.err" && exit 3
+exit 0
+"""
+
+
+def _netns_permitted() -> bool:
+    return shutil.which("unshare") is not None and subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0
+
+
+@needs_ray
+@pytest.mark.skipif(not _netns_permitted(), reason="`unshare -n` is not permitted here (the Ray cluster test runs in its own network namespace; run as root)")
+def test_a_running_ray_cluster_flies_the_same_missions_as_the_local_pool(tmp_path: Path):
+    # A cluster started apart from ubnav (`ray start --head`), in a network namespace of its own
+    # where only the loopback exists, with Ray's token authentication.
+    bin_dir = Path(sys.executable).parent
+    for name in ("token", "wrong-token"):
+        (tmp_path / name).write_text(secrets.token_hex(32))
+    common = " ".join(f"'{a}'" for a in COMMON_SWEEP)
+    script = CLUSTER_SCRIPT.replace("@RAY@", str(bin_dir / "ray")).replace("@SWEEP@", f"{bin_dir / 'ubnav'} {common}")
+    env = os.environ | {"OUT": str(tmp_path), "RAY_AUTH_TOKEN_PATH": str(tmp_path / "token"), "RAY_USAGE_STATS_ENABLED": "0"}
+    done = subprocess.run(["unshare", "-n", "bash", "-c", script], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr + (tmp_path / "ray-start.log").read_text()
+    local = ubnav_cli(*COMMON_SWEEP, "--jobs", "1", "--out", str(tmp_path / "local"))
+    assert local.returncode == 0, local.stderr
+    assert kept_results(tmp_path / "cluster") == kept_results(tmp_path / "local")
+    refused = (tmp_path / "refused.err").read_text().strip()
+    assert "--ray 127.0.0.1:6390: cannot join the Ray cluster:" in refused and "Traceback" not in refused, refused
 
 
 KILL_SCRIPT = """

@@ -215,7 +215,11 @@ class RayRunner:
         if self.address == "local":
             ray.init(num_cpus=self.workers, _node_ip_address="127.0.0.1", **quiet)
         else:
-            ray.init(address=self.address, **quiet)
+            try:
+                ray.init(address=self.address, **quiet)
+            except (ConnectionError, ray.exceptions.AuthenticationError) as e:
+                reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+                raise CampaignError(f"--ray {self.address}: cannot join the Ray cluster: {reason}") from None
 
     def _stream(self, ray, jobs: list[MissionJob], on_result: OnResult) -> None:
         # A task whose worker dies is retried by Ray on another; a Python error in the mission is
