@@ -117,6 +117,18 @@ def test_sweep_results_report_and_resume(tmp_path: Path):
     assert "## Recommended setting" in (tmp_path / "again" / "sweep.md").read_text()
 
 
+def test_a_parameter_with_one_value_is_a_setting_of_the_sweep_not_a_dimension(tmp_path: Path):
+    from ubnav.report.sweep import sweep_report
+
+    sweep("paper-five-obstacles", ["rewards.move=-2,-5", "planner.max_depth=40"], out_dir=tmp_path / "s", targets=[(5.0, 1.0, 0.15)], runs=1, simulations=150)
+    report = sweep_report(tmp_path / "s")
+    assert [f.name for f in report.figures] == ["outcomes-vs-rewards-move.png"]
+    page = report.page.read_text()
+    assert "The same in every cell: planner.max_depth = 40." in page
+    assert "| rewards.move | solver |" in page
+    assert "planner.max_depth" not in report.recommendation  # the recommendation names what was varied
+
+
 def test_cells_share_their_seeds(tmp_path: Path):
     """A key the missions do not read: every cell flies the same missions."""
     table = sweep("paper-five-obstacles", ["scenario.notes=a,b"], out_dir=tmp_path, **TINY)

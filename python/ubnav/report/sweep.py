@@ -226,12 +226,22 @@ def recommendation_text(recommendations: list[Recommendation], parameters: list[
     return "\n".join(lines)
 
 
+def _varied(table, parameters: list[str]) -> tuple[list[str], dict]:
+    """The parameters that take more than one value (all of them when none does), and the
+    values of the others, which are settings of the whole sweep (``--set planner.max_depth=460``
+    beside a discount sweep), not dimensions to plot."""
+    counts = {p: table[p].nunique() for p in parameters}
+    varied = [p for p in parameters if counts[p] > 1] or list(parameters)
+    return varied, {p: table[p].iloc[0] for p in parameters if p not in varied}
+
+
 def sweep_report(sweep_dir: Path | str, out_dir: Path | str | None = None) -> SweepReport:
     """Writes the report of the sweep in ``sweep_dir`` into ``out_dir`` (default
     ``sweep_dir/report``): ``sweep.md``, ``results.csv`` (pooled over the targets) and the figures."""
     sweep_dir = Path(sweep_dir)
-    table, parameters = read_sweep(sweep_dir)
+    table, all_parameters = read_sweep(sweep_dir)
     out = make_dir(Path(out_dir) if out_dir is not None else sweep_dir / "report", "report directory")
+    parameters, fixed = _varied(table, all_parameters)
     pooled = pooled_table(table, parameters)
     write_text(out / "results.csv", pooled.to_csv(index=False), "pooled sweep results")
     figures = [parameter_figure(pooled, parameters, p, out / f"outcomes-vs-{_slug(p)}.png") for p in parameters]
@@ -242,6 +252,7 @@ def sweep_report(sweep_dir: Path | str, out_dir: Path | str | None = None) -> Sw
         f"# Sweep {sweep_dir}",
         "",
         "Results over all targets, with 95% intervals (Wilson for rates, normal for means).",
+        *([f"The same in every cell: {_setting(fixed, list(fixed))}.", ""] if fixed else []),
         "",
         *_markdown_table(pooled, parameters),
         "",
