@@ -6,6 +6,8 @@ time limit; without Ray those tests skip."""
 import importlib.util
 import json
 import os
+import secrets
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -54,13 +56,15 @@ def test_set_parsing():
 
 def test_every_cell_is_validated_before_anything_flies(tmp_path: Path):
     cases = [
-        (["rewards.discout=0.9"], "--set rewards.discout=0.9: rewards.discout: no such scenario key (rewards has detection, collision"),
+        (["rewards.discout=0.9"], "--set rewards.discout=0.9: rewards.discout: unknown field `discout`, expected one of `detection`, `collision`"),
+        (["rewardz.move=0.9"], "--set rewardz.move=0.9: rewardz.move: no such scenario key (the scenario has scenario, "),
         (["rewards.discount=0.97,1.5"], "--set rewards.discount=1.5"),
         (["obstacles.9.max=[1,1,1]"], "obstacles is a list of 5"),
         # A target inside the region for one value and outside for the other.
         (["region.max=[6.0, 7.5, 2.2],[4.0, 7.5, 2.2]"], "--set region.max=[4.0, 7.5, 2.2]"),
-        # A valid scenario the planner cannot search: no horizon without discounting.
-        (["rewards.discount=0.99,1.0"], "--set rewards.discount=1.0: the pomcp planner: with γ = 1 (or no ε) the search needs a maximum depth"),
+        # No horizon without discounting, unless the search depth is capped.
+        (["rewards.discount=0.99,1.0"], "--set rewards.discount=1.0: planner.max_depth: must be set when rewards.discount is 1"),
+        (["rewards.discount=0.99,1.0", "planner.max_depth=0,60"], "--set rewards.discount=0.99 --set planner.max_depth=0: planner.max_depth: must be 1 to 100000 steps, got 0"),
     ]
     for sets, message in cases:
         with pytest.raises(ValueError) as e:
@@ -113,6 +117,18 @@ def test_sweep_results_report_and_resume(tmp_path: Path):
     assert "## Recommended setting" in (tmp_path / "again" / "sweep.md").read_text()
 
 
+def test_a_parameter_with_one_value_is_a_setting_of_the_sweep_not_a_dimension(tmp_path: Path):
+    from ubnav.report.sweep import sweep_report
+
+    sweep("paper-five-obstacles", ["rewards.move=-2,-5", "planner.max_depth=40"], out_dir=tmp_path / "s", targets=[(5.0, 1.0, 0.15)], runs=1, simulations=150)
+    report = sweep_report(tmp_path / "s")
+    assert [f.name for f in report.figures] == ["outcomes-vs-rewards-move.png"]
+    page = report.page.read_text()
+    assert "The same in every cell: planner.max_depth = 40." in page
+    assert "| rewards.move | solver |" in page
+    assert "planner.max_depth" not in report.recommendation  # the recommendation names what was varied
+
+
 def test_cells_share_their_seeds(tmp_path: Path):
     """A key the missions do not read: every cell flies the same missions."""
     table = sweep("paper-five-obstacles", ["scenario.notes=a,b"], out_dir=tmp_path, **TINY)
@@ -126,12 +142,14 @@ def test_cells_share_their_seeds(tmp_path: Path):
     assert table.groupby("target")["return_mean"].nunique().eq(1).all()
 
 
+COMMON_SWEEP = ["sweep", "paper-five-obstacles", "--set", "rewards.discount=0.95,0.99", "--solvers", "pomcp,abt", "--targets", "5,1,0.15;1,3,0.15", "--runs", "1", "--simulations", "150", "--no-report"]
+
+
 def _three_runners(tmp_path: Path, ray: bool) -> dict:
-    common = ["sweep", "paper-five-obstacles", "--set", "rewards.discount=0.95,0.99", "--solvers", "pomcp,abt", "--targets", "5,1,0.15;1,3,0.15", "--runs", "1", "--simulations", "150", "--no-report"]
     runners = {"jobs1": ["--jobs", "1"], "jobs2": ["--jobs", "2"]} | ({"ray": ["--ray", "local", "--jobs", "2"]} if ray else {})
     results = {}
     for name, options in runners.items():
-        done = ubnav_cli(*common, *options, "--out", str(tmp_path / name))
+        done = ubnav_cli(*COMMON_SWEEP, *options, "--out", str(tmp_path / name))
         assert done.returncode == 0, done.stderr
         results[name] = kept_results(tmp_path / name)
     return results
@@ -147,6 +165,41 @@ def test_jobs_1_and_2_fly_identical_missions(tmp_path: Path):
 def test_ray_local_flies_the_same_missions_as_the_local_pool(tmp_path: Path):
     results = _three_runners(tmp_path, ray=True)
     assert results["jobs1"] == results["jobs2"] == results["ray"]
+
+
+CLUSTER_SCRIPT = """
+set -e
+ip link set lo up
+trap '@RAY@ stop --force > /dev/null 2>&1' EXIT
+@RAY@ start --head --node-ip-address=127.0.0.1 --port=6390 --num-cpus=2 --include-dashboard=false --disable-usage-stats > "$OUT/ray-start.log" 2>&1
+@SWEEP@ --ray 127.0.0.1:6390 --out "$OUT/cluster"
+RAY_AUTH_TOKEN_PATH="$OUT/wrong-token" @SWEEP@ --ray 127.0.0.1:6390 --out "$OUT/refused" 2> "$OUT/refused.err" && exit 3
+exit 0
+"""
+
+
+def _netns_permitted() -> bool:
+    return shutil.which("unshare") is not None and subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0
+
+
+@needs_ray
+@pytest.mark.skipif(not _netns_permitted(), reason="`unshare -n` is not permitted here (the Ray cluster test runs in its own network namespace; run as root)")
+def test_a_running_ray_cluster_flies_the_same_missions_as_the_local_pool(tmp_path: Path):
+    # A cluster started apart from ubnav (`ray start --head`), in a network namespace of its own
+    # where only the loopback exists, with Ray's token authentication.
+    bin_dir = Path(sys.executable).parent
+    for name in ("token", "wrong-token"):
+        (tmp_path / name).write_text(secrets.token_hex(32))
+    common = " ".join(f"'{a}'" for a in COMMON_SWEEP)
+    script = CLUSTER_SCRIPT.replace("@RAY@", str(bin_dir / "ray")).replace("@SWEEP@", f"{bin_dir / 'ubnav'} {common}")
+    env = os.environ | {"OUT": str(tmp_path), "RAY_AUTH_TOKEN_PATH": str(tmp_path / "token"), "RAY_USAGE_STATS_ENABLED": "0"}
+    done = subprocess.run(["unshare", "-n", "bash", "-c", script], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr + (tmp_path / "ray-start.log").read_text()
+    local = ubnav_cli(*COMMON_SWEEP, "--jobs", "1", "--out", str(tmp_path / "local"))
+    assert local.returncode == 0, local.stderr
+    assert kept_results(tmp_path / "cluster") == kept_results(tmp_path / "local")
+    refused = (tmp_path / "refused.err").read_text().strip()
+    assert "--ray 127.0.0.1:6390: cannot join the Ray cluster:" in refused and "Traceback" not in refused, refused
 
 
 KILL_SCRIPT = """
@@ -265,14 +318,20 @@ def test_the_docs_python_example_runs(tmp_path: Path, monkeypatch):
     assert list(session["table"]["rewards.discount"]) == [0.95, 0.97]
 
 
-def test_eval_refuses_a_scenario_its_planner_cannot_search_before_flying(tmp_path: Path):
-    from ubnav import Scenario
+def test_an_undiscounted_scenario_flies_with_a_capped_search_depth(tmp_path: Path):
+    from ubnav import Scenario, ScenarioError
     from ubnav.missions import evaluate
 
-    undiscounted = Scenario.from_toml('[scenario]\nname = "undiscounted"\n[rewards]\ndiscount = 1.0\n[target]\nlocations = [[5.0, 1.0, 0.15]]\n[region]\nmin = [0.0, 0.0, 0.0]\nmax = [6.0, 6.0, 2.2]\n[uav]\nstart = [3.0, 0.55, 0.7]\n')
-    with pytest.raises(ValueError, match=r"the abt planner: with γ = 1 \(or no ε\) the search needs a maximum depth"):
-        evaluate(undiscounted, solvers=["abt"], targets=[(5.0, 1.0, 0.15)], runs=2, out_dir=tmp_path, simulations=100)
-    assert not list(tmp_path.glob("runs/*.json"))
+    text = '[scenario]\nname = "undiscounted"\n[rewards]\ndiscount = 1.0\n[target]\nlocations = [[5.0, 1.0, 0.15]]\n[region]\nmin = [0.0, 0.0, 0.0]\nmax = [6.0, 6.0, 2.2]\n[uav]\nstart = [3.0, 0.55, 0.7]\n'
+    with pytest.raises(ScenarioError, match=r"planner\.max_depth: must be set when rewards\.discount is 1"):
+        Scenario.from_toml(text)
+    capped = Scenario.from_toml(text + "[planner]\nmax_depth = 30\n")
+    evaluate(capped, solvers=["pomcp", "abt"], targets=[(5.0, 1.0, 0.15)], runs=1, out_dir=tmp_path, simulations=300)
+    missions = [json.loads(p.read_text()) for p in sorted(tmp_path.glob("runs/*.mission.json"))]
+    assert [m["solver"] for m in missions] == ["abt", "pomcp"]
+    for mission in missions:
+        # The simulations go exactly as deep as the cap allows, never deeper.
+        assert max(step["planner"]["max_depth"] for step in mission["records"]) == 30, mission["solver"]
 
 
 def test_the_recommended_setting_follows_the_stated_criterion():
