@@ -30,6 +30,8 @@ PX4_DIR = Path(os.environ.get("UBNAV_PX4", SITL_DIR / "px4"))
 CAMERA = ROOT / "tests" / "sitl_camera.py"
 # ubnav's parameters for ArduCopter, over its copter.parm (the file says why).
 ARDUCOPTER_PARAMETERS = ROOT / "tests" / "sitl_arducopter.parm"
+# ubnav's parameters for PX4 SIH, set at boot (the file says why).
+PX4_PARAMETERS = ROOT / "tests" / "sitl_px4.parm"
 # The SITL's own GPS-denied set (no GPS; EKF on optical flow, rangefinder, barometer, compass).
 ARDUCOPTER_GPS_DENIED = ARDUCOPTER.parent / "gps-denied.parm"
 
@@ -45,6 +47,12 @@ def missing(kind: str) -> str | None:
     if subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode != 0:
         return "`unshare -n` is not permitted here (the SITL tests need their own network namespace; run as root)"
     return None
+
+
+def parameters(path: Path) -> list[tuple[str, str]]:
+    """The ``NAME VALUE`` lines of a parameter file (ArduPilot's .parm format; # comments)."""
+    lines = (line.split("#", 1)[0].split() for line in path.read_text().splitlines())
+    return [(words[0], words[1]) for words in lines if words]
 
 
 def px4_commands(bin_dir: Path) -> Path:
@@ -74,11 +82,16 @@ class Autopilot:
             self.observer = f"tcp:127.0.0.1:{5761 + 10 * instance}"
         else:
             bin_dir = px4_commands(workdir / "bin")
-            program = f"PATH={bin_dir}:$PATH PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim exec {bin_dir / 'px4'} -d {PX4_DIR / 'etc'}"
-            self.connection = "udp:127.0.0.1:14540"
+            # PX4's rcS sets each PX4_PARAM_NAME=VALUE of its environment after the airframe's defaults.
+            settings = " ".join(f"PX4_PARAM_{name}={value}" for path in defaults for name, value in parameters(path))
+            # -i N: PX4's daemon socket and lock are /tmp/px4-*-N, shared by every network namespace,
+            # so PX4s running side by side need different instances; N adds N to its ports (and its
+            # system id is N + 1).
+            program = f"PATH={bin_dir}:$PATH {settings} PX4_SIM_MODEL=sihsim_quadx PX4_SIMULATOR=sihsim exec {bin_dir / 'px4'} -d -i {instance} {PX4_DIR / 'etc'}"
+            self.connection = f"udp:127.0.0.1:{14540 + instance}"
             self.observer = "udpin:127.0.0.1:14550"
         # The simulator's true state, where it has one apart from the autopilot's estimate.
-        self.truth = "udpin:127.0.0.1:19410" if kind == "px4" else None
+        self.truth = f"udpin:127.0.0.1:{19410 + instance}" if kind == "px4" else None
         with open(self.log_path, "w") as log:
             self.process = subprocess.Popen(["unshare", "-n", "sh", "-c", f"ip link set lo up && {program}"], cwd=workdir, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         time.sleep(0.5)
@@ -257,7 +270,7 @@ PILOT_HOLD = {"arducopter": [1, 17, 0], "px4": [1, 4, 3]}
 def pilot_command(autopilot: Autopilot, command: int, params: list[float]) -> int:
     """A second MAVLink client (a pilot's ground station) sends ``command``: on ArduCopter's
     SERIAL2 (port 5763 + 10 N beside --serial1 tcp:1), on PX4's onboard-payload link (it sends to
-    UDP 14030; its ground-station link, which the observer listens to, sends only to 14550);
+    UDP 14030 + N; its ground-station link, which the observer listens to, sends only to 14550);
     returns 0 when it was accepted."""
-    address = f"tcp:127.0.0.1:{5763 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else "udpin:127.0.0.1:14030"
+    address = f"tcp:127.0.0.1:{5763 + 10 * autopilot.instance}" if autopilot.kind == "arducopter" else f"udpin:127.0.0.1:{14030 + autopilot.instance}"
     return autopilot.inside([sys.executable, "-c", PILOT, address, str(command), *map(str, params)]).wait(timeout=30)

@@ -9,9 +9,12 @@ angles) when the downward camera sees it, and an AR tag (target_num = tag id, it
 relative to the vehicle in BODY_FRD) when the front camera does. The autopilot forwards them to
 the link ubnav flies on (both ArduCopter and PX4 forward broadcast messages between links).
 
-With ``--truth`` (PX4: the SIH simulator's HIL_STATE_QUATERNION on UDP 19410) the altitude above
-the ground the vehicle stood on when this process started and the heading are the simulator's
-true ones: PX4's local z is its estimator's, which sat 0.3 m above the range to the ground.
+With ``--truth`` (PX4: the SIH simulator's HIL_STATE_QUATERNION on UDP 19410) the pose is the
+simulator's true one: north and east of SIH's reference (its SIH_LOC_LAT0 and SIH_LOC_LON0, read from
+the autopilot), the height above its ground plane (SIH_LOC_H0; a vehicle that landed can rest a
+little below it, so the altitude where it stood is no reference) and the true heading. PX4's
+estimate differs from them: its height is the barometer's and GNSS's (0.1-0.6 m off the range to
+the ground), its position GNSS's (0.2 m noise), its heading its estimator's.
 
 It also writes every pose it reads, with the wall-clock time, the mode and the armed flag, one
 JSON object a line to ``--out``: the independent record the SITL tests check the mission record
@@ -41,6 +44,8 @@ MAV = mavutil.mavlink
 SEARCH_TARGET_NUM = 255
 CAMERA_RATE = 20.0  # Hz
 TELEMETRY = (MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, MAV.MAVLINK_MSG_ID_ATTITUDE)
+EARTH_RADIUS = 6371000.0  # m, as PX4's map projection
+SIH_REFERENCE = ("SIH_LOC_LAT0", "SIH_LOC_LON0", "SIH_LOC_H0")
 
 
 def triple(text: str) -> tuple[float, float, float]:
@@ -64,6 +69,22 @@ def connect(address: str, timeout: float):
         time.sleep(0.5)
 
 
+def sih_reference(link, timeout: float) -> tuple[float, float, float]:
+    """SIH's reference latitude, longitude (deg) and ground-plane altitude (m), its parameters."""
+    values: dict[str, float] = {}
+    deadline = time.monotonic() + timeout
+    while len(values) < len(SIH_REFERENCE):
+        if time.monotonic() > deadline:
+            sys.exit(f"sitl_camera: the autopilot did not report {', '.join(n for n in SIH_REFERENCE if n not in values)}")
+        for name in SIH_REFERENCE:
+            if name not in values:
+                link.mav.param_request_read_send(link.target_system, link.target_component, name.encode(), -1)
+        msg = link.recv_match(type="PARAM_VALUE", blocking=True, timeout=1.0)
+        if msg is not None and msg.param_id in SIH_REFERENCE:
+            values[msg.param_id] = msg.param_value
+    return values["SIH_LOC_LAT0"], values["SIH_LOC_LON0"], values["SIH_LOC_H0"]
+
+
 class Camera:
     def __init__(self, args: argparse.Namespace) -> None:
         scenario = ubnav.load_scenario(args.scenario)
@@ -72,8 +93,8 @@ class Camera:
         self.origin = triple(args.origin)
         self.link = connect(args.connect, args.timeout)
         self.truth = mavutil.mavlink_connection(args.truth, source_system=254, source_component=MAV.MAV_COMP_ID_CAMERA) if args.truth else None
-        self.ground = None  # the simulator's altitude (m) where the vehicle stood at the start
-        self.true_height, self.true_yaw = None, None
+        self.reference = sih_reference(self.link, args.timeout) if args.truth else None
+        self.true_ned, self.true_yaw = None, None
         self.out = open(args.out, "a", buffering=1)
         self.ned = None
         self.yaw = None
@@ -82,8 +103,8 @@ class Camera:
             self.link.mav.command_long_send(self.link.target_system, self.link.target_component, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 0, message, 20000, 0, 0, 0, 0, 0)
 
     def world_pose(self) -> tuple[tuple[float, float, float], float]:
-        north, east, down = self.ned
-        z = self.origin[2] - down if self.true_height is None else self.origin[2] + self.true_height
+        north, east, down = self.ned if self.true_ned is None else self.true_ned
+        z = self.origin[2] - down
         yaw = self.yaw if self.true_yaw is None else self.true_yaw
         return (self.origin[0] + east, self.origin[1] + north, z), math.atan2(math.cos(yaw), math.sin(yaw))  # heading = 90° − yaw
 
@@ -102,14 +123,15 @@ class Camera:
     def absorb_truth(self, msg) -> None:
         if msg.get_type() != "HIL_STATE_QUATERNION":
             return
-        altitude = msg.alt / 1000.0
-        self.ground = altitude if self.ground is None else self.ground
-        self.true_height = altitude - self.ground
+        latitude, longitude, altitude = self.reference
+        north = math.radians(msg.lat * 1e-7 - latitude) * EARTH_RADIUS
+        east = math.radians(msg.lon * 1e-7 - longitude) * EARTH_RADIUS * math.cos(math.radians(latitude))
+        self.true_ned = (north, east, altitude - msg.alt / 1000.0)
         w, x, y, z = msg.attitude_quaternion
         self.true_yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
     def write(self) -> None:
-        if self.yaw is None:
+        if self.yaw is None or (self.reference is not None and self.true_ned is None):
             return
         position, heading = self.world_pose()
         self.out.write(json.dumps({"t": time.time(), "position": position, "heading": heading, "mode": self.mode, "armed": self.armed}) + "\n")

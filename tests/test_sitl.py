@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -29,7 +29,7 @@ class Vehicle:
 
     def __init__(self, kind: str, instance: int, workdir: Path, defaults: tuple[Path, ...] | None = None) -> None:
         if defaults is None:
-            defaults = (ARDUCOPTER_PARAMETERS,) if kind == "arducopter" else ()
+            defaults = (ARDUCOPTER_PARAMETERS,) if kind == "arducopter" else (PX4_PARAMETERS,)
         self.autopilot = Autopilot(kind, instance, workdir / "autopilot", defaults)
         self.workdir = workdir
         self.origin = (START[0], START[1], 0.0)
@@ -119,7 +119,7 @@ def arducopter(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def px4(tmp_path_factory):
-    yield from boot("px4", 0, tmp_path_factory)
+    yield from boot("px4", 1, tmp_path_factory)
 
 
 def assert_flown(code: int, record: dict, scenario: dict, poses: list[dict], run: Path) -> None:
