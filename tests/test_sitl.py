@@ -169,13 +169,13 @@ def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, 
     assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", solver))
 
 
-# Measured on the PX4 SIH SITL: the simulator's true heading stayed 10-18° off the estimate the
-# vehicle holds at the plan's 90° (ATTITUDE read 88-90°; 18.4° and 14.9° from the first step in
-# two of four missions, 4° in a third), its velocity response lags (a step from hover covered half
-# of 0.6 m), and the planner's step-response tables are the built-in simulator's (`ubnav identify
-# --vehicle` measured a velocity response of 0.90 of the step at the action's end, not settled):
-# three of four missions detected their target, none passed the observer's step checks.
-PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 10-14° off its estimate, step-response tables not identified on it", strict=False)
+# Measured on the PX4 SIH SITL with tests/sitl_px4.parm (one boot, the missions in this file's
+# order): five-obstacles POMCP detected at the start (every check passed), ABT timed out at 46 s,
+# four-obstacles POMCP detected in 22 s, ABT ended at the geofence; the true heading was 6-13° off
+# the plan's at the steps of the last three (the estimate held it), steps from rest covered
+# 0.0-0.6 m, and the step-response tables are the built-in simulator's (`ubnav identify --vehicle`
+# measured 0.86-1.00 of the velocity step at the action's end, not settled within 2%).
+PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading drifts 6-13° from its estimate over a session, step-response tables not identified on it", strict=False)
 # Bounds a PX4 mission that does not find the target (the paper's 120 s would take the suite's time).
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
 
@@ -232,7 +232,7 @@ def flying_for(seconds: float):
     return condition
 
 
-@pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
+@pytest.mark.parametrize("fixture", ["arducopter", "px4"])
 def test_a_pilot_switching_the_mode_preempts_the_mission(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     process, observer, run, _ = vehicle.start("paper-five-obstacles", (1.0, 6.5, 0.15))
