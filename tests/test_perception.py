@@ -203,6 +203,19 @@ def test_a_calibration_that_disagrees_with_the_fields_of_view_warns(tmp_path):
     assert ScenarioPerception(scenario(f'[perception.front_camera]\ncalibration = "{path}"\n')).warnings == []
 
 
+def test_a_scenario_files_calibration_paths_are_taken_from_its_directory(tmp_path, monkeypatch):
+    (tmp_path / "flight" / "cal").mkdir(parents=True)
+    distorted().save(tmp_path / "flight" / "cal" / "front.yaml")
+    room = tmp_path / "flight" / "room.toml"
+    room.write_text(FOUR_TOML + '\n[perception.front_camera]\ncalibration = "cal/front.yaml"\n')
+    monkeypatch.chdir(tmp_path)
+    p = ScenarioPerception(ubnav.Scenario.load(room))
+    assert np.allclose(p.front.calibration.distortion, distorted().distortion)
+    (tmp_path / "flight" / "cal" / "front.yaml").unlink()
+    with pytest.raises(ubnav.ScenarioError, match=r"room\.toml.*perception\.front_camera\.calibration.*no such file .*flight/cal/front\.yaml"):
+        ubnav.Scenario.load(room)
+
+
 # --- detection on known-pose renders --------------------------------------------------------
 
 

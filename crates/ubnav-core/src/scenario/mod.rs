@@ -32,26 +32,38 @@ pub fn builtin(name: &str) -> Option<&'static str> {
 }
 
 impl Scenario {
-    /// Reads and validates a scenario file.
+    /// Reads and validates a scenario file. The files it names (the cameras' calibrations) are
+    /// taken from the scenario file's directory when their paths are relative, and are
+    /// absolute in the scenario returned.
     pub fn load(path: &std::path::Path) -> Result<Scenario, ScenarioError> {
         let source = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| ScenarioError::new(&source, "(file)", format!("cannot be read: {e}")))?;
-        Self::from_toml(&text, &source)
+        let dir = path.parent().unwrap_or(std::path::Path::new(""));
+        Self::parse(&text, &source, Some(dir))
     }
 
-    /// Parses and validates scenario text; `source` names it in error messages.
+    /// Parses and validates scenario text; `source` names it in error messages. The files it
+    /// names are taken from the working directory when their paths are relative.
     pub fn from_toml(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
+        Self::parse(text, source, None)
+    }
+
+    /// `from_toml` with the relative file paths taken from `dir`.
+    fn parse(text: &str, source: &str, dir: Option<&std::path::Path>) -> Result<Scenario, ScenarioError> {
         let user: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| ScenarioError::new(source, "(syntax)", one_line(&e.to_string())))?;
         let mut merged: toml::Table = DEFAULTS_TOML.parse().expect("the built-in defaults are valid TOML");
         overlay(&mut merged, user);
         let value = toml::Value::Table(merged);
-        let scenario: Scenario = serde_path_to_error::deserialize(value).map_err(|e| {
+        let mut scenario: Scenario = serde_path_to_error::deserialize(value).map_err(|e| {
             let field = e.path().to_string();
             ScenarioError::new(source, if field == "." { "(top level)".into() } else { field }, e.into_inner().to_string())
         })?;
+        if let Some(dir) = dir {
+            scenario.perception.resolve_files(dir);
+        }
         validate::check(&scenario).map_err(|(field, problem)| ScenarioError::new(source, field, problem))?;
         Ok(scenario)
     }

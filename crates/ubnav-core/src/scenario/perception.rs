@@ -21,6 +21,20 @@ pub struct Perception {
     pub render: Render,
 }
 
+impl Perception {
+    /// The cameras' relative calibration paths taken from `dir`, made absolute (against the
+    /// working directory when `dir` is relative).
+    pub(super) fn resolve_files(&mut self, dir: &std::path::Path) {
+        for camera in [&mut self.front_camera, &mut self.down_camera] {
+            let path = std::path::Path::new(&camera.calibration);
+            if !camera.calibration.is_empty() && path.is_relative() {
+                let joined = dir.join(path);
+                camera.calibration = std::path::absolute(&joined).unwrap_or(joined).display().to_string();
+            }
+        }
+    }
+}
+
 /// What marks the search target in the downward image.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -47,9 +61,9 @@ pub enum TargetKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraSetup {
-    /// An OpenCV FileStorage or ROS camera_info YAML file (a relative path from the working
-    /// directory); empty:
-    /// an ideal pinhole (no distortion) with the paper's fields of view at `resolution`.
+    /// An OpenCV FileStorage or ROS camera_info YAML file (a relative path is taken from the
+    /// scenario file's directory, see [`super::Scenario::load`]); empty: an ideal pinhole (no
+    /// distortion) with the paper's fields of view at `resolution`.
     pub calibration: String,
     /// The optical centre on the body (forward, left, up), m.
     pub position: [f64; 3],

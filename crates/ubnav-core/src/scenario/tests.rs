@@ -474,3 +474,29 @@ fn perception_keys_are_validated() {
         assert_eq!(error_of(&with(extra)).field, field, "{extra}");
     }
 }
+
+#[test]
+fn calibration_paths_are_taken_from_the_scenario_files_directory() {
+    // The scenario in <tmp>/flight/room.toml names cal/front.yaml: <tmp>/flight/cal/front.yaml,
+    // wherever the working directory is; the down camera's absolute path stays as it is.
+    let root = std::env::temp_dir().join(format!("ubnav-calibration-paths-{}", std::process::id()));
+    let cal = root.join("flight").join("cal");
+    std::fs::create_dir_all(&cal).unwrap();
+    std::fs::write(cal.join("front.yaml"), "%YAML:1.0\n").unwrap();
+    let down = root.join("down.yaml");
+    std::fs::write(&down, "%YAML:1.0\n").unwrap();
+    let file = root.join("flight").join("room.toml");
+    let text = with(&format!("[perception.front_camera]\ncalibration = \"cal/front.yaml\"\n[perception.down_camera]\ncalibration = \"{}\"", down.display()));
+    std::fs::write(&file, &text).unwrap();
+    let sc = Scenario::load(&file).unwrap();
+    assert_eq!(std::path::PathBuf::from(&sc.perception.front_camera.calibration), cal.join("front.yaml"));
+    assert_eq!(std::path::PathBuf::from(&sc.perception.down_camera.calibration), down);
+    // The scenario's TOML names the resolved file, so that it loads again from anywhere.
+    assert_eq!(Scenario::from_toml(&sc.to_toml(), "again").unwrap().perception.front_camera, sc.perception.front_camera);
+    // A missing file is an error naming the scenario file and the field.
+    std::fs::remove_file(cal.join("front.yaml")).unwrap();
+    let e = Scenario::load(&file).unwrap_err();
+    assert_eq!((e.source_name.as_str(), e.field.as_str()), (file.display().to_string().as_str(), "perception.front_camera.calibration"));
+    assert!(e.problem.contains(&format!("no such file `{}`", cal.join("front.yaml").display())), "{e}");
+    std::fs::remove_dir_all(&root).unwrap();
+}

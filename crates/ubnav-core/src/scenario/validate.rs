@@ -417,6 +417,9 @@ fn perception(s: &Scenario) -> Check {
     }
     for (name, c) in [("front_camera", &p.front_camera), ("down_camera", &p.down_camera)] {
         let field = |key: &str| format!("perception.{name}.{key}");
+        if !c.calibration.is_empty() && !std::path::Path::new(&c.calibration).is_file() {
+            return fail(field("calibration"), format!("no such file `{}` (a relative path is taken from the scenario file's directory)", c.calibration));
+        }
         each(&field("position"), &c.position, finite)?;
         heading_deg(&field("yaw_deg"), c.yaw_deg)?;
         if !(c.pitch_deg.is_finite() && c.pitch_deg.abs() <= 90.0) {
