@@ -3,7 +3,7 @@
 //! observations, and solvers use it to rebuild a root that the search never reached.
 
 use crate::error::ModelError;
-use crate::pomdp::{ActionId, Pomdp};
+use crate::pomdp::{ActionId, Pomdp, Step};
 use crate::rng::{self, Rng};
 
 /// The most particles a belief may start with. A million UAV states are a few hundred megabytes
@@ -84,13 +84,29 @@ impl<S: Clone> ParticleBelief<S> {
         rng: &mut Rng,
     ) -> Result<(Self, UpdateStats), ModelError> {
         model.check_action(action)?;
+        self.filter_by_rejection(|s, rng| model.step(s, action, rng).map(Some), observation, target, max_attempts, rng)
+    }
+
+    /// [`Self::update_by_rejection`] with the successors of `successor`, which simulates the
+    /// action from a particle or rejects the particle first (`None`): a real observation the
+    /// model's own steps do not produce, such as a fix whose detector measured its accuracy.
+    pub fn filter_by_rejection<O: PartialEq>(
+        &self,
+        mut successor: impl FnMut(&S, &mut Rng) -> Result<Option<Step<S, O>>, ModelError>,
+        observation: &O,
+        target: usize,
+        max_attempts: usize,
+        rng: &mut Rng,
+    ) -> Result<(Self, UpdateStats), ModelError> {
         let mut kept = Vec::with_capacity(target);
         let mut attempts = 0;
         while kept.len() < target && attempts < max_attempts {
             let Some(state) = self.sample(rng) else { break };
             attempts += 1;
-            let step = model.step(state, action, rng)?;
-            if !step.terminal && step.observation == *observation {
+            if let Some(step) = successor(state, rng)?
+                && !step.terminal
+                && step.observation == *observation
+            {
                 kept.push(step.state);
             }
         }

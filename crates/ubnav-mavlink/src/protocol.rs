@@ -280,7 +280,7 @@ impl Telemetry {
         let tag_fix = self.tag.take().and_then(|(tag, frd)| {
             let center = model.tag_center(tag)?;
             let offset = frames::body_to_world(frames::frd_to_body(frd), heading);
-            Some(TagFix { tag, position: std::array::from_fn(|i| center[i] - offset[i]) })
+            Some(TagFix { tag, position: std::array::from_fn(|i| center[i] - offset[i]), pose: None })
         });
         SensorReadings {
             forward_velocity: body[0],

@@ -1,7 +1,8 @@
 //! Cameras written in Python (`ubnav.perception`): an object with `rate` (frames/s) and
 //! `frame(time, truth, readings)`, where `truth` is `(x, y, z, heading)` or None and `readings`
 //! a dict of the driver's sensor values; it returns `(tag_fix, target_cell)`, each None or
-//! `(tag_id, (x, y, z))` and `(column, row)`. The GIL is held only for the call; an exception
+//! `(tag_id, (x, y, z), pose)` and `(column, row)`, the fix's `pose` None or `(heading,
+//! position_sd, heading_sd)` (rad, m, rad; see the core's `FixPose`). The GIL is held only for the call; an exception
 //! ends the mission as a driver failure naming the camera, Ctrl-C aborts it (it lands).
 
 use std::sync::Arc;
@@ -11,9 +12,9 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use ubnav_core::vehicle::camera::{Camera, Detections};
-use ubnav_core::vehicle::{DriverError, SensorReadings, TagFix, TruePose};
+use ubnav_core::vehicle::{DriverError, FixPose, SensorReadings, TagFix, TruePose};
 
-type Seen = (Option<(u32, (f64, f64, f64))>, Option<(u16, u16)>);
+type Seen = (Option<(u32, (f64, f64, f64), Option<(f64, f64, f64)>)>, Option<(u16, u16)>);
 
 pub struct PyCamera {
     camera: Py<PyAny>,
@@ -46,10 +47,13 @@ impl Camera for PyCamera {
         Python::attach(|py| {
             let answer = readings_dict(py, readings).and_then(|r| self.camera.call_method1(py, "frame", (time, truth, r))).and_then(|a| a.extract::<Seen>(py).map_err(PyErr::from));
             match answer {
-                Ok((tag, target)) => Ok(Detections {
-                    tag_fix: tag.map(|(id, (x, y, z))| TagFix { tag: id, position: [x, y, z] }),
-                    target_in_image: target.map(|(c, r)| [c, r]),
-                }),
+                Ok((tag, target)) => {
+                    let tag_fix = tag.map(|(id, (x, y, z), pose)| TagFix { tag: id, position: [x, y, z], pose: pose.map(|(heading, position_sd, heading_sd)| FixPose { heading, position_sd, heading_sd }) });
+                    if let Some(problem) = tag_fix.and_then(|f| f.pose).and_then(|p| p.problem()) {
+                        return Err(DriverError::Failed(format!("the camera's tag fix at t = {time:.2} s: {problem}")));
+                    }
+                    Ok(Detections { tag_fix, target_in_image: target.map(|(c, r)| [c, r]) })
+                }
                 Err(e) if !e.is_instance_of::<PyException>(py) => {
                     self.abort.store(true, Ordering::Relaxed);
                     Ok(Detections::default())

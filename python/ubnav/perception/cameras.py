@@ -15,7 +15,7 @@ from ubnav.perception.detect import PoseFix, TargetDetection
 from ubnav.perception.render import Degradation, RenderedCamera
 from ubnav.perception.scenario import ScenarioPerception
 
-Seen = tuple[tuple[int, tuple[float, float, float]] | None, tuple[int, int] | None]
+Seen = tuple[tuple[int, tuple[float, float, float], tuple[float, float, float]] | None, tuple[int, int] | None]
 
 
 @dataclass
@@ -33,7 +33,7 @@ class Reading:
 
 
 def _seen(fix: PoseFix | None, target: TargetDetection | None) -> Seen:
-    tag = (fix.tag, tuple(float(v) for v in fix.position)) if fix is not None else None
+    tag = (fix.tag, tuple(float(v) for v in fix.position), (float(fix.heading), float(fix.position_sd), float(fix.heading_sd))) if fix is not None else None
     cell = tuple(target.cell) if target is not None and target.cell is not None else None
     return tag, cell
 

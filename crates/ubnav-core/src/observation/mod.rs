@@ -1,12 +1,16 @@
 //! The observation module (paper Section 3.3): dead reckoning with Equation (4) from the sensed
 //! body velocities and heading, position resets from AR-tag fixes, target detections turned
 //! into world positions, and the prediction of the pose at the end of the action now executing
-//! (the planner plans for `t + T_a`), turned into the POMDP's discrete observation.
+//! (the planner plans for `t + T_a`), turned into the POMDP's discrete observation; the belief
+//! update for a camera's fix, whose heading and accuracy its detector measured.
 
+use crate::belief::{ParticleBelief, UpdateStats};
+use crate::error::ModelError;
 use crate::geometry::Vec3;
 use crate::models::uav::{UavModel, UavObservation, UavState};
 use crate::pomdp::ActionId;
-use crate::vehicle::SensorReadings;
+use crate::rng::{self, Rng};
+use crate::vehicle::{FixPose, SensorReadings, TagFix};
 
 /// The estimated pose and body velocities.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,8 +30,8 @@ impl Estimate {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObservationModule {
     estimate: Estimate,
-    /// The tag of the latest fix and how many fixes were applied.
-    last_tag: Option<u32>,
+    /// The fix of the latest reading and how many fixes were applied.
+    last_fix: Option<TagFix>,
     fixes: usize,
     detection: Option<[u16; 2]>,
 }
@@ -35,7 +39,7 @@ pub struct ObservationModule {
 impl ObservationModule {
     /// Dead reckoning starts at the take-off point with the measured heading.
     pub fn new(start: Vec3, heading: f64) -> Self {
-        Self { estimate: Estimate { position: start, heading, forward_velocity: 0.0, lateral_velocity: 0.0 }, last_tag: None, fixes: 0, detection: None }
+        Self { estimate: Estimate { position: start, heading, forward_velocity: 0.0, lateral_velocity: 0.0 }, last_fix: None, fixes: 0, detection: None }
     }
 
     /// One sensor period of `dt` seconds. Equation (4) integrates the body velocities rotated by
@@ -50,7 +54,7 @@ impl ObservationModule {
         e.position[0] += (cos * r.forward_velocity - sin * r.lateral_velocity) * dt;
         e.position[1] += (sin * r.forward_velocity + cos * r.lateral_velocity) * dt;
         e.position[2] = r.altitude;
-        self.last_tag = r.tag_fix.map(|f| f.tag);
+        self.last_fix = r.tag_fix;
         if let Some(fix) = r.tag_fix {
             e.position[0] = fix.position[0];
             e.position[1] = fix.position[1];
@@ -61,6 +65,11 @@ impl ObservationModule {
 
     pub fn estimate(&self) -> Estimate {
         self.estimate
+    }
+
+    /// The fix of the latest reading.
+    pub fn fix_read(&self) -> Option<TagFix> {
+        self.last_fix
     }
 
     /// Tag fixes applied so far.
@@ -86,7 +95,7 @@ impl ObservationModule {
     /// reading (under the paper's model, the tag it would read from the prediction). The target
     /// part is empty: a mission ends when the downward camera sees the target.
     pub fn observation(&self, model: &UavModel, pose: &Estimate) -> UavObservation {
-        model.observation_of_prediction(&pose.as_state([0.0; 3]), self.last_tag)
+        model.observation_of_prediction(&pose.as_state([0.0; 3]), self.last_fix.map(|f| f.tag))
     }
 
     /// The world position of a target seen in image cell `cell` from the current estimate: the
@@ -96,11 +105,27 @@ impl ObservationModule {
     }
 }
 
+/// The drift model's belief after `action` with `observation`, whose tag the front camera read
+/// with `fix`'s accuracy when the action started: a particle's successor is kept with the
+/// likelihood of the fix's heading for the particle's true heading (so the heading sensor's
+/// bias, the measured heading less the true one, is conditioned on it), its error reset with
+/// the fix's position accuracy, and the successors matching `observation` are kept as in
+/// [`ParticleBelief::update_by_rejection`].
+pub fn belief_after_fix(model: &UavModel, belief: &ParticleBelief<UavState>, action: ActionId, observation: &UavObservation, fix: &FixPose, target: usize, max_attempts: usize, rng: &mut Rng) -> Result<(ParticleBelief<UavState>, UpdateStats), ModelError> {
+    let successor = |s: &UavState, rng: &mut Rng| {
+        if rng::uniform(rng) >= fix.heading_likelihood(s.heading) {
+            return Ok(None);
+        }
+        model.step_with_fix(s, action, Some(fix.position_sd), rng).map(Some)
+    };
+    belief.filter_by_rejection(successor, observation, target, max_attempts, rng)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pomdp::Pomdp;
     use crate::scenario::{OdometryModel, Scenario, builtin};
-    use crate::vehicle::TagFix;
 
     fn model_with(odometry: OdometryModel) -> UavModel {
         let mut sc = Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap();
@@ -134,7 +159,7 @@ mod tests {
     fn tag_fix_resets_the_horizontal_position() {
         let mut m = ObservationModule::new([0.0, 0.0, 0.7], 0.0);
         let mut r = reading(0.0, 0.0, 90.0);
-        r.tag_fix = Some(TagFix { tag: 4, position: [1.0, 2.0, 0.9] });
+        r.tag_fix = Some(TagFix { tag: 4, position: [1.0, 2.0, 0.9], pose: None });
         m.update(&r, 0.01);
         assert_eq!(m.estimate().position, [1.0, 2.0, 0.7]);
         assert_eq!(m.fixes(), 1);
@@ -162,7 +187,7 @@ mod tests {
         let model = model();
         let mut m = ObservationModule::new([3.0, 1.0, 0.7], 90f64.to_radians());
         let mut r = reading(0.0, 0.0, 90.0);
-        r.tag_fix = Some(TagFix { tag: 4, position: [1.0, 2.0, 0.9] });
+        r.tag_fix = Some(TagFix { tag: 4, position: [1.0, 2.0, 0.9], pose: None });
         m.update(&r, 0.01);
         let p = m.predict(&model, 6);
         assert_eq!(m.observation(&model, &p).tag, Some(4));
@@ -177,5 +202,77 @@ mod tests {
         // Centre cell of a 3×3 grid: the footprint centre, 0.2256 m ahead at 1 m altitude.
         let p = m.target_world_position(&model, [1, 1]);
         assert!((p[0] - 3.0).abs() < 1e-12 && (p[1] - 1.2256).abs() < 1e-12 && p[2] == 0.0);
+    }
+
+    /// A belief of `n` particles hovering 0.85 m in front of T1's tag, the true headings spread
+    /// by 2° about the measured 90° (each particle's heading bias the measured less the true),
+    /// and its update after a hover with `fix` (`None`: the model's own, a synthetic fix).
+    fn after_hover_fix(fix: Option<FixPose>, n: usize) -> Vec<UavState> {
+        let mut sc = Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap();
+        sc.sensors.velocity_bias_sd = 0.0;
+        let model = UavModel::new(&sc, 0).unwrap();
+        let mut rng = crate::rng::seeded(21);
+        let particles = (0..n)
+            .map(|_| {
+                let mut s = model.sample_initial_state(&mut rng).unwrap();
+                s.position = [3.15, 1.05, 0.7];
+                s.heading = (90.0 + 2.0 * rng::standard_normal(&mut rng)).to_radians();
+                s.odometry.heading_bias = 90f64.to_radians() - s.heading;
+                s.odometry.error = [0.5, -0.4];
+                s
+            })
+            .collect();
+        let belief = ParticleBelief::new(particles);
+        // The estimate stays in the cell of (3.15, 1.05, 0.7), 0.15 m from its sides.
+        let seen = UavObservation { cell: [10, 3, 2], tag: Some(1), target: None };
+        let updated = match fix {
+            Some(f) => belief_after_fix(&model, &belief, HOVER, &seen, &f, n, 100 * n, &mut rng),
+            None => belief.update_by_rejection(&model, HOVER, &seen, n, 100 * n, &mut rng),
+        };
+        updated.unwrap().0.into_particles()
+    }
+
+    const HOVER: ActionId = 6;
+
+    fn mean_sd(v: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+        let n = v.clone().count() as f64;
+        let mean = v.clone().sum::<f64>() / n;
+        (mean, (v.map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt())
+    }
+
+    #[test]
+    fn a_cameras_fix_resets_the_error_to_its_accuracy_and_conditions_the_heading_bias() {
+        // A fix read at 91° ± 1° with 4.5 cm per axis. The heading bias's prior is −(2° N(0, 1))
+        // about 0; the fix's likelihood of the true heading ψ = 90° − δ is N(91°, 1°), so the
+        // posterior of δ has the mean −(90/4 + 91/1)/(1/4 + 1) + 90 = −0.8° and the sd
+        // (1/4 + 1)^−½ = 0.894°. The error after the hover is the fix's and the hover's white
+        // noise, √(0.045² + 0.005²) = 0.04528 m per axis, times 0.9944 for the cell's sides at
+        // 0.15 m = 3.31 sd (a truncated normal's spread).
+        let fix = FixPose { heading: 91f64.to_radians(), position_sd: 0.045, heading_sd: 1f64.to_radians() };
+        let after = after_hover_fix(Some(fix), 4000);
+        let (bias, bias_sd) = mean_sd(after.iter().map(|s| s.odometry.heading_bias.to_degrees()));
+        assert!((bias + 0.8).abs() < 0.05 && (bias_sd / 0.894 - 1.0).abs() < 0.04, "heading bias {bias}° ± {bias_sd}°");
+        let expected = 0.04528 * 0.9944;
+        for axis in 0..2 {
+            let (mean, sd) = mean_sd(after.iter().map(|s| s.odometry.error[axis]));
+            assert!(mean.abs() < 0.004 && (sd / expected - 1.0).abs() < 0.04, "axis {axis}: {mean} ± {sd} against {expected}");
+        }
+        // A synthetic fix: the model's own update, the error reset to observation.tag_sd
+        // (√(0.03² + 0.005²) = 0.0304 m) and the heading bias's prior kept (2°).
+        let synthetic = after_hover_fix(None, 4000);
+        let (_, bias_sd) = mean_sd(synthetic.iter().map(|s| s.odometry.heading_bias.to_degrees()));
+        let (_, sd) = mean_sd(synthetic.iter().map(|s| s.odometry.error[0]));
+        assert!((bias_sd / 2.0 - 1.0).abs() < 0.04 && (sd / 0.0304 - 1.0).abs() < 0.04, "{bias_sd}° {sd} m");
+    }
+
+    #[test]
+    fn a_fix_heading_likelihood_is_a_wrapped_gaussian_relative_to_its_peak() {
+        let fix = FixPose { heading: 0.1, position_sd: 0.03, heading_sd: 0.05 };
+        assert_eq!(fix.heading_likelihood(0.1), 1.0);
+        // Two sds off: exp(−2).
+        assert!((fix.heading_likelihood(0.0) - (-2f64).exp()).abs() < 1e-12);
+        // 3.1 rad against −3.1 rad is 2π − 6.2 = 0.0832 rad apart, across ±π.
+        let across = FixPose { heading: 3.1, ..fix };
+        assert!((across.heading_likelihood(-3.1) - (-0.5 * ((2.0 * std::f64::consts::PI - 6.2) / 0.05f64).powi(2)).exp()).abs() < 1e-12);
     }
 }

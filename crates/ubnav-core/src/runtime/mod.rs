@@ -39,13 +39,13 @@ use crate::belief::ParticleBelief;
 use crate::control::{Measured, MotionController};
 use crate::geometry::{Aabb, Vec3};
 use crate::models::uav::{UavModel, UavObservation, UavState};
-use crate::observation::{Estimate, ObservationModule};
+use crate::observation::{Estimate, ObservationModule, belief_after_fix};
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{Change, Scenario, ScheduledChange};
 use crate::solvers::search::derive_seed;
 use crate::solvers::{AdaptiveSolver, Budget, OnlineSolver, Plan, SolverError, UpdateReport};
-use crate::vehicle::{DriverError, Reference, SensorReadings, VehicleDriver, VehicleEvent};
+use crate::vehicle::{DriverError, FixPose, Reference, SensorReadings, VehicleDriver, VehicleEvent};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Clock {
@@ -226,8 +226,16 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let consistency = self.driver.truth().and_then(|t| consistency::BeliefCheck::new(solver.belief(), [t.position[0], t.position[1]], [estimate[0], estimate[1]]));
             let step = StepStart { index: k, time: self.flight_time(), action, predicted, observation, plan, belief, consistency };
             self.hook.step_started(&mut self.record, &step);
-            pending = match (action, observation) {
-                (Some(a), Some(o)) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
+            // A camera's fix read as the action starts updates the drift model's belief with
+            // the heading and accuracy its detector measured.
+            let fix = self.observer.fix_read().and_then(|f| f.pose).filter(|_| self.model.odometry_drifts());
+            pending = match (action, observation, fix) {
+                (Some(a), Some(o), Some(fix)) => {
+                    let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
+                    let solver = &mut *solver;
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, &model, a, &o, &fix, budget, stop, &mut fix_rng))?
+                }
+                (Some(a), Some(o), None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
                 _ => {
                     // No action to follow: after a failure, restart the belief around the
                     // current estimate; after a change, keep it. Plan while holding position.
@@ -484,6 +492,25 @@ fn unix_now_ns() -> u64 {
 /// The planner's job while an action executes: follow the predicted observation, then plan.
 fn follow_and_plan<S: OnlineSolver>(solver: &mut S, action: ActionId, observation: &<S::Model as Pomdp>::Observation, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult {
     let update = solver.update(action, observation)?;
+    Ok((plan_by(solver, budget, stop)?, Some(update)))
+}
+
+/// How many model steps a particle of the belief after a camera's fix may take, as the
+/// solvers' rejection sampling allows by default.
+const FIX_ATTEMPTS_PER_PARTICLE: usize = 100;
+
+/// [`follow_and_plan`] after a camera's fix: the belief after [`belief_after_fix`], as many
+/// particles as before, becomes the solver's (its tree starts afresh), then it plans.
+#[allow(clippy::too_many_arguments)]
+fn follow_fix_and_plan<S>(solver: &mut S, model: &UavModel, action: ActionId, observation: &UavObservation, fix: &FixPose, budget: Option<Budget>, stop: Option<Instant>, rng: &mut rng::Rng) -> PlannerResult
+where
+    S: OnlineSolver,
+    S::Model: Pomdp<State = UavState>,
+{
+    let n = solver.belief().len().max(1);
+    let (belief, stats) = belief_after_fix(model, solver.belief(), action, observation, fix, n, n * FIX_ATTEMPTS_PER_PARTICLE, rng)?;
+    solver.reset(belief)?;
+    let update = UpdateReport { rejection: stats.accepted, particles: stats.accepted, ..UpdateReport::default() };
     Ok((plan_by(solver, budget, stop)?, Some(update)))
 }
 

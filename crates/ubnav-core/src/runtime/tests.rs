@@ -392,7 +392,7 @@ impl VehicleDriver for FaultyLink {
         if let Some((at, position)) = self.false_fix
             && self.time >= at
         {
-            readings.tag_fix = Some(crate::vehicle::TagFix { tag: 1, position });
+            readings.tag_fix = Some(crate::vehicle::TagFix { tag: 1, position, pose: None });
         }
         if let Some((at, flag)) = &self.abort
             && self.time >= *at

@@ -100,7 +100,7 @@ mod tests {
     impl Camera for Seer {
         fn frame(&mut self, time: f64, truth: Option<TruePose>, _: &SensorReadings) -> Result<Detections, DriverError> {
             self.0.push(time);
-            Ok(Detections { tag_fix: Some(TagFix { tag: 7, position: truth.unwrap().position }), target_in_image: None })
+            Ok(Detections { tag_fix: Some(TagFix { tag: 7, position: truth.unwrap().position, pose: None }), target_in_image: None })
         }
     }
 

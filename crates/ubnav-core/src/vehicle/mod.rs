@@ -39,11 +39,41 @@ pub struct Command {
     pub output: ControlOutput,
 }
 
-/// An AR-tag pose fix from the front camera: the tag read and the UAV position it implies.
+/// An AR-tag pose fix from the front camera: the tag read, the UAV position it implies and,
+/// from a detector that measures them, the heading and the accuracy of both.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TagFix {
     pub tag: u32,
     pub position: Vec3,
+    /// `None`: a fix as accurate as the scenario's `observation.tag_sd` and with no heading of
+    /// its own (the simulator's synthetic fixes, a vehicle's LANDING_TARGET messages).
+    pub pose: Option<FixPose>,
+}
+
+/// What a camera's fix measures beyond the position: the UAV's true heading (rad) and the
+/// standard deviations of the heading (rad) and of the position along each horizontal axis (m),
+/// which grow with the tag's distance and viewing angle (`ubnav.perception`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixPose {
+    pub heading: f64,
+    pub position_sd: f64,
+    pub heading_sd: f64,
+}
+
+impl FixPose {
+    /// What is wrong with the fix's numbers (a finite heading, a finite position sd ≥ 0, a
+    /// finite heading sd > 0), if anything.
+    pub fn problem(&self) -> Option<String> {
+        let ok = self.heading.is_finite() && self.position_sd.is_finite() && self.position_sd >= 0.0 && self.heading_sd.is_finite() && self.heading_sd > 0.0;
+        (!ok).then(|| format!("a fix needs a finite heading, a position sd ≥ 0 and a heading sd > 0, got heading {} rad, position sd {} m, heading sd {} rad", self.heading, self.position_sd, self.heading_sd))
+    }
+
+    /// The likelihood of this fix's heading for a vehicle whose true heading is `heading`,
+    /// relative to its peak: `exp(−½ (Δ / heading_sd)²)`, `Δ` the wrapped difference.
+    pub fn heading_likelihood(&self, heading: f64) -> f64 {
+        let d = crate::geometry::wrap_angle(self.heading - heading);
+        (-0.5 * (d / self.heading_sd).powi(2)).exp()
+    }
 }
 
 /// What the on-board sensors report in one driver period.

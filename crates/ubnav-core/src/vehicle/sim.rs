@@ -132,7 +132,7 @@ impl SimVehicle {
         let noise = |rng: &mut Rng, sd: f64| sd * rng::standard_normal(rng);
         let tag_fix = self.model.visible_tag(&state).map(|tag| {
             let position = std::array::from_fn(|i| state.position[i] + noise(&mut self.rng, self.tag_sd[i]));
-            TagFix { tag, position }
+            TagFix { tag, position, pose: None }
         });
         SensorReadings {
             forward_velocity: state.forward_velocity + self.velocity_bias[0] + noise(&mut self.rng, s.velocity_sd),

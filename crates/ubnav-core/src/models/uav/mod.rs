@@ -300,6 +300,39 @@ impl UavModel {
         }
     }
 
+    /// [`Pomdp::step`] whose AR-tag fix, when the action starts with one under the drift
+    /// model, has the position standard deviation `fix_sd` (m per axis) instead of
+    /// `observation.tag_sd` (`None`): the belief update for a camera's fix, whose detector
+    /// measured its accuracy.
+    #[inline]
+    pub fn step_with_fix(&self, state: &UavState, action: ActionId, fix_sd: Option<f64>, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
+        self.check_action(action)?;
+        // Under the drift model the controllers hold the measured heading: the UAV flies the
+        // heading bias off it (zero under the paper's model).
+        let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
+        let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
+        // The target's image cell decides the reward and is part of the observation: found once.
+        let mut target = self.sensing.target_image_cell(&next, trig);
+        if !(event == Event::None && target.is_some()) && self.may_sight_during(state, action) {
+            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig).is_some();
+            (next, event, trig) = self.dynamics.fly_watched(state, action, deviation, &self.airspace, self.collision_radius, &sees);
+            target = self.sensing.target_image_cell(&next, trig);
+        }
+        let (reward, terminal) = self.outcome_of(event, target.is_some());
+        let Some(drift) = &self.drift else {
+            let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
+            return Ok(Step { state: next, observation, reward, terminal });
+        };
+        let tag = self.tag_read(state);
+        let start = if tag.is_some() { (drift.fix(fix_sd, rng), 0.0) } else { (state.odometry.error, state.odometry.since_fix) };
+        drift.advance(state, &mut next, start, trig, rng);
+        // The observation module predicted the action's end before the flight's own randomness.
+        let cell = self.dead_reckoned_cell(&next, rng);
+        drift.unpredicted_motion(&mut next, rng);
+        let observation = UavObservation { cell, tag: tag.map(|i| self.sensing.tag_id(i)), target };
+        Ok(Step { state: next, observation, reward, terminal })
+    }
+
     /// Whether the belief's odometry error drifts (`planner.odometry_model = "drift"`).
     pub fn odometry_drifts(&self) -> bool {
         self.drift.is_some()
@@ -490,31 +523,7 @@ impl Pomdp for UavModel {
     /// its result through memory.
     #[inline]
     fn step(&self, state: &UavState, action: ActionId, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
-        self.check_action(action)?;
-        // Under the drift model the controllers hold the measured heading: the UAV flies the
-        // heading bias off it (zero under the paper's model).
-        let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
-        let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
-        // The target's image cell decides the reward and is part of the observation: found once.
-        let mut target = self.sensing.target_image_cell(&next, trig);
-        if !(event == Event::None && target.is_some()) && self.may_sight_during(state, action) {
-            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig).is_some();
-            (next, event, trig) = self.dynamics.fly_watched(state, action, deviation, &self.airspace, self.collision_radius, &sees);
-            target = self.sensing.target_image_cell(&next, trig);
-        }
-        let (reward, terminal) = self.outcome_of(event, target.is_some());
-        let Some(drift) = &self.drift else {
-            let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
-            return Ok(Step { state: next, observation, reward, terminal });
-        };
-        let tag = self.tag_read(state);
-        let start = if tag.is_some() { (drift.fix(rng), 0.0) } else { (state.odometry.error, state.odometry.since_fix) };
-        drift.advance(state, &mut next, start, trig, rng);
-        // The observation module predicted the action's end before the flight's own randomness.
-        let cell = self.dead_reckoned_cell(&next, rng);
-        drift.unpredicted_motion(&mut next, rng);
-        let observation = UavObservation { cell, tag: tag.map(|i| self.sensing.tag_id(i)), target };
-        Ok(Step { state: next, observation, reward, terminal })
+        self.step_with_fix(state, action, None, rng)
     }
 
     /// An optimistic value: fly the route (straight, or the geodesic's way round obstacles) at

@@ -93,10 +93,12 @@ impl Drift {
         next.position[1] += self.prediction_sd * rng::standard_normal(rng);
     }
 
-    /// The error right after an AR-tag fix.
+    /// The error right after an AR-tag fix whose position has standard deviation `sd` per
+    /// axis, by default the tag's accuracy `observation.tag_sd`.
     #[inline]
-    pub(crate) fn fix(&self, rng: &mut Rng) -> [f64; 2] {
-        [self.tag_sd[0] * rng::standard_normal(rng), self.tag_sd[1] * rng::standard_normal(rng)]
+    pub(crate) fn fix(&self, sd: Option<f64>, rng: &mut Rng) -> [f64; 2] {
+        let [sx, sy] = sd.map_or(self.tag_sd, |s| [s, s]);
+        [sx * rng::standard_normal(rng), sy * rng::standard_normal(rng)]
     }
 
     /// Moves `next`, flown from `state` by the model's dynamics, off the nominal flight by the
