@@ -63,6 +63,12 @@ class MarkerDetection:
 
 def _refine_parameters() -> "cv2.aruco.DetectorParameters":
     p = cv2.aruco.DetectorParameters()
+    # Two adaptive thresholds (windows of 5 and 15 pixels) instead of OpenCV's three (3, 13,
+    # 23): each costs a pass over the image and its contours, and on the rendered frames the
+    # two find the same markers with the same corners, under blur and noise as well.
+    p.adaptiveThreshWinSizeMin = 5
+    p.adaptiveThreshWinSizeMax = 15
+    p.adaptiveThreshWinSizeStep = 10
     p.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
     p.cornerRefinementWinSize = 4
     p.cornerRefinementMaxIterations = 50
