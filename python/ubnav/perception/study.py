@@ -3,7 +3,7 @@
     python -m ubnav.perception.study accuracy     # fix errors over distance and viewing angle
     python -m ubnav.perception.study robustness   # detection rate against blur and noise
     python -m ubnav.perception.study speed        # detection and pose per 640 × 480 frame
-    python -m ubnav.perception.study missions --runs 40 --out out/perception-missions
+    python -m ubnav.perception.study missions --runs 40 --out out/perception-missions  # [--start X,Y,Z]
     python -m ubnav.perception.study replay --out out/perception-replay  # takes off near tag T1
 
 Every image is rendered from a known pose of the four-obstacle scenario's tag T1 (the front
@@ -125,13 +125,17 @@ def speed(args) -> None:
     rng = np.random.default_rng(args.seed)
     frames = [camera.render(front_pose(0.6 + 0.1 * (k % 15), 10.0 * (k % 5)), rng) for k in range(args.frames)]
     empty = [camera.render((4.5, 6.0, 0.8, -math.pi / 2), rng) for _ in range(10)]
+    # The thread's CPU time is what one core spends on a frame; the wall-clock time adds what
+    # other processes on a shared machine take of that core meanwhile.
     for name, images, heading in (("one tag in view", frames, math.pi / 2), ("no tag in view", empty, -math.pi / 2)):
-        times = []
+        cpu, wall = [], []
         for image in images:
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.thread_time()
             p.read_front(image, heading)
-            times.append((time.perf_counter() - start) * 1000)
-        print(f"{name}: detection, pose and fix per 640 × 480 frame: median {statistics.median(times):.2f} ms, 95% {np.percentile(times, 95):.2f} ms ({len(times)} frames, one OpenCV thread)")
+            cpu.append((time.thread_time() - start_cpu) * 1000)
+            wall.append((time.perf_counter() - start) * 1000)
+        summary = lambda t: f"median {statistics.median(t):.2f} ms, 95% {np.percentile(t, 95):.2f} ms"  # noqa: E731
+        print(f"{name}: detection, pose and fix per 640 × 480 frame: CPU time {summary(cpu)}; wall clock {summary(wall)} ({len(images)} frames, one OpenCV thread)")
     times = []
     for k in range(20):
         start = time.perf_counter()
@@ -144,10 +148,12 @@ def missions(args) -> None:
     from ubnav.missions import evaluate
 
     out = Path(args.out)
-    sc = ubnav.Scenario.builtin(FOUR)
+    text = ubnav.Scenario.builtin(FOUR).to_toml()
+    if args.start:
+        text = text.replace("start = [3.0, 0.55, 0.7]", f"start = [{args.start}]", 1)
     rows = {}
     for mode in ("synthetic", "rendered"):
-        scenario = ubnav.Scenario.from_toml(sc.to_toml().replace('camera = "synthetic"', f'camera = "{mode}"', 1), f"{FOUR} ({mode})")
+        scenario = ubnav.Scenario.from_toml(text.replace('camera = "synthetic"', f'camera = "{mode}"', 1), f"{FOUR} ({mode})")
         rows[mode] = evaluate(scenario, solvers=args.solvers.split(","), targets=[TARGET], runs=args.runs, out_dir=out / mode, jobs=args.jobs, seed=args.seed, simulations=args.simulations)
     print("| solver | camera | runs | success | collision | timeout | mean flight time (s) | tag fixes per mission |")
     print("|---|---|---|---|---|---|---|---|")
@@ -203,6 +209,7 @@ def main() -> None:
     parser.add_argument("--simulations", type=int, default=1000)
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--start", default="", help="missions: the take-off point x,y,z (m) instead of the scenario's")
     parser.add_argument("--out", default="out/perception-study")
     args = parser.parse_args()
     globals()[args.study](args)
