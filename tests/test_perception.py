@@ -324,6 +324,11 @@ def test_a_mission_flies_with_perception_in_the_loop():
     assert len(front) >= 15 * (record["flight_time"] + 4)
     assert record["tag_fixes"] == len(fixes) > 0
     assert any(r.target is not None for r in cameras.readings)
+    # An action that started with a fix is followed with the fix's heading and accuracy: the
+    # belief is rebuilt by rejection and the tree starts afresh (the next step's update).
+    steps = record["records"]
+    after_fix = [b["update"] for a, b in zip(steps, steps[1:]) if a["observation"] and a["observation"]["tag"] is not None]
+    assert after_fix and all(u["rejection"] == u["particles"] > 0 and not u["node_in_tree"] and u["reused"] == 0 for u in after_fix), after_fix
 
 
 def test_a_failing_camera_ends_the_mission_with_an_error_naming_it():
