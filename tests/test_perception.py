@@ -203,6 +203,19 @@ def test_a_calibration_that_disagrees_with_the_fields_of_view_warns(tmp_path):
     assert ScenarioPerception(scenario(f'[perception.front_camera]\ncalibration = "{path}"\n')).warnings == []
 
 
+def test_a_scenario_files_calibration_paths_are_taken_from_its_directory(tmp_path, monkeypatch):
+    (tmp_path / "flight" / "cal").mkdir(parents=True)
+    distorted().save(tmp_path / "flight" / "cal" / "front.yaml")
+    room = tmp_path / "flight" / "room.toml"
+    room.write_text(FOUR_TOML + '\n[perception.front_camera]\ncalibration = "cal/front.yaml"\n')
+    monkeypatch.chdir(tmp_path)
+    p = ScenarioPerception(ubnav.Scenario.load(room))
+    assert np.allclose(p.front.calibration.distortion, distorted().distortion)
+    (tmp_path / "flight" / "cal" / "front.yaml").unlink()
+    with pytest.raises(ubnav.ScenarioError, match=r"room\.toml.*perception\.front_camera\.calibration.*no such file .*flight/cal/front\.yaml"):
+        ubnav.Scenario.load(room)
+
+
 # --- detection on known-pose renders --------------------------------------------------------
 
 
@@ -311,6 +324,11 @@ def test_a_mission_flies_with_perception_in_the_loop():
     assert len(front) >= 15 * (record["flight_time"] + 4)
     assert record["tag_fixes"] == len(fixes) > 0
     assert any(r.target is not None for r in cameras.readings)
+    # An action that started with a fix is followed with the fix's heading and accuracy: the
+    # belief is rebuilt by rejection and the tree starts afresh (the next step's update).
+    steps = record["records"]
+    after_fix = [b["update"] for a, b in zip(steps, steps[1:]) if a["observation"] and a["observation"]["tag"] is not None]
+    assert after_fix and all(u["rejection"] == u["particles"] > 0 and not u["node_in_tree"] and u["reused"] == 0 for u in after_fix), after_fix
 
 
 def test_a_failing_camera_ends_the_mission_with_an_error_naming_it():
