@@ -157,6 +157,7 @@ def test_a_uav_state_keeps_its_odometry_through_python(five):
         velocity_bias=state.velocity_bias,
         heading_bias=state.heading_bias,
         since_fix=state.since_fix,
+        fixed_at=state.fixed_at,
     )
     assert copy == state
     assert five.step(copy, FORWARD, Rng(8))[0] == five.step(state, FORWARD, Rng(8))[0]

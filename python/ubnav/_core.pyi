@@ -90,6 +90,7 @@ class UavState:
     velocity_bias: tuple[float, float]
     heading_bias: float
     since_fix: float
+    fixed_at: tuple[float, float]
     def __init__(
         self,
         position: Point,
@@ -101,6 +102,7 @@ class UavState:
         velocity_bias: tuple[float, float] = (0.0, 0.0),
         heading_bias: float = 0.0,
         since_fix: float = 0.0,
+        fixed_at: tuple[float, float] = (0.0, 0.0),
     ) -> None: ...
 
 class UavObservation:

@@ -68,6 +68,8 @@ pub struct PyUavState {
     pub heading_bias: f64,
     #[pyo3(get, set)]
     pub since_fix: f64,
+    #[pyo3(get, set)]
+    pub fixed_at: (f64, f64),
 }
 
 impl From<UavState> for PyUavState {
@@ -83,13 +85,14 @@ impl From<UavState> for PyUavState {
             velocity_bias: (o.velocity_bias[0], o.velocity_bias[1]),
             heading_bias: o.heading_bias,
             since_fix: o.since_fix,
+            fixed_at: (o.fixed_at[0], o.fixed_at[1]),
         }
     }
 }
 
 impl From<&PyUavState> for UavState {
     fn from(s: &PyUavState) -> Self {
-        let odometry = Odometry { error: [s.odometry_error.0, s.odometry_error.1], velocity_bias: [s.velocity_bias.0, s.velocity_bias.1], heading_bias: s.heading_bias, since_fix: s.since_fix };
+        let odometry = Odometry { error: [s.odometry_error.0, s.odometry_error.1], velocity_bias: [s.velocity_bias.0, s.velocity_bias.1], heading_bias: s.heading_bias, since_fix: s.since_fix, fixed_at: [s.fixed_at.0, s.fixed_at.1] };
         UavState { position: vec3(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: vec3(s.target), odometry }
     }
 }
@@ -97,10 +100,10 @@ impl From<&PyUavState> for UavState {
 #[pymethods]
 impl PyUavState {
     #[new]
-    #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0, odometry_error = (0.0, 0.0), velocity_bias = (0.0, 0.0), heading_bias = 0.0, since_fix = 0.0))]
+    #[pyo3(signature = (position, heading, target, forward_velocity = 0.0, lateral_velocity = 0.0, odometry_error = (0.0, 0.0), velocity_bias = (0.0, 0.0), heading_bias = 0.0, since_fix = 0.0, fixed_at = (0.0, 0.0)))]
     #[allow(clippy::too_many_arguments)]
-    fn new(position: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, forward_velocity: f64, lateral_velocity: f64, odometry_error: (f64, f64), velocity_bias: (f64, f64), heading_bias: f64, since_fix: f64) -> PyResult<Self> {
-        Ok(Self { position: point("position", position)?, heading, forward_velocity, lateral_velocity, target: point("target", target)?, odometry_error, velocity_bias, heading_bias, since_fix })
+    fn new(position: &Bound<'_, PyAny>, heading: f64, target: &Bound<'_, PyAny>, forward_velocity: f64, lateral_velocity: f64, odometry_error: (f64, f64), velocity_bias: (f64, f64), heading_bias: f64, since_fix: f64, fixed_at: (f64, f64)) -> PyResult<Self> {
+        Ok(Self { position: point("position", position)?, heading, forward_velocity, lateral_velocity, target: point("target", target)?, odometry_error, velocity_bias, heading_bias, since_fix, fixed_at })
     }
 
     #[setter]
@@ -117,8 +120,8 @@ impl PyUavState {
 
     fn __repr__(&self) -> String {
         format!(
-            "UavState(position={:?}, heading={}, forward_velocity={}, lateral_velocity={}, target={:?}, odometry_error={:?}, velocity_bias={:?}, heading_bias={}, since_fix={})",
-            self.position, self.heading, self.forward_velocity, self.lateral_velocity, self.target, self.odometry_error, self.velocity_bias, self.heading_bias, self.since_fix
+            "UavState(position={:?}, heading={}, forward_velocity={}, lateral_velocity={}, target={:?}, odometry_error={:?}, velocity_bias={:?}, heading_bias={}, since_fix={}, fixed_at={:?})",
+            self.position, self.heading, self.forward_velocity, self.lateral_velocity, self.target, self.odometry_error, self.velocity_bias, self.heading_bias, self.since_fix, self.fixed_at
         )
     }
 

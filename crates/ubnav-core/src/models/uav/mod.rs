@@ -325,9 +325,8 @@ impl UavModel {
             let mut particle = UavState { position, target, ..*estimate };
             if let Some(d) = &self.drift {
                 // Biases unknown again, and the estimate is where the dead reckoning puts the UAV.
-                let Odometry { velocity_bias, heading_bias, since_fix, .. } = d.initial(estimate.heading, rng);
-                let error = [estimate.position[0] - position[0], estimate.position[1] - position[1]];
-                particle.odometry = Odometry { error, velocity_bias, heading_bias, since_fix };
+                let unknown = d.initial(estimate.heading, [position[0], position[1]], rng);
+                particle.odometry = Odometry { error: [estimate.position[0] - position[0], estimate.position[1] - position[1]], ..unknown };
             }
             particles.push(particle);
         }
@@ -479,7 +478,7 @@ impl Pomdp for UavModel {
         let heading = self.heading + self.heading_sd * rng::standard_normal(rng);
         let mut state = UavState::at_rest(position, heading, target);
         if let Some(d) = &self.drift {
-            state.odometry = d.initial(heading, rng);
+            state.odometry = d.initial(heading, [self.start[0], self.start[1]], rng);
             let e = state.odometry.error;
             state.position = [self.start[0] - e[0], self.start[1] - e[1], position[2]];
         }
@@ -508,7 +507,8 @@ impl Pomdp for UavModel {
             return Ok(Step { state: next, observation, reward, terminal });
         };
         let tag = self.tag_read(state);
-        let start = if tag.is_some() { (drift.fix(rng), 0.0) } else { (state.odometry.error, state.odometry.since_fix) };
+        let o = &state.odometry;
+        let start = if tag.is_some() { (drift.fix(rng), 0.0, [state.position[0], state.position[1]]) } else { (o.error, o.since_fix, o.fixed_at) };
         drift.advance(state, &mut next, start, trig, rng);
         // The observation module predicted the action's end before the flight's own randomness.
         let cell = self.dead_reckoned_cell(&next, rng);
@@ -558,7 +558,7 @@ impl Pomdp for UavModel {
         // belief as if it were certain, so that a tag fix would never be worth its detour. One
         // that steers by the estimate but grazes the obstacles collides with half the particles
         // beside it.
-        let radius = self.collision_radius + self.drift.as_ref().map_or(0.0, |d| d.clearance(state.odometry.since_fix));
+        let radius = self.collision_radius + self.drift.as_ref().map_or(0.0, |d| d.clearance(state));
         let state = &odometry::as_estimated(state);
         match self.detour(state.position) {
             Some(now) => {

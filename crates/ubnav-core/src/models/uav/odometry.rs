@@ -66,22 +66,28 @@ impl Drift {
         })
     }
 
-    /// One flight's biases and the error they left at the end of the hover, at `heading`.
-    pub(crate) fn initial(&self, heading: f64, rng: &mut Rng) -> Odometry {
+    /// One flight's biases and the error they left at the end of the hover, at `heading`, the
+    /// dead reckoning having started at the take-off point `origin`.
+    pub(crate) fn initial(&self, heading: f64, origin: [f64; 2], rng: &mut Rng) -> Odometry {
         let velocity_bias = [self.velocity_bias_sd * rng::standard_normal(rng), self.velocity_bias_sd * rng::standard_normal(rng)];
         let heading_bias = self.heading_bias_sd * rng::standard_normal(rng);
         let [dx, dy] = world(velocity_bias, heading.sin_cos(), self.hover_time);
         let error = [dx + self.hover_sd * rng::standard_normal(rng), dy + self.hover_sd * rng::standard_normal(rng)];
-        Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time }
+        Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time, fixed_at: origin }
     }
 
-    /// How far a rollout steering by the estimate keeps off the obstacles, `since_fix` seconds
-    /// after a fix: `planner.rollout_clearance` times the error's prior sd per axis then (the
-    /// velocity bias and the white noise integrated since, from the tag's accuracy).
+    /// How far a rollout steering by the estimate keeps off the obstacles at `state`:
+    /// `planner.rollout_clearance` times the error's prior sd per axis there, from the tag's
+    /// accuracy at the last fix (or take-off), the velocity bias and the white noise integrated
+    /// over the seconds since, and the heading bias turning the displacement from where that
+    /// was (`σ_δ·|p − p_fix|`, 3.5 cm per metre at 2°: it dominates at a small velocity bias).
     #[inline]
-    pub(crate) fn clearance(&self, since_fix: f64) -> f64 {
+    pub(crate) fn clearance(&self, state: &UavState) -> f64 {
+        let Odometry { since_fix, fixed_at, .. } = state.odometry;
         let tag = self.tag_sd[0].max(self.tag_sd[1]);
-        let variance = tag * tag + (self.velocity_bias_sd * since_fix).powi(2) + self.white_rate * since_fix;
+        let p = estimated_position(state);
+        let displacement_squared = (p[0] - fixed_at[0]).powi(2) + (p[1] - fixed_at[1]).powi(2);
+        let variance = tag * tag + (self.velocity_bias_sd * since_fix).powi(2) + self.white_rate * since_fix + self.heading_bias_sd.powi(2) * displacement_squared;
         self.rollout_clearance * variance.sqrt()
     }
 
@@ -101,10 +107,10 @@ impl Drift {
 
     /// Moves `next`, flown from `state` by the model's dynamics, off the nominal flight by the
     /// velocity bias, and sets its error: `error` (the error the action started with, after any
-    /// fix) grown by the action, `since_fix` seconds after the last fix when it started. `trig`
-    /// is `(sin, cos)` of the heading at the end.
+    /// fix) grown by the action, `since_fix` seconds after the last fix, made at `fixed_at`,
+    /// when it started. `trig` is `(sin, cos)` of the heading at the end.
     #[inline]
-    pub(crate) fn advance(&self, state: &UavState, next: &mut UavState, (error, since_fix): ([f64; 2], f64), trig: (f64, f64), rng: &mut Rng) {
+    pub(crate) fn advance(&self, state: &UavState, next: &mut UavState, (error, since_fix, fixed_at): ([f64; 2], f64, [f64; 2]), trig: (f64, f64), rng: &mut Rng) {
         let o = &state.odometry;
         let [bx, by] = world(o.velocity_bias, trig, self.duration);
         next.position[0] -= bx;
@@ -113,6 +119,7 @@ impl Drift {
         let (wx, wy) = (rng::standard_normal(rng), rng::standard_normal(rng));
         next.odometry.error = [error[0] + bx - o.heading_bias * dy + self.step_sd * wx, error[1] + by + o.heading_bias * dx + self.step_sd * wy];
         next.odometry.since_fix = since_fix + self.duration;
+        next.odometry.fixed_at = fixed_at;
     }
 }
 
@@ -226,28 +233,34 @@ mod tests {
 
     #[test]
     fn the_rollouts_clearance_is_the_errors_prior_spread_since_the_last_fix() {
-        // 0.02 m/s: after the 5 s hover and eight actions t = 13 s, and (the default 1.5 sds)
-        // 1.5 · √(0.03² + (0.02 · 13)² + 0.05² · 13 / 100) = 1.5 · √0.068825; a tag read when
-        // the next action starts leaves t = 1 s, 1.5 · √(0.03² + 0.02² + 0.05² / 100).
+        // 0.02 m/s and 2°: after the 5 s hover and eight actions t = 13 s, and with the estimate
+        // at (5, 6), 2 m and 5.45 m from the take-off point (3, 0.55), (the default 1.5 sds)
+        // 1.5 · √(0.03² + (0.02 · 13)² + 0.05² · 13 / 100 + (0.0349066 · √33.7025)²); a tag
+        // read from (3.15, 1.15) when the next action starts leaves t = 1 s and the
+        // displacement from there.
         let mut sc = builtin_scenario("paper-four-obstacles-tags");
         sc.sensors.velocity_bias_sd = 0.02;
+        sc.sensors.heading_bias_sd_deg = 2.0;
         let model = UavModel::new(&sc, 0).unwrap();
         let drift = Drift::new(&sc).unwrap();
         let mut rng = rng::seeded(12);
         let mut s = model.sample_initial_state(&mut rng).unwrap();
-        assert_eq!(s.odometry.since_fix, 5.0);
+        assert_eq!((s.odometry.since_fix, s.odometry.fixed_at), (5.0, [3.0, 0.55]));
         s.position = [5.0, 6.0, 0.7];
         for _ in 0..8 {
             s = model.step(&s, HOVER, &mut rng).unwrap().state;
         }
         assert!((s.odometry.since_fix - 13.0).abs() < 1e-12);
-        assert!((drift.clearance(s.odometry.since_fix) - 1.5 * 0.068825f64.sqrt()).abs() < 1e-12);
+        s.odometry.error = [5.0 - s.position[0], 6.0 - s.position[1]];
+        let turned = 2f64.to_radians().powi(2) * 33.7025;
+        assert!((drift.clearance(&s) - 1.5 * (0.068825 + turned).sqrt()).abs() < 1e-12);
         s.position = [3.15, 1.15, 0.7];
         s.heading = 90f64.to_radians();
-        let fixed = model.step(&s, HOVER, &mut rng).unwrap();
-        assert_eq!(fixed.observation.tag, Some(1));
-        assert_eq!(fixed.state.odometry.since_fix, 1.0);
-        assert!((drift.clearance(1.0) - 1.5 * (0.03f64.powi(2) + 0.02f64.powi(2) + 0.0025 / 100.0).sqrt()).abs() < 1e-12);
+        let mut fixed = model.step(&s, HOVER, &mut rng).unwrap().state;
+        assert_eq!((fixed.odometry.since_fix, fixed.odometry.fixed_at), (1.0, [3.15, 1.15]));
+        fixed.odometry.error = [3.15 - fixed.position[0], 2.15 - fixed.position[1]];
+        let turned = 2f64.to_radians().powi(2) * 1.0;
+        assert!((drift.clearance(&fixed) - 1.5 * (0.03f64.powi(2) + 0.02f64.powi(2) + 0.0025 / 100.0 + turned).sqrt()).abs() < 1e-12);
     }
 
     /// Particles of the filters below: three times the planner's default, which a belief that is

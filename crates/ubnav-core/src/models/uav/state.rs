@@ -33,10 +33,15 @@ pub struct Odometry {
     pub heading_bias: f64,
     /// Seconds the dead reckoning has run since take-off or the last AR-tag fix.
     pub since_fix: f64,
+    /// Where the vehicle was at take-off or the last fix (m, world frame, horizontal): the
+    /// heading bias's error is the displacement from there turned by the bias.
+    pub fixed_at: [f64; 2],
 }
 
 impl UavState {
+    /// At rest at `position`, where its dead reckoning starts without error.
     pub fn at_rest(position: Vec3, heading: f64, target: Vec3) -> Self {
-        Self { position, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target, odometry: Odometry::default() }
+        let odometry = Odometry { fixed_at: [position[0], position[1]], ..Odometry::default() };
+        Self { position, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target, odometry }
     }
 }

@@ -564,6 +564,15 @@ fn preferred_actions_steer_by_the_estimate_clear_of_its_error() {
     let late = UavState { odometry: Odometry { since_fix: 20.0, ..s.odometry }, ..s };
     m.preferred_actions(&late, &mut out).unwrap();
     assert!(!out.contains(&BACKWARD), "{out:?}");
+    // Just after a fix made 10 m away the heading bias has turned those 10 m: at 2° the
+    // clearance is 1.5 · √(0.03² + (0.0349 · 10)²) = 0.53 m and the gap is closed, at 0.5° (the
+    // default) 1.5 · √(0.03² + (0.0087 · 10)²) = 0.14 m and it is open.
+    let far = UavState { odometry: Odometry { fixed_at: [2.7, 9.7], ..s.odometry }, ..s };
+    m.preferred_actions(&far, &mut out).unwrap();
+    assert!(out.contains(&BACKWARD), "{out:?}");
+    sc.sensors.heading_bias_sd_deg = 2.0;
+    UavModel::new(&sc, 0).unwrap().preferred_actions(&far, &mut out).unwrap();
+    assert!(!out.contains(&BACKWARD), "{out:?}");
     // The paper's model has no error in the state and keeps no clearance.
     let paper = paper_model("paper-four-obstacles-tags", 0);
     paper.preferred_actions(&late, &mut out).unwrap();
