@@ -230,6 +230,11 @@ impl ChangeableModel for UavModel {
     /// flight that ended early, in a collision or out of the region, is not replayed: `None`);
     /// unchanged when the changed model flies it to the same state with the same reward and the
     /// same tag and target readings (the odometry noise then gives the same cell).
+    ///
+    /// Under the drift model the deviation includes the heading bias, and the velocity bias and
+    /// the unforeseen motion move the vehicle after its flight, by an amount no obstacle
+    /// changes: the horizontal end is not compared (were it, no drift step would replay), and
+    /// the tag is the one read where the action started.
     fn step_unchanged(&self, s: &UavState, action: ActionId, next: &UavState, o: &UavObservation, reward: f64, _flags: ChangeFlags) -> Option<bool> {
         if action >= self.num_actions() {
             return None;
@@ -238,7 +243,7 @@ impl ChangeableModel for UavModel {
         let settled = *self.scenario.step_response.heading.last()?;
         let turn = wrap_angle(c.heading - s.heading);
         let deviation = next.heading - s.heading - turn * settled;
-        if deviation.abs() > self.scenario.motion.heading_deviation_limit_deg.to_radians() + 1e-9 {
+        if (deviation + s.odometry.heading_bias).abs() > self.scenario.motion.heading_deviation_limit_deg.to_radians() + 1e-9 {
             return None;
         }
         let (replayed, event) = self.fly(s, action, deviation);
@@ -246,7 +251,8 @@ impl ChangeableModel for UavModel {
             return Some(false);
         }
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
-        let same = (0..3).all(|i| close(replayed.position[i], next.position[i]))
+        let compared = if self.odometry_drifts() { 2..3 } else { 0..3 };
+        let same = compared.into_iter().all(|i| close(replayed.position[i], next.position[i]))
             && close(replayed.heading, next.heading)
             && close(replayed.forward_velocity, next.forward_velocity)
             && close(replayed.lateral_velocity, next.lateral_velocity);
@@ -254,7 +260,8 @@ impl ChangeableModel for UavModel {
             return Some(false);
         }
         let (r, terminal) = self.outcome(&replayed, event);
-        Some(!terminal && r == reward && self.visible_tag(&replayed) == o.tag && self.target_image_cell(&replayed) == o.target)
+        let tag = if self.odometry_drifts() { self.visible_tag(s) } else { self.visible_tag(&replayed) };
+        Some(!terminal && r == reward && tag == o.tag && self.target_image_cell(&replayed) == o.target)
     }
 
     /// A new target prior: the target redrawn from it (inside the region, outside obstacles);
@@ -272,6 +279,7 @@ impl ChangeableModel for UavModel {
 mod tests {
     use super::*;
     use crate::scenario::{Face, Tag, builtin};
+    use super::super::state::Odometry;
     use crate::solvers::{Abt, AbtConfig, Budget, ChangeHandling};
 
     const FORWARD: ActionId = 0;
@@ -413,14 +421,24 @@ mod tests {
 
     #[test]
     fn stored_steps_replay_unchanged_unless_they_meet_the_change() {
-        // The paper's odometry model: the drift model moves a flight by its biases and
-        // unforeseen motion after the flight, which a replay does not redo.
+        // Both odometry models; under the drift model with a 2° heading bias sd and a 0.02 m/s
+        // velocity bias drawn into the states flown.
         let mut sc = Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap();
-        sc.planner.odometry_model = crate::scenario::OdometryModel::Independent;
-        let old = UavModel::new(&sc, 0).unwrap();
+        sc.sensors.velocity_bias_sd = 0.02;
+        sc.sensors.heading_bias_sd_deg = 2.0;
+        for odometry_model in [crate::scenario::OdometryModel::Independent, crate::scenario::OdometryModel::Drift] {
+            sc.planner.odometry_model = odometry_model;
+            replays_unchanged_unless_they_meet_the_change(&sc);
+        }
+    }
+
+    fn replays_unchanged_unless_they_meet_the_change(sc: &Scenario) {
+        let old = UavModel::new(sc, 0).unwrap();
         let mut m = old.clone();
         m.change(&gap_block()).unwrap();
         let mut rng = rng::seeded(9);
+        let odometry = old.sample_initial_state(&mut rng).unwrap().odometry;
+        let at = |p: Vec3| UavState { odometry: Odometry { fixed_at: [p[0], p[1]], ..odometry }, ..at(p) };
         let (mut unchanged, mut changed) = (0, 0);
         for i in 0..400 {
             // Flying backward towards the gap from various distances, at rest or moving.
@@ -435,7 +453,11 @@ mod tests {
             match m.step_unchanged(&s, BACKWARD, &step.state, &step.observation, step.reward, ChangeFlags::TRANSITION) {
                 Some(true) => {
                     unchanged += 1;
-                    assert!(!m.collides(step.state.position));
+                    // The flight clears the block (y ≥ −0.9) by the collision radius; under the
+                    // drift model the bias (0.02 m/s for 1 s) and 4 sds of the 0.04 m unforeseen
+                    // motion may move its end closer afterwards.
+                    let slack = if old.odometry_drifts() { 0.2 } else { 0.0 };
+                    assert!(step.state.position[1] >= -0.9 + 0.3 - slack, "{:?}", step.state.position);
                 }
                 Some(false) => changed += 1,
                 None => panic!("a plain flight replays"),
