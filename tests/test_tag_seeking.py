@@ -1,0 +1,43 @@
+"""Tag-seeking under drifting odometry (issue 15, the paper's Figure 9d): in
+scenarios/tag-seeking-narrow-gap.toml the only way to the target is a 1.2 m gap whose tag, beside
+it, is out of view on the straight way. The planner detours to read the tag first when the
+velocity bias leaves more error at the gap than it allows, and flies straight when it does not.
+docs/missions.md ("Tag-seeking") has the table these missions are a corner of."""
+
+from pathlib import Path
+
+import pytest
+
+import ubnav
+from ubnav.missions import run_mission
+
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "tag-seeking-narrow-gap.toml"
+SIMS = 5000
+
+
+def with_velocity_bias(tmp_path: Path, sd: float):
+    path = tmp_path / f"tag-seeking-{sd}.toml"
+    path.write_text(SCENARIO.read_text() + f"\n[sensors]\nvelocity_bias_sd = {sd}\n")
+    return ubnav.load_scenario(path)
+
+
+def first_fix_before_the_wall(record: dict) -> bool:
+    """The first planner step whose observation holds the tag started in front of the wall
+    (y < 4.0): the tag was read on the way to the gap, not past it."""
+    steps = [r for r in record["records"] if r["observation"]["tag"] is not None]
+    return bool(steps) and steps[0]["true_pose"][1] < 4.0
+
+
+@pytest.mark.parametrize("solver", ["pomcp", "abt"])
+def test_the_planner_reads_the_tag_first_only_when_the_drift_needs_it(tmp_path, solver):
+    drifting, shipped = with_velocity_bias(tmp_path, 0.03), with_velocity_bias(tmp_path, 0.003)
+    target = drifting.target_locations[0]
+    for seed in (0, 1):
+        # 0.03 m/s: 0.3 m of error per axis expected at the gap without a fix, which its 0.3 m
+        # each side of the collision radius does not allow.
+        record = run_mission(drifting, target, solver=solver, seed=seed, simulations=SIMS)
+        assert record["outcome"] == "detected" and record["tag_fixes"] > 0, (seed, record["outcome"], record["tag_fixes"])
+        assert first_fix_before_the_wall(record), seed
+        # The shipped 0.003 m/s: 0.05 m expected, no detour for the tag.
+        record = run_mission(shipped, target, solver=solver, seed=seed, simulations=SIMS)
+        assert record["outcome"] == "detected" and record["tag_fixes"] == 0, (seed, record["outcome"], record["tag_fixes"])
