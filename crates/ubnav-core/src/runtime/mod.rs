@@ -179,6 +179,11 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         self.epoch = (self.clock == Clock::Realtime).then(Instant::now);
         // Take-off and hover; the first plan is computed meanwhile.
         let mut pending = self.execute(hover_ticks, |stop| plan_by(solver, budget, stop).map(|p| (p, None)))?;
+        if pending.is_ok() {
+            let drift = self.observer.estimate().position;
+            let drift = [drift[0] - self.scenario.uav.start[0], drift[1] - self.scenario.uav.start[1]];
+            follow_hover_drift(solver, drift)?;
+        }
         self.started_at = Some(self.time);
         self.record.flight_start = self.time;
         let time_limit = self.scenario.runtime.time_limit;
@@ -510,6 +515,26 @@ where
     let state = UavState { position: estimate.position, heading: estimate.heading, forward_velocity: estimate.forward_velocity, lateral_velocity: estimate.lateral_velocity, target: [0.0; 3], odometry: Default::default() };
     let n = solver.belief().len().max(1);
     let belief: ParticleBelief<UavState> = model.belief_around(&state, &targets, n, rng)?;
+    solver.reset(belief)
+}
+
+/// Moves the belief by `drift`, the horizontal way the dead reckoning went during the hover.
+/// The initial belief puts the dead-reckoned position at `uav.start`, and every observation
+/// is the cell of the estimate's prediction: a vehicle whose hover moved its estimate (a real
+/// autopilot's velocity hold drifts by centimetres) would observe cells its particles cannot
+/// reach after the first action when the two straddle a cell boundary, and the belief would
+/// empty. The first plan's tree, grown from the old particles, is dropped; its action is kept
+/// (the next update rebuilds the belief from the moved particles).
+fn follow_hover_drift<S>(solver: &mut S, drift: [f64; 2]) -> Result<(), SolverError>
+where
+    S: OnlineSolver,
+    S::Model: Pomdp<State = UavState>,
+{
+    if drift == [0.0; 2] {
+        return Ok(());
+    }
+    let moved = |s: &UavState| UavState { position: [s.position[0] + drift[0], s.position[1] + drift[1], s.position[2]], ..*s };
+    let belief = ParticleBelief::new(solver.belief().particles().iter().map(moved).collect());
     solver.reset(belief)
 }
 

@@ -499,3 +499,61 @@ fn a_planning_time_no_duration_holds_is_an_error_not_a_panic() {
     let e = simulate(&sc, [5.0, 1.0, 0.15], &options).unwrap_err();
     assert!(e.to_string().starts_with("planner.planning_time must be a positive number of seconds"), "{e}");
 }
+
+/// An autopilot that flies the references itself, exactly, and whose hover drifts: during the
+/// first `hover` seconds its flow reads `drift` (body frame: forward, left) on top of them.
+struct DriftingHover {
+    time: f64,
+    hover: f64,
+    drift: [f64; 2],
+    reference: crate::vehicle::Reference,
+}
+
+impl VehicleDriver for DriftingHover {
+    fn send(&mut self, command: &crate::vehicle::Command) -> Result<(), DriverError> {
+        self.reference = command.reference;
+        Ok(())
+    }
+    fn tick(&mut self, dt: f64) -> Result<SensorReadings, DriverError> {
+        self.time += dt;
+        let [forward, left] = if self.time <= self.hover { self.drift } else { [0.0; 2] };
+        let r = &self.reference;
+        Ok(SensorReadings { forward_velocity: r.forward_velocity + forward, lateral_velocity: r.lateral_velocity + left, heading: r.heading, altitude: r.altitude, ..SensorReadings::default() })
+    }
+    fn truth(&self) -> Option<crate::vehicle::TruePose> {
+        None
+    }
+    fn event(&self) -> Option<VehicleEvent> {
+        None
+    }
+}
+
+#[test]
+fn a_hover_that_moves_the_estimate_moves_the_belief() {
+    // ArduCopter SITL's hover moved the estimate about 5 cm (to y = 0.60 from uav.start's 0.55):
+    // the first observation's cell was then one no particle's dead reckoning reaches, and the
+    // belief emptied after the first action (hover_fallback), with either solver. Here the hover
+    // drifts 1.2 cm/s forward (+y) for 5 s: the estimate ends 6 cm ahead, in the next row.
+    let mut sc = scenario("paper-five-obstacles");
+    sc.runtime.time_limit = 3.0;
+    let target = [5.0, 1.0, 0.15];
+    let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
+    let settings = planner_settings(&sc, Budget::simulations(300), 1, 2);
+    let heading = sc.uav.heading_deg.to_radians();
+    let reference = crate::vehicle::Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: sc.uav.start[2] };
+    let fly = |solver: &mut dyn FnMut(&mut DriftingHover) -> MissionRecord| solver(&mut DriftingHover { time: 0.0, hover: sc.vehicle.hover_time, drift: [0.012, 0.0], reference });
+    let abt = fly(&mut |vehicle| {
+        let mut solver = crate::solvers::Abt::new(model.clone(), AbtConfig::from_settings(&settings)).unwrap();
+        Mission::new(&sc, model.clone(), vehicle, Clock::Lockstep, 1, "abt", None).fly(&mut solver).unwrap()
+    });
+    let pomcp = fly(&mut |vehicle| {
+        let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&settings)).unwrap();
+        Mission::new(&sc, model.clone(), vehicle, Clock::Lockstep, 1, "pomcp", None).fly(&mut solver).unwrap()
+    });
+    for r in [&abt, &pomcp] {
+        let predicted = r.records[0].predicted_pose.unwrap();
+        assert!(predicted[1] > 0.6, "{}: the hover's drift is in the first prediction: {predicted:?}", r.solver);
+        assert!(!kinds(r).contains(&"hover_fallback"), "{} {:?}", r.solver, r.events);
+        assert!(r.records[1].update.is_some_and(|u| u.particles > 0), "{}: {:?}", r.solver, r.records[1].update);
+    }
+}
