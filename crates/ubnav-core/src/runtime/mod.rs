@@ -39,13 +39,13 @@ use crate::belief::ParticleBelief;
 use crate::control::{Measured, MotionController};
 use crate::geometry::{Aabb, Vec3};
 use crate::models::uav::{UavModel, UavObservation, UavState};
-use crate::observation::{Estimate, ObservationModule};
+use crate::observation::{Estimate, ObservationModule, belief_after_fix};
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{Change, Scenario, ScheduledChange};
 use crate::solvers::search::derive_seed;
 use crate::solvers::{AdaptiveSolver, Budget, OnlineSolver, Plan, SolverError, UpdateReport};
-use crate::vehicle::{DriverError, Reference, SensorReadings, VehicleDriver, VehicleEvent};
+use crate::vehicle::{DriverError, FixPose, Reference, SensorReadings, VehicleDriver, VehicleEvent};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Clock {
@@ -179,6 +179,11 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         self.epoch = (self.clock == Clock::Realtime).then(Instant::now);
         // Take-off and hover; the first plan is computed meanwhile.
         let mut pending = self.execute(hover_ticks, |stop| plan_by(solver, budget, stop).map(|p| (p, None)))?;
+        if pending.is_ok() {
+            let drift = self.observer.estimate().position;
+            let drift = [drift[0] - self.scenario.uav.start[0], drift[1] - self.scenario.uav.start[1]];
+            follow_hover_drift(solver, drift)?;
+        }
         self.started_at = Some(self.time);
         self.record.flight_start = self.time;
         let time_limit = self.scenario.runtime.time_limit;
@@ -226,8 +231,16 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let consistency = self.driver.truth().and_then(|t| consistency::BeliefCheck::new(solver.belief(), [t.position[0], t.position[1]], [estimate[0], estimate[1]]));
             let step = StepStart { index: k, time: self.flight_time(), action, predicted, observation, plan, belief, consistency };
             self.hook.step_started(&mut self.record, &step);
-            pending = match (action, observation) {
-                (Some(a), Some(o)) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
+            // A camera's fix read as the action starts updates the drift model's belief with
+            // the heading and accuracy its detector measured.
+            let fix = self.observer.fix_read().and_then(|f| f.pose).filter(|_| self.model.odometry_drifts());
+            pending = match (action, observation, fix) {
+                (Some(a), Some(o), Some(fix)) => {
+                    let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
+                    let solver = &mut *solver;
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, &model, a, &o, &fix, budget, stop, &mut fix_rng))?
+                }
+                (Some(a), Some(o), None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
                 _ => {
                     // No action to follow: after a failure, restart the belief around the
                     // current estimate; after a change, keep it. Plan while holding position.
@@ -487,6 +500,25 @@ fn follow_and_plan<S: OnlineSolver>(solver: &mut S, action: ActionId, observatio
     Ok((plan_by(solver, budget, stop)?, Some(update)))
 }
 
+/// How many model steps a particle of the belief after a camera's fix may take, as the
+/// solvers' rejection sampling allows by default.
+const FIX_ATTEMPTS_PER_PARTICLE: usize = 100;
+
+/// [`follow_and_plan`] after a camera's fix: the belief after [`belief_after_fix`], as many
+/// particles as before, becomes the solver's (its tree starts afresh), then it plans.
+#[allow(clippy::too_many_arguments)]
+fn follow_fix_and_plan<S>(solver: &mut S, model: &UavModel, action: ActionId, observation: &UavObservation, fix: &FixPose, budget: Option<Budget>, stop: Option<Instant>, rng: &mut rng::Rng) -> PlannerResult
+where
+    S: OnlineSolver,
+    S::Model: Pomdp<State = UavState>,
+{
+    let n = solver.belief().len().max(1);
+    let (belief, stats) = belief_after_fix(model, solver.belief(), action, observation, fix, n, n * FIX_ATTEMPTS_PER_PARTICLE, rng)?;
+    solver.reset(belief)?;
+    let update = UpdateReport { rejection: stats.accepted, particles: stats.accepted, ..UpdateReport::default() };
+    Ok((plan_by(solver, budget, stop)?, Some(update)))
+}
+
 /// The shortest search a real-time plan gets when its deadline is (nearly) gone: the best
 /// action of what the tree holds, answered at once.
 const LEAST_SEARCH: std::time::Duration = std::time::Duration::from_millis(1);
@@ -510,6 +542,26 @@ where
     let state = UavState { position: estimate.position, heading: estimate.heading, forward_velocity: estimate.forward_velocity, lateral_velocity: estimate.lateral_velocity, target: [0.0; 3], odometry: Default::default() };
     let n = solver.belief().len().max(1);
     let belief: ParticleBelief<UavState> = model.belief_around(&state, &targets, n, rng)?;
+    solver.reset(belief)
+}
+
+/// Moves the belief by `drift`, the horizontal way the dead reckoning went during the hover.
+/// The initial belief puts the dead-reckoned position at `uav.start`, and every observation
+/// is the cell of the estimate's prediction: a vehicle whose hover moved its estimate (a real
+/// autopilot's velocity hold drifts by centimetres) would observe cells its particles cannot
+/// reach after the first action when the two straddle a cell boundary, and the belief would
+/// empty. The first plan's tree, grown from the old particles, is dropped; its action is kept
+/// (the next update rebuilds the belief from the moved particles).
+fn follow_hover_drift<S>(solver: &mut S, drift: [f64; 2]) -> Result<(), SolverError>
+where
+    S: OnlineSolver,
+    S::Model: Pomdp<State = UavState>,
+{
+    if drift == [0.0; 2] {
+        return Ok(());
+    }
+    let moved = |s: &UavState| UavState { position: [s.position[0] + drift[0], s.position[1] + drift[1], s.position[2]], ..*s };
+    let belief = ParticleBelief::new(solver.belief().particles().iter().map(moved).collect());
     solver.reset(belief)
 }
 

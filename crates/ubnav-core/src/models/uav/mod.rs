@@ -320,6 +320,40 @@ impl UavModel {
         }
     }
 
+    /// [`Pomdp::step`] whose AR-tag fix, when the action starts with one under the drift
+    /// model, has the position standard deviation `fix_sd` (m per axis) instead of
+    /// `observation.tag_sd` (`None`): the belief update for a camera's fix, whose detector
+    /// measured its accuracy.
+    #[inline]
+    pub fn step_with_fix(&self, state: &UavState, action: ActionId, fix_sd: Option<f64>, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
+        self.check_action(action)?;
+        // Under the drift model the controllers hold the measured heading: the UAV flies the
+        // heading bias off it (zero under the paper's model).
+        let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
+        let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
+        // The target's image cell decides the reward and is part of the observation: found once.
+        let mut target = self.sensing.target_image_cell(&next, trig);
+        if !(event == Event::None && target.is_some()) && self.may_sight_during(state, action) {
+            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig).is_some();
+            (next, event, trig) = self.dynamics.fly_watched(state, action, deviation, &self.airspace, self.collision_radius, &sees);
+            target = self.sensing.target_image_cell(&next, trig);
+        }
+        let (reward, terminal) = self.outcome_of(event, target.is_some());
+        let Some(drift) = &self.drift else {
+            let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
+            return Ok(Step { state: next, observation, reward, terminal });
+        };
+        let tag = self.tag_read(state);
+        let o = &state.odometry;
+        let start = if tag.is_some() { (drift.fix(fix_sd, rng), 0.0, [state.position[0], state.position[1]]) } else { (o.error, o.since_fix, o.fixed_at) };
+        drift.advance(state, &mut next, start, trig, rng);
+        // The observation module predicted the action's end before the flight's own randomness.
+        let cell = self.dead_reckoned_cell(&next, rng);
+        drift.unpredicted_motion(&mut next, rng);
+        let observation = UavObservation { cell, tag: tag.map(|i| self.sensing.tag_id(i)), target };
+        Ok(Step { state: next, observation, reward, terminal })
+    }
+
     /// Whether the belief's odometry error drifts (`planner.odometry_model = "drift"`).
     pub fn odometry_drifts(&self) -> bool {
         self.drift.is_some()
@@ -345,9 +379,8 @@ impl UavModel {
             let mut particle = UavState { position, target, ..*estimate };
             if let Some(d) = &self.drift {
                 // Biases unknown again, and the estimate is where the dead reckoning puts the UAV.
-                let Odometry { velocity_bias, heading_bias, since_fix, .. } = d.initial(estimate.heading, rng);
-                let error = [estimate.position[0] - position[0], estimate.position[1] - position[1]];
-                particle.odometry = Odometry { error, velocity_bias, heading_bias, since_fix };
+                let unknown = d.initial(estimate.heading, [position[0], position[1]], rng);
+                particle.odometry = Odometry { error: [estimate.position[0] - position[0], estimate.position[1] - position[1]], ..unknown };
             }
             particles.push(particle);
         }
@@ -526,7 +559,7 @@ impl Pomdp for UavModel {
         let heading = self.heading + self.heading_sd * rng::standard_normal(rng);
         let mut state = UavState::at_rest(position, heading, target);
         if let Some(d) = &self.drift {
-            state.odometry = d.initial(heading, rng);
+            state.odometry = d.initial(heading, [self.start[0], self.start[1]], rng);
             let e = state.odometry.error;
             state.position = [self.start[0] - e[0], self.start[1] - e[1], position[2]];
         }
@@ -537,31 +570,7 @@ impl Pomdp for UavModel {
     /// its result through memory.
     #[inline]
     fn step(&self, state: &UavState, action: ActionId, rng: &mut Rng) -> Result<Step<UavState, UavObservation>, ModelError> {
-        self.check_action(action)?;
-        // Under the drift model the controllers hold the measured heading: the UAV flies the
-        // heading bias off it (zero under the paper's model).
-        let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
-        let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
-        // The target's image cell decides the reward and is part of the observation: found once.
-        let mut target = self.sensing.target_image_cell(&next, trig);
-        if !(event == Event::None && target.is_some()) && self.may_sight_during(state, action) {
-            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig).is_some();
-            (next, event, trig) = self.dynamics.fly_watched(state, action, deviation, &self.airspace, self.collision_radius, &sees);
-            target = self.sensing.target_image_cell(&next, trig);
-        }
-        let (reward, terminal) = self.outcome_of(event, target.is_some());
-        let Some(drift) = &self.drift else {
-            let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
-            return Ok(Step { state: next, observation, reward, terminal });
-        };
-        let tag = self.tag_read(state);
-        let start = if tag.is_some() { (drift.fix(rng), 0.0) } else { (state.odometry.error, state.odometry.since_fix) };
-        drift.advance(state, &mut next, start, trig, rng);
-        // The observation module predicted the action's end before the flight's own randomness.
-        let cell = self.dead_reckoned_cell(&next, rng);
-        drift.unpredicted_motion(&mut next, rng);
-        let observation = UavObservation { cell, tag: tag.map(|i| self.sensing.tag_id(i)), target };
-        Ok(Step { state: next, observation, reward, terminal })
+        self.step_with_fix(state, action, None, rng)
     }
 
     /// An optimistic value: fly the route (straight, or the guide's way round obstacles) at
@@ -610,7 +619,7 @@ impl Pomdp for UavModel {
         // belief as if it were certain, so that a tag fix would never be worth its detour. One
         // that steers by the estimate but grazes the obstacles collides with half the particles
         // beside it.
-        let radius = self.collision_radius + self.drift.as_ref().map_or(0.0, |d| d.clearance(state.odometry.since_fix));
+        let radius = self.collision_radius + self.drift.as_ref().map_or(0.0, |d| d.clearance(state));
         let state = &odometry::as_estimated(state);
         match self.detour(state.position) {
             Some(now) => {
