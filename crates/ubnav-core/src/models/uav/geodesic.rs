@@ -44,7 +44,7 @@ pub const COMFORT: f64 = 0.3;
 /// What a step costs, per metre, at the least clearance (at `comfort` and beyond: 1).
 pub const CROWDING_COST: f32 = 2.0;
 
-/// Cells at the most (4 bytes each): past this the cells grow, so the field stays within 16 MB.
+/// Cells at the most (8 bytes each): past this the cells grow, so the field stays within 32 MB.
 const MAX_CELLS: f64 = 4.0e6;
 
 /// A distance field to one target.
@@ -55,8 +55,12 @@ pub struct Geodesic {
     edge: Vec3,
     inverse: Vec3,
     dims: [usize; 3],
-    /// Distance (m) from each cell's centre; infinite for blocked or unreachable cells.
+    /// Distance (m) from each cell's centre, crowding included; infinite for blocked or
+    /// unreachable cells.
     distance: Vec<f32>,
+    /// The length (m) of the route the distance descends along from each cell's centre: the
+    /// distance without the crowding.
+    length: Vec<f32>,
     /// The 26 neighbour offsets: index step, step length (weighted).
     neighbours: Vec<(isize, [i8; 3], f32)>,
 }
@@ -82,6 +86,7 @@ impl Geodesic {
             inverse: edge.map(|e| 1.0 / e),
             dims,
             distance: vec![f32::INFINITY; dims[0] * dims[1] * dims[2]],
+            length: vec![f32::INFINITY; dims[0] * dims[1] * dims[2]],
             neighbours: Vec::new(),
         };
         field.neighbours = field.neighbour_steps(vertical_cost);
@@ -90,11 +95,24 @@ impl Geodesic {
         field
     }
 
-    /// The distance (m) from `p` to the target along the route; infinite where no route leads.
-    /// Trilinear between the eight cell centres around `p` when all are reached, else the least
-    /// of a reached centre's distance plus the straight way to it.
+    /// The distance (m) from `p` to the target along the route, the crowding near walls
+    /// included (the guide's cost); infinite where no route leads.
     #[inline]
     pub fn distance(&self, p: Vec3) -> f64 {
+        self.interpolate(&self.distance, p)
+    }
+
+    /// The length (m) of the route from `p` that [`Geodesic::distance`] descends along;
+    /// infinite where no route leads.
+    #[inline]
+    pub fn length(&self, p: Vec3) -> f64 {
+        self.interpolate(&self.length, p)
+    }
+
+    /// `field` at `p`: trilinear between the eight cell centres around `p` when all are
+    /// reached, else the least of a reached centre's value plus the straight way to it.
+    #[inline]
+    fn interpolate(&self, field: &[f32], p: Vec3) -> f64 {
         let mut base = 0usize;
         let mut frac = [0.0; 3];
         let mut step = [0usize; 3];
@@ -109,7 +127,7 @@ impl Geodesic {
             stride *= self.dims[a];
         }
         let corner = |c: usize| base + (c & 1) * step[0] + ((c >> 1) & 1) * step[1] + ((c >> 2) & 1) * step[2];
-        let values: [f32; 8] = std::array::from_fn(|c| self.distance[corner(c)]);
+        let values: [f32; 8] = std::array::from_fn(|c| field[corner(c)]);
         if values.iter().all(|v| v.is_finite()) {
             let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
             let v = |c: usize| f64::from(values[c]);
@@ -250,9 +268,11 @@ impl Geodesic {
     }
 
     /// Dijkstra from the free cells within `radius` of the target horizontally, a step costing
-    /// its length times the `crowding` of the cell it enters.
+    /// its length times the `crowding` of the cell it enters; each cell's route length follows
+    /// its distance's.
     fn search(&mut self, crowding: &[f32], radius: f64, target: Vec3) {
         let mut distance = std::mem::take(&mut self.distance);
+        let mut length = std::mem::take(&mut self.length);
         // Distances are non-negative, so their bit patterns order as the numbers do.
         let mut queue: BinaryHeap<Reverse<(u32, u32)>> = BinaryHeap::new();
         // At least the cell nearest the target's column, however small the radius.
@@ -267,6 +287,7 @@ impl Geodesic {
                     let near = (c[0] - target[0]).powi(2) + (c[1] - target[1]).powi(2) <= rho * rho;
                     if crowding[index].is_finite() && near {
                         distance[index] = 0.0;
+                        length[index] = 0.0;
                         queue.push(Reverse((0, index as u32)));
                     }
                 }
@@ -281,11 +302,13 @@ impl Geodesic {
                 let candidate = d + cost * crowding[n];
                 if candidate < distance[n] {
                     distance[n] = candidate;
+                    length[n] = length[index] + cost;
                     queue.push(Reverse((candidate.to_bits(), n as u32)));
                 }
             }
         }
         self.distance = distance;
+        self.length = length;
     }
 }
 
@@ -434,6 +457,11 @@ mod tests {
         // Its cost is the length where it keeps the comfort, more where it cannot.
         assert!(guide.distance(start) > shortest.distance(start));
         assert!(guide.distance(start) < f64::from(CROWDING_COST) * shortest.distance(start));
+        // Its length is between the shortest route's and its own cost; without comfort the
+        // length is the distance.
+        assert!(guide.length(start) > shortest.distance(start) + 0.3, "{} vs {}", guide.length(start), shortest.distance(start));
+        assert!(guide.length(start) < guide.distance(start));
+        assert!((shortest.length(start) - shortest.distance(start)).abs() < 1e-4);
     }
 
     /// A low box across a narrow room: going round it is impossible, flying over it is the

@@ -586,10 +586,11 @@ impl Pomdp for UavModel {
             let (mx, my) = (self.target_mean[0] - state.position[0], self.target_mean[1] - state.position[1]);
             (d + self.collision_radius + straight - (mx * mx + my * my).sqrt()).max(straight)
         };
-        // The guide's value is a cost, above the length where the route is crowded: a state's
-        // own target in straight view is valued by the straight line.
+        // Optimistic: the guide route's length, not its cost (above the length where the route
+        // is crowded), and a state's own target in straight view by the straight line (the
+        // guide's route, kept off the walls, may be longer).
         let route = match self.detour(state.position) {
-            Some(d) if !self.level_line_clear(state.position, state.target) => off_mean(d),
+            Some(_) if !self.level_line_clear(state.position, state.target) => off_mean(self.geodesic().length(state.position)),
             _ => straight,
         };
         let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));

@@ -464,12 +464,13 @@ fn heuristic_is_the_straight_flight_value_in_the_open() {
 }
 
 /// To (5, 6) the pillar and the low boxes are in the way: the heuristic flies the geodesic
-/// route, longer than the straight line (5.81 m).
+/// route, longer than the straight line (5.81 m), by its length (not the guide's cost, which
+/// counts the crowding near obstacles where there is any).
 #[test]
 fn heuristic_flies_the_geodesic_round_obstacles() {
     let m = five();
     let s = at([3.0, 0.55, 0.7]);
-    let route = m.geodesic().distance(s.position) + m.collision_radius();
+    let route = m.geodesic().length(s.position) + m.collision_radius();
     assert!(route > 5.81 + 0.3, "{route}");
     let v = m.heuristic_value(&s).unwrap().unwrap();
     assert!((v - flight_value(&m, route)).abs() < 1e-9, "{v} vs {}", flight_value(&m, route));
