@@ -59,8 +59,6 @@ pub(crate) struct Dynamics {
     heading_end: Vec<f64>,
     velocity_final: f64,
     heading_final: f64,
-    /// How far (m per m/s) the UAV coasts once commanded to stop: `Σ_k (1 − m_k)·dt`.
-    stopping_lag: f64,
     /// Taylor coefficients `(−1)^⌊n/2⌋ Σ_k w_k (h_k − h_final)^n / n!` (h: heading means; w: 1 or
     /// the velocity means m) for the closed-form displacement of [`Dynamics::displacement`].
     heading_moments: [f64; MOMENTS],
@@ -136,13 +134,12 @@ impl Dynamics {
                 .collect(),
             duration: s.actions.duration,
             dt: sr.dt,
+            velocity_mid,
             heading_mid,
             altitude_end: sr.altitude[1..].to_vec(),
             velocity_end: sr.velocity[1..].to_vec(),
             heading_end: sr.heading[1..].to_vec(),
             velocity_final: sr.velocity[n],
-            stopping_lag: velocity_mid.iter().map(|m| 1.0 - m).sum::<f64>() * sr.dt,
-            velocity_mid,
             heading_final,
             altitude_low: fold(&sr.altitude, f64::min, 0.0),
             altitude_high: fold(&sr.altitude, f64::max, 0.0),
@@ -280,14 +277,6 @@ impl Dynamics {
         let (obstacles, region) = (airspace.obstacles(), airspace.region());
         let nearby = Nearby::select(obstacles, &sweep, radius);
         self.fly_intervals(s, action, deviation, obstacles, radius, region, &nearby, !region.encloses(&sweep), Some(watch))
-    }
-
-    /// Where the UAV in state `s` (heading `(sin, cos)`) comes to rest when commanded to stop:
-    /// its velocity carries it on by the velocity response's lag.
-    #[inline]
-    pub(crate) fn stopping_point(&self, s: &UavState, (sin, cos): (f64, f64)) -> Vec3 {
-        let (vf, vl, lag) = (s.forward_velocity, s.lateral_velocity, self.stopping_lag);
-        [s.position[0] + (cos * vf - sin * vl) * lag, s.position[1] + (sin * vf + cos * vl) * lag, s.position[2]]
     }
 
     /// Cheap bounds of what `action` from `s` can reach: its horizontal path length and its

@@ -71,18 +71,6 @@ pub struct UavModel {
 /// Tries before the initial-belief sampler gives up on finding a collision-free state.
 const MAX_INITIAL_TRIES: usize = 1000;
 
-/// Along the guide, an action gets well closer when it shortens the route by this share of the
-/// actions' longest flight (chosen by simulation on the generated mazes: docs/missions.md).
-const GOOD_PROGRESS: f64 = 0.4;
-
-/// How much closer a preferred action's flight ends.
-#[derive(Clone, Copy)]
-enum Progress {
-    Good,
-    Some,
-    None,
-}
-
 impl UavModel {
     /// The model for the scenario's target location number `target` (index into
     /// `target.locations`).
@@ -427,55 +415,28 @@ impl UavModel {
         Err(ModelError::Sampling { what, reason: format!("{MAX_INITIAL_TRIES} draws all fell outside the region or inside obstacles") })
     }
 
-    /// The actions whose noiseless flight clears every obstacle by `radius` (and with `stop`
-    /// leaves the UAV able to stop clear of them) and ends where `progress` is
-    /// [`Progress::Good`], in action order; those where it is [`Progress::Some`] when none is
-    /// good; all the clear ones when none gets closer.
+    /// The actions whose noiseless flight clears every obstacle by `radius` and ends where
+    /// `closer` holds, in action order; all those clear of the obstacles when none does.
     #[inline]
-    fn collect_preferred(&self, state: &UavState, out: &mut Vec<ActionId>, radius: f64, stop: bool, progress: impl Fn(Vec3) -> Progress) {
+    fn collect_preferred(&self, state: &UavState, out: &mut Vec<ActionId>, radius: f64, closer: impl Fn(Vec3) -> bool) {
         out.clear();
-        // `out` holds the clear actions: the good ones first, then those that get closer a
-        // little, then the others; the later groups are dropped when an earlier one has any.
-        let (mut good, mut some) = (0, 0);
+        // `out` holds the collision-free actions, those that get closer first (in action order)
+        // and the others after them; the others are dropped when any gets closer.
+        let mut closing = 0;
         for a in 0..self.num_actions() {
-            let (next, event, trig) = self.dynamics.fly(state, a, 0.0, &self.airspace, radius);
-            // An action that ends flying at a wall too close to brake for leaves no action after
-            // it that does not collide: a rollout choosing it is lost a step later. Checked along
-            // the guide only, which leads along walls; the straight line is taken only where it
-            // clears them, and there the paper's rollouts (and flights) stay as they were.
-            if event == Event::None && (!stop || self.stops_clear(&next, trig, radius)) {
+            let (next, event, _) = self.dynamics.fly(state, a, 0.0, &self.airspace, radius);
+            if event == Event::None {
                 out.push(a);
-                let last = out.len() - 1;
-                match progress(next.position) {
-                    Progress::Good => {
-                        out.swap(some, last);
-                        out.swap(good, some);
-                        good += 1;
-                        some += 1;
-                    }
-                    Progress::Some => {
-                        out.swap(some, last);
-                        some += 1;
-                    }
-                    Progress::None => {}
+                if closer(next.position) {
+                    let last = out.len() - 1;
+                    out.swap(closing, last);
+                    closing += 1;
                 }
             }
         }
-        let kept = if good > 0 { good } else { some };
-        if kept > 0 {
-            out.truncate(kept);
-            out.sort_unstable();
+        if closing > 0 {
+            out.truncate(closing);
         }
-    }
-
-    /// Whether the UAV in `state` (heading `trig`), commanded to stop, comes to rest inside the
-    /// region and clear of every obstacle by `radius`.
-    #[inline]
-    fn stops_clear(&self, state: &UavState, trig: (f64, f64), radius: f64) -> bool {
-        let rest = self.dynamics.stopping_point(state, trig);
-        let p = state.position;
-        let coast = Aabb::new(std::array::from_fn(|a| p[a].min(rest[a])), std::array::from_fn(|a| p[a].max(rest[a])));
-        self.airspace.is_free(&coast, radius, rest) || (self.in_region(rest) && !self.airspace.obstacles().iter().any(|o| o.distance_squared(rest) < radius * radius))
     }
 
     pub fn summary(&self) -> ModelSummary {
@@ -624,22 +585,15 @@ impl Pomdp for UavModel {
         let state = &odometry::as_estimated(state);
         match self.detour(state.position) {
             Some(now) => {
-                // Along the guide the actions that make a good part of an action's flight: those
-                // that get closer only by coasting on (a climb after a forward flight) or by a
-                // side-step along a wall make a rollout several times longer than the route.
-                let (guide, good) = (self.geodesic(), GOOD_PROGRESS * self.dynamics.max_horizontal_step());
-                self.collect_preferred(state, out, radius, true, |p| match guide.distance(p) {
-                    d if d < now - good => Progress::Good,
-                    d if d < now - 1e-6 => Progress::Some,
-                    _ => Progress::None,
-                });
+                let guide = self.geodesic();
+                self.collect_preferred(state, out, radius, |p| guide.distance(p) < now - 1e-6);
             }
             None => {
                 // Squared horizontal distances (this runs at every rollout step, where a square
                 // root per action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
                 let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
                 let closer = squared(state.position).sqrt() - 1e-6;
-                self.collect_preferred(state, out, radius, false, |p| if closer > 0.0 && squared(p) < closer * closer { Progress::Good } else { Progress::None });
+                self.collect_preferred(state, out, radius, |p| closer > 0.0 && squared(p) < closer * closer);
             }
         }
         Ok(())

@@ -486,35 +486,11 @@ fn preferred_actions_close_in_without_hitting_anything() {
     let mut out = vec![];
     m.preferred_actions(&at([3.0, 0.55, 0.7]), &mut out).unwrap();
     // Target (5, 6) lies ahead (+y) and to the right (+x at heading 90°), its route over the
-    // low boxes: along the guide, keeping its comfort above them, forward and climbing close in
-    // by 40% of a flight or more (rolling right by less).
-    assert_eq!(out, vec![FORWARD, UP]);
+    // low boxes: forward, rolling right and climbing all close in along the guide.
+    assert_eq!(out, vec![FORWARD, 3, UP]);
     // Just short of the pillar B (y = 2.0) forward would collide: rolling right (and up) is left.
     m.preferred_actions(&at([3.0, 1.4, 0.7]), &mut out).unwrap();
     assert_eq!(out, vec![3, UP]);
-}
-
-/// An action that ends short of a wall but too fast to stop before it is not preferred: from
-/// rest, forward flies 0.488 m (0.6 m/s over the velocity response's 0.813 s) and ends at
-/// 0.6 m/s, which coasts on 0.6 × 0.187 = 0.112 m when the next action stops it.
-#[test]
-fn preferred_actions_leave_room_to_stop() {
-    let m = paper_model("paper-five-obstacles", 3);
-    // Pillar B's face at y = 2.0: forward from y = 1.15 ends at 1.638, 0.362 m off (clear of
-    // the 0.3 m radius), and would come to rest at 1.750, 0.25 m off.
-    let s = at([3.0, 1.15, 0.7]);
-    let (end, event) = m.fly(&s, FORWARD, 0.0);
-    assert_eq!(event, Event::None);
-    assert!(close(end.position[1], 1.15 + 0.6 * 0.8134, 1e-3), "{:?}", end.position);
-    let rest = m.dynamics.stopping_point(&end, end.heading.sin_cos());
-    assert!(close(rest[1], end.position[1] + 0.6 * 0.1866, 1e-3), "{rest:?}");
-    let mut out = vec![];
-    m.preferred_actions(&s, &mut out).unwrap();
-    assert!(!out.contains(&FORWARD) && out.contains(&3), "rolling right towards (5, 6), not forward: {out:?}");
-    assert!(!m.stops_clear(&end, end.heading.sin_cos(), m.collision_radius()));
-    // Farther back forward can stop in time.
-    let (end, _) = m.fly(&at([3.0, 1.0, 0.7]), FORWARD, 0.0);
-    assert!(m.stops_clear(&end, end.heading.sin_cos(), m.collision_radius()));
 }
 
 /// With more actions than a 64-bit mask holds, the fallback (no action gets closer) still lists
