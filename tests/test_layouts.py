@@ -89,9 +89,13 @@ def test_eval_over_a_directory_prints_one_table(tmp_path):
 
 @pytest.mark.parametrize("solver", ["pomcp", "abt"])
 def test_a_wall_closing_the_route_sends_the_uav_through_the_other_door(solver):
+    # Three missions: the left door leaves the UAV's sphere 0.4 m each side, and one mission in
+    # ten grazes its edge on the drifting estimate (docs/missions.md: 90-100% per solver).
     scenario = ubnav.Scenario.load(TWO_DOORS)
-    record = run_mission(scenario, (6.3, 5.0, 0.15), solver=solver, seed=1, simulations=3000)
-    assert record["outcome"] == "detected", record["outcome"]
-    # Through the left door: the UAV crossed the wall's line at x < 2.4.
-    crossing = [s["true_pose"] for s, n in zip(record["records"], record["records"][1:]) if s["true_pose"][1] < 3.0 <= n["true_pose"][1]]
-    assert crossing and crossing[0][0] < 2.4, crossing
+    records = [run_mission(scenario, (6.3, 5.0, 0.15), solver=solver, seed=seed, simulations=3000) for seed in range(3)]
+    outcomes = [r["outcome"] for r in records]
+    assert outcomes.count("detected") >= 2, outcomes
+    for record in records:
+        # Through the left door: the UAV crossed the wall's line at x < 2.4.
+        crossing = [s["true_pose"] for s, n in zip(record["records"], record["records"][1:]) if s["true_pose"][1] < 3.0 <= n["true_pose"][1]]
+        assert record["outcome"] != "detected" or (crossing and crossing[0][0] < 2.4), crossing
