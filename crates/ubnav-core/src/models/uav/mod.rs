@@ -169,10 +169,13 @@ impl UavModel {
     /// The distance field to the target prior's mean for the model's collision sphere, built
     /// the first time it is asked for.
     pub fn geodesic(&self) -> &geodesic::Geodesic {
-        self.guide.get_or_init(|| {
-            let region = self.airspace.region();
-            Arc::new(geodesic::Geodesic::new(region, self.airspace.obstacles(), self.collision_radius, self.target_mean, self.dynamics.climb_time_ratio()))
-        })
+        self.guide.get_or_init(|| Arc::new(self.field(geodesic::COMFORT)))
+    }
+
+    /// A distance field to the target prior's mean for the model's collision sphere, keeping
+    /// `comfort` (m) beyond it off the walls where it can.
+    fn field(&self, comfort: f64) -> geodesic::Geodesic {
+        geodesic::Geodesic::new(self.airspace.region(), self.airspace.obstacles(), self.collision_radius, self.target_mean, self.dynamics.climb_time_ratio(), comfort)
     }
 
     /// Whether the guide has been built (a model rebuilt by a change builds it again if so).
@@ -180,20 +183,25 @@ impl UavModel {
         self.guide.get().is_some()
     }
 
-    /// The route length from `p` to the target where the straight line is not the way
-    /// (`None` where it is: the field's route is straight within its overestimate of a straight
-    /// route, ~8% and two cells, and the level line to the prior's mean clears every obstacle
-    /// by the collision radius; there each state's own target guides). `None` too where no
-    /// route leads from `p`.
+    /// The guide's value at `p` where the straight line is not the way (`None` where it is: the
+    /// field's route is straight within its overestimate of a straight route, ~8% and two
+    /// cells, and its crowding cost near walls, and the level line to the prior's mean clears
+    /// every obstacle by the collision radius; there each state's own target guides). `None`
+    /// too where no route leads from `p`.
     #[inline]
     fn detour(&self, p: Vec3) -> Option<f64> {
         let along = self.geodesic().distance(p);
         let (dx, dy) = (self.target_mean[0] - p[0], self.target_mean[1] - p[1]);
         let straight = ((dx * dx + dy * dy).sqrt() - self.collision_radius).max(0.0);
-        let towards = [self.target_mean[0], self.target_mean[1], p[2]];
-        let clear = || !self.airspace.obstacles().iter().any(|o| o.inflated(self.collision_radius).segment_crosses_interior(p, towards));
-        let straight_way = along <= 1.1 * straight + 2.0 * geodesic::CELL && clear();
+        let straight_way = along <= f64::from(geodesic::CROWDING_COST) * (1.1 * straight + 2.0 * geodesic::CELL) && self.level_line_clear(p, self.target_mean);
         (along.is_finite() && !straight_way).then_some(along)
+    }
+
+    /// Whether the level line from `p` to above `to` clears every obstacle by the collision
+    /// radius.
+    fn level_line_clear(&self, p: Vec3, to: Vec3) -> bool {
+        let towards = [to[0], to[1], p[2]];
+        !self.airspace.obstacles().iter().any(|o| o.inflated(self.collision_radius).segment_crosses_interior(p, towards))
     }
 
     pub fn in_region(&self, p: Vec3) -> bool {
@@ -526,7 +534,7 @@ impl Pomdp for UavModel {
         self.step_with_fix(state, action, None, rng)
     }
 
-    /// An optimistic value: fly the route (straight, or the geodesic's way round obstacles) at
+    /// An optimistic value: fly the route (straight, or the guide's way round obstacles) at
     /// the fastest horizontal speed of the actions until the target is under the camera
     /// (uncertainty ignored), paying the move cost until then and the detection reward on
     /// arrival.
@@ -539,7 +547,13 @@ impl Pomdp for UavModel {
             let (mx, my) = (self.target_mean[0] - state.position[0], self.target_mean[1] - state.position[1]);
             (d + self.collision_radius + straight - (mx * mx + my * my).sqrt()).max(straight)
         };
-        let route = self.detour(state.position).map_or(straight, off_mean);
+        // Optimistic: the guide route's length, not its cost (above the length where the route
+        // is crowded), and a state's own target in straight view by the straight line (the
+        // guide's route, kept off the walls, may be longer).
+        let route = match self.detour(state.position) {
+            Some(_) if !self.level_line_clear(state.position, state.target) => off_mean(self.geodesic().length(state.position)),
+            _ => straight,
+        };
         let reach = self.sensing.footprint_reach(self.sensing.camera_height(state));
         let gap = (route - reach).max(0.0);
         let steps = (gap / self.dynamics.max_horizontal_step()).ceil().max(1.0);

@@ -464,12 +464,13 @@ fn heuristic_is_the_straight_flight_value_in_the_open() {
 }
 
 /// To (5, 6) the pillar and the low boxes are in the way: the heuristic flies the geodesic
-/// route, longer than the straight line (5.81 m).
+/// route, longer than the straight line (5.81 m), by its length (not the guide's cost, which
+/// counts the crowding near obstacles where there is any).
 #[test]
 fn heuristic_flies_the_geodesic_round_obstacles() {
     let m = five();
     let s = at([3.0, 0.55, 0.7]);
-    let route = m.geodesic().distance(s.position) + m.collision_radius();
+    let route = m.geodesic().length(s.position) + m.collision_radius();
     assert!(route > 5.81 + 0.3, "{route}");
     let v = m.heuristic_value(&s).unwrap().unwrap();
     assert!((v - flight_value(&m, route)).abs() < 1e-9, "{v} vs {}", flight_value(&m, route));
@@ -484,11 +485,12 @@ fn preferred_actions_close_in_without_hitting_anything() {
     let m = five();
     let mut out = vec![];
     m.preferred_actions(&at([3.0, 0.55, 0.7]), &mut out).unwrap();
-    // Target (5, 6) lies ahead (+y) and to the right (+x at heading 90°).
-    assert_eq!(out, vec![FORWARD, 3]);
-    // Just short of the pillar B (y = 2.0) forward would collide: only rolling right is left.
+    // Target (5, 6) lies ahead (+y) and to the right (+x at heading 90°), its route over the
+    // low boxes: forward, rolling right and climbing all close in along the guide.
+    assert_eq!(out, vec![FORWARD, 3, UP]);
+    // Just short of the pillar B (y = 2.0) forward would collide: rolling right (and up) is left.
     m.preferred_actions(&at([3.0, 1.4, 0.7]), &mut out).unwrap();
-    assert_eq!(out, vec![3]);
+    assert_eq!(out, vec![3, UP]);
 }
 
 /// With more actions than a 64-bit mask holds, the fallback (no action gets closer) still lists
