@@ -22,9 +22,9 @@ def with_velocity_bias(tmp_path: Path, sd: float):
 
 
 def first_fix_before_the_wall(record: dict) -> bool:
-    """The first planner step whose observation holds the tag started in front of the wall
-    (y < 4.0): the tag was read on the way to the gap, not past it."""
-    steps = [r for r in record["records"] if r["observation"]["tag"] is not None]
+    """The first action during which the observation module applied a tag fix ended in front of
+    the wall (y < 4.0): the tag was read on the way to the gap, not past it."""
+    steps = [r for r in record["records"] if r["tag_fixes"] > 0]
     return bool(steps) and steps[0]["true_pose"][1] < 4.0
 
 

@@ -234,6 +234,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             // A camera's fix read as the action starts updates the drift model's belief with
             // the heading and accuracy its detector measured.
             let fix = self.observer.fix_read().and_then(|f| f.pose).filter(|_| self.model.odometry_drifts());
+            let fixes_before = self.observer.fixes();
             pending = match (action, observation, fix) {
                 (Some(a), Some(o), Some(fix)) => {
                     let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
@@ -257,7 +258,8 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
                 }
             };
             let reward = self.step_reward();
-            self.record.push_step(step, reward, self.truth_pose(), self.estimate_pose());
+            let fixes = self.observer.fixes() - fixes_before;
+            self.record.push_step(step, reward, self.truth_pose(), self.estimate_pose(), fixes);
             self.hook.step_ended(&mut self.record);
             k += 1;
             if self.ended.is_none() && self.flight_time() >= time_limit {

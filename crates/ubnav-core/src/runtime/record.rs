@@ -102,6 +102,9 @@ pub struct StepRecord {
     pub consistency: Option<BeliefCheck>,
     /// How the belief followed the previous action's observation.
     pub update: Option<UpdateReport>,
+    /// AR-tag fixes the observation module applied while the action flew (each resets the
+    /// estimate; the planner's belief takes a fix only when one is read as an action starts).
+    pub tag_fixes: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
@@ -240,7 +243,7 @@ impl MissionRecord {
         BeliefRecord { particles: p.len(), uav: chosen.iter().map(|s| s.position).collect(), target: chosen.iter().map(|s| s.target).collect() }
     }
 
-    pub(crate) fn push_step(&mut self, start: StepStart, reward: f64, true_pose: Option<[f64; 4]>, estimated_pose: [f64; 4]) {
+    pub(crate) fn push_step(&mut self, start: StepStart, reward: f64, true_pose: Option<[f64; 4]>, estimated_pose: [f64; 4], tag_fixes: usize) {
         self.discounted_return += self.discount.powi(start.index as i32) * reward;
         let planner = start.plan.as_ref().map(|p| {
             self.timing.planning_seconds.push(p.stats.elapsed.as_secs_f64());
@@ -265,6 +268,7 @@ impl MissionRecord {
             belief: start.belief,
             consistency: start.consistency,
             update,
+            tag_fixes,
         });
         self.steps = self.records.len();
     }

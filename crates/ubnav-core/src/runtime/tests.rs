@@ -90,6 +90,18 @@ fn same_seed_same_mission_in_lockstep() {
     assert_ne!(without_timing(&a), without_timing(&c));
 }
 
+/// The tag-seeking scenario's planner detours to read the tag beside the gap (under a strong
+/// velocity bias): each action's record counts the fixes applied while it flew (the tag is out
+/// of view from the take-off's hover, so they are all of the mission's).
+#[test]
+fn each_step_counts_the_tag_fixes_applied_while_it_flew() {
+    let text = format!("{}\n[sensors]\nvelocity_bias_sd = 0.03\n", include_str!("../../../../scenarios/tag-seeking-narrow-gap.toml"));
+    let sc = Scenario::from_toml(&text, "tag-seeking").unwrap();
+    let r = simulate(&sc, sc.target.locations[0], &lockstep(1, 3000)).unwrap();
+    let during: usize = r.records.iter().map(|s| s.tag_fixes).sum();
+    assert!(during > 0 && during == r.tag_fixes, "{during} of {}", r.tag_fixes);
+}
+
 /// A solver whose plans fail or take long on chosen calls.
 struct Faulty<S> {
     inner: S,
