@@ -124,7 +124,12 @@ def arducopter(tmp_path_factory):
     yield from boot("arducopter", 3, tmp_path_factory)
 
 
-@pytest.fixture(scope="module")
+# A PX4 per test: after a landing, SIH's estimator may read the vehicle on the ground as already
+# 0.7-0.8 m up (true height unchanged), so that the next take-off "reaches" the hover altitude on
+# the ground and PX4's land detector disarms it at once (2 of 5 fault missions of one boot
+# preempted within 2 s in one run of the suite, 1 of 5 in another); a fresh boot's first flight
+# has not shown it.
+@pytest.fixture
 def px4(tmp_path_factory):
     yield from boot("px4", 1, tmp_path_factory)
 
