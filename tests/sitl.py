@@ -269,6 +269,9 @@ sys.exit(99)
 # SITL without a radio holds at its minimum (a vehicle switched to LOITER at 1.5 m descended to
 # the ground at 2 m/s).
 PILOT_HOLD = {"arducopter": [1, 17, 0], "px4": [1, 4, 3]}
+# The HEARTBEAT custom_mode of each: ArduCopter's mode number; PX4's main mode in bits 16-23 and
+# its sub mode in bits 24-31.
+PILOT_HOLD_MODE = {"arducopter": 17, "px4": (4 << 16) | (3 << 24)}
 
 
 def pilot_command(autopilot: Autopilot, command: int, params: list[float]) -> int:

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -257,7 +257,11 @@ def test_a_pilot_switching_the_mode_preempts_the_mission(fixture: str, request):
     assert "land" not in [e["kind"] for e in record["events"]], "it never fights the pilot"
     time.sleep(2.0)
     held = observer.poses()[-1]
-    assert held["armed"] and abs(held["position"][2] - taken["position"][2]) < 0.3, f"still flying where the pilot took it: {taken} then {held}"
+    # The hold is the autopilot's: PX4's holds its own height (barometer and GNSS, 0.1-0.7 m off
+    # the true one the observer records; 0.72 m higher 3 s after the switch in one CI run), so
+    # what is asserted is that nobody took the vehicle back from the pilot or brought it down.
+    assert held["armed"] and held["mode"] == PILOT_HOLD_MODE[fixture], f"left armed in the pilot's mode: {taken} then {held}"
+    assert held["position"][2] > taken["position"][2] - 0.3, f"not brought down: {taken} then {held}"
     # The pilot lands it.
     assert pilot_command(vehicle.autopilot, MAV_CMD_NAV_LAND, []) == 0
     vehicle.finish(process, observer, run)
