@@ -8,7 +8,7 @@ use crate::belief::{ParticleBelief, UpdateStats};
 use crate::error::ModelError;
 use crate::geometry::Vec3;
 use crate::models::uav::{UavModel, UavObservation, UavState};
-use crate::pomdp::ActionId;
+use crate::pomdp::{ActionId, Pomdp};
 use crate::rng::{self, Rng};
 use crate::vehicle::{FixPose, SensorReadings, TagFix};
 
@@ -33,13 +33,15 @@ pub struct ObservationModule {
     /// The fix of the latest reading and how many fixes were applied.
     last_fix: Option<TagFix>,
     fixes: usize,
+    /// The latest fix since [`Self::take_fix`] last ran, with the seconds dead reckoned since.
+    untaken_fix: Option<(TagFix, f64)>,
     detection: Option<[u16; 2]>,
 }
 
 impl ObservationModule {
     /// Dead reckoning starts at the take-off point with the measured heading.
     pub fn new(start: Vec3, heading: f64) -> Self {
-        Self { estimate: Estimate { position: start, heading, forward_velocity: 0.0, lateral_velocity: 0.0 }, last_fix: None, fixes: 0, detection: None }
+        Self { estimate: Estimate { position: start, heading, forward_velocity: 0.0, lateral_velocity: 0.0 }, last_fix: None, fixes: 0, untaken_fix: None, detection: None }
     }
 
     /// One sensor period of `dt` seconds. Equation (4) integrates the body velocities rotated by
@@ -55,10 +57,14 @@ impl ObservationModule {
         e.position[1] += (sin * r.forward_velocity + cos * r.lateral_velocity) * dt;
         e.position[2] = r.altitude;
         self.last_fix = r.tag_fix;
+        if let Some((_, since)) = &mut self.untaken_fix {
+            *since += dt;
+        }
         if let Some(fix) = r.tag_fix {
             e.position[0] = fix.position[0];
             e.position[1] = fix.position[1];
             self.fixes += 1;
+            self.untaken_fix = Some((fix, 0.0));
         }
         self.detection = r.target_in_image;
     }
@@ -70,6 +76,13 @@ impl ObservationModule {
     /// The fix of the latest reading.
     pub fn fix_read(&self) -> Option<TagFix> {
         self.last_fix
+    }
+
+    /// The latest fix applied since the last call, and the seconds dead reckoned since it:
+    /// the planner follows each action's observation, and a fix read while an action flew
+    /// reaches its belief through the next one (see [`belief_after_missed_fix`]).
+    pub fn take_fix(&mut self) -> Option<(TagFix, f64)> {
+        self.untaken_fix.take()
     }
 
     /// Tag fixes applied so far.
@@ -121,10 +134,31 @@ pub fn belief_after_fix(model: &UavModel, belief: &ParticleBelief<UavState>, act
     belief.filter_by_rejection(successor, observation, target, max_attempts, rng)
 }
 
+/// The drift model's belief after `action` with `observation`, an AR-tag `fix` having reset the
+/// dead reckoning `since` seconds before the action started and after the belief last followed
+/// an observation, the dead reckoning reporting `estimate` when the action started: a particle
+/// is kept with the likelihood of that report for its position (the fix's accuracy grown over
+/// those seconds, [`UavModel::refixed`]) and of the fix's heading for its heading, its error
+/// becomes the one the report leaves, and the successors matching `observation` are kept as in
+/// [`ParticleBelief::update_by_rejection`].
+#[allow(clippy::too_many_arguments)]
+pub fn belief_after_missed_fix(model: &UavModel, belief: &ParticleBelief<UavState>, action: ActionId, observation: &UavObservation, (fix, since): (&TagFix, f64), estimate: [f64; 2], target: usize, max_attempts: usize, rng: &mut Rng) -> Result<(ParticleBelief<UavState>, UpdateStats), ModelError> {
+    let successor = |s: &UavState, rng: &mut Rng| {
+        let Some((refixed, likelihood)) = model.refixed(s, estimate, fix.pose.map(|p| p.position_sd), since) else {
+            return model.step(s, action, rng).map(Some);
+        };
+        let heading = fix.pose.map_or(1.0, |p| p.heading_likelihood(s.heading));
+        if rng::uniform(rng) >= likelihood * heading {
+            return Ok(None);
+        }
+        model.step(&refixed, action, rng).map(Some)
+    };
+    belief.filter_by_rejection(successor, observation, target, max_attempts, rng)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pomdp::Pomdp;
     use crate::scenario::{OdometryModel, Scenario, builtin};
 
     fn model_with(odometry: OdometryModel) -> UavModel {
@@ -263,6 +297,46 @@ mod tests {
         let (_, bias_sd) = mean_sd(synthetic.iter().map(|s| s.odometry.heading_bias.to_degrees()));
         let (_, sd) = mean_sd(synthetic.iter().map(|s| s.odometry.error[0]));
         assert!((bias_sd / 2.0 - 1.0).abs() < 0.04 && (sd / 0.0304 - 1.0).abs() < 0.04, "{bias_sd}° {sd} m");
+    }
+
+    #[test]
+    fn a_fix_read_mid_action_puts_the_belief_about_the_estimate_it_left() {
+        // True positions spread 0.3 m per axis about the estimate (3.15, 1.05) it reports 0.5 s
+        // after a fix of 4.5 cm, at a velocity bias of 0.04 m/s: the report's likelihood has
+        // σ² = 0.045² + (0.04·0.5)² + σ_v²/rate·0.5 per axis, the positions' posterior the
+        // variance (1/0.3² + 1/σ²)⁻¹, and the hover then adds each particle's own bias,
+        // (0.04·T_a)², and observation.prediction_sd². The error is what the report leaves: the
+        // estimate after the hover, position + error, is the report moved by the flow's white
+        // noise over the hover and by prediction_sd (which moves the vehicle and its estimate).
+        let mut sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+        sc.sensors.velocity_bias_sd = 0.04;
+        let model = UavModel::new(&sc, 0).unwrap();
+        let mut rng = crate::rng::seeded(5);
+        let (estimate, since, n) = ([3.15, 1.05], 0.5, 4000);
+        let particles = (0..n)
+            .map(|_| {
+                let mut s = model.sample_initial_state(&mut rng).unwrap();
+                s.position = [estimate[0] + 0.3 * rng::standard_normal(&mut rng), estimate[1] + 0.3 * rng::standard_normal(&mut rng), 0.7];
+                s.heading = 90f64.to_radians();
+                s.odometry.heading_bias = 0.0;
+                s
+            })
+            .collect();
+        let fix = TagFix { tag: 1, position: [estimate[0], estimate[1], 0.8], pose: Some(FixPose { heading: 90f64.to_radians(), position_sd: 0.045, heading_sd: 1f64.to_radians() }) };
+        // The estimate in the middle of its cell, in the open (no tag in the scenario).
+        let seen = UavObservation { cell: [10, 3, 2], tag: None, target: None };
+        let (after, _) = belief_after_missed_fix(&model, &ParticleBelief::new(particles), HOVER, &seen, (&fix, since), estimate, n, 100 * n, &mut rng).unwrap();
+        let after = after.into_particles();
+        let likelihood = 0.045f64.powi(2) + (0.04f64 * since).powi(2) + sc.sensors.velocity_sd.powi(2) / sc.runtime.rate * since;
+        let posterior = 1.0 / (1.0 / 0.09 + 1.0 / likelihood);
+        let expected = (posterior + (0.04 * sc.actions.duration).powi(2) + sc.observation.prediction_sd.powi(2)).sqrt();
+        let moved = (sc.observation.prediction_sd.powi(2) + sc.sensors.velocity_sd.powi(2) / sc.runtime.rate * sc.actions.duration).sqrt();
+        for axis in 0..2 {
+            let (mean, sd) = mean_sd(after.iter().map(|s| s.position[axis]));
+            assert!((mean - estimate[axis]).abs() < 0.004 && (sd / expected - 1.0).abs() < 0.05, "axis {axis}: {mean} ± {sd} against {expected}");
+            let (reported, spread) = mean_sd(after.iter().map(|s| s.position[axis] + s.odometry.error[axis]));
+            assert!((reported - estimate[axis]).abs() < 0.003 && (spread / moved - 1.0).abs() < 0.05, "axis {axis}: the estimate {reported} ± {spread} against {moved}");
+        }
     }
 
     #[test]

@@ -35,17 +35,18 @@ pub use observer::{EventAt, MissionObserver, MissionStart, ObserverError, Sample
 pub use record::*;
 pub use simulate::{SimulationOptions, fly, planner_settings, simulate, simulate_observed, simulate_seen};
 
-use crate::belief::ParticleBelief;
+use crate::belief::{ParticleBelief, UpdateStats};
+use crate::error::ModelError;
 use crate::control::{Measured, MotionController};
 use crate::geometry::{Aabb, Vec3};
 use crate::models::uav::{UavModel, UavObservation, UavState};
-use crate::observation::{Estimate, ObservationModule, belief_after_fix};
+use crate::observation::{Estimate, ObservationModule, belief_after_fix, belief_after_missed_fix};
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{Change, Scenario, ScheduledChange};
 use crate::solvers::search::derive_seed;
 use crate::solvers::{AdaptiveSolver, Budget, OnlineSolver, Plan, SolverError, UpdateReport};
-use crate::vehicle::{DriverError, FixPose, Reference, SensorReadings, VehicleDriver, VehicleEvent};
+use crate::vehicle::{DriverError, Reference, SensorReadings, VehicleDriver, VehicleEvent};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Clock {
@@ -232,16 +233,25 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let step = StepStart { index: k, time: self.flight_time(), action, predicted, observation, plan, belief, consistency };
             self.hook.step_started(&mut self.record, &step);
             // A camera's fix read as the action starts updates the drift model's belief with
-            // the heading and accuracy its detector measured.
+            // the heading and accuracy its detector measured; one read while the last action
+            // flew, with the estimate it left.
+            let untaken = self.observer.take_fix().filter(|_| self.model.odometry_drifts());
             let fix = self.observer.fix_read().and_then(|f| f.pose).filter(|_| self.model.odometry_drifts());
+            let missed = untaken.filter(|_| self.observer.fix_read().is_none());
             let fixes_before = self.observer.fixes();
-            pending = match (action, observation, fix) {
-                (Some(a), Some(o), Some(fix)) => {
-                    let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
+            let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
+            pending = match (action, observation, fix, missed) {
+                (Some(a), Some(o), Some(fix), _) => {
                     let solver = &mut *solver;
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, &model, a, &o, &fix, budget, stop, &mut fix_rng))?
+                    let filter = move |b: &_, n, attempts| belief_after_fix(&model, b, a, &o, &fix, n, attempts, &mut fix_rng);
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
                 }
-                (Some(a), Some(o), None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
+                (Some(a), Some(o), None, Some((fix, since))) => {
+                    let (solver, at) = (&mut *solver, [estimate[0], estimate[1]]);
+                    let filter = move |b: &_, n, attempts| belief_after_missed_fix(&model, b, a, &o, (&fix, since), at, n, attempts, &mut fix_rng);
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
+                }
+                (Some(a), Some(o), None, None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
                 _ => {
                     // No action to follow: after a failure, restart the belief around the
                     // current estimate; after a change, keep it. Plan while holding position.
@@ -506,16 +516,17 @@ fn follow_and_plan<S: OnlineSolver>(solver: &mut S, action: ActionId, observatio
 /// solvers' rejection sampling allows by default.
 const FIX_ATTEMPTS_PER_PARTICLE: usize = 100;
 
-/// [`follow_and_plan`] after a camera's fix: the belief after [`belief_after_fix`], as many
-/// particles as before, becomes the solver's (its tree starts afresh), then it plans.
-#[allow(clippy::too_many_arguments)]
-fn follow_fix_and_plan<S>(solver: &mut S, model: &UavModel, action: ActionId, observation: &UavObservation, fix: &FixPose, budget: Option<Budget>, stop: Option<Instant>, rng: &mut rng::Rng) -> PlannerResult
+/// [`follow_and_plan`] after a camera's fix: `filter` gives the belief after it from the
+/// solver's, as many particles as before within as many model steps per particle as
+/// [`FIX_ATTEMPTS_PER_PARTICLE`]; it becomes the solver's (its tree starts afresh), then it plans.
+fn follow_fix_and_plan<S, F>(solver: &mut S, filter: F, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult
 where
     S: OnlineSolver,
     S::Model: Pomdp<State = UavState>,
+    F: FnOnce(&ParticleBelief<UavState>, usize, usize) -> Result<(ParticleBelief<UavState>, UpdateStats), ModelError>,
 {
     let n = solver.belief().len().max(1);
-    let (belief, stats) = belief_after_fix(model, solver.belief(), action, observation, fix, n, n * FIX_ATTEMPTS_PER_PARTICLE, rng)?;
+    let (belief, stats) = filter(solver.belief(), n, n * FIX_ATTEMPTS_PER_PARTICLE)?;
     solver.reset(belief)?;
     let update = UpdateReport { rejection: stats.accepted, particles: stats.accepted, ..UpdateReport::default() };
     Ok((plan_by(solver, budget, stop)?, Some(update)))

@@ -569,3 +569,22 @@ fn a_hover_that_moves_the_estimate_moves_the_belief() {
         assert!(r.records[1].update.is_some_and(|u| u.particles > 0), "{}: {:?}", r.solver, r.records[1].update);
     }
 }
+
+#[test]
+fn the_belief_follows_every_flight_that_read_a_tag() {
+    // A fix read while action j flew, the camera reading no tag as j + 1 starts, reaches the
+    // belief in the planner's job of action j + 1, whose update step j + 2 records: a belief
+    // filtered afresh from the fix (no tree node reused). (A tag read as an action starts is
+    // the planner's observation: the model's step follows it.)
+    let text = format!("{}\n[sensors]\nvelocity_bias_sd = 0.03\n", include_str!("../../../../scenarios/tag-seeking-narrow-gap.toml"));
+    let sc = Scenario::from_toml(&text, "tag-seeking").unwrap();
+    let r = simulate(&sc, sc.target.locations[0], &lockstep(1, 3000)).unwrap();
+    let untagged_start = |k: usize| r.records.get(k).and_then(|s| s.observation.as_ref()).is_some_and(|o| o.tag.is_none());
+    let flights: Vec<usize> = r.records.iter().filter(|s| s.tag_fixes > 0 && untagged_start(s.index + 1)).map(|s| s.index).collect();
+    assert!(!flights.is_empty());
+    for j in flights {
+        let Some(followed) = r.records.get(j + 2) else { continue };
+        let u = followed.update.unwrap_or_else(|| panic!("step {}: no update", j + 2));
+        assert!(!u.node_in_tree && u.reused == 0 && u.rejection == u.particles, "the fixes of action {j} not followed: {u:?}");
+    }
+}

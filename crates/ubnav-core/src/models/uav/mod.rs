@@ -342,6 +342,19 @@ impl UavModel {
         Ok(Step { state: next, observation, reward, terminal })
     }
 
+    /// `state` as the belief holds it after an AR-tag fix that an action's flight read and the
+    /// belief did not follow (one read between two planner observations), the dead reckoning
+    /// reporting `estimate` since: its error is what that leaves, `since` seconds after the fix,
+    /// made where the vehicle is, and the relative likelihood of the report for it (see
+    /// [`Drift::fix_likelihood`]). `None` under the paper's model, whose error is not a state.
+    pub fn refixed(&self, state: &UavState, estimate: [f64; 2], fix_sd: Option<f64>, since: f64) -> Option<(UavState, f64)> {
+        let drift = self.drift.as_ref()?;
+        let likelihood = drift.fix_likelihood(state, estimate, fix_sd, since);
+        let error = [estimate[0] - state.position[0], estimate[1] - state.position[1]];
+        let odometry = Odometry { error, since_fix: since, fixed_at: [state.position[0], state.position[1]], ..state.odometry };
+        Some((UavState { odometry, ..*state }, likelihood))
+    }
+
     /// Whether the belief's odometry error drifts (`planner.odometry_model = "drift"`).
     pub fn odometry_drifts(&self) -> bool {
         self.drift.is_some()

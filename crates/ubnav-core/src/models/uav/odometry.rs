@@ -107,6 +107,17 @@ impl Drift {
         [sx * rng::standard_normal(rng), sy * rng::standard_normal(rng)]
     }
 
+    /// The likelihood, relative to its peak, that the dead reckoning reports `estimate` for
+    /// `state`, `since` seconds after a fix whose position has standard deviation `sd` per axis
+    /// (`observation.tag_sd` when `None`): the fix's error grown by the velocity bias and the
+    /// white noise over those seconds, per axis.
+    pub(crate) fn fix_likelihood(&self, state: &UavState, estimate: [f64; 2], sd: Option<f64>, since: f64) -> f64 {
+        let [sx, sy] = sd.map_or(self.tag_sd, |s| [s, s]);
+        let grown = (self.velocity_bias_sd * since).powi(2) + self.white_rate * since;
+        let [dx, dy] = [estimate[0] - state.position[0], estimate[1] - state.position[1]];
+        (-0.5 * (dx * dx / (sx * sx + grown) + dy * dy / (sy * sy + grown))).exp()
+    }
+
     /// Moves `next`, flown from `state` by the model's dynamics, off the nominal flight by the
     /// velocity bias, and sets its error: `error` (the error the action started with, after any
     /// fix) grown by the action, `since_fix` seconds after the last fix, made at `fixed_at`,
