@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 from conftest import ROOT
+from fake_px4 import ArduCopter, Px4
 
 SITL_DIR = Path(os.environ.get("UBNAV_SITL_DIR", ROOT.parent / "shared" / "sitl"))
 ARDUCOPTER = Path(os.environ.get("UBNAV_ARDUCOPTER", SITL_DIR / "ardupilot" / "arducopter"))
@@ -269,9 +270,8 @@ sys.exit(99)
 # SITL without a radio holds at its minimum (a vehicle switched to LOITER at 1.5 m descended to
 # the ground at 2 m/s).
 PILOT_HOLD = {"arducopter": [1, 17, 0], "px4": [1, 4, 3]}
-# The HEARTBEAT custom_mode of each: ArduCopter's mode number; PX4's main mode in bits 16-23 and
-# its sub mode in bits 24-31.
-PILOT_HOLD_MODE = {"arducopter": 17, "px4": (4 << 16) | (3 << 24)}
+# The HEARTBEAT custom_mode each then reports, by the encodings tests/fake_px4.py's profiles hold.
+PILOT_HOLD_MODE = {"arducopter": ArduCopter.custom_mode(PILOT_HOLD["arducopter"][1]), "px4": Px4.custom_mode(tuple(PILOT_HOLD["px4"][1:]))}
 
 
 def pilot_command(autopilot: Autopilot, command: int, params: list[float]) -> int:

@@ -235,8 +235,9 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             // A camera's fix read as the action starts updates the drift model's belief with
             // the heading and accuracy its detector measured; one read while the last action
             // flew, with the estimate it left.
-            let untaken = self.observer.take_fix().filter(|_| self.model.odometry_drifts());
-            let fix = self.observer.fix_read().and_then(|f| f.pose).filter(|_| self.model.odometry_drifts());
+            let drifts = self.model.odometry_drifts();
+            let untaken = self.observer.take_fix().filter(|_| drifts);
+            let fix = self.observer.fix_read().and_then(|f| f.pose).filter(|_| drifts);
             let missed = untaken.filter(|_| self.observer.fix_read().is_none());
             let fixes_before = self.observer.fixes();
             let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));

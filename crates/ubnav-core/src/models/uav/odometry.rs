@@ -103,8 +103,15 @@ impl Drift {
     /// axis, by default the tag's accuracy `observation.tag_sd`.
     #[inline]
     pub(crate) fn fix(&self, sd: Option<f64>, rng: &mut Rng) -> [f64; 2] {
-        let [sx, sy] = sd.map_or(self.tag_sd, |s| [s, s]);
+        let [sx, sy] = self.fix_sd(sd);
         [sx * rng::standard_normal(rng), sy * rng::standard_normal(rng)]
+    }
+
+    /// A fix's position standard deviation per axis: `sd`, or the tag's accuracy
+    /// `observation.tag_sd` when `None`.
+    #[inline]
+    fn fix_sd(&self, sd: Option<f64>) -> [f64; 2] {
+        sd.map_or(self.tag_sd, |s| [s, s])
     }
 
     /// The likelihood, relative to its peak, that the dead reckoning reports `estimate` for
@@ -112,7 +119,7 @@ impl Drift {
     /// (`observation.tag_sd` when `None`): the fix's error grown by the velocity bias and the
     /// white noise over those seconds, per axis.
     pub(crate) fn fix_likelihood(&self, state: &UavState, estimate: [f64; 2], sd: Option<f64>, since: f64) -> f64 {
-        let [sx, sy] = sd.map_or(self.tag_sd, |s| [s, s]);
+        let [sx, sy] = self.fix_sd(sd);
         let grown = (self.velocity_bias_sd * since).powi(2) + self.white_rate * since;
         let [dx, dy] = [estimate[0] - state.position[0], estimate[1] - state.position[1]];
         (-0.5 * (dx * dx / (sx * sx + grown) + dy * dy / (sy * sy + grown))).exp()
