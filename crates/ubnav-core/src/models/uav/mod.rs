@@ -229,7 +229,7 @@ impl UavModel {
 
     /// The target's cell `[column, row]` in the downward image, when it is in view.
     pub fn target_image_cell(&self, state: &UavState) -> Option<[u16; 2]> {
-        self.sensing.target_image_cell(state, state.heading.sin_cos())
+        self.sensing.target_image_cell(state, state.heading.sin_cos(), self.airspace.obstacles())
     }
 
     /// The downward image's cell of a detection at camera angles `[angle_x, angle_y]` (rad from
@@ -320,15 +320,16 @@ impl UavModel {
         let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
         let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
         // The target's image cell decides the reward and is part of the observation: found once.
-        let mut target = self.sensing.target_image_cell(&next, trig);
+        let obstacles = self.airspace.obstacles();
+        let mut target = self.sensing.target_image_cell(&next, trig, obstacles);
         if !(event == Event::None && target.is_some()) && self.may_sight_during(state, action) {
-            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig).is_some();
+            let sees = |s: &UavState, trig| self.sensing.target_image_cell(s, trig, obstacles).is_some();
             (next, event, trig) = self.dynamics.fly_watched(state, action, deviation, &self.airspace, self.collision_radius, &sees);
-            target = self.sensing.target_image_cell(&next, trig);
+            target = self.sensing.target_image_cell(&next, trig, obstacles);
         }
         let (reward, terminal) = self.outcome_of(event, target.is_some());
         let Some(drift) = &self.drift else {
-            let observation = self.sensing.observe(&next, trig, self.airspace.obstacles(), target, rng);
+            let observation = self.sensing.observe(&next, trig, obstacles, target, rng);
             return Ok(Step { state: next, observation, reward, terminal });
         };
         let tag = self.tag_read(state);
@@ -392,7 +393,7 @@ impl UavModel {
     /// dead reckoning reports.
     pub fn observe(&self, state: &UavState, rng: &mut Rng) -> UavObservation {
         let trig = state.heading.sin_cos();
-        let target = self.sensing.target_image_cell(state, trig);
+        let target = self.sensing.target_image_cell(state, trig, self.airspace.obstacles());
         match self.drift {
             Some(_) => UavObservation { cell: self.dead_reckoned_cell(state, rng), tag: self.tag_read(state).map(|i| self.sensing.tag_id(i)), target },
             None => self.sensing.observe(state, trig, self.airspace.obstacles(), target, rng),

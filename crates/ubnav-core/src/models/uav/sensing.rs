@@ -163,10 +163,11 @@ impl Sensing {
         }
     }
 
-    /// The target's cell in the downward image, `None` when it is out of view. Inlined up to the
-    /// cheap rejection, which settles most calls.
+    /// The target's cell in the downward image, `None` when it is out of view or an obstacle
+    /// stands between the camera and it (a wall hides what lies behind it, as it hides a tag).
+    /// Inlined up to the cheap rejection, which settles most calls.
     #[inline]
-    pub(crate) fn target_image_cell(&self, s: &UavState, trig: Trig) -> Option<[u16; 2]> {
+    pub(crate) fn target_image_cell(&self, s: &UavState, trig: Trig, obstacles: &[Aabb]) -> Option<[u16; 2]> {
         let z = s.position[2];
         if z <= 0.0 || s.target[2] >= z {
             return None;
@@ -177,17 +178,17 @@ impl Sensing {
         if dx * dx + dy * dy > reach * reach {
             return None;
         }
-        self.target_cell_near(s, trig)
+        self.target_cell_near(s, trig, obstacles)
     }
 
     /// [`Sensing::target_image_cell`] for a target within the footprint's reach.
     #[inline(never)]
-    fn target_cell_near(&self, s: &UavState, trig: Trig) -> Option<[u16; 2]> {
+    fn target_cell_near(&self, s: &UavState, trig: Trig, obstacles: &[Aabb]) -> Option<[u16; 2]> {
         let fp = self.footprint(s, trig);
         let (dx, dy) = (s.target[0] - fp.center[0], s.target[1] - fp.center[1]);
         let along = dx * fp.forward[0] + dy * fp.forward[1];
         let across = -dx * fp.forward[1] + dy * fp.forward[0];
-        if along.abs() > fp.half_height || across.abs() > fp.half_width {
+        if along.abs() > fp.half_height || across.abs() > fp.half_width || obstacles.iter().any(|o| o.segment_crosses_interior(s.position, s.target)) {
             return None;
         }
         let cell = |offset: f64, half: f64, n: u32| floor_i32((0.5 - 0.5 * offset / half) * n as f64).clamp(0, n as i32 - 1) as u16;
@@ -263,7 +264,7 @@ impl Sensing {
     /// the Gaussian mass of the observed cell, per axis.
     pub(crate) fn likelihood(&self, s: &UavState, trig: Trig, obstacles: &[Aabb], o: &UavObservation) -> f64 {
         let tag = self.visible_tag(s, trig, obstacles);
-        if o.tag != tag.map(|i| self.tags[i].id) || o.target != self.target_image_cell(s, trig) {
+        if o.tag != tag.map(|i| self.tags[i].id) || o.target != self.target_image_cell(s, trig, obstacles) {
             return 0.0;
         }
         let sd = if tag.is_some() { &self.tag_sd } else { &self.odometry_sd };

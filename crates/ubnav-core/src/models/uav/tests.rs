@@ -176,6 +176,26 @@ fn target_in_view_and_its_image_cell() {
 }
 
 #[test]
+fn an_obstacle_between_the_camera_and_the_target_hides_it() {
+    // From (3, 1, 1) the target at the footprint's centre (3, 1.2256, 0.15): the line of sight
+    // leaves the slab 1.1 ≤ y ≤ 1.15 at t = 0.15/0.2256, z = 1 − 0.665·0.85 = 0.435.
+    let with_box = |height: f64| {
+        let mut sc = scenario("paper-five-obstacles");
+        sc.obstacles.push(crate::scenario::Obstacle { name: "box".into(), min: [2.5, 1.1, 0.0], max: [3.5, 1.15, height], tags: vec![] });
+        UavModel::new(&sc, 3).unwrap()
+    };
+    let mut s = at([3.0, 1.0, 1.0]);
+    s.target = [3.0, 1.2256, 0.15];
+    let (low, high) = (with_box(0.42), with_box(0.45));
+    assert_eq!(low.target_image_cell(&s), Some([1, 1]), "seen over a box below the line");
+    assert_eq!(high.target_image_cell(&s), None, "hidden by one above it");
+    // The detection reward and the episode's end follow what the camera sees.
+    let hover = |m: &UavModel| m.step(&s, HOVER, &mut seeded(1)).unwrap();
+    assert!(hover(&low).terminal && hover(&low).reward == 300.0);
+    assert!(!hover(&high).terminal && hover(&high).observation.target.is_none());
+}
+
+#[test]
 fn camera_angles_and_image_cells() {
     let m = five();
     // At z = 1 the footprint is 0.96 × 0.56 m around its centre. The target 0.4 m right of and
