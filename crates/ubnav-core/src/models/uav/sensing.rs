@@ -188,7 +188,7 @@ impl Sensing {
         let (dx, dy) = (s.target[0] - fp.center[0], s.target[1] - fp.center[1]);
         let along = dx * fp.forward[0] + dy * fp.forward[1];
         let across = -dx * fp.forward[1] + dy * fp.forward[0];
-        if along.abs() > fp.half_height || across.abs() > fp.half_width || obstacles.iter().any(|o| o.segment_crosses_interior(s.position, s.target)) {
+        if along.abs() > fp.half_height || across.abs() > fp.half_width || hidden(obstacles, s.position, s.target) {
             return None;
         }
         let cell = |offset: f64, half: f64, n: u32| floor_i32((0.5 - 0.5 * offset / half) * n as f64).clamp(0, n as i32 - 1) as u16;
@@ -242,7 +242,7 @@ impl Sensing {
                 && left.abs() <= ahead * self.tan_half_hfov
                 && v[2].abs() <= ahead.hypot(left) * self.tan_half_vfov
                 && facing >= d2.sqrt() * self.cos_max_incidence
-                && !obstacles.iter().any(|o| o.segment_crosses_interior(p, t.center));
+                && !hidden(obstacles, p, t.center);
             if visible {
                 best = Some((i, d2));
             }
@@ -270,6 +270,13 @@ impl Sensing {
         let sd = if tag.is_some() { &self.tag_sd } else { &self.odometry_sd };
         (0..3).map(|i| cell_mass(s.position[i], sd[i], o.cell[i], self.cell_size[i])).product()
     }
+}
+
+/// Whether an obstacle's interior lies on the line of sight from `eye` to `point` (one that only
+/// touches a face does not hide a tag printed on it).
+#[inline]
+fn hidden(obstacles: &[Aabb], eye: Vec3, point: Vec3) -> bool {
+    obstacles.iter().any(|o| o.segment_crosses_interior(eye, point))
 }
 
 /// `floor(x)` as an integer without a libm call (the baseline x86-64 target has no rounding
