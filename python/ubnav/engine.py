@@ -140,7 +140,10 @@ class ProcessPool:
             _salvage(in_flight, on_result)
             raise
         finally:
-            pool.shutdown(wait=False, cancel_futures=True)
+            # Waited for: every job handed out has finished or its worker is dead by now, and a
+            # pool left shutting down races the interpreter's exit (CPython's _python_exit
+            # wakes a manager thread whose pipe is already closed: OSError at exit).
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _salvage(in_flight: dict[Future, MissionJob], on_result: OnResult) -> list[MissionJob]:
