@@ -83,8 +83,8 @@ impl From<UavState> for PyUavState {
             target: triple(s.target),
             odometry_error: (o.error[0], o.error[1]),
             velocity_bias: (o.velocity_bias[0], o.velocity_bias[1]),
-            heading_bias: o.heading_bias,
-            since_fix: o.since_fix,
+            heading_bias: f64::from(o.heading_bias),
+            since_fix: f64::from(o.since_fix),
             fixed_at: (o.fixed_at[0], o.fixed_at[1]),
         }
     }
@@ -92,7 +92,7 @@ impl From<UavState> for PyUavState {
 
 impl From<&PyUavState> for UavState {
     fn from(s: &PyUavState) -> Self {
-        let odometry = Odometry { error: [s.odometry_error.0, s.odometry_error.1], velocity_bias: [s.velocity_bias.0, s.velocity_bias.1], heading_bias: s.heading_bias, since_fix: s.since_fix, fixed_at: [s.fixed_at.0, s.fixed_at.1] };
+        let odometry = Odometry { error: [s.odometry_error.0, s.odometry_error.1], velocity_bias: [s.velocity_bias.0, s.velocity_bias.1], heading_bias: s.heading_bias as f32, since_fix: s.since_fix as f32, fixed_at: [s.fixed_at.0, s.fixed_at.1] };
         UavState { position: vec3(s.position), heading: s.heading, forward_velocity: s.forward_velocity, lateral_velocity: s.lateral_velocity, target: vec3(s.target), odometry }
     }
 }

@@ -251,7 +251,7 @@ mod tests {
                 let mut s = model.sample_initial_state(&mut rng).unwrap();
                 s.position = [3.15, 1.05, 0.7];
                 s.heading = (90.0 + 2.0 * rng::standard_normal(&mut rng)).to_radians();
-                s.odometry.heading_bias = 90f64.to_radians() - s.heading;
+                s.odometry.heading_bias = (90f64.to_radians() - s.heading) as f32;
                 s.odometry.error = [0.5, -0.4];
                 s
             })
@@ -284,7 +284,7 @@ mod tests {
         // 0.15 m = 3.31 sd (a truncated normal's spread).
         let fix = FixPose { heading: 91f64.to_radians(), position_sd: 0.045, heading_sd: 1f64.to_radians() };
         let after = after_hover_fix(Some(fix), 4000);
-        let (bias, bias_sd) = mean_sd(after.iter().map(|s| s.odometry.heading_bias.to_degrees()));
+        let (bias, bias_sd) = mean_sd(after.iter().map(|s| f64::from(s.odometry.heading_bias).to_degrees()));
         assert!((bias + 0.8).abs() < 0.05 && (bias_sd / 0.894 - 1.0).abs() < 0.04, "heading bias {bias}° ± {bias_sd}°");
         let expected = 0.04528 * 0.9944;
         for axis in 0..2 {
@@ -294,7 +294,7 @@ mod tests {
         // A synthetic fix: the model's own update, the error reset to observation.tag_sd
         // (√(0.03² + 0.005²) = 0.0304 m) and the heading bias's prior kept (2°).
         let synthetic = after_hover_fix(None, 4000);
-        let (_, bias_sd) = mean_sd(synthetic.iter().map(|s| s.odometry.heading_bias.to_degrees()));
+        let (_, bias_sd) = mean_sd(synthetic.iter().map(|s| f64::from(s.odometry.heading_bias).to_degrees()));
         let (_, sd) = mean_sd(synthetic.iter().map(|s| s.odometry.error[0]));
         assert!((bias_sd / 2.0 - 1.0).abs() < 0.04 && (sd / 0.0304 - 1.0).abs() < 0.04, "{bias_sd}° {sd} m");
     }

@@ -243,7 +243,7 @@ impl ChangeableModel for UavModel {
         let settled = *self.scenario.step_response.heading.last()?;
         let turn = wrap_angle(c.heading - s.heading);
         let deviation = next.heading - s.heading - turn * settled;
-        if (deviation + s.odometry.heading_bias).abs() > self.scenario.motion.heading_deviation_limit_deg.to_radians() + 1e-9 {
+        if (deviation + f64::from(s.odometry.heading_bias)).abs() > self.scenario.motion.heading_deviation_limit_deg.to_radians() + 1e-9 {
             return None;
         }
         let (replayed, event) = self.fly(s, action, deviation);

@@ -317,7 +317,7 @@ impl UavModel {
         self.check_action(action)?;
         // Under the drift model the controllers hold the measured heading: the UAV flies the
         // heading bias off it (zero under the paper's model).
-        let deviation = self.dynamics.sample_deviation(rng) - state.odometry.heading_bias;
+        let deviation = self.dynamics.sample_deviation(rng) - f64::from(state.odometry.heading_bias);
         let (mut next, mut event, mut trig) = self.dynamics.fly(state, action, deviation, &self.airspace, self.collision_radius);
         // The target's image cell decides the reward and is part of the observation: found once.
         let obstacles = self.airspace.obstacles();
@@ -334,7 +334,7 @@ impl UavModel {
         };
         let tag = self.tag_read(state);
         let o = &state.odometry;
-        let start = if tag.is_some() { (drift.fix(fix_sd, rng), 0.0, [state.position[0], state.position[1]]) } else { (o.error, o.since_fix, o.fixed_at) };
+        let start = if tag.is_some() { (drift.fix(fix_sd, rng), 0.0, [state.position[0], state.position[1]]) } else { (o.error, f64::from(o.since_fix), o.fixed_at) };
         drift.advance(state, &mut next, start, trig, rng);
         // The observation module predicted the action's end before the flight's own randomness.
         let cell = self.dead_reckoned_cell(&next, rng);
@@ -352,7 +352,7 @@ impl UavModel {
         let drift = self.drift.as_ref()?;
         let likelihood = drift.fix_likelihood(state, estimate, fix_sd, since);
         let error = [estimate[0] - state.position[0], estimate[1] - state.position[1]];
-        let odometry = Odometry { error, since_fix: since, fixed_at: [state.position[0], state.position[1]], ..state.odometry };
+        let odometry = Odometry { error, since_fix: since as f32, fixed_at: [state.position[0], state.position[1]], ..state.odometry };
         Some((UavState { odometry, ..*state }, likelihood))
     }
 

@@ -70,10 +70,10 @@ impl Drift {
     /// dead reckoning having started at the take-off point `origin`.
     pub(crate) fn initial(&self, heading: f64, origin: [f64; 2], rng: &mut Rng) -> Odometry {
         let velocity_bias = [self.velocity_bias_sd * rng::standard_normal(rng), self.velocity_bias_sd * rng::standard_normal(rng)];
-        let heading_bias = self.heading_bias_sd * rng::standard_normal(rng);
+        let heading_bias = (self.heading_bias_sd * rng::standard_normal(rng)) as f32;
         let [dx, dy] = world(velocity_bias, heading.sin_cos(), self.hover_time);
         let error = [dx + self.hover_sd * rng::standard_normal(rng), dy + self.hover_sd * rng::standard_normal(rng)];
-        Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time, fixed_at: origin }
+        Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time as f32, fixed_at: origin }
     }
 
     /// How far a rollout steering by the estimate keeps off the obstacles at `state`:
@@ -84,6 +84,7 @@ impl Drift {
     #[inline]
     pub(crate) fn clearance(&self, state: &UavState) -> f64 {
         let Odometry { since_fix, fixed_at, .. } = state.odometry;
+        let since_fix = f64::from(since_fix);
         let tag = self.tag_sd[0].max(self.tag_sd[1]);
         let p = estimated_position(state);
         let displacement_squared = (p[0] - fixed_at[0]).powi(2) + (p[1] - fixed_at[1]).powi(2);
@@ -132,13 +133,14 @@ impl Drift {
     #[inline]
     pub(crate) fn advance(&self, state: &UavState, next: &mut UavState, (error, since_fix, fixed_at): ([f64; 2], f64, [f64; 2]), trig: (f64, f64), rng: &mut Rng) {
         let o = &state.odometry;
+        let heading_bias = f64::from(o.heading_bias);
         let [bx, by] = world(o.velocity_bias, trig, self.duration);
         next.position[0] -= bx;
         next.position[1] -= by;
         let (dx, dy) = (next.position[0] - state.position[0], next.position[1] - state.position[1]);
         let (wx, wy) = (rng::standard_normal(rng), rng::standard_normal(rng));
-        next.odometry.error = [error[0] + bx - o.heading_bias * dy + self.step_sd * wx, error[1] + by + o.heading_bias * dx + self.step_sd * wy];
-        next.odometry.since_fix = since_fix + self.duration;
+        next.odometry.error = [error[0] + bx - heading_bias * dy + self.step_sd * wx, error[1] + by + heading_bias * dx + self.step_sd * wy];
+        next.odometry.since_fix = (since_fix + self.duration) as f32;
         next.odometry.fixed_at = fixed_at;
     }
 }

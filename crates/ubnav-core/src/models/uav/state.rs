@@ -29,10 +29,12 @@ pub struct Odometry {
     pub error: [f64; 2],
     /// The optical flow's velocity bias (m/s, body frame: forward, left).
     pub velocity_bias: [f64; 2],
-    /// The heading sensor's bias (rad).
-    pub heading_bias: f64,
+    /// The heading sensor's bias (rad). This and `since_fix` are single precision (a bias of
+    /// 0.03 rad to 2e-9, whole and half seconds exactly): at 128 bytes a state is copied by
+    /// a few vector moves, at 136 by a call to `memcpy`, and rollouts copy states at every step.
+    pub heading_bias: f32,
     /// Seconds the dead reckoning has run since take-off or the last AR-tag fix.
-    pub since_fix: f64,
+    pub since_fix: f32,
     /// Where the vehicle was at take-off or the last fix (m, world frame, horizontal): the
     /// heading bias's error is the displacement from there turned by the bias.
     pub fixed_at: [f64; 2],
@@ -45,3 +47,6 @@ impl UavState {
         Self { position, heading, forward_velocity: 0.0, lateral_velocity: 0.0, target, odometry }
     }
 }
+
+// Copied by moves, not by `memcpy` (see `Odometry::heading_bias`).
+const _: () = assert!(std::mem::size_of::<UavState>() <= 128);
