@@ -140,10 +140,11 @@ class ProcessPool:
             _salvage(in_flight, on_result)
             raise
         finally:
-            # Waited for: every job handed out has finished or its worker is dead by now, and a
-            # pool left shutting down races the interpreter's exit (CPython's _python_exit
-            # wakes a manager thread whose pipe is already closed: OSError at exit).
-            pool.shutdown(wait=True, cancel_futures=True)
+            # Waited for when nothing handed out still flies (a pool left shutting down races the
+            # interpreter's exit: CPython's _python_exit wakes a manager thread whose pipe is
+            # already closed, an OSError at exit); an error, or a second Ctrl-C, while missions
+            # fly leaves them rather than waiting minutes for them.
+            pool.shutdown(wait=all(future.done() for future in in_flight), cancel_futures=True)
 
 
 def _salvage(in_flight: dict[Future, MissionJob], on_result: OnResult) -> list[MissionJob]:
