@@ -299,6 +299,12 @@ def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, 
     kinds = [e["kind"] for e in record["events"] if e["kind"] != "hover_fallback"]
     assert kinds[:2] == ["link_lost", "land"] or "link_hold" in kinds
     assert record["steps"] >= 1 and (run / "mission.mcap").stat().st_size > 0
+    # Silent telemetry is stale after mavlink.telemetry_timeout (0.5 s): from the hold on, the
+    # estimate must not fly on at the last speed (into the geofence, as it once did).
+    held = [record["flight_start"] + e["time"] for e in record["events"] if e["kind"] == "link_hold"]
+    trajectory = record["trajectory"]
+    after = [p[:2] for t, p in zip(trajectory["time"], trajectory["estimated_pose"]) if held and t >= held[0]]
+    assert not after or math.dist(after[0], after[-1]) < 0.05, (after[0], after[-1])
 
 
 # Where ArduCopter's SITL puts its home (and where a GPS-denied estimator is told its origin is).

@@ -244,7 +244,7 @@ impl MavlinkDriver {
                     _ => "the operator aborted".to_owned(),
                 })
             })?;
-            let readings = self.link.shared().telemetry.take_readings(&self.model, self.origin);
+            let readings = self.readings();
             if let Some(p) = self.link.shared().telemetry.position_ned.map(|p| ubnav_core::frames::ned_to_world(p, self.origin))
                 && !fence.contains(p)
             {

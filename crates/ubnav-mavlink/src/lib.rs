@@ -78,6 +78,8 @@ pub struct MavlinkDriver {
     control: ubnav_core::scenario::Control,
     /// Silence after which a take-off gives the link up (`failsafe.link_land_after`, s).
     link_land_after: f64,
+    /// Age after which a velocity reading is stale (`mavlink.telemetry_timeout`).
+    stale_after: Duration,
     /// Whether the take-off is done: from then on, leaving the control mode is a pilot's doing.
     airborne: bool,
     landed: bool,
@@ -131,6 +133,7 @@ impl MavlinkDriver {
         for (field, seconds) in [("mavlink.command_timeout", config.command_timeout), ("mavlink.ready_timeout", config.ready_timeout), ("mavlink.takeoff_timeout", config.takeoff_timeout), ("mavlink.takeoff_settle", config.takeoff_settle), ("mavlink.stream_before_mode", config.stream_before_mode)] {
             seconds::duration(field, seconds)?;
         }
+        let stale_after = seconds::duration("mavlink.telemetry_timeout", config.telemetry_timeout)?;
         let link = Link::open(connection, &address, &config)?;
         let heartbeat = wait_for_autopilot(&link, connection, config.heartbeat_timeout)?;
         let target = (heartbeat.system, heartbeat.component);
@@ -149,6 +152,7 @@ impl MavlinkDriver {
             target,
             control: scenario.control.clone(),
             link_land_after: scenario.failsafe.link_land_after,
+            stale_after,
             airborne: false,
             landed: false,
         })
@@ -302,6 +306,11 @@ impl MavlinkDriver {
         if self.link.wait_for(self.command_timeout(), |s| s.heartbeat.as_ref().is_some_and(&shows)) { Ok(()) } else { Err(MavlinkError::NotConfirmed(what.to_owned(), seconds)) }
     }
 
+    /// The latest telemetry as sensor readings (its detections taken out).
+    fn readings(&self) -> SensorReadings {
+        self.link.shared().telemetry.take_readings(&self.model, self.origin, self.stale_after)
+    }
+
     /// Runs the motion control module (when given) on the telemetry at its rate, streaming its
     /// commands, until `done`, for at most `timeout` seconds; whether `done` held.
     fn fly_until(&mut self, mut controller: Option<&mut MotionController>, reference: &Reference, timeout: f64, abort: &AtomicBool, mut done: impl FnMut(&protocol::Telemetry) -> bool) -> Result<bool, TakeoffEnd> {
@@ -312,7 +321,7 @@ impl MavlinkDriver {
             self.interruption(abort)?;
             let mut shared = self.link.shared();
             if let Some(controller) = controller.as_deref_mut() {
-                let r = shared.telemetry.take_readings(&self.model, self.origin);
+                let r = shared.telemetry.take_readings(&self.model, self.origin, self.stale_after);
                 let measured = Measured { forward_velocity: r.forward_velocity, lateral_velocity: r.lateral_velocity, heading: r.heading, altitude: r.altitude };
                 let command = controller.command(reference, &measured, dt);
                 shared.setpoint = Some((protocol::setpoint(&self.config, self.autopilot, &command, r.heading, self.target), Instant::now()));
@@ -357,7 +366,7 @@ impl VehicleDriver for MavlinkDriver {
 
     /// The runtime paces real-time missions; the readings are the latest telemetry.
     fn tick(&mut self, _dt: f64) -> Result<SensorReadings, DriverError> {
-        Ok(self.link.shared().telemetry.take_readings(&self.model, self.origin))
+        Ok(self.readings())
     }
 
     /// A real vehicle's true pose is unknown.

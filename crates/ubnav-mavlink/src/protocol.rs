@@ -2,6 +2,8 @@
 //! are encoded, the setpoint messages of the two command paths, and the telemetry turned into
 //! the observation module's sensor readings. Every frame conversion is `ubnav_core::frames`'.
 
+use std::time::{Duration, Instant};
+
 use mavlink::dialects::common::*;
 use ubnav_core::frames;
 use ubnav_core::geometry::Vec3;
@@ -200,6 +202,8 @@ pub struct Telemetry {
     /// LOCAL_POSITION_NED: position and velocity (m, m/s).
     pub position_ned: Option<Vec3>,
     pub velocity_ned: Option<Vec3>,
+    /// When the last usable LOCAL_POSITION_NED arrived.
+    pub velocity_at: Option<Instant>,
     /// ATTITUDE yaw (rad, from North towards East).
     pub yaw: Option<f64>,
     /// DISTANCE_SENSOR (downward) range (m).
@@ -223,6 +227,7 @@ impl Telemetry {
                 if self.usable(within(&position, MAX_DISTANCE) && within(&velocity, MAX_SPEED)) {
                     self.position_ned = Some(position);
                     self.velocity_ned = Some(velocity);
+                    self.velocity_at = Some(Instant::now());
                 }
             }
             MavMessage::ATTITUDE(a) => {
@@ -272,11 +277,18 @@ impl Telemetry {
         self.distance.or_else(|| self.position_ned.map(|p| frames::ned_to_world(p, origin)[2]))
     }
 
+    /// The velocity (NED), unless it is older than `stale_after`.
+    fn fresh_velocity(&self, stale_after: Duration) -> Option<Vec3> {
+        self.velocity_ned.filter(|_| self.velocity_at.is_some_and(|at| at.elapsed() <= stale_after))
+    }
+
     /// The sensor readings, taking the detections out (each is read once). A tag the scenario
-    /// does not have, or a detection outside the image, is dropped.
-    pub fn take_readings(&mut self, model: &UavModel, origin: Vec3) -> SensorReadings {
+    /// does not have, or a detection outside the image, is dropped. A velocity older than
+    /// `stale_after` reads as zero: odometry must not carry a silent vehicle on at its last
+    /// speed, for it holds (an autopilot without setpoints does) or is gone.
+    pub fn take_readings(&mut self, model: &UavModel, origin: Vec3, stale_after: Duration) -> SensorReadings {
         let heading = self.heading().unwrap_or(0.0);
-        let body = self.velocity_ned.map_or([0.0; 3], |v| frames::world_to_body(frames::ned_vector_to_world(v), heading));
+        let body = self.fresh_velocity(stale_after).map_or([0.0; 3], |v| frames::world_to_body(frames::ned_vector_to_world(v), heading));
         let tag_fix = self.tag.take().and_then(|(tag, frd)| {
             let center = model.tag_center(tag)?;
             let offset = frames::body_to_world(frames::frd_to_body(frd), heading);
@@ -305,6 +317,9 @@ mod tests {
     use super::*;
     use ubnav_core::scenario::{Scenario, builtin};
     use ubnav_core::vehicle::{ControlOutput, Reference};
+
+    /// Long enough for a test's readings to stay fresh.
+    const FRESH: Duration = Duration::from_secs(60);
 
     fn scenario() -> Scenario {
         Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap()
@@ -404,7 +419,7 @@ mod tests {
         // PX4 SIH: a range just below zero arrives as 65519 cm; it must not become 655 m.
         t.absorb(&range(65519));
         assert_eq!(t.dropped, 1);
-        assert!((t.take_readings(&model, origin).altitude - 0.7).abs() < 1e-12, "the last good range is kept");
+        assert!((t.take_readings(&model, origin, FRESH).altitude - 0.7).abs() < 1e-12, "the last good range is kept");
         t.absorb(&MavMessage::ATTITUDE(ATTITUDE_DATA { yaw: f32::NAN, ..ATTITUDE_DATA::DEFAULT }));
         t.absorb(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { vx: 400.0, ..LOCAL_POSITION_NED_DATA::DEFAULT }));
         assert_eq!((t.dropped, t.yaw, t.velocity_ned), (3, None, None));
@@ -420,13 +435,29 @@ mod tests {
         // Facing North (heading 90°), flying North at 0.6 and West at 0.2 m/s, 0.7 m up.
         t.absorb(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { x: 0.6, y: 0.0, z: -0.7, vx: 0.6, vy: -0.2, vz: 0.0, time_boot_ms: 0 }));
         t.absorb(&MavMessage::ATTITUDE(ATTITUDE_DATA { yaw: 0.0, ..ATTITUDE_DATA::DEFAULT }));
-        let r = t.take_readings(&model, origin);
+        let r = t.take_readings(&model, origin, FRESH);
         assert!((r.heading - FRAC_PI_2).abs() < 1e-12);
         assert!((r.forward_velocity - 0.6).abs() < 1e-6 && (r.lateral_velocity - 0.2).abs() < 1e-6, "West is to the left: {r:?}");
         assert!((r.altitude - 0.7).abs() < 1e-6);
         // The range sensor wins over the local position.
         t.absorb(&MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA { current_distance: 72, max_distance: 1000, orientation: MavSensorOrientation::MAV_SENSOR_ROTATION_PITCH_270, ..DISTANCE_SENSOR_DATA::DEFAULT }));
-        assert!((t.take_readings(&model, origin).altitude - 0.72).abs() < 1e-12);
+        assert!((t.take_readings(&model, origin, FRESH).altitude - 0.72).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_stale_velocity_reads_as_still() {
+        let sc = scenario();
+        let model = UavModel::new(&sc, 0).unwrap();
+        let origin = sc.mavlink.origin(&sc.uav);
+        let mut t = Telemetry::default();
+        t.absorb(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { z: -0.7, vx: 0.6, vy: -0.2, ..LOCAL_POSITION_NED_DATA::DEFAULT }));
+        t.absorb(&MavMessage::ATTITUDE(ATTITUDE_DATA { yaw: 0.0, ..ATTITUDE_DATA::DEFAULT }));
+        let stale_after = Duration::from_millis(500);
+        assert!((t.take_readings(&model, origin, stale_after).forward_velocity - 0.6).abs() < 1e-6);
+        t.velocity_at = Instant::now().checked_sub(Duration::from_millis(600));
+        let r = t.take_readings(&model, origin, stale_after);
+        assert_eq!((r.forward_velocity, r.lateral_velocity), (0.0, 0.0), "{r:?}");
+        assert!((r.altitude - 0.7).abs() < 1e-6 && r.heading.abs() > 1.0, "the rest is the last known: {r:?}");
     }
 
     #[test]
@@ -440,16 +471,16 @@ mod tests {
         // (−0.1 down) when facing North (right is East, +x): the UAV is at (2.9, 1.15, 0.7).
         let tag = LANDING_TARGET_DATA { target_num: 1, frame: MavFrame::MAV_FRAME_BODY_FRD, x: 0.75, y: 0.1, z: -0.1, position_valid: MavBool::MAV_BOOL_TRUE, ..LANDING_TARGET_DATA::DEFAULT };
         t.absorb(&MavMessage::LANDING_TARGET(tag.clone()));
-        let fix = t.take_readings(&model, origin).tag_fix.unwrap();
+        let fix = t.take_readings(&model, origin, FRESH).tag_fix.unwrap();
         assert_eq!(fix.tag, 1);
         let p = fix.position;
         assert!((p[0] - 2.9).abs() < 1e-6 && (p[1] - 1.15).abs() < 1e-6 && (p[2] - 0.7).abs() < 1e-6, "{p:?}");
-        assert_eq!(t.take_readings(&model, origin).tag_fix, None, "each detection is read once");
+        assert_eq!(t.take_readings(&model, origin, FRESH).tag_fix, None, "each detection is read once");
         t.absorb(&MavMessage::LANDING_TARGET(LANDING_TARGET_DATA { target_num: 77, ..tag }));
-        assert_eq!(t.take_readings(&model, origin).tag_fix, None, "no tag 77 in the scenario");
+        assert_eq!(t.take_readings(&model, origin, FRESH).tag_fix, None, "no tag 77 in the scenario");
         // The search target right of and behind the image centre: cell [2, 2].
         let target = LANDING_TARGET_DATA { target_num: SEARCH_TARGET_NUM, angle_x: 0.4f32.atan(), angle_y: 0.2f32.atan(), ..LANDING_TARGET_DATA::DEFAULT };
         t.absorb(&MavMessage::LANDING_TARGET(target));
-        assert_eq!(t.take_readings(&model, origin).target_in_image, Some([2, 2]));
+        assert_eq!(t.take_readings(&model, origin, FRESH).target_in_image, Some([2, 2]));
     }
 }

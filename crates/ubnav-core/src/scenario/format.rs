@@ -427,6 +427,9 @@ pub struct Mavlink {
     pub command_timeout: f64,
     /// How long setpoints stream before the switch to the offboard/guided mode (s).
     pub stream_before_mode: f64,
+    /// Age after which the last velocity reading is stale (s): odometry then reads the vehicle
+    /// as still.
+    pub telemetry_timeout: f64,
     /// How long arming is retried while the autopilot is not ready (s).
     pub ready_timeout: f64,
     /// Take-off: done once within `takeoff_tolerance` (m) of the hover altitude for

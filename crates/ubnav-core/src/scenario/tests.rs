@@ -277,6 +277,7 @@ fn times_a_duration_cannot_hold_are_rejected_by_name() {
         ("mavlink", "heartbeat_timeout"),
         ("mavlink", "command_timeout"),
         ("mavlink", "stream_before_mode"),
+        ("mavlink", "telemetry_timeout"),
         ("mavlink", "takeoff_timeout"),
         ("vehicle", "hover_time"),
     ] {

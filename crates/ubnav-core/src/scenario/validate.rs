@@ -241,7 +241,7 @@ fn mavlink(m: &Mavlink) -> Check {
         return fail("mavlink.setpoint_rate", format!("must be at least 20 Hz (autopilots drop out of offboard control on slower streams), got {}", m.setpoint_rate));
     }
     rate("mavlink.setpoint_rate", m.setpoint_rate)?;
-    for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_timeout", m.takeoff_timeout), ("ready_timeout", m.ready_timeout), ("takeoff_settle", m.takeoff_settle)] {
+    for (field, x) in [("heartbeat_timeout", m.heartbeat_timeout), ("command_timeout", m.command_timeout), ("stream_before_mode", m.stream_before_mode), ("takeoff_timeout", m.takeoff_timeout), ("ready_timeout", m.ready_timeout), ("takeoff_settle", m.takeoff_settle), ("telemetry_timeout", m.telemetry_timeout)] {
         seconds(&format!("mavlink.{field}"), x)?;
     }
     for (field, x) in [("takeoff_tolerance", m.takeoff_tolerance), ("climb_thrust", m.climb_thrust), ("ardupilot_climb_up", m.ardupilot_climb_up), ("ardupilot_climb_down", m.ardupilot_climb_down)] {
