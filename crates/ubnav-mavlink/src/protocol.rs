@@ -69,7 +69,7 @@ impl Autopilot {
 /// (system, component), the vehicle facing `heading` (rad, the latest telemetry's).
 pub fn setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, heading: f64, target: (u8, u8)) -> MavMessage {
     match config.command {
-        CommandPath::Velocity => velocity_setpoint(command, heading, target),
+        CommandPath::Velocity => velocity_setpoint(command, heading, config.drag_feedforward, target),
         CommandPath::Rates => rates_setpoint(config, autopilot, command, target),
     }
 }
@@ -77,22 +77,26 @@ pub fn setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, headi
 /// The action's body velocities and the altitude loop's climb rate turned by the vehicle's
 /// `heading` into `MAV_FRAME_LOCAL_NED`, and the action's heading as an absolute yaw:
 /// ArduCopter reads the yaw of a body-frame setpoint as relative to the current heading, and
-/// both autopilots read it as absolute in LOCAL_NED. Positions, accelerations and the yaw rate
-/// are ignored.
-fn velocity_setpoint(command: &Command, heading: f64, (system, component): (u8, u8)) -> MavMessage {
+/// both autopilots read it as absolute in LOCAL_NED. With a `drag` feed-forward (1/s) the
+/// velocity times it is the acceleration setpoint; without one accelerations are ignored.
+/// Positions and the yaw rate are ignored.
+fn velocity_setpoint(command: &Command, heading: f64, drag: f64, (system, component): (u8, u8)) -> MavMessage {
     let r = &command.reference;
     let v = frames::world_vector_to_ned(frames::body_to_world([r.forward_velocity, r.lateral_velocity, command.output.climb_rate], heading));
-    let ignore = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE
+    let mut ignore = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE
         | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Y_IGNORE
         | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Z_IGNORE
-        | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE
-        | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AY_IGNORE
-        | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AZ_IGNORE
         | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+    if drag == 0.0 {
+        ignore |= PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AY_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AZ_IGNORE;
+    }
     MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
         vx: v[0] as f32,
         vy: v[1] as f32,
         vz: v[2] as f32,
+        afx: (drag * v[0]) as f32,
+        afy: (drag * v[1]) as f32,
+        afz: (drag * v[2]) as f32,
         yaw: frames::heading_to_yaw(r.heading) as f32,
         type_mask: ignore,
         target_system: system,
@@ -125,7 +129,7 @@ fn rates_setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, (sy
 pub fn hold_setpoint(config: &Mavlink, autopilot: Autopilot, yaw: f64, (system, component): (u8, u8)) -> MavMessage {
     let heading = frames::yaw_to_heading(yaw);
     match config.command {
-        CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::vehicle::Reference { heading, ..Default::default() }, ..Default::default() }, heading, (system, component)),
+        CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::vehicle::Reference { heading, ..Default::default() }, ..Default::default() }, heading, config.drag_feedforward, (system, component)),
         CommandPath::Rates => {
             let (sin, cos) = (yaw / 2.0).sin_cos();
             let ignore_rates = AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE;
@@ -365,6 +369,18 @@ mod tests {
         assert!(m.type_mask.contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE));
         assert!(!m.type_mask.contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VX_IGNORE));
         assert!(!m.type_mask.contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_YAW_IGNORE));
+        assert!(m.type_mask.contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE), "no feed-forward by default");
+    }
+
+    #[test]
+    fn a_drag_feed_forward_is_the_horizontal_velocity_times_it() {
+        let config = Mavlink { drag_feedforward: 1.5, ..scenario().mavlink };
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::Px4, &command(), 0.0, (1, 1)) else { panic!() };
+        assert!((m.afx - 0.45).abs() < 1e-6 && (m.afy - 0.9).abs() < 1e-6 && (m.afz + 0.6).abs() < 1e-6, "{m:?}");
+        let accelerations = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AY_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AZ_IGNORE;
+        assert!(!m.type_mask.intersects(accelerations), "all three used (PX4 takes none unless all are)");
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(hold) = hold_setpoint(&config, Autopilot::Px4, 0.0, (1, 1)) else { panic!() };
+        assert_eq!((hold.afx, hold.afy), (0.0, 0.0));
     }
 
     #[test]

@@ -268,6 +268,13 @@ fn failsafe_and_mavlink_sections_are_validated() {
 }
 
 #[test]
+fn a_negative_drag_feed_forward_is_refused() {
+    let e = error_of(&with("[mavlink]\ndrag_feedforward = -1.0"));
+    assert_eq!(e.field, "mavlink.drag_feedforward");
+    assert!(e.problem.contains("[0, 10]"), "{e}");
+}
+
+#[test]
 fn times_a_duration_cannot_hold_are_rejected_by_name() {
     // 1e300 s must be refused before it reaches Duration::from_secs_f64, which panics on it.
     for (table, key) in [

@@ -248,6 +248,10 @@ fn mavlink(m: &Mavlink) -> Check {
         positive(&format!("mavlink.{field}"), x)?;
     }
     within("mavlink.hover_thrust", m.hover_thrust, 0.0, 1.0)?;
+    finite("mavlink.drag_feedforward", m.drag_feedforward)?;
+    if !(0.0..=10.0).contains(&m.drag_feedforward) {
+        return fail("mavlink.drag_feedforward", format!("must be in [0, 10] (1/s: drag per unit mass), got {}", m.drag_feedforward));
+    }
     if let Some(o) = &m.origin {
         each("mavlink.origin", o, finite)?;
     }
