@@ -351,3 +351,31 @@ def test_the_recommended_setting_follows_the_stated_criterion():
     (rec,) = recommend(pooled, ["rewards.move"])
     assert rec.best["rewards.move"] == -5
     assert [r["rewards.move"] for r in rec.indistinguishable] == [-2]
+
+
+def test_an_error_handing_on_a_result_leaves_the_missions_in_flight(monkeypatch):
+    # A result that cannot be kept (say, a full disk) ends the campaign at once: the pool is
+    # not waited for while a mission still flies, only when none does.
+    import ubnav
+    from ubnav import engine
+
+    waits = []
+
+    class RecordingPool(engine.ProcessPoolExecutor):
+        def shutdown(self, wait=True, **options):
+            waits.append(wait)
+            super().shutdown(wait=wait, **options)
+
+    monkeypatch.setattr(engine, "ProcessPoolExecutor", RecordingPool)
+    scenario = ubnav.load_scenario("paper-five-obstacles").to_toml()
+    quick = engine.MissionJob("quick", scenario, (5.0, 1.0, 0.15), "pomcp", 0, None, 50)
+    # About a thousand times the quick one's search per step, towards the far corner.
+    slow = engine.MissionJob("slow", scenario, (1.0, 6.5, 0.15), "pomcp", 0, None, 50_000)
+
+    def cannot_keep(job, result):
+        raise OSError(f"{job.key}: no space left on device")
+
+    with pytest.raises(OSError, match="quick: no space left"):
+        engine.ProcessPool(2).run([quick, slow], cannot_keep)
+    engine.ProcessPool(1).run([quick], lambda job, result: None)
+    assert waits == [False, True]
