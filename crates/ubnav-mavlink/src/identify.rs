@@ -29,6 +29,13 @@ const HOLD_GAIN: f64 = 1.0;
 const HOLD_SPEED: f64 = 0.3;
 /// The hover logged before each step's reference change (s).
 const BEFORE_STEP: f64 = 0.5;
+/// After the return over the start, the vehicle holds there in windows of `REST_WINDOW` (s)
+/// until its mean horizontal velocity over one is below `REST_SPEED` (m/s), for at most
+/// `REST_TIMEOUT` (s): a step started while it still slowed from the return flew its first
+/// tenths of a second the wrong way (PX4 SIH: −0.47 of a lateral step).
+const REST_WINDOW: f64 = 0.5;
+const REST_SPEED: f64 = 0.03;
+const REST_TIMEOUT: f64 = 4.0;
 
 /// One manoeuvre: a step of one loop from hover.
 #[derive(Debug, Clone, Copy)]
@@ -138,6 +145,7 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, sizes: &StepSizes,
     let turns = actions_turn(scenario);
     for step in steps(sizes, turns) {
         driver.hold_over(&mut controller, &reference, home, SETTLE - BEFORE_STEP, abort, fence, step.name)?;
+        driver.come_to_rest(&mut controller, &reference, home, abort, fence, step.name)?;
         let epoch = Instant::now();
         let before = driver.fly_logged(&mut controller, &reference, BEFORE_STEP, abort, fence, step.name, epoch)?;
         let during_reference = Reference { forward_velocity: step.forward, lateral_velocity: step.lateral, heading: reference.heading + if step.which == Loop::Heading { step.change } else { 0.0 }, altitude: reference.altitude + if step.which == Loop::Altitude { step.change } else { 0.0 } };
@@ -208,12 +216,21 @@ fn hover_noise(readings: &[(f64, SensorReadings)]) -> HoverNoise {
     }
 }
 
+/// Whether the mean horizontal velocity of `readings` is below `REST_SPEED`: the mean, as the
+/// estimator's velocity is noisier than that in a steady hover.
+fn at_rest(readings: &[(f64, SensorReadings)]) -> bool {
+    let n = readings.len().max(1) as f64;
+    let mean = |v: fn(&SensorReadings) -> f64| readings.iter().map(|(_, r)| v(r)).sum::<f64>() / n;
+    mean(|r| r.forward_velocity).hypot(mean(|r| r.lateral_velocity)) < REST_SPEED
+}
+
 impl MavlinkDriver {
     /// Hovers at `reference`'s heading and altitude for `seconds`, flying back towards `home`
-    /// (world x, y).
+    /// (world x, y); the readings meanwhile.
     #[allow(clippy::too_many_arguments)]
-    fn hold_over(&mut self, controller: &mut MotionController, reference: &Reference, home: [f64; 2], seconds: f64, abort: &AtomicBool, fence: &Aabb, step: &str) -> Result<(), IdentifyError> {
+    fn hold_over(&mut self, controller: &mut MotionController, reference: &Reference, home: [f64; 2], seconds: f64, abort: &AtomicBool, fence: &Aabb, step: &str) -> Result<Vec<(f64, SensorReadings)>, IdentifyError> {
         let until = Instant::now() + Duration::from_secs_f64(seconds);
+        let mut readings = Vec::new();
         while Instant::now() < until {
             let position = self.link.shared().telemetry.position_ned.map(|p| ubnav_core::frames::ned_to_world(p, self.origin));
             let toward = position.map_or([0.0; 3], |p| {
@@ -222,7 +239,20 @@ impl MavlinkDriver {
                 ubnav_core::frames::world_to_body([v[0] * scale, v[1] * scale, 0.0], reference.heading)
             });
             let back = Reference { forward_velocity: toward[0], lateral_velocity: toward[1], ..*reference };
-            self.fly_logged(controller, &back, 0.1, abort, fence, step, Instant::now())?;
+            readings.extend(self.fly_logged(controller, &back, 0.1, abort, fence, step, Instant::now())?);
+        }
+        Ok(readings)
+    }
+
+    /// Holds over `home` ([`Self::hold_over`]: a vehicle told to stand still drifts) in windows
+    /// of `REST_WINDOW` until it is at rest ([`at_rest`]), for at most `REST_TIMEOUT`.
+    #[allow(clippy::too_many_arguments)]
+    fn come_to_rest(&mut self, controller: &mut MotionController, reference: &Reference, home: [f64; 2], abort: &AtomicBool, fence: &Aabb, step: &str) -> Result<(), IdentifyError> {
+        let until = Instant::now() + Duration::from_secs_f64(REST_TIMEOUT);
+        while Instant::now() < until {
+            if at_rest(&self.hold_over(controller, reference, home, REST_WINDOW, abort, fence, step)?) {
+                break;
+            }
         }
         Ok(())
     }
@@ -277,6 +307,16 @@ mod tests {
 
     fn readings(t: f64, forward: f64, heading: f64) -> (f64, SensorReadings) {
         (t, SensorReadings { forward_velocity: forward, heading, altitude: 0.7, ..SensorReadings::default() })
+    }
+
+    #[test]
+    fn rest_is_a_mean_velocity_below_three_centimetres_a_second() {
+        let noisy: Vec<_> = (0..50).map(|i| readings(i as f64 * 0.01, if i % 2 == 0 { 0.05 } else { -0.05 }, 1.0)).collect();
+        assert!(at_rest(&noisy), "noise about zero is rest");
+        let slowing: Vec<_> = (0..50).map(|i| readings(i as f64 * 0.01, 0.1 - 0.001 * i as f64, 1.0)).collect();
+        assert!(!at_rest(&slowing), "still slowing from 0.1 m/s");
+        let sideways = [(0.0, SensorReadings { lateral_velocity: 0.04, ..SensorReadings::default() })];
+        assert!(!at_rest(&sideways));
     }
 
     #[test]
