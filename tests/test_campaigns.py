@@ -364,7 +364,11 @@ def test_an_error_handing_on_a_result_leaves_the_missions_in_flight(monkeypatch)
     class RecordingPool(engine.ProcessPoolExecutor):
         def shutdown(self, wait=True, **options):
             waits.append(wait)
+            workers = list((self._processes or {}).values())
             super().shutdown(wait=wait, **options)
+            if not wait:  # the slow mission would fly on, a core taken from the tests after
+                for worker in workers:
+                    worker.terminate()
 
     monkeypatch.setattr(engine, "ProcessPoolExecutor", RecordingPool)
     scenario = ubnav.load_scenario("paper-five-obstacles").to_toml()

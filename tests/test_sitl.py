@@ -301,10 +301,12 @@ def test_a_killed_autopilot_is_link_lost_with_the_record_complete(fixture: str, 
     assert record["steps"] >= 1 and (run / "mission.mcap").stat().st_size > 0
     # Silent telemetry is stale after mavlink.telemetry_timeout (0.5 s): from the hold on, the
     # estimate must not fly on at the last speed (into the geofence, as it once did).
+    # (ArduCopter's TCP link closes at once: link_lost without a hold.)
     held = [record["flight_start"] + e["time"] for e in record["events"] if e["kind"] == "link_hold"]
+    assert held or fixture == "arducopter", record["events"]
     trajectory = record["trajectory"]
     after = [p[:2] for t, p in zip(trajectory["time"], trajectory["estimated_pose"]) if held and t >= held[0]]
-    assert not after or math.dist(after[0], after[-1]) < 0.05, (after[0], after[-1])
+    assert max((math.dist(after[0], p) for p in after), default=0.0) < 0.05, after
 
 
 # Where ArduCopter's SITL puts its home (and where a GPS-denied estimator is told its origin is).

@@ -408,6 +408,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
             raise ValueError("give either --vehicle or --log, not both")
         check_connection(args.vehicle)
         identified = identify_vehicle(scenario, args.vehicle, Path(args.logs) if args.logs else None)
+        if identified["unrested"]:
+            errors.print(Text.assemble(("warning: ", "bold yellow"), f"the vehicle was not at rest within 4 s before the steps {', '.join(identified['unrested'])}: their responses start from a moving vehicle"))
         text = as_toml(identified["step_response"], identified["noise"], heading_flown=identified["heading_identified"])
     else:
         text = as_toml(identify(scenario, Path(args.log) if args.log else None, args.loop))

@@ -87,6 +87,8 @@ pub struct Identified {
     pub heading_flown: bool,
     pub noise: HoverNoise,
     pub logs: Vec<(String, Vec<LogSample>)>,
+    /// The steps begun before the vehicle came to rest (within `REST_TIMEOUT`).
+    pub unrested: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -143,9 +145,12 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, sizes: &StepSizes,
     let mut tables: Vec<(Loop, &str, Vec<f64>)> = Vec::new();
     let mut logs = Vec::new();
     let turns = actions_turn(scenario);
+    let mut unrested = Vec::new();
     for step in steps(sizes, turns) {
         driver.hold_over(&mut controller, &reference, home, SETTLE - BEFORE_STEP, abort, fence, step.name)?;
-        driver.come_to_rest(&mut controller, &reference, home, abort, fence, step.name)?;
+        if !driver.come_to_rest(&mut controller, &reference, home, abort, fence, step.name)? {
+            unrested.push(step.name.to_owned());
+        }
         let epoch = Instant::now();
         let before = driver.fly_logged(&mut controller, &reference, BEFORE_STEP, abort, fence, step.name, epoch)?;
         let during_reference = Reference { forward_velocity: step.forward, lateral_velocity: step.lateral, heading: reference.heading + if step.which == Loop::Heading { step.change } else { 0.0 }, altitude: reference.altitude + if step.which == Loop::Altitude { step.change } else { 0.0 } };
@@ -169,7 +174,7 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, sizes: &StepSizes,
     };
     let heading = || if turns { of(Loop::Heading) } else { Ok(scenario.step_response.heading.clone()) };
     let step_response = (|| Ok(StepResponse { dt, velocity: of(Loop::Velocity)?, heading: heading()?, altitude: of(Loop::Altitude)? }))();
-    Ok(Identified { step_response, heading_flown: turns, noise, logs })
+    Ok(Identified { step_response, heading_flown: turns, noise, logs, unrested })
 }
 
 /// The loop's reference and measured state over the hover before a step and the step itself
@@ -219,7 +224,10 @@ fn hover_noise(readings: &[(f64, SensorReadings)]) -> HoverNoise {
 /// Whether the mean horizontal velocity of `readings` is below `REST_SPEED`: the mean, as the
 /// estimator's velocity is noisier than that in a steady hover.
 fn at_rest(readings: &[(f64, SensorReadings)]) -> bool {
-    let n = readings.len().max(1) as f64;
+    if readings.is_empty() {
+        return false;
+    }
+    let n = readings.len() as f64;
     let mean = |v: fn(&SensorReadings) -> f64| readings.iter().map(|(_, r)| v(r)).sum::<f64>() / n;
     mean(|r| r.forward_velocity).hypot(mean(|r| r.lateral_velocity)) < REST_SPEED
 }
@@ -245,16 +253,17 @@ impl MavlinkDriver {
     }
 
     /// Holds over `home` ([`Self::hold_over`]: a vehicle told to stand still drifts) in windows
-    /// of `REST_WINDOW` until it is at rest ([`at_rest`]), for at most `REST_TIMEOUT`.
+    /// of `REST_WINDOW` until it is at rest ([`at_rest`]), for at most `REST_TIMEOUT`; whether
+    /// it came to rest.
     #[allow(clippy::too_many_arguments)]
-    fn come_to_rest(&mut self, controller: &mut MotionController, reference: &Reference, home: [f64; 2], abort: &AtomicBool, fence: &Aabb, step: &str) -> Result<(), IdentifyError> {
+    fn come_to_rest(&mut self, controller: &mut MotionController, reference: &Reference, home: [f64; 2], abort: &AtomicBool, fence: &Aabb, step: &str) -> Result<bool, IdentifyError> {
         let until = Instant::now() + Duration::from_secs_f64(REST_TIMEOUT);
         while Instant::now() < until {
             if at_rest(&self.hold_over(controller, reference, home, REST_WINDOW, abort, fence, step)?) {
-                break;
+                return Ok(true);
             }
         }
-        Ok(())
+        Ok(false)
     }
 
     /// Flies `reference` under the motion control module for `seconds`, as a mission's command
@@ -317,6 +326,7 @@ mod tests {
         assert!(!at_rest(&slowing), "still slowing from 0.1 m/s");
         let sideways = [(0.0, SensorReadings { lateral_velocity: 0.04, ..SensorReadings::default() })];
         assert!(!at_rest(&sideways));
+        assert!(!at_rest(&[]), "nothing read is no rest");
     }
 
     #[test]

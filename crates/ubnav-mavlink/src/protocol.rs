@@ -373,7 +373,7 @@ mod tests {
     }
 
     #[test]
-    fn a_drag_feed_forward_is_the_horizontal_velocity_times_it() {
+    fn a_drag_feed_forward_is_the_velocity_times_it() {
         let config = Mavlink { drag_feedforward: 1.5, ..scenario().mavlink };
         let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::Px4, &command(), 0.0, (1, 1)) else { panic!() };
         assert!((m.afx - 0.45).abs() < 1e-6 && (m.afy - 0.9).abs() < 1e-6 && (m.afz + 0.6).abs() < 1e-6, "{m:?}");
@@ -470,7 +470,7 @@ mod tests {
         t.absorb(&MavMessage::ATTITUDE(ATTITUDE_DATA { yaw: 0.0, ..ATTITUDE_DATA::DEFAULT }));
         let stale_after = Duration::from_millis(500);
         assert!((t.take_readings(&model, origin, stale_after).forward_velocity - 0.6).abs() < 1e-6);
-        t.velocity_at = Instant::now().checked_sub(Duration::from_millis(600));
+        t.velocity_at = Some(Instant::now().checked_sub(Duration::from_millis(600)).expect("a monotonic clock 600 ms past its origin"));
         let r = t.take_readings(&model, origin, stale_after);
         assert_eq!((r.forward_velocity, r.lateral_velocity), (0.0, 0.0), "{r:?}");
         assert!((r.altitude - 0.7).abs() < 1e-6 && r.heading.abs() > 1.0, "the rest is the last known: {r:?}");

@@ -83,6 +83,7 @@ pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str,
     noise.set_item("samples", n.samples)?;
     d.set_item("noise", noise)?;
     d.set_item("heading_identified", identified.heading_flown)?;
+    d.set_item("unrested", identified.unrested.clone())?;
     let logs = PyDict::new(py);
     for (name, log) in &identified.logs {
         logs.set_item(name, log.iter().map(|s| [s.time, s.reference, s.measured]).collect::<Vec<_>>())?;

@@ -419,9 +419,10 @@ pub enum CommandPath {
 #[serde(deny_unknown_fields)]
 pub struct Mavlink {
     pub command: CommandPath,
-    /// The velocity path's acceleration feed-forward per m/s of horizontal velocity setpoint
-    /// (1/s): the airframe's linear drag per unit mass, which a velocity loop short of integral
-    /// action otherwise leaves it behind its setpoint for. 0 sends no acceleration.
+    /// The velocity path's acceleration feed-forward per m/s of velocity setpoint, the climb
+    /// rate included (1/s): the airframe's linear drag per unit mass. Without it a velocity loop
+    /// with little integral action leaves the vehicle short of its setpoint. 0 sends no
+    /// acceleration.
     pub drag_feedforward: f64,
     /// Setpoints per second, streamed whatever the planner does (Hz).
     pub setpoint_rate: f64,

@@ -268,10 +268,21 @@ fn failsafe_and_mavlink_sections_are_validated() {
 }
 
 #[test]
+fn a_telemetry_timeout_must_end_before_the_link_hold() {
+    for value in ["2.0", "0.01"] {
+        let e = error_of(&with(&format!("[mavlink]\ntelemetry_timeout = {value}")));
+        assert_eq!(e.field, "mavlink.telemetry_timeout");
+        assert!(e.problem.contains("shorter than failsafe.link_hold_after (2 s)"), "{e}");
+    }
+}
+
+#[test]
 fn a_negative_drag_feed_forward_is_refused() {
     let e = error_of(&with("[mavlink]\ndrag_feedforward = -1.0"));
     assert_eq!(e.field, "mavlink.drag_feedforward");
     assert!(e.problem.contains("[0, 10]"), "{e}");
+    let e = error_of(&with("[mavlink]\ncommand = \"rates\"\ndrag_feedforward = 1.0"));
+    assert!(e.field == "mavlink.drag_feedforward" && e.problem.contains("velocity\" only"), "{e}");
 }
 
 #[test]

@@ -232,7 +232,18 @@ fn flight_system(s: &Scenario) -> Check {
         return fail("failsafe.link_land_after", format!("must be longer than failsafe.link_hold_after ({} s), got {}", f.link_hold_after, f.link_land_after));
     }
     non_negative("failsafe.geofence_margin", f.geofence_margin)?;
-    mavlink(&s.mavlink)
+    mavlink(&s.mavlink)?;
+    telemetry_timeout(s.mavlink.telemetry_timeout, f.link_hold_after)
+}
+
+/// A stale velocity must be dropped before the link hold starts (else the hold carries the
+/// estimate on at the last speed) and not before a few readings of the 50 Hz telemetry
+/// could have arrived.
+fn telemetry_timeout(timeout: f64, link_hold_after: f64) -> Check {
+    if timeout < 0.05 || timeout >= link_hold_after {
+        return fail("mavlink.telemetry_timeout", format!("must be at least 0.05 s (the telemetry comes at 50 Hz) and shorter than failsafe.link_hold_after ({link_hold_after} s), got {timeout}"));
+    }
+    Ok(())
 }
 
 fn mavlink(m: &Mavlink) -> Check {
@@ -251,6 +262,9 @@ fn mavlink(m: &Mavlink) -> Check {
     finite("mavlink.drag_feedforward", m.drag_feedforward)?;
     if !(0.0..=10.0).contains(&m.drag_feedforward) {
         return fail("mavlink.drag_feedforward", format!("must be in [0, 10] (1/s: drag per unit mass), got {}", m.drag_feedforward));
+    }
+    if m.drag_feedforward > 0.0 && m.command == CommandPath::Rates {
+        return fail("mavlink.drag_feedforward", "applies to command = \"velocity\" only (the rates path sends no velocity)".to_owned());
     }
     if let Some(o) = &m.origin {
         each("mavlink.origin", o, finite)?;
