@@ -190,8 +190,10 @@ def test_a_cut_link_holds_then_lands(tmp_path: Path):
         # The fake PX4 stops hearing setpoints too: its offboard-loss failsafe holds.
         assert fake.wait_for("mode AUTO.LOITER"), fake.lines
     assert record["outcome"] == "link_lost"
-    assert kinds(record) == ["link_hold", "link_lost", "land"]
-    hold, lost = record["events"][0]["time"], record["events"][1]["time"]
+    # The telemetry stops with the heartbeats: stale after mavlink.telemetry_timeout (0.5 s).
+    assert kinds(record) == ["telemetry_stale", "link_hold", "link_lost", "land"]
+    stale, hold, lost = (e["time"] for e in record["events"][:3])
+    assert 0.6 < hold - stale < 1.3, "stale from 0.5 s of silence, held from 1.5 s"
     assert 1.3 < lost - hold < 1.8, "held from 1.5 s of silence, landed after 3 s"
     assert all(s["action"] is None for s in record["records"] if s["time"] > hold + 1e-6)
 

@@ -398,6 +398,10 @@ impl VehicleDriver for MavlinkDriver {
         shared.heartbeat.map(|h| h.at.elapsed().as_secs_f64())
     }
 
+    fn telemetry_stale(&self) -> bool {
+        self.link.shared().telemetry.velocity_at.is_some_and(|at| at.elapsed() > self.stale_after)
+    }
+
     fn dropped_readings(&self) -> usize {
         self.link.shared().telemetry.dropped
     }

@@ -94,6 +94,8 @@ pub struct Mission<'a, D: VehicleDriver> {
     geofence: Aabb,
     /// Whether the link's silence has the vehicle holding position.
     link_hold: bool,
+    /// Whether the velocity readings have stopped while the link lives (an event on each change).
+    telemetry_stale: bool,
     /// Set by the operator (Ctrl-C, an abort call) to land and end the mission.
     abort: Arc<AtomicBool>,
     hook: observer::Hook<'a>,
@@ -135,6 +137,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             started_at: None,
             geofence: model.region().inflated(scenario.failsafe.geofence_margin),
             link_hold: false,
+            telemetry_stale: false,
             abort: Arc::new(AtomicBool::new(false)),
             hook: observer::Hook::new(None, scenario),
             epoch: None,
@@ -469,6 +472,13 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let (kind, detail) = if hold { ("link_hold", format!("no heartbeat for {silence:.1} s: holding position")) } else { ("link_restored", "heartbeat back: resuming".to_owned()) };
             self.record.event(now, kind, &detail);
             self.link_hold = hold;
+        }
+        // A silent link stales every reading: while it holds, only the hold is news.
+        let stale = self.driver.telemetry_stale();
+        if !hold && stale != self.telemetry_stale {
+            let (kind, detail) = if stale { ("telemetry_stale", "the velocity readings stopped: odometry takes the vehicle as still") } else { ("telemetry_restored", "velocity readings back") };
+            self.record.event(now, kind, detail);
+            self.telemetry_stale = stale;
         }
         None
     }

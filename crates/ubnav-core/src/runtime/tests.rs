@@ -383,6 +383,8 @@ struct FaultyLink {
     sim: SimVehicle,
     time: f64,
     silent: Option<(f64, f64)>,
+    /// When the velocity readings are stale, the link alive.
+    stale: Option<(f64, f64)>,
     false_fix: Option<(f64, Vec3)>,
     abort: Option<(f64, Arc<AtomicBool>)>,
     landed: bool,
@@ -390,7 +392,7 @@ struct FaultyLink {
 
 impl FaultyLink {
     fn new(sim: SimVehicle) -> Self {
-        Self { sim, time: 0.0, silent: None, false_fix: None, abort: None, landed: false }
+        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, landed: false }
     }
 }
 
@@ -424,6 +426,9 @@ impl VehicleDriver for FaultyLink {
             Some((from, until)) if self.time >= from && self.time < until => self.time - from,
             _ => 0.0,
         })
+    }
+    fn telemetry_stale(&self) -> bool {
+        self.stale.is_some_and(|(from, until)| self.time >= from && self.time < until)
     }
     fn land(&mut self) -> Result<(), DriverError> {
         self.landed = true;
@@ -464,6 +469,28 @@ fn a_silent_link_holds_then_lands() {
     let at = |t: f64| r.trajectory.true_pose[r.trajectory.time.iter().position(|x| *x >= t + 5.0).unwrap()];
     let (a, b) = (at(hold + 1.0), at(lost - 0.1));
     assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 0.2, "{a:?} → {b:?}");
+}
+
+#[test]
+fn stale_telemetry_on_a_live_link_is_recorded_and_the_mission_goes_on() {
+    let sc = scenario("paper-five-obstacles");
+    // Hover 5 s; the readings stop 1 s into the flight for 1.5 s.
+    let (r, _) = failsafe_mission(&sc, |l| l.stale = Some((6.0, 7.5)));
+    assert_eq!(r.outcome, Outcome::Detected, "{:?}", r.events);
+    assert_eq!(kinds(&r), ["telemetry_stale", "telemetry_restored"]);
+    assert!((r.events[0].time - 1.0).abs() < 0.02 && (r.events[1].time - 2.5).abs() < 0.02, "{:?}", r.events);
+}
+
+#[test]
+fn a_silent_link_stales_the_telemetry_then_holds() {
+    let sc = scenario("paper-five-obstacles");
+    let (r, _) = failsafe_mission(&sc, |l| {
+        l.silent = Some((7.0, f64::INFINITY));
+        l.stale = Some((7.5, f64::INFINITY));
+    });
+    // The readings stop 0.5 s after the heartbeats, as a dead autopilot's do; no restoration
+    // is claimed at the hold.
+    assert_eq!(kinds(&r), ["telemetry_stale", "link_hold", "link_lost", "land"], "{:?}", r.events);
 }
 
 #[test]

@@ -73,6 +73,10 @@ impl<D: VehicleDriver> VehicleDriver for WithCamera<'_, D> {
         self.driver.link_silence()
     }
 
+    fn telemetry_stale(&self) -> bool {
+        self.driver.telemetry_stale()
+    }
+
     fn dropped_readings(&self) -> usize {
         self.driver.dropped_readings()
     }

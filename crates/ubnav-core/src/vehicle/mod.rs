@@ -138,6 +138,12 @@ pub trait VehicleDriver {
         None
     }
 
+    /// Whether the vehicle's velocity readings stopped coming while its link lives (the
+    /// MAVLink driver's `mavlink.telemetry_timeout`): odometry then takes it as still.
+    fn telemetry_stale(&self) -> bool {
+        false
+    }
+
     /// How many sensor values from the vehicle were out of their range and dropped.
     fn dropped_readings(&self) -> usize {
         0
