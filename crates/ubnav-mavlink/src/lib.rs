@@ -399,7 +399,7 @@ impl VehicleDriver for MavlinkDriver {
     }
 
     fn telemetry_stale(&self) -> bool {
-        self.link.shared().telemetry.velocity_at.is_some_and(|at| at.elapsed() > self.stale_after)
+        self.link.shared().telemetry.velocity_stale(self.stale_after)
     }
 
     fn dropped_readings(&self) -> usize {

@@ -281,9 +281,14 @@ impl Telemetry {
         self.distance.or_else(|| self.position_ned.map(|p| frames::ned_to_world(p, origin)[2]))
     }
 
+    /// Whether the last velocity reading is older than `stale_after` (none read yet is not).
+    pub fn velocity_stale(&self, stale_after: Duration) -> bool {
+        self.velocity_at.is_some_and(|at| at.elapsed() > stale_after)
+    }
+
     /// The velocity (NED), unless it is older than `stale_after`.
     fn fresh_velocity(&self, stale_after: Duration) -> Option<Vec3> {
-        self.velocity_ned.filter(|_| self.velocity_at.is_some_and(|at| at.elapsed() <= stale_after))
+        self.velocity_ned.filter(|_| !self.velocity_stale(stale_after))
     }
 
     /// The sensor readings, taking the detections out (each is read once). A tag the scenario
