@@ -161,6 +161,9 @@ class Observer:
 # its default climb shaping; with tests/sitl_arducopter.parm's, kp 1.9 settles a 0.3 m step within
 # the action (1.5 reached 0.72 of it on the defaults). PX4 keeps 1.5.
 CONTROL = {"arducopter": "\n[control.altitude]\nkp = 1.9\n", "px4": "\n[control.altitude]\nkp = 1.5\n"}
+# The rounds of manoeuvres `ubnav identify --vehicle` flies on each SITL: PX4's single velocity
+# steps scatter about +-0.1 around their mean (its estimator's velocity is GNSS-driven).
+IDENTIFY_REPEATS = {"arducopter": 1, "px4": 4}
 # The [step_response] tables and hover noise `ubnav identify --vehicle` measured on a SITL, which
 # its missions fly with (PX4's do not settle within an action yet: none).
 STEP_RESPONSES = {"arducopter": ROOT / "tests" / "sitl_arducopter_step_response.toml"}

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, IDENTIFY_REPEATS, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -57,7 +57,7 @@ class Vehicle:
     def identify(self, base: str) -> tuple[int, Path, dict]:
         """``ubnav identify --vehicle`` on ``base`` from where the vehicle stands (its tables
         to ``tables.toml``, its logs to ``logs/``); its exit code, directory and scenario."""
-        process, observer, run, scenario = self.launch(base, (START[0], START[1] - 2.0, 0.15), "", CONTROL[self.autopilot.kind], lambda run, path: ("identify", path, "--vehicle", self.autopilot.connection, "--out", str(run / "tables.toml"), "--logs", str(run / "logs")))
+        process, observer, run, scenario = self.launch(base, (START[0], START[1] - 2.0, 0.15), "", CONTROL[self.autopilot.kind], lambda run, path: ("identify", path, "--vehicle", self.autopilot.connection, "--out", str(run / "tables.toml"), "--logs", str(run / "logs"), "--repeats", str(IDENTIFY_REPEATS[self.autopilot.kind])))
         code, _ = self.finish(process, observer, run)
         return code, run, scenario
 
@@ -167,7 +167,9 @@ def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request)
     assert 0.0 < sensors["velocity_sd"] < 0.2 and 0.0 < sensors["heading_sd_deg"] < 3.0 and 0.0 < sensors["altitude_sd"] < 0.1, sensors
     # Each step's log: the state moved at least half way to its reference within the action.
     logs = {p.stem: [[float(v) for v in line.split(",")] for line in p.read_text().splitlines()[1:]] for p in (run / "logs").glob("*.csv")}
-    assert sorted(logs) == sorted(["forward", "backward", "left", "right", "climb", "descend"]), "no action turns: no turn is flown"
+    steps = ["forward", "backward", "left", "right", "climb", "descend"]
+    rounds = IDENTIFY_REPEATS[vehicle.autopilot.kind]
+    assert sorted(logs) == sorted(steps + [f"{name}-{r}" for r in range(2, rounds + 1) for name in steps]), "no action turns: no turn is flown"
     for name, rows in logs.items():
         changed = next(i for i, row in enumerate(rows) if row[1] != rows[0][1])
         start, reference = rows[changed - 1][2], rows[changed][1]

@@ -323,21 +323,24 @@ def test_identify_over_mavlink_measures_the_vehicles_own_tables(tmp_path: Path):
     # (and so the loop's latency) depends on the machine's load, so what is checked is what holds
     # on any machine: the tables are the mean of the logged steps' responses, each step moved the
     # state the commanded way, and the tables are a valid scenario's (settled by the action's end).
+    # Two rounds of the manoeuvres: each table is the mean over both rounds' steps.
     path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
     # A confirmation waits for the fake's next heartbeat, 1 s apart: QUICK's 1 s command time-out
     # raced it (the arming was refused as unconfirmed under load).
     path.write_text(path.read_text().replace("command_timeout = 1.0", "command_timeout = 3.0"))
     port, out, logs = free_port(), tmp_path / "tables.toml", tmp_path / "logs"
     with fake_px4(path, FAR, port) as fake:
-        code = main(["identify", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--out", str(out), "--logs", str(logs)])
+        code = main(["identify", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--out", str(out), "--logs", str(logs), "--repeats", "2"])
         assert fake.wait_for("mode AUTO.LAND"), fake.lines
     assert code == 0
     identified = json.loads(ubnav.Scenario.from_toml(dict(builtin_scenarios())["paper-five-obstacles"] + out.read_text()).to_json())
     # Table 1's actions all keep the start's heading: the turns are not flown, the heading table
     # is the scenario's (and says so).
-    assert sorted(p.stem for p in logs.glob("*.csv")) == sorted(["forward", "backward", "left", "right", "climb", "descend"])
-    assert "# heading: the scenario's own table, not flown" in out.read_text()
     steps = {"velocity": ["forward", "backward", "left", "right"], "altitude": ["climb", "descend"]}
+    steps = {loop: names + [f"{name}-2" for name in names] for loop, names in steps.items()}
+    assert sorted(p.stem for p in logs.glob("*.csv")) == sorted(steps["velocity"] + steps["altitude"])
+    assert "# heading: the scenario's own table, not flown" in out.read_text()
+    assert "over 2 rounds of the manoeuvres" in out.read_text()
     for loop, names in steps.items():
         responses = []
         for name in names:
@@ -357,3 +360,8 @@ def test_identify_refuses_a_bad_vehicle_or_two_sources(tmp_path: Path, capsys):
     log.write_text("time,reference,measured\n0,0,0\n")
     assert main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:14540", "--log", str(log)]) == 2
     assert "either --vehicle or --log" in capsys.readouterr().err
+    assert main(["identify", "paper-five-obstacles", "--repeats", "2"]) == 2
+    assert "--repeats needs --vehicle" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:14540", "--repeats", "11"])
+    assert "--repeats: must be a whole number from 1 to 10, got 11" in capsys.readouterr().err

@@ -6,6 +6,7 @@ from typing import Any, Literal, Protocol, TypeVar
 
 __version__: str
 MAX_THREADS: int
+MAX_IDENTIFY_REPEATS: int
 
 SolverName = Literal["pomcp", "abt"]
 """A registered solver's name (the core's list, ``SOLVERS``; a test keeps the two equal)."""
@@ -311,11 +312,13 @@ def identify_simulated(scenario: Scenario) -> dict[str, Any]:
 def response_from_log(time: Sequence[float], reference: Sequence[float], measured: Sequence[float], dt: float, duration: float) -> list[float]:
     """The normalised response after the log's first reference change, every dt for duration s."""
 
-def identify_vehicle(scenario: Scenario, connection: str, *, abort: MissionAbort | None = None) -> dict[str, Any]:
-    """The step-response manoeuvres flown on the MAVLink vehicle at ``connection``: a dict with
+def identify_vehicle(scenario: Scenario, connection: str, *, repeats: int = 1, abort: MissionAbort | None = None) -> dict[str, Any]:
+    """``repeats`` rounds (1 to ``MAX_IDENTIFY_REPEATS``) of the step-response manoeuvres flown
+    on the MAVLink vehicle at ``connection``, each table the mean of its loop's steps: a dict with
     ``step_response`` (dt, velocity, heading, altitude; None with the reason in ``problem`` when a
     loop does not settle within an action), ``noise`` (velocity_sd, heading_sd_deg, altitude_sd,
-    samples), ``heading_identified`` and ``logs`` (each step's [time, reference, measured] rows).
+    samples), ``heading_identified``, ``unrested`` (the steps begun before the vehicle was at rest)
+    and ``logs`` (each step's [time, reference, measured] rows; the later rounds' as ``forward-2``).
     Ctrl-C or ``abort.abort()`` lands the vehicle (KeyboardInterrupt)."""
 
 

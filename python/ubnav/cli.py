@@ -17,7 +17,7 @@ from rich.text import Text
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from ubnav._core import MAX_THREADS, Error, UavModel, __version__, check_connection, scenario_routes, seconds_problem, solver_catalog
+from ubnav._core import MAX_IDENTIFY_REPEATS, MAX_THREADS, Error, UavModel, __version__, check_connection, scenario_routes, seconds_problem, solver_catalog
 from ubnav.files import write_text
 from ubnav.benchmarking import SOLVERS, run_bench, run_benchmark
 from ubnav.engine import CampaignError
@@ -59,6 +59,7 @@ COUNT = _whole_number(1, U64_MAX, "a whole number from 1 to 2**64 - 1")
 SIZE = _whole_number(1, USIZE_MAX, "a whole number from 1 to 2**64 - 1" if USIZE_MAX == U64_MAX else f"a whole number from 1 to {USIZE_MAX}")
 PORT = _whole_number(1, 65535, "a port number from 1 to 65535")
 THREADS = _whole_number(1, MAX_THREADS, f"a whole number from 1 to {MAX_THREADS}")
+REPEATS = _whole_number(1, MAX_IDENTIFY_REPEATS, f"a whole number from 1 to {MAX_IDENTIFY_REPEATS}")
 
 
 def _seconds(text: str) -> float:
@@ -407,11 +408,13 @@ def cmd_identify(args: argparse.Namespace) -> int:
         if args.log is not None:
             raise ValueError("give either --vehicle or --log, not both")
         check_connection(args.vehicle)
-        identified = identify_vehicle(scenario, args.vehicle, Path(args.logs) if args.logs else None)
+        identified = identify_vehicle(scenario, args.vehicle, Path(args.logs) if args.logs else None, repeats=args.repeats)
         if identified["unrested"]:
             errors.print(Text.assemble(("warning: ", "bold yellow"), f"the vehicle was not at rest within 4 s before the steps {', '.join(identified['unrested'])}: their responses start from a moving vehicle"))
-        text = as_toml(identified["step_response"], identified["noise"], heading_flown=identified["heading_identified"])
+        text = as_toml(identified["step_response"], identified["noise"], heading_flown=identified["heading_identified"], repeats=args.repeats)
     else:
+        if args.repeats != 1:
+            raise ValueError("--repeats needs --vehicle: the simulator's steps do not scatter")
         text = as_toml(identify(scenario, Path(args.log) if args.log else None, args.loop))
     if args.out:
         write_text(Path(args.out), text, "step-response tables")
@@ -563,6 +566,7 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--loop", choices=LOOPS, help="which loop the log's step is on (with --log)")
     ident.add_argument("--vehicle", metavar="CONNECTION", help="fly the step-response manoeuvres on a MAVLink vehicle (as `ubnav run --vehicle`) and measure its tables and hover noise")
     ident.add_argument("--logs", metavar="DIR", help="with --vehicle: write each step's log to DIR/STEP.csv")
+    ident.add_argument("--repeats", type=REPEATS, default=1, metavar="N", help="with --vehicle: fly the manoeuvres N times, each table the mean of all its loop's steps (for a vehicle whose single steps scatter; default 1)")
     ident.add_argument("--out", metavar="FILE", help="write the tables to FILE instead of printing them")
     ident.set_defaults(run=cmd_identify)
 

@@ -49,28 +49,31 @@ def identify(scenario: Scenario, log: Path | None = None, loop: str | None = Non
     return tables
 
 
-def identify_vehicle(scenario: Scenario, connection: str, logs: Path | None = None, abort: _core.MissionAbort | None = None) -> dict:
-    """The step-response tables and the hover noise measured by flying the manoeuvres on the
-    MAVLink vehicle at ``connection`` (docs/vehicles.md); each step's log is written to
+def identify_vehicle(scenario: Scenario, connection: str, logs: Path | None = None, abort: _core.MissionAbort | None = None, repeats: int = 1) -> dict:
+    """The step-response tables and the hover noise measured by flying ``repeats`` rounds of
+    the manoeuvres on the MAVLink vehicle at ``connection`` (docs/vehicles.md), each table the
+    mean of all its loop's steps; each step's log is written to
     ``logs/STEP.csv`` (columns time,reference,measured, readable by ``ubnav identify --log``)
     when ``logs`` is given, also when a loop does not settle within an action (a ValueError
     with each step's table)."""
-    identified = _core.identify_vehicle(scenario, connection, abort=abort)
+    identified = _core.identify_vehicle(scenario, connection, repeats=repeats, abort=abort)
     if logs is not None:
         logs.mkdir(parents=True, exist_ok=True)
         for name, rows in identified["logs"].items():
             text = "time,reference,measured\n" + "".join(f"{t:.6f},{r:.6f},{m:.6f}\n" for t, r, m in rows)
             (logs / f"{name}.csv").write_text(text)
     if identified["step_response"] is None:
-        raise ValueError(f"no step-response tables: {identified['problem']}" + (f" (the logs are in {logs})" if logs is not None else ""))
+        unrested = f"; begun before the vehicle was at rest: {', '.join(identified['unrested'])}" if identified["unrested"] else ""
+        raise ValueError(f"no step-response tables: {identified['problem']}{unrested}" + (f" (the logs are in {logs})" if logs is not None else ""))
     return identified
 
 
-def as_toml(tables: dict, noise: dict | None = None, heading_flown: bool = True) -> str:
+def as_toml(tables: dict, noise: dict | None = None, heading_flown: bool = True, repeats: int = 1) -> str:
     row = lambda values: "[" + ", ".join(f"{v:.3f}" for v in values) + "]"  # noqa: E731
     unflown = "# heading: the scenario's own table, not flown (no action turns the vehicle, so no mission steps this loop)\n"
     body = "\n".join(("" if heading_flown or name != "heading" else unflown) + f"{name} = {row(tables[name])}" for name in LOOPS)
-    text = f"[step_response]\ndt = {tables['dt']}\n{body}\n"
+    rounds = f"# Each table the mean of its loop's steps over {repeats} rounds of the manoeuvres.\n" if repeats > 1 else ""
+    text = f"[step_response]\n{rounds}dt = {tables['dt']}\n{body}\n"
     if noise is not None:
         text += f"\n[sensors]\n# The spread of the vehicle's readings in a hover ({noise['samples']} samples).\n"
         text += "".join(f"{key} = {noise[key]:.4f}\n" for key in ("velocity_sd", "heading_sd_deg", "altitude_sd"))

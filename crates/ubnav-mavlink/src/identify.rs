@@ -4,8 +4,9 @@
 //! step from hover: a velocity step forward, backward, left and right, a turn each way (when an
 //! action turns the vehicle) and a climb and a descent, each of the scenario's largest size for
 //! one action, with a hover between them. Each step's log gives a normalised response
-//! (`ubnav_core::identify::response_from_log`); the steps of one loop are averaged. It lands at
-//! the end, and on any failure or interruption.
+//! (`ubnav_core::identify::response_from_log`); the steps of one loop are averaged, over
+//! several rounds of the manoeuvres for a vehicle whose single steps scatter. It lands at the
+//! end, and on any failure or interruption.
 
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
@@ -36,6 +37,8 @@ const BEFORE_STEP: f64 = 0.5;
 const REST_WINDOW: f64 = 0.5;
 const REST_SPEED: f64 = 0.03;
 const REST_TIMEOUT: f64 = 4.0;
+/// The most rounds of the manoeuvres one identification flies (each takes about a minute).
+pub const MAX_REPEATS: usize = 10;
 
 /// One manoeuvre: a step of one loop from hover.
 #[derive(Debug, Clone, Copy)]
@@ -99,6 +102,8 @@ pub enum IdentifyError {
     Takeoff(#[from] TakeoffEnd),
     #[error("the manoeuvres need room the scenario's region does not have: {0}")]
     Room(String),
+    #[error("repeats must be 1 to {MAX_REPEATS} rounds of the manoeuvres, not {0}")]
+    Repeats(usize),
     #[error("{0} during the manoeuvres; landing")]
     Interrupted(String),
     #[error("the vehicle left the scenario's flying region during the `{step}` step (estimated at {position}); landing")]
@@ -108,8 +113,12 @@ pub enum IdentifyError {
 }
 
 /// Flies the manoeuvres on the vehicle at `connection` and measures the `[step_response]`
-/// tables on the scenario's `dt` and action duration; lands at the end whatever happens.
-pub fn identify_vehicle(connection: &str, scenario: &Scenario, abort: &AtomicBool) -> Result<Identified, IdentifyError> {
+/// tables on the scenario's `dt` and action duration, `repeats` rounds of them; lands at the
+/// end whatever happens.
+pub fn identify_vehicle(connection: &str, scenario: &Scenario, repeats: usize, abort: &AtomicBool) -> Result<Identified, IdentifyError> {
+    if !(1..=MAX_REPEATS).contains(&repeats) {
+        return Err(IdentifyError::Repeats(repeats));
+    }
     let sizes = StepSizes::of(scenario).map_err(IdentifyError::Room)?;
     let fence = Aabb::new(scenario.region.min, scenario.region.max).inflated(scenario.failsafe.geofence_margin);
     check_room(scenario, &sizes)?;
@@ -117,7 +126,7 @@ pub fn identify_vehicle(connection: &str, scenario: &Scenario, abort: &AtomicBoo
     let mut driver = MavlinkDriver::connect(connection, scenario, model)?;
     let hover = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading: scenario.uav.heading_deg.to_radians(), altitude: scenario.uav.start[2] };
     driver.take_off(hover, abort)?;
-    let flown = fly_steps(&mut driver, scenario, &sizes, hover, &fence, abort);
+    let flown = fly_steps(&mut driver, scenario, &rounds(&sizes, actions_turn(scenario), repeats), hover, &fence, abort);
     let _ = driver.land();
     flown
 }
@@ -135,7 +144,13 @@ fn check_room(scenario: &Scenario, sizes: &StepSizes) -> Result<(), IdentifyErro
     Ok(())
 }
 
-fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, sizes: &StepSizes, hover: Reference, fence: &Aabb, abort: &AtomicBool) -> Result<Identified, IdentifyError> {
+/// The steps of `repeats` rounds, each with its label: the step's name, and in the later rounds
+/// the round's number (`forward-2`).
+fn rounds(sizes: &StepSizes, turns: bool, repeats: usize) -> Vec<(String, Step)> {
+    (1..=repeats).flat_map(|round| steps(sizes, turns).into_iter().map(move |step| (if round == 1 { step.name.to_owned() } else { format!("{}-{round}", step.name) }, step))).collect()
+}
+
+fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, rounds: &[(String, Step)], hover: Reference, fence: &Aabb, abort: &AtomicBool) -> Result<Identified, IdentifyError> {
     let mut controller = MotionController::new(&scenario.control);
     let (dt, duration) = (scenario.step_response.dt, scenario.actions.duration);
     let mut reference = hover;
@@ -144,22 +159,22 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, sizes: &StepSizes,
     let noise = hover_noise(&quiet);
     let mut tables: Vec<(Loop, &str, Vec<f64>)> = Vec::new();
     let mut logs = Vec::new();
-    let turns = actions_turn(scenario);
+    let turns = rounds.iter().any(|(_, step)| step.which == Loop::Heading);
     let mut unrested = Vec::new();
-    for step in steps(sizes, turns) {
-        driver.hold_over(&mut controller, &reference, home, SETTLE - BEFORE_STEP, abort, fence, step.name)?;
-        if !driver.come_to_rest(&mut controller, &reference, home, abort, fence, step.name)? {
-            unrested.push(step.name.to_owned());
+    for (label, step) in rounds {
+        driver.hold_over(&mut controller, &reference, home, SETTLE - BEFORE_STEP, abort, fence, label)?;
+        if !driver.come_to_rest(&mut controller, &reference, home, abort, fence, label)? {
+            unrested.push(label.clone());
         }
         let epoch = Instant::now();
-        let before = driver.fly_logged(&mut controller, &reference, BEFORE_STEP, abort, fence, step.name, epoch)?;
+        let before = driver.fly_logged(&mut controller, &reference, BEFORE_STEP, abort, fence, label, epoch)?;
         let during_reference = Reference { forward_velocity: step.forward, lateral_velocity: step.lateral, heading: reference.heading + if step.which == Loop::Heading { step.change } else { 0.0 }, altitude: reference.altitude + if step.which == Loop::Altitude { step.change } else { 0.0 } };
         // A little past the action, so that its last sample is inside the log.
-        let during = driver.fly_logged(&mut controller, &during_reference, duration + 0.1, abort, fence, step.name, epoch)?;
-        let log = step_log(&step, &reference, &during_reference, &before, &during);
-        let table = identify::response_from_log(&log, dt, duration).map_err(|problem| IdentifyError::Response { step: step.name.to_owned(), problem })?;
-        tables.push((step.which, step.name, table));
-        logs.push((step.name.to_owned(), log));
+        let during = driver.fly_logged(&mut controller, &during_reference, duration + 0.1, abort, fence, label, epoch)?;
+        let log = step_log(step, &reference, &during_reference, &before, &during);
+        let table = identify::response_from_log(&log, dt, duration).map_err(|problem| IdentifyError::Response { step: label.clone(), problem })?;
+        tables.push((step.which, label, table));
+        logs.push((label.clone(), log));
         // Velocity steps last one action, as the planner's; a turn or a climb holds its new
         // heading or altitude, and the opposite step brings it back.
         reference = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, ..during_reference };
@@ -371,6 +386,25 @@ mod tests {
         sc.actions.list[0].heading_deg = 120.0;
         assert!(actions_turn(&sc));
         assert_eq!(names(true), ["forward", "backward", "left", "right", "turn_left", "turn_right", "climb", "descend"]);
+    }
+
+    #[test]
+    fn later_rounds_fly_the_same_steps_under_their_round_number() {
+        let sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+        let flown = rounds(&StepSizes::of(&sc).unwrap(), false, 2);
+        let labels: Vec<&str> = flown.iter().map(|(label, _)| label.as_str()).collect();
+        assert_eq!(labels, ["forward", "backward", "left", "right", "climb", "descend", "forward-2", "backward-2", "left-2", "right-2", "climb-2", "descend-2"]);
+        assert!(flown[..6].iter().zip(&flown[6..]).all(|((_, a), (_, b))| a.name == b.name && a.forward == b.forward && a.lateral == b.lateral && a.change == b.change));
+    }
+
+    #[test]
+    fn repeats_outside_one_to_ten_are_refused_before_connecting() {
+        let sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+        for repeats in [0, MAX_REPEATS + 1] {
+            let e = identify_vehicle("udp:127.0.0.1:9", &sc, repeats, &AtomicBool::new(false)).unwrap_err();
+            assert_eq!(e, IdentifyError::Repeats(repeats));
+            assert!(e.to_string().contains("1 to 10"), "{e}");
+        }
     }
 
     #[test]

@@ -47,16 +47,18 @@ pub fn response_from_log(time: Vec<f64>, reference: Vec<f64>, measured: Vec<f64>
 /// `noise` (velocity_sd, heading_sd_deg, altitude_sd, samples: the spread of the readings in
 /// the hover), `heading_identified` (false when no action turns the vehicle: the heading table is
 /// then the scenario's own, not flown) and `logs` (each step's name to its [time, reference,
-/// measured] rows). Ctrl-C (or
-/// `abort.abort()`) lands the vehicle and raises KeyboardInterrupt.
+/// measured] rows; the later rounds' steps named `forward-2` and so on). `repeats` rounds of
+/// the manoeuvres are flown, each loop's table the mean of all its steps (ValueError outside 1
+/// to 10). Ctrl-C (or `abort.abort()`) lands the vehicle and raises KeyboardInterrupt.
 #[pyfunction]
-#[pyo3(signature = (scenario, connection, *, abort = None))]
-pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, abort: Option<&PyMissionAbort>) -> PyResult<Py<PyAny>> {
+#[pyo3(signature = (scenario, connection, *, repeats = 1, abort = None))]
+pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, repeats: usize, abort: Option<&PyMissionAbort>) -> PyResult<Py<PyAny>> {
     let flag = abort.map_or_else(|| Arc::new(AtomicBool::new(false)), |a| a.flag.clone());
     let sc = &scenario.inner;
-    let flown = interruptible(py, &flag, || ubnav_mavlink::identify_vehicle(connection, sc, &flag))?;
+    let flown = interruptible(py, &flag, || ubnav_mavlink::identify_vehicle(connection, sc, repeats, &flag))?;
     let identified = match flown {
         Ok(identified) => identified,
+        Err(e @ ubnav_mavlink::IdentifyError::Repeats(_)) => return Err(pyo3::exceptions::PyValueError::new_err(e.to_string())),
         Err(_) if flag.load(Ordering::Relaxed) => return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("the manoeuvres were interrupted; the vehicle was told to land")),
         Err(e) => return Err(VehicleError::new_err(e.to_string())),
     };

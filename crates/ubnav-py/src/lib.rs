@@ -25,6 +25,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_THREADS", ubnav_core::solvers::search::MAX_THREADS)?;
+    m.add("MAX_IDENTIFY_REPEATS", ubnav_mavlink::MAX_IDENTIFY_REPEATS)?;
     m.add("SOLVERS", pyo3::types::PyTuple::new(m.py(), ubnav_core::solvers::SolverKind::names())?)?;
     errors::register(m)?;
     m.add_class::<rng::PyRng>()?;
