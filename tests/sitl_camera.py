@@ -120,6 +120,7 @@ class Camera:
             return
         if kind == "LOCAL_POSITION_NED":
             self.ned = (msg.x, msg.y, msg.z)
+            self.ned_velocity = (msg.vx, msg.vy, msg.vz)
             self.write()
         elif kind == "ATTITUDE":
             self.yaw = msg.yaw
@@ -148,7 +149,13 @@ class Camera:
         if self.yaw is None or (self.reference is not None and self.true_ned is None):
             return
         position, heading = self.world_pose()
-        self.out.write(json.dumps({"t": time.time(), "position": position, "heading": heading, "mode": self.mode, "armed": self.armed}) + "\n")
+        pose = {"t": time.time(), "position": position, "heading": heading, "mode": self.mode, "armed": self.armed}
+        if self.true_ned is not None:
+            # The autopilot's own estimate beside the truth, for how far it is off.
+            north, east, down = self.ned
+            pose["estimate"] = (self.origin[0] + east, self.origin[1] + north, self.origin[2] - down)
+            pose["estimate_velocity"] = (self.ned_velocity[1], self.ned_velocity[0], -self.ned_velocity[2])
+        self.out.write(json.dumps(pose) + "\n")
 
     def see(self) -> None:
         if self.ned is None or self.yaw is None:

@@ -145,9 +145,10 @@ def assert_flown(code: int, record: dict, scenario: dict, poses: list[dict], run
 MISSIONS = [(base, solver) for base in TARGETS for solver in ("pomcp", "abt")]
 
 
-# PX4 SIH: every manoeuvre flies, but its velocity response reached 0.82-0.90 of the step at the
-# action's end (MPC_XY_VEL_P_ACC 4; its default 1.8 lags more): not settled, as the planner's model
-# demands, so there are no PX4 tables to compare with.
+# PX4 SIH: every manoeuvre flies, four rounds of them, but the mean of the 16 velocity steps
+# reached 1.007 and 0.976 of the step (two boots), the altitude's 0.784: the east-axis steps
+# scatter (sd 0.04-0.10) as PX4's east velocity estimate is 0.29 m/s (rms) off SIH's truth
+# (docs/vehicles.md), so there are no PX4 tables to compare with.
 @pytest.mark.parametrize("fixture", ["arducopter", pytest.param("px4", marks=pytest.mark.unverified)])
 def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
