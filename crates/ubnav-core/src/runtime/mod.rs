@@ -468,17 +468,14 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             return Some((Outcome::LinkLost, now));
         }
         let hold = silence > f.link_hold_after;
-        if hold != self.link_hold {
+        if let Some(hold) = changed(&mut self.link_hold, hold) {
             let (kind, detail) = if hold { ("link_hold", format!("no heartbeat for {silence:.1} s: holding position")) } else { ("link_restored", "heartbeat back: resuming".to_owned()) };
             self.record.event(now, kind, &detail);
-            self.link_hold = hold;
         }
         // A silent link stales every reading: while it holds, only the hold is news.
-        let stale = self.driver.telemetry_stale();
-        if !hold && stale != self.telemetry_stale {
+        if !hold && let Some(stale) = changed(&mut self.telemetry_stale, self.driver.telemetry_stale()) {
             let (kind, detail) = if stale { ("telemetry_stale", "the velocity readings stopped: odometry takes the vehicle as still") } else { ("telemetry_restored", "velocity readings back") };
             self.record.event(now, kind, detail);
-            self.telemetry_stale = stale;
         }
         None
     }
@@ -506,6 +503,11 @@ pub fn not_flown(scenario: &Scenario, model: &UavModel, solver: &str, seed: u64,
     record.finish(outcome, 0.0, 0, std::time::Duration::ZERO);
     hook.finished(&mut record);
     record
+}
+
+/// `state` set to `now`, and `now` when that changed it.
+fn changed(state: &mut bool, now: bool) -> Option<bool> {
+    (std::mem::replace(state, now) != now).then_some(now)
 }
 
 /// `reference` with the velocities zeroed: hold position at the heading and altitude.
