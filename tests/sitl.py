@@ -8,10 +8,15 @@ were built), or where these environment variables point:
   ``ardupilot/copter.parm``, ``px4/bin/px4``, ``px4/etc``);
 - ``UBNAV_ARDUCOPTER``: the ArduCopter SITL binary (its ``copter.parm`` beside it);
 - ``UBNAV_PX4``: the PX4 SITL directory (``bin/px4``, ``etc``).
+
+``UBNAV_ARDUCOPTER_PARAMETERS`` and ``UBNAV_PX4_PARAMETERS`` name further parameter files
+(``NAME VALUE`` lines; several joined by ``os.pathsep``) set over ubnav's own for that autopilot,
+for trying a parameter without editing the committed files.
 """
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
 import os
@@ -38,6 +43,17 @@ ARDUCOPTER_GPS_DENIED = ARDUCOPTER.parent / "gps-denied.parm"
 # ubnav's parameters for it on top of both (the file says why), and the tables identified on it.
 ARDUCOPTER_GPS_DENIED_PARAMETERS = ROOT / "tests" / "sitl_arducopter_gps_denied.parm"
 ARDUCOPTER_GPS_DENIED_STEP_RESPONSE = ROOT / "tests" / "sitl_arducopter_gps_denied_step_response.toml"
+
+
+def extra_parameters(kind: str) -> tuple[Path, ...]:
+    """The parameter files ``UBNAV_ARDUCOPTER_PARAMETERS`` or ``UBNAV_PX4_PARAMETERS`` names,
+    each checked to exist (a mistyped path would silently fly the committed set)."""
+    names = os.environ.get(f"UBNAV_{kind.upper()}_PARAMETERS", "")
+    paths = tuple(Path(name) for name in names.split(os.pathsep) if name)
+    absent = [str(p) for p in paths if not p.is_file()]
+    if absent:
+        raise FileNotFoundError(f"UBNAV_{kind.upper()}_PARAMETERS: no parameter file {', '.join(absent)}")
+    return paths
 
 
 def missing(kind: str) -> str | None:
@@ -161,8 +177,8 @@ class Observer:
 # its default climb shaping; with tests/sitl_arducopter.parm's, kp 1.9 settles a 0.3 m step within
 # the action (1.5 reached 0.72 of it on the defaults). PX4 keeps 1.5.
 CONTROL = {"arducopter": "\n[control.altitude]\nkp = 1.9\n", "px4": "\n[control.altitude]\nkp = 1.5\n"}
-# The rounds of manoeuvres `ubnav identify --vehicle` flies on each SITL: PX4's single velocity
-# steps scatter about +-0.1 around their mean (its estimator's velocity is GNSS-driven).
+# The rounds of manoeuvres `ubnav identify --vehicle` flies on each SITL: PX4's single lateral
+# velocity steps scatter (sd 0.04-0.10 at the action's end) with its lateral velocity estimate.
 IDENTIFY_REPEATS = {"arducopter": 1, "px4": 4}
 # The [step_response] tables and hover noise `ubnav identify --vehicle` measured on a SITL, which
 # its missions fly with (PX4's do not settle within an action yet: none).
@@ -203,6 +219,30 @@ def pose_at(poses: list[dict], t: float) -> dict | None:
 # the first second from rest), where a step that continues one of the same direction covers
 # 0.6 ± 0.2 m.
 FROM_REST = 0.2
+
+
+def velocity_estimate_error(poses: list[dict]) -> tuple[float, float] | None:
+    """How far the autopilot's velocity estimate was from the truth while airborne: the rms over
+    0.25 s samples of ``estimate_velocity`` minus the rate of the true position over ±0.25 s,
+    per world axis (x east, y north; m/s). None without the estimate beside the truth (only PX4
+    SIH's observer has both)."""
+    flying = [p for p in poses if "estimate_velocity" in p and p["armed"] and p["position"][2] > 0.4]
+    if len(flying) < 2:
+        return None
+    times = [p["t"] for p in flying]
+    nearest = lambda t: flying[min(bisect.bisect_left(times, t), len(flying) - 1)]  # noqa: E731
+    errors: list[tuple[float, float]] = []
+    t = times[0] + 0.25
+    while t < times[-1] - 0.25:
+        before, after, now = nearest(t - 0.25), nearest(t + 0.25), nearest(t)
+        span = after["t"] - before["t"]
+        if span > 0:
+            errors.append(tuple(now["estimate_velocity"][i] - (after["position"][i] - before["position"][i]) / span for i in range(2)))
+        t += 0.25
+    if not errors:
+        return None
+    rms = lambda axis: math.sqrt(sum(e[axis] ** 2 for e in errors) / len(errors))  # noqa: E731
+    return rms(0), rms(1)
 
 
 def step_checks(record: dict, scenario_json: dict, poses: list[dict]) -> list[str]:

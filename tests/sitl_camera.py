@@ -103,6 +103,7 @@ class Camera:
         self.true_ned, self.true_height, self.true_yaw = None, None, None
         self.out = open(args.out, "a", buffering=1)
         self.ned = None
+        self.ned_velocity = None
         self.yaw = None
         self.mode, self.armed = None, False
         for message in TELEMETRY + ((MAV.MAVLINK_MSG_ID_SIM_STATE,) if args.truth == "link" else ()):

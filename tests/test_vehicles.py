@@ -353,6 +353,21 @@ def test_identify_over_mavlink_measures_the_vehicles_own_tables(tmp_path: Path):
     assert sensors["velocity_sd"] < 0.01 and sensors["heading_sd_deg"] < 0.1 and sensors["altitude_sd"] < 0.01, sensors
 
 
+def test_an_identification_stopped_by_a_lost_link_keeps_the_logs_flown(tmp_path: Path, capsys):
+    # The link is cut 25 s after arming: after the hover and the first steps, before the last.
+    path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
+    path.write_text(path.read_text().replace("command_timeout = 1.0", "command_timeout = 3.0"))
+    port, logs = free_port(), tmp_path / "logs"
+    with fake_px4(path, FAR, port, "--cut-link-at", "25.0"):
+        code = main(["identify", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--out", str(tmp_path / "tables.toml"), "--logs", str(logs)])
+    assert code != 0 and not (tmp_path / "tables.toml").exists()
+    assert f"the logs of the steps flown are in {logs}" in capsys.readouterr().err
+    flown = sorted(p.stem for p in logs.glob("*.csv"))
+    assert "forward" in flown and len(flown) < 6, flown
+    rows = (logs / "forward.csv").read_text().splitlines()
+    assert rows[0] == "time,reference,measured" and len(rows) > 100
+
+
 def test_identify_refuses_a_bad_vehicle_or_two_sources(tmp_path: Path, capsys):
     assert main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:70000"]) == 2
     assert "port `70000` must be a number from 1 to 65535" in capsys.readouterr().err
@@ -360,8 +375,14 @@ def test_identify_refuses_a_bad_vehicle_or_two_sources(tmp_path: Path, capsys):
     log.write_text("time,reference,measured\n0,0,0\n")
     assert main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:14540", "--log", str(log)]) == 2
     assert "either --vehicle or --log" in capsys.readouterr().err
-    assert main(["identify", "paper-five-obstacles", "--repeats", "2"]) == 2
-    assert "--repeats needs --vehicle" in capsys.readouterr().err
+    for option, value in (("--repeats", "1"), ("--logs", str(tmp_path / "logs"))):
+        assert main(["identify", "paper-five-obstacles", option, value]) == 2
+        assert f"{option} needs --vehicle" in capsys.readouterr().err
+    # Checked before connecting; a negative count is the same error, not an overflow.
+    scenario = ubnav.load_scenario("paper-five-obstacles")
+    for repeats in (0, 11, -1):
+        with pytest.raises(ValueError, match=f"repeats must be 1 to 10 rounds of the manoeuvres, not {repeats}"):
+            ubnav._core.identify_vehicle(scenario, "udp:127.0.0.1:9", repeats=repeats)
     with pytest.raises(SystemExit):
         main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:14540", "--repeats", "11"])
     assert "--repeats: must be a whole number from 1 to 10, got 11" in capsys.readouterr().err

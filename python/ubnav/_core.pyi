@@ -319,7 +319,8 @@ def identify_vehicle(scenario: Scenario, connection: str, *, repeats: int = 1, a
     loop does not settle within an action), ``noise`` (velocity_sd, heading_sd_deg, altitude_sd,
     samples), ``heading_identified``, ``unrested`` (the steps begun before the vehicle was at rest)
     and ``logs`` (each step's [time, reference, measured] rows; the later rounds' as ``forward-2``).
-    Ctrl-C or ``abort.abort()`` lands the vehicle (KeyboardInterrupt)."""
+    Ctrl-C or ``abort.abort()`` lands the vehicle (KeyboardInterrupt); a failure raises
+    VehicleError; either carries the steps flown before it as ``logs``."""
 
 
 class SimVehicle:

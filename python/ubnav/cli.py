@@ -408,13 +408,15 @@ def cmd_identify(args: argparse.Namespace) -> int:
         if args.log is not None:
             raise ValueError("give either --vehicle or --log, not both")
         check_connection(args.vehicle)
-        identified = identify_vehicle(scenario, args.vehicle, Path(args.logs) if args.logs else None, repeats=args.repeats)
+        repeats = 1 if args.repeats is None else args.repeats
+        identified = identify_vehicle(scenario, args.vehicle, Path(args.logs) if args.logs else None, repeats=repeats)
         if identified["unrested"]:
             errors.print(Text.assemble(("warning: ", "bold yellow"), f"the vehicle was not at rest within 4 s before the steps {', '.join(identified['unrested'])}: their responses start from a moving vehicle"))
-        text = as_toml(identified["step_response"], identified["noise"], heading_flown=identified["heading_identified"], repeats=args.repeats)
+        text = as_toml(identified["step_response"], identified["noise"], heading_flown=identified["heading_identified"], repeats=repeats)
     else:
-        if args.repeats != 1:
-            raise ValueError("--repeats needs --vehicle: the simulator's steps do not scatter")
+        for option, value in (("--repeats", args.repeats), ("--logs", args.logs)):
+            if value is not None:
+                raise ValueError(f"{option} needs --vehicle: it is about the manoeuvres flown on a vehicle")
         text = as_toml(identify(scenario, Path(args.log) if args.log else None, args.loop))
     if args.out:
         write_text(Path(args.out), text, "step-response tables")
@@ -566,7 +568,7 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--loop", choices=LOOPS, help="which loop the log's step is on (with --log)")
     ident.add_argument("--vehicle", metavar="CONNECTION", help="fly the step-response manoeuvres on a MAVLink vehicle (as `ubnav run --vehicle`) and measure its tables and hover noise")
     ident.add_argument("--logs", metavar="DIR", help="with --vehicle: write each step's log to DIR/STEP.csv")
-    ident.add_argument("--repeats", type=REPEATS, default=1, metavar="N", help="with --vehicle: fly the manoeuvres N times, each table the mean of all its loop's steps (for a vehicle whose single steps scatter; default 1)")
+    ident.add_argument("--repeats", type=REPEATS, metavar="N", help="with --vehicle: fly the manoeuvres N times, each table the mean of all its loop's steps (for a vehicle whose single steps scatter; default 1)")
     ident.add_argument("--out", metavar="FILE", help="write the tables to FILE instead of printing them")
     ident.set_defaults(run=cmd_identify)
 

@@ -55,24 +55,35 @@ def identify_vehicle(scenario: Scenario, connection: str, logs: Path | None = No
     mean of all its loop's steps; each step's log is written to
     ``logs/STEP.csv`` (columns time,reference,measured, readable by ``ubnav identify --log``)
     when ``logs`` is given, also when a loop does not settle within an action (a ValueError
-    with each step's table)."""
-    identified = _core.identify_vehicle(scenario, connection, repeats=repeats, abort=abort)
+    with each step's table) and, for the steps flown, when the flight stops early (the
+    VehicleError or KeyboardInterrupt raised again)."""
+    try:
+        identified = _core.identify_vehicle(scenario, connection, repeats=repeats, abort=abort)
+    except (_core.VehicleError, KeyboardInterrupt) as stopped:
+        if logs is None or not getattr(stopped, "logs", None):
+            raise
+        _write_logs(logs, stopped.logs)
+        raise type(stopped)(f"{stopped} (the logs of the steps flown are in {logs})") from stopped
     if logs is not None:
-        logs.mkdir(parents=True, exist_ok=True)
-        for name, rows in identified["logs"].items():
-            text = "time,reference,measured\n" + "".join(f"{t:.6f},{r:.6f},{m:.6f}\n" for t, r, m in rows)
-            (logs / f"{name}.csv").write_text(text)
+        _write_logs(logs, identified["logs"])
     if identified["step_response"] is None:
         unrested = f"; begun before the vehicle was at rest: {', '.join(identified['unrested'])}" if identified["unrested"] else ""
         raise ValueError(f"no step-response tables: {identified['problem']}{unrested}" + (f" (the logs are in {logs})" if logs is not None else ""))
     return identified
 
 
+def _write_logs(directory: Path, logs: dict) -> None:
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, rows in logs.items():
+        text = "time,reference,measured\n" + "".join(f"{t:.6f},{r:.6f},{m:.6f}\n" for t, r, m in rows)
+        (directory / f"{name}.csv").write_text(text)
+
+
 def as_toml(tables: dict, noise: dict | None = None, heading_flown: bool = True, repeats: int = 1) -> str:
     row = lambda values: "[" + ", ".join(f"{v:.3f}" for v in values) + "]"  # noqa: E731
     unflown = "# heading: the scenario's own table, not flown (no action turns the vehicle, so no mission steps this loop)\n"
     body = "\n".join(("" if heading_flown or name != "heading" else unflown) + f"{name} = {row(tables[name])}" for name in LOOPS)
-    rounds = f"# Each table the mean of its loop's steps over {repeats} rounds of the manoeuvres.\n" if repeats > 1 else ""
+    rounds = f"# Each table flown is the mean of its loop's steps over {repeats} rounds of the manoeuvres.\n" if repeats > 1 else ""
     text = f"[step_response]\n{rounds}dt = {tables['dt']}\n{body}\n"
     if noise is not None:
         text += f"\n[sensors]\n# The spread of the vehicle's readings in a hover ({noise['samples']} samples).\n"

@@ -37,7 +37,8 @@ const BEFORE_STEP: f64 = 0.5;
 const REST_WINDOW: f64 = 0.5;
 const REST_SPEED: f64 = 0.03;
 const REST_TIMEOUT: f64 = 4.0;
-/// The most rounds of the manoeuvres one identification flies (each takes about a minute).
+/// The most rounds of the manoeuvres one identification flies: each takes about a minute, and
+/// ten are already longer than many small multirotors' batteries last.
 pub const MAX_REPEATS: usize = 10;
 
 /// One manoeuvre: a step of one loop from hover.
@@ -89,9 +90,21 @@ pub struct Identified {
     /// Whether the heading table was flown; when no action turns, it is the scenario's own.
     pub heading_flown: bool,
     pub noise: HoverNoise,
-    pub logs: Vec<(String, Vec<LogSample>)>,
+    pub logs: StepLogs,
     /// The steps begun before the vehicle came to rest (within `REST_TIMEOUT`).
     pub unrested: Vec<String>,
+}
+
+/// The logs of the steps flown, each with its label.
+pub type StepLogs = Vec<(String, Vec<LogSample>)>;
+
+/// An identification that stopped: why, and the logs of the steps flown before it (minutes of
+/// flight over many rounds, which the user keeps).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{error}")]
+pub struct Failed {
+    pub error: IdentifyError,
+    pub logs: StepLogs,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -115,7 +128,12 @@ pub enum IdentifyError {
 /// Flies the manoeuvres on the vehicle at `connection` and measures the `[step_response]`
 /// tables on the scenario's `dt` and action duration, `repeats` rounds of them; lands at the
 /// end whatever happens.
-pub fn identify_vehicle(connection: &str, scenario: &Scenario, repeats: usize, abort: &AtomicBool) -> Result<Identified, IdentifyError> {
+pub fn identify_vehicle(connection: &str, scenario: &Scenario, repeats: usize, abort: &AtomicBool) -> Result<Identified, Failed> {
+    let mut logs = Vec::new();
+    identify_logged(connection, scenario, repeats, abort, &mut logs).map_err(|error| Failed { error, logs })
+}
+
+fn identify_logged(connection: &str, scenario: &Scenario, repeats: usize, abort: &AtomicBool, logs: &mut StepLogs) -> Result<Identified, IdentifyError> {
     if !(1..=MAX_REPEATS).contains(&repeats) {
         return Err(IdentifyError::Repeats(repeats));
     }
@@ -126,7 +144,8 @@ pub fn identify_vehicle(connection: &str, scenario: &Scenario, repeats: usize, a
     let mut driver = MavlinkDriver::connect(connection, scenario, model)?;
     let hover = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading: scenario.uav.heading_deg.to_radians(), altitude: scenario.uav.start[2] };
     driver.take_off(hover, abort)?;
-    let flown = fly_steps(&mut driver, scenario, &rounds(&sizes, actions_turn(scenario), repeats), hover, &fence, abort);
+    let turns = actions_turn(scenario);
+    let flown = fly_steps(&mut driver, scenario, &rounds(&sizes, turns, repeats), turns, hover, &fence, abort, logs);
     let _ = driver.land();
     flown
 }
@@ -150,7 +169,9 @@ fn rounds(sizes: &StepSizes, turns: bool, repeats: usize) -> Vec<(String, Step)>
     (1..=repeats).flat_map(|round| steps(sizes, turns).into_iter().map(move |step| (if round == 1 { step.name.to_owned() } else { format!("{}-{round}", step.name) }, step))).collect()
 }
 
-fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, rounds: &[(String, Step)], hover: Reference, fence: &Aabb, abort: &AtomicBool) -> Result<Identified, IdentifyError> {
+/// Flies `rounds` (with the turns when `turns`), each step's log into `logs` as it is flown.
+#[allow(clippy::too_many_arguments)]
+fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, rounds: &[(String, Step)], turns: bool, hover: Reference, fence: &Aabb, abort: &AtomicBool, logs: &mut StepLogs) -> Result<Identified, IdentifyError> {
     let mut controller = MotionController::new(&scenario.control);
     let (dt, duration) = (scenario.step_response.dt, scenario.actions.duration);
     let mut reference = hover;
@@ -158,8 +179,6 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, rounds: &[(String,
     let quiet = driver.fly_logged(&mut controller, &reference, NOISE_HOVER, abort, fence, "hover", Instant::now())?;
     let noise = hover_noise(&quiet);
     let mut tables: Vec<(Loop, &str, Vec<f64>)> = Vec::new();
-    let mut logs = Vec::new();
-    let turns = rounds.iter().any(|(_, step)| step.which == Loop::Heading);
     let mut unrested = Vec::new();
     for (label, step) in rounds {
         driver.hold_over(&mut controller, &reference, home, SETTLE - BEFORE_STEP, abort, fence, label)?;
@@ -171,10 +190,9 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, rounds: &[(String,
         let during_reference = Reference { forward_velocity: step.forward, lateral_velocity: step.lateral, heading: reference.heading + if step.which == Loop::Heading { step.change } else { 0.0 }, altitude: reference.altitude + if step.which == Loop::Altitude { step.change } else { 0.0 } };
         // A little past the action, so that its last sample is inside the log.
         let during = driver.fly_logged(&mut controller, &during_reference, duration + 0.1, abort, fence, label, epoch)?;
-        let log = step_log(step, &reference, &during_reference, &before, &during);
-        let table = identify::response_from_log(&log, dt, duration).map_err(|problem| IdentifyError::Response { step: label.clone(), problem })?;
+        logs.push((label.clone(), step_log(step, &reference, &during_reference, &before, &during)));
+        let table = identify::response_from_log(&logs[logs.len() - 1].1, dt, duration).map_err(|problem| IdentifyError::Response { step: label.clone(), problem })?;
         tables.push((step.which, label, table));
-        logs.push((label.clone(), log));
         // Velocity steps last one action, as the planner's; a turn or a climb holds its new
         // heading or altitude, and the opposite step brings it back.
         reference = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, ..during_reference };
@@ -189,7 +207,7 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, rounds: &[(String,
     };
     let heading = || if turns { of(Loop::Heading) } else { Ok(scenario.step_response.heading.clone()) };
     let step_response = (|| Ok(StepResponse { dt, velocity: of(Loop::Velocity)?, heading: heading()?, altitude: of(Loop::Altitude)? }))();
-    Ok(Identified { step_response, heading_flown: turns, noise, logs, unrested })
+    Ok(Identified { step_response, heading_flown: turns, noise, logs: std::mem::take(logs), unrested })
 }
 
 /// The loop's reference and measured state over the hover before a step and the step itself
@@ -402,7 +420,7 @@ mod tests {
         let sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
         for repeats in [0, MAX_REPEATS + 1] {
             let e = identify_vehicle("udp:127.0.0.1:9", &sc, repeats, &AtomicBool::new(false)).unwrap_err();
-            assert_eq!(e, IdentifyError::Repeats(repeats));
+            assert_eq!(e, Failed { error: IdentifyError::Repeats(repeats), logs: Vec::new() });
             assert!(e.to_string().contains("1 to 10"), "{e}");
         }
     }

@@ -46,21 +46,31 @@ pub fn response_from_log(time: Vec<f64>, reference: Vec<f64>, measured: Vec<f64>
 /// with the reason in `problem` when a loop does not settle within an action),
 /// `noise` (velocity_sd, heading_sd_deg, altitude_sd, samples: the spread of the readings in
 /// the hover), `heading_identified` (false when no action turns the vehicle: the heading table is
-/// then the scenario's own, not flown) and `logs` (each step's name to its [time, reference,
-/// measured] rows; the later rounds' steps named `forward-2` and so on). `repeats` rounds of
-/// the manoeuvres are flown, each loop's table the mean of all its steps (ValueError outside 1
-/// to 10). Ctrl-C (or `abort.abort()`) lands the vehicle and raises KeyboardInterrupt.
+/// then the scenario's own, not flown), `unrested` (the steps begun before the vehicle was at
+/// rest) and `logs` (each step's name to its [time, reference, measured] rows; the later rounds'
+/// steps named `forward-2` and so on). `repeats` rounds of the manoeuvres are flown, each loop's
+/// table the mean of all its steps (ValueError outside 1 to `MAX_IDENTIFY_REPEATS`). Ctrl-C (or
+/// `abort.abort()`) lands the vehicle and raises KeyboardInterrupt; a failure raises
+/// VehicleError. Either exception carries the logs of the steps flown before it as `logs`.
 #[pyfunction]
 #[pyo3(signature = (scenario, connection, *, repeats = 1, abort = None))]
-pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, repeats: usize, abort: Option<&PyMissionAbort>) -> PyResult<Py<PyAny>> {
+pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str, repeats: i64, abort: Option<&PyMissionAbort>) -> PyResult<Py<PyAny>> {
     let flag = abort.map_or_else(|| Arc::new(AtomicBool::new(false)), |a| a.flag.clone());
     let sc = &scenario.inner;
-    let flown = interruptible(py, &flag, || ubnav_mavlink::identify_vehicle(connection, sc, repeats, &flag))?;
+    // Out of range (negative ones included) is the core's error, not an OverflowError.
+    let rounds = usize::try_from(repeats).unwrap_or(0);
+    let flown = interruptible(py, &flag, || ubnav_mavlink::identify_vehicle(connection, sc, rounds, &flag))?;
     let identified = match flown {
         Ok(identified) => identified,
-        Err(e @ ubnav_mavlink::IdentifyError::Repeats(_)) => return Err(pyo3::exceptions::PyValueError::new_err(e.to_string())),
-        Err(_) if flag.load(Ordering::Relaxed) => return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err("the manoeuvres were interrupted; the vehicle was told to land")),
-        Err(e) => return Err(VehicleError::new_err(e.to_string())),
+        Err(failed) => {
+            let err = match failed.error {
+                ubnav_mavlink::IdentifyError::Repeats(_) => pyo3::exceptions::PyValueError::new_err(format!("repeats must be 1 to {} rounds of the manoeuvres, not {repeats}", ubnav_mavlink::MAX_IDENTIFY_REPEATS)),
+                _ if flag.load(Ordering::Relaxed) => pyo3::exceptions::PyKeyboardInterrupt::new_err("the manoeuvres were interrupted; the vehicle was told to land"),
+                e => VehicleError::new_err(e.to_string()),
+            };
+            err.value(py).setattr("logs", logs_dict(py, &failed.logs)?)?;
+            return Err(err);
+        }
     };
     let d = PyDict::new(py);
     match &identified.step_response {
@@ -86,10 +96,15 @@ pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str,
     d.set_item("noise", noise)?;
     d.set_item("heading_identified", identified.heading_flown)?;
     d.set_item("unrested", identified.unrested.clone())?;
-    let logs = PyDict::new(py);
-    for (name, log) in &identified.logs {
-        logs.set_item(name, log.iter().map(|s| [s.time, s.reference, s.measured]).collect::<Vec<_>>())?;
-    }
-    d.set_item("logs", logs)?;
+    d.set_item("logs", logs_dict(py, &identified.logs)?)?;
     Ok(d.into_any().unbind())
+}
+
+/// Each step's name to its [time, reference, measured] rows.
+fn logs_dict<'py>(py: Python<'py>, logs: &ubnav_mavlink::StepLogs) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, log) in logs {
+        d.set_item(name, log.iter().map(|s| [s.time, s.reference, s.measured]).collect::<Vec<_>>())?;
+    }
+    Ok(d)
 }
