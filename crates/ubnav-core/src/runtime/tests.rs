@@ -494,6 +494,21 @@ fn a_silent_link_stales_the_telemetry_then_holds() {
 }
 
 #[test]
+fn staleness_during_a_hold_is_not_news_and_is_judged_again_after_it() {
+    let sc = scenario("paper-five-obstacles");
+    // Silent from 2 s of flight to 5 s: held from 4 s, restored at 5 s.
+    let silent = Some((7.0, 10.0));
+    // Readings stale from 4.5 s to 4.8 s: inside the hold, nothing to record.
+    let (r, _) = failsafe_mission(&sc, |l| (l.silent, l.stale) = (silent, Some((9.5, 9.8))));
+    assert_eq!(kinds(&r), ["link_hold", "link_restored"], "{:?}", r.events);
+    // Stale from 4.5 s to 6 s: after the restoration the readings are still stale, which is news.
+    let (r, _) = failsafe_mission(&sc, |l| (l.silent, l.stale) = (silent, Some((9.5, 11.0))));
+    assert_eq!(kinds(&r), ["link_hold", "link_restored", "telemetry_stale", "telemetry_restored"], "{:?}", r.events);
+    let times: Vec<f64> = r.events.iter().map(|e| e.time).collect();
+    assert!([4.0, 5.0, 5.0, 6.0].iter().zip(&times).all(|(want, got)| (want - got).abs() < 0.02), "{times:?}");
+}
+
+#[test]
 fn a_link_back_in_time_resumes_the_mission() {
     let mut sc = scenario("paper-five-obstacles");
     sc.runtime.time_limit = 8.0;
