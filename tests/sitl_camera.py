@@ -73,6 +73,12 @@ def connect(address: str, timeout: float):
         time.sleep(0.5)
 
 
+def world_vector(ned) -> tuple[float, float, float]:
+    """A NED vector in the world's axes (x east, y north, z up)."""
+    north, east, down = ned
+    return (east, north, -down)
+
+
 def sih_reference(link, timeout: float) -> tuple[float, float, float]:
     """SIH's reference latitude, longitude (deg) and ground-plane altitude (m), its parameters."""
     values: dict[str, float] = {}
@@ -110,10 +116,15 @@ class Camera:
             self.link.mav.command_long_send(self.link.target_system, self.link.target_component, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 0, message, 20000, 0, 0, 0, 0, 0)
 
     def world_pose(self) -> tuple[tuple[float, float, float], float]:
-        north, east, down = self.ned if self.true_ned is None else self.true_ned
-        z = self.origin[2] - down if self.true_height is None else self.origin[2] + self.true_height
+        x, y, z = self.in_world(self.ned if self.true_ned is None else self.true_ned)
+        z = z if self.true_height is None else self.origin[2] + self.true_height
         yaw = self.yaw if self.true_yaw is None else self.true_yaw
-        return (self.origin[0] + east, self.origin[1] + north, z), math.atan2(math.cos(yaw), math.sin(yaw))  # heading = 90° − yaw
+        return (x, y, z), math.atan2(math.cos(yaw), math.sin(yaw))  # heading = 90° − yaw
+
+    def in_world(self, ned) -> tuple[float, float, float]:
+        """A local NED position in the world, the local origin at ``--origin``."""
+        x, y, z = world_vector(ned)
+        return (self.origin[0] + x, self.origin[1] + y, self.origin[2] + z)
 
     def absorb(self, msg) -> None:
         kind = msg.get_type()
@@ -153,9 +164,8 @@ class Camera:
         pose = {"t": time.time(), "position": position, "heading": heading, "mode": self.mode, "armed": self.armed}
         if self.true_ned is not None:
             # The autopilot's own estimate beside the truth, for how far it is off.
-            north, east, down = self.ned
-            pose["estimate"] = (self.origin[0] + east, self.origin[1] + north, self.origin[2] - down)
-            pose["estimate_velocity"] = (self.ned_velocity[1], self.ned_velocity[0], -self.ned_velocity[2])
+            pose["estimate"] = self.in_world(self.ned)
+            pose["estimate_velocity"] = world_vector(self.ned_velocity)
         self.out.write(json.dumps(pose) + "\n")
 
     def see(self) -> None:

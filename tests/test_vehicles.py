@@ -318,16 +318,22 @@ def test_mavsdk_sees_the_fake_as_a_px4_autopilot(tmp_path: Path):
 PERFECT_SENSORS = "[sensors]\nvelocity_sd = 0.0\nvelocity_bias_sd = 0.0\nheading_sd_deg = 0.0\nheading_bias_sd_deg = 0.0\naltitude_sd = 0.0\n"
 
 
+def identify_scenario(tmp_path: Path) -> Path:
+    """The quick scenario for identifying the fake: the rates path, noiseless sensors."""
+    path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
+    # A confirmation waits for the fake's next heartbeat, 1 s apart: QUICK's 1 s command time-out
+    # raced it (the arming was refused as unconfirmed under load).
+    path.write_text(path.read_text().replace("command_timeout = 1.0", "command_timeout = 3.0"))
+    return path
+
+
 def test_identify_over_mavlink_measures_the_vehicles_own_tables(tmp_path: Path):
     # The fake flies ubnav's own simulator on the rates path with noiseless sensors. Its pacing
     # (and so the loop's latency) depends on the machine's load, so what is checked is what holds
     # on any machine: the tables are the mean of the logged steps' responses, each step moved the
     # state the commanded way, and the tables are a valid scenario's (settled by the action's end).
     # Two rounds of the manoeuvres: each table is the mean over both rounds' steps.
-    path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
-    # A confirmation waits for the fake's next heartbeat, 1 s apart: QUICK's 1 s command time-out
-    # raced it (the arming was refused as unconfirmed under load).
-    path.write_text(path.read_text().replace("command_timeout = 1.0", "command_timeout = 3.0"))
+    path = identify_scenario(tmp_path)
     port, out, logs = free_port(), tmp_path / "tables.toml", tmp_path / "logs"
     with fake_px4(path, FAR, port) as fake:
         code = main(["identify", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--out", str(out), "--logs", str(logs), "--repeats", "2"])
@@ -355,8 +361,7 @@ def test_identify_over_mavlink_measures_the_vehicles_own_tables(tmp_path: Path):
 
 def test_an_identification_stopped_by_a_lost_link_keeps_the_logs_flown(tmp_path: Path, capsys):
     # The link is cut 25 s after arming: after the hover and the first steps, before the last.
-    path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
-    path.write_text(path.read_text().replace("command_timeout = 1.0", "command_timeout = 3.0"))
+    path = identify_scenario(tmp_path)
     port, logs = free_port(), tmp_path / "logs"
     with fake_px4(path, FAR, port, "--cut-link-at", "25.0"):
         code = main(["identify", str(path), "--vehicle", f"udp:127.0.0.1:{port}", "--out", str(tmp_path / "tables.toml"), "--logs", str(logs)])
