@@ -244,19 +244,18 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let missed = untaken.filter(|_| self.observer.fix_read().is_none());
             let fixes_before = self.observer.fixes();
             let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
-            let condition = predicted.map(|p| at_prediction(Arc::clone(&self.model), [p.position[0], p.position[1]], derive_seed(derive_seed(self.seed, 5), k as u64)));
-            pending = match (action, observation, fix, missed, condition) {
-                (Some(a), Some(o), Some(fix), _, Some(condition)) => {
+            pending = match (action, observation, fix, missed) {
+                (Some(a), Some(o), Some(fix), _) => {
                     let solver = &mut *solver;
                     let filter = move |b: &_, n, attempts| belief_after_fix(&model, b, a, &o, &fix, n, attempts, &mut fix_rng);
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, condition, budget, stop))?
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
                 }
-                (Some(a), Some(o), None, Some((fix, since)), Some(condition)) => {
+                (Some(a), Some(o), None, Some((fix, since))) => {
                     let (solver, at) = (&mut *solver, [estimate[0], estimate[1]]);
                     let filter = move |b: &_, n, attempts| belief_after_missed_fix(&model, b, a, &o, (&fix, since), at, n, attempts, &mut fix_rng);
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, condition, budget, stop))?
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
                 }
-                (Some(a), Some(o), None, None, Some(condition)) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, condition, budget, stop))?,
+                (Some(a), Some(o), None, None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
                 _ => {
                     // No action to follow: after a failure, restart the belief around the
                     // current estimate; after a change, keep it. Plan while holding position.
@@ -520,23 +519,9 @@ fn unix_now_ns() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
 }
 
-/// A particle's conditioning on the exact prediction `predicted` of the action's end
-/// ([`UavModel::at_prediction`]), drawing from a generator seeded with `seed`.
-fn at_prediction(model: Arc<UavModel>, predicted: [f64; 2], seed: u64) -> impl FnMut(&UavState) -> Option<UavState> + Send {
-    let mut rng = rng::seeded(seed);
-    move |s| model.at_prediction(s, predicted, &mut rng)
-}
-
-/// The planner's job while an action executes: follow the predicted observation, condition the
-/// belief on the prediction's exact position (`condition`), then plan.
-fn follow_and_plan<S, C>(solver: &mut S, action: ActionId, observation: &<S::Model as Pomdp>::Observation, mut condition: C, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult
-where
-    S: OnlineSolver,
-    S::Model: Pomdp<State = UavState>,
-    C: FnMut(&UavState) -> Option<UavState>,
-{
+/// The planner's job while an action executes: follow the predicted observation, then plan.
+fn follow_and_plan<S: OnlineSolver>(solver: &mut S, action: ActionId, observation: &<S::Model as Pomdp>::Observation, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult {
     let update = solver.update(action, observation)?;
-    solver.condition_belief(&mut condition);
     Ok((plan_by(solver, budget, stop)?, Some(update)))
 }
 
@@ -546,19 +531,16 @@ const FIX_ATTEMPTS_PER_PARTICLE: usize = 100;
 
 /// [`follow_and_plan`] after a camera's fix: `filter` gives the belief after it from the
 /// solver's, as many particles as before within as many model steps per particle as
-/// [`FIX_ATTEMPTS_PER_PARTICLE`]; it becomes the solver's (its tree starts afresh) and is
-/// conditioned on the prediction's exact position (`condition`), then it plans.
-fn follow_fix_and_plan<S, F, C>(solver: &mut S, filter: F, mut condition: C, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult
+/// [`FIX_ATTEMPTS_PER_PARTICLE`]; it becomes the solver's (its tree starts afresh), then it plans.
+fn follow_fix_and_plan<S, F>(solver: &mut S, filter: F, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult
 where
     S: OnlineSolver,
     S::Model: Pomdp<State = UavState>,
     F: FnOnce(&ParticleBelief<UavState>, usize, usize) -> Result<(ParticleBelief<UavState>, UpdateStats), ModelError>,
-    C: FnMut(&UavState) -> Option<UavState>,
 {
     let n = solver.belief().len().max(1);
     let (belief, stats) = filter(solver.belief(), n, n * FIX_ATTEMPTS_PER_PARTICLE)?;
     solver.reset(belief)?;
-    solver.condition_belief(&mut condition);
     let update = UpdateReport { rejection: stats.accepted, particles: stats.accepted, ..UpdateReport::default() };
     Ok((plan_by(solver, budget, stop)?, Some(update)))
 }

@@ -95,18 +95,11 @@ fn same_seed_same_mission_in_lockstep() {
 /// of view from the take-off's hover, so they are all of the mission's).
 #[test]
 fn each_step_counts_the_tag_fixes_applied_while_it_flew() {
-    let r = tag_seeking_mission(|r| r.tag_fixes > 0);
-    let during: usize = r.records.iter().map(|s| s.tag_fixes).sum();
-    assert!(during > 0 && during == r.tag_fixes, "{during} of {}", r.tag_fixes);
-}
-
-/// The first of the tag-seeking scenario's missions at 0.03 m/s (seeds 1 to 5, 3000
-/// simulations, lock-step) that is `wanted`: with this drift most read a tag, but not every one.
-fn tag_seeking_mission(wanted: impl Fn(&MissionRecord) -> bool) -> MissionRecord {
     let text = format!("{}\n[sensors]\nvelocity_bias_sd = 0.03\n", include_str!("../../../../scenarios/tag-seeking-narrow-gap.toml"));
     let sc = Scenario::from_toml(&text, "tag-seeking").unwrap();
-    let mission = |seed| simulate(&sc, sc.target.locations[0], &lockstep(seed, 3000)).unwrap();
-    (1..=5).map(mission).find(wanted).expect("one of five tag-seeking missions is as the test wants")
+    let r = simulate(&sc, sc.target.locations[0], &lockstep(1, 3000)).unwrap();
+    let during: usize = r.records.iter().map(|s| s.tag_fixes).sum();
+    assert!(during > 0 && during == r.tag_fixes, "{during} of {}", r.tag_fixes);
 }
 
 /// A solver whose plans fail or take long on chosen calls.
@@ -117,19 +110,15 @@ struct Faulty<S> {
     sleep: Duration,
     /// How long meeting a change of the environment takes.
     change_sleep: Duration,
-    /// Where the dead reckoning of each particle is, at each plan.
-    planned_from: Vec<Vec<[f64; 2]>>,
 }
 
-impl<S: OnlineSolver<Model: Pomdp<State = UavState>>> OnlineSolver for Faulty<S> {
+impl<S: OnlineSolver> OnlineSolver for Faulty<S> {
     type Model = S::Model;
     fn model(&self) -> &S::Model {
         self.inner.model()
     }
     fn plan(&mut self) -> Result<Plan, SolverError> {
         self.calls += 1;
-        let estimates = self.inner.belief().particles().iter().map(|s| [s.position[0] + s.odometry.error[0], s.position[1] + s.odometry.error[1]]).collect();
-        self.planned_from.push(estimates);
         std::thread::sleep(self.sleep);
         if self.fail_on.contains(&self.calls) {
             return Err(SolverError::NoLegalAction);
@@ -145,15 +134,12 @@ impl<S: OnlineSolver<Model: Pomdp<State = UavState>>> OnlineSolver for Faulty<S>
     fn belief(&self) -> &ParticleBelief<<S::Model as Pomdp>::State> {
         self.inner.belief()
     }
-    fn condition_belief(&mut self, condition: &mut dyn FnMut(&<S::Model as Pomdp>::State) -> Option<<S::Model as Pomdp>::State>) -> usize {
-        self.inner.condition_belief(condition)
-    }
     fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError> {
         self.inner.set_budget(budget)
     }
 }
 
-impl<S: AdaptiveSolver<Change, Model: Pomdp<State = UavState>>> AdaptiveSolver<Change> for Faulty<S> {
+impl<S: AdaptiveSolver<Change>> AdaptiveSolver<Change> for Faulty<S> {
     fn apply_change(&mut self, change: &Change) -> Result<(), SolverError> {
         std::thread::sleep(self.change_sleep);
         self.inner.apply_change(change)
@@ -165,40 +151,12 @@ fn faulty_mission(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Durat
 }
 
 fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Duration, change_sleep: Duration, budget: Budget) -> MissionRecord {
-    faulty_flight(sc, clock, fail_on, sleep, change_sleep, budget).0
-}
-
-/// [`faulty_mission_with`]'s record and, for each plan, the dead-reckoned positions of the
-/// particles it planned from.
-fn faulty_flight(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Duration, change_sleep: Duration, budget: Budget) -> (MissionRecord, Vec<Vec<[f64; 2]>>) {
     let target = [5.0, 6.0, 0.15];
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, budget, 1, 2))).unwrap();
-    let mut solver = Faulty { inner, calls: 0, fail_on, sleep, change_sleep, planned_from: Vec::new() };
-    let record = Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver).unwrap();
-    (record, solver.planned_from)
-}
-
-#[test]
-fn each_plan_starts_from_particles_whose_dead_reckoning_is_at_the_prediction() {
-    // The plan made while action j flies follows the observation of that action's predicted
-    // end: each particle is put at the prediction less its own error, moved by
-    // observation.prediction_sd (0.04 m per axis), so the particles' dead reckoning lies about
-    // the prediction with that sd, not anywhere in its 0.3 m cell.
-    let mut sc = scenario("paper-five-obstacles");
-    sc.sensors.velocity_bias_sd = 0.01;
-    let (r, planned_from) = faulty_flight(&sc, Clock::Lockstep, vec![], Duration::ZERO, Duration::ZERO, Budget::simulations(300));
-    assert!(r.records.len() >= 5, "{} steps", r.records.len());
-    for (step, estimates) in r.records.iter().zip(&planned_from[1..]) {
-        let predicted = step.predicted_pose.unwrap();
-        let n = estimates.len() as f64;
-        for axis in 0..2 {
-            let mean = estimates.iter().map(|e| e[axis]).sum::<f64>() / n;
-            let sd = (estimates.iter().map(|e| (e[axis] - mean).powi(2)).sum::<f64>() / n).sqrt();
-            assert!((mean - predicted[axis]).abs() < 0.01 && (sd / 0.04 - 1.0).abs() < 0.25, "step {}, axis {axis}: {mean} ± {sd} against {}", step.index, predicted[axis]);
-        }
-    }
+    let mut solver = Faulty { inner, calls: 0, fail_on, sleep, change_sleep };
+    Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver).unwrap()
 }
 
 #[test]
@@ -289,7 +247,7 @@ fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
     let budget = Budget::simulations(50);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, budget, 1, 2))).unwrap();
     // Every plan takes 1.4 s in 1 s actions (and 0.5 s of hover): each is late by 0.4 s or more.
-    let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::from_millis(1400), change_sleep: Duration::ZERO, planned_from: Vec::new() };
+    let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::from_millis(1400), change_sleep: Duration::ZERO };
     let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver).unwrap();
     let late: Vec<&EventRecord> = r.events.iter().filter(|e| e.kind == "planner_late").collect();
     assert!(late.len() >= 2, "{:?}", r.events);
@@ -660,10 +618,12 @@ fn the_belief_follows_every_flight_that_read_a_tag() {
     // belief in the planner's job of action j + 1, whose update step j + 2 records: a belief
     // filtered afresh from the fix (no tree node reused). (A tag read as an action starts is
     // the planner's observation: the model's step follows it.)
-    let untagged_start = |r: &MissionRecord, k: usize| r.records.get(k).and_then(|s| s.observation.as_ref()).is_some_and(|o| o.tag.is_none());
-    let flights = |r: &MissionRecord| -> Vec<usize> { r.records.iter().filter(|s| s.tag_fixes > 0 && untagged_start(r, s.index + 1)).map(|s| s.index).collect() };
-    let r = tag_seeking_mission(|r| !flights(r).is_empty());
-    let flights = flights(&r);
+    let text = format!("{}\n[sensors]\nvelocity_bias_sd = 0.03\n", include_str!("../../../../scenarios/tag-seeking-narrow-gap.toml"));
+    let sc = Scenario::from_toml(&text, "tag-seeking").unwrap();
+    let r = simulate(&sc, sc.target.locations[0], &lockstep(1, 3000)).unwrap();
+    let untagged_start = |k: usize| r.records.get(k).and_then(|s| s.observation.as_ref()).is_some_and(|o| o.tag.is_none());
+    let flights: Vec<usize> = r.records.iter().filter(|s| s.tag_fixes > 0 && untagged_start(s.index + 1)).map(|s| s.index).collect();
+    assert!(!flights.is_empty());
     for j in flights {
         let Some(followed) = r.records.get(j + 2) else { continue };
         let u = followed.update.unwrap_or_else(|| panic!("step {}: no update", j + 2));

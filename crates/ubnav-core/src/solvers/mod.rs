@@ -52,10 +52,6 @@ pub trait OnlineSolver {
     /// The particles of the current root.
     fn belief(&self) -> &ParticleBelief<<Self::Model as Pomdp>::State>;
 
-    /// Conditions the root particles on what the observation did not say, keeping the search
-    /// (see [`Solver::condition_belief`]); returns how many were kept.
-    fn condition_belief(&mut self, condition: &mut dyn FnMut(&<Self::Model as Pomdp>::State) -> Option<<Self::Model as Pomdp>::State>) -> usize;
-
     fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError>;
 }
 

@@ -213,10 +213,6 @@ macro_rules! online_solver {
                 $dispatch!(self, s => s.belief())
             }
 
-            fn condition_belief(&mut self, condition: &mut dyn FnMut(&M::State) -> Option<M::State>) -> usize {
-                $dispatch!(self, s => s.condition_belief(condition))
-            }
-
             fn set_budget(&mut self, budget: Budget) -> Result<(), SolverError> {
                 $dispatch!(self, s => s.set_budget(budget))
             }

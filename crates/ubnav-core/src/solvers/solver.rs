@@ -167,19 +167,6 @@ impl<M: Pomdp, K: Search> Solver<M, K> {
         Ok(())
     }
 
-    /// Replaces each root particle by `condition`'s answer for it, dropping those it answers
-    /// `None`, and keeps the trees: what a runtime that knows more than the observation said
-    /// (the exact value of a discretised reading) does after [`Solver::update`]. When no
-    /// particle would be left the belief is kept as it was. Returns how many were kept.
-    pub fn condition_belief(&mut self, condition: &mut dyn FnMut(&M::State) -> Option<M::State>) -> usize {
-        let kept: Vec<M::State> = self.belief.particles().iter().filter_map(condition).collect();
-        let n = kept.len();
-        if n > 0 {
-            self.belief = ParticleBelief::new(kept);
-        }
-        n
-    }
-
     /// Episodes through the current root over all threads (what it accumulated so far).
     pub fn root_visits(&self) -> u64 {
         self.trees.iter().map(SearchTree::root_visits).sum()

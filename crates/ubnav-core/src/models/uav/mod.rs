@@ -308,18 +308,6 @@ impl UavModel {
         }
     }
 
-    /// `state`, a particle that followed the observation of a prediction, conditioned on the
-    /// prediction's exact horizontal position `predicted` rather than only its cell (see
-    /// [`odometry::Drift::at_prediction`]); `None` where that puts it outside the region or in
-    /// an obstacle. The observation's 0.3 m cell alone would leave the belief the cell's width
-    /// wider than the dead reckoning's error. Under the paper's model, whose error is not a
-    /// state, `state` unchanged.
-    pub fn at_prediction(&self, state: &UavState, predicted: [f64; 2], rng: &mut Rng) -> Option<UavState> {
-        let Some(drift) = &self.drift else { return Some(*state) };
-        let at = drift.at_prediction(state, predicted, rng);
-        (self.in_region(at.position) && !self.collides(at.position)).then_some(at)
-    }
-
     /// [`Pomdp::step`] whose AR-tag fix, when the action starts with one under the drift
     /// model, has the position standard deviation `fix_sd` (m per axis) instead of
     /// `observation.tag_sd` (`None`): the belief update for a camera's fix, whose detector

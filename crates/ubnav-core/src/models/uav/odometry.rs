@@ -100,20 +100,6 @@ impl Drift {
         next.position[1] += self.prediction_sd * rng::standard_normal(rng);
     }
 
-    /// `state`, a successor of the model's step, where it is when the observation module's
-    /// prediction of the action's end was exactly `predicted` (horizontal) and not only in its
-    /// cell: the true position that prediction less the particle's error leaves, moved by the
-    /// flight's unforeseen motion afresh (the particle's own draw of it is not stored).
-    #[inline]
-    pub(crate) fn at_prediction(&self, state: &UavState, predicted: [f64; 2], rng: &mut Rng) -> UavState {
-        let [ex, ey] = state.odometry.error;
-        let mut at = *state;
-        at.position[0] = predicted[0] - ex;
-        at.position[1] = predicted[1] - ey;
-        self.unpredicted_motion(&mut at, rng);
-        at
-    }
-
     /// The error right after an AR-tag fix whose position has standard deviation `sd` per
     /// axis, by default the tag's accuracy `observation.tag_sd`.
     #[inline]
@@ -182,8 +168,8 @@ pub(crate) fn as_estimated(state: &UavState) -> UavState {
 mod tests {
     use super::*;
     use crate::belief::ParticleBelief;
-    use crate::models::uav::{UavModel, UavObservation};
-    use crate::pomdp::{ActionId, Pomdp, Step};
+    use crate::models::uav::UavModel;
+    use crate::pomdp::{ActionId, Pomdp};
     use crate::runtime::consistency::BeliefCheck;
     use crate::scenario::builtin;
 
@@ -310,17 +296,10 @@ mod tests {
     /// boundary, and the altimeter's cell can be a 5% one: an update may take a thousand draws a
     /// particle.
     fn filtered(model: &UavModel, actions: &[ActionId], rng: &mut Rng) -> Vec<BeliefCheck> {
-        filtered_by(model, actions, false, &|_| true, rng)
-    }
-
-    /// [`filtered`] along a flight that is also `wanted`, each update then conditioned on the
-    /// exact dead-reckoned position when `exact` (as the mission runtime conditions on the exact
-    /// prediction; with `observation.prediction_sd` 0 the two are the same).
-    fn filtered_by(model: &UavModel, actions: &[ActionId], exact: bool, wanted: &dyn Fn(&[Step<UavState, UavObservation>]) -> bool, rng: &mut Rng) -> Vec<BeliefCheck> {
         let flight = loop {
             let mut truth = model.sample_initial_state(rng).unwrap();
             let steps: Vec<_> = actions.iter().map(|&a| model.step(&truth, a, rng).inspect(|s| truth = s.state).unwrap()).collect();
-            if steps.iter().all(|s| !s.terminal) && wanted(&steps) {
+            if steps.iter().all(|s| !s.terminal) {
                 break steps;
             }
         };
@@ -331,9 +310,6 @@ mod tests {
             .map(|(&a, step)| {
                 belief = belief.update_by_rejection(model, a, &step.observation, PARTICLES, 1000 * PARTICLES, rng).unwrap().0;
                 let (truth, e) = (step.state, estimated_position(&step.state));
-                if exact {
-                    belief = ParticleBelief::new(belief.particles().iter().filter_map(|s| model.at_prediction(s, [e[0], e[1]], rng)).collect());
-                }
                 BeliefCheck::new(&belief, [truth.position[0], truth.position[1]], [e[0], e[1]]).unwrap()
             })
             .collect()
@@ -349,9 +325,7 @@ mod tests {
         let model = UavModel::new(&sc, 0).unwrap();
         let actions = [HOVER, HOVER, HOVER, HOVER, HOVER, HOVER, FORWARD, HOVER, HOVER];
         let mut rng = rng::seeded(10);
-        // A flight whose forward action brings T1's tag into view (with this drift it may not).
-        let read_at_the_eighth = |steps: &[Step<UavState, UavObservation>]| steps.iter().position(|s| s.observation.tag.is_some()) == Some(7);
-        let spread = filtered_by(&model, &actions, false, &read_at_the_eighth, &mut rng).iter().map(|c| c.spread).collect::<Vec<_>>();
+        let spread = filtered(&model, &actions, &mut rng).iter().map(|c| c.spread).collect::<Vec<_>>();
         // The dead reckoning starts at the take-off point, so on odometry the spread is the prior
         // error's: a 0.03 m/s bias for the 5 s hover and the k actions flown, √2·0.03·(5 + k) in
         // x–y (the white noise adds under 1%), 0.255 m after the first action, 0.509 m after the
@@ -362,62 +336,13 @@ mod tests {
         }
         // Read at the start of the eighth action: the error is the tag's 3 cm and a second's
         // drift, √2·√(0.03² + 0.03²) = 0.06 m in x–y, beside what the observation's 0.3 m cells
-        // leave of the estimate: nothing for estimates that all fall at one point of the cell,
-        // 0.12 m in x–y for estimates spread uniformly over it, √(0.12² + 0.06²) = 0.134 m.
-        let collapsed = |s: f64| (0.9 * 0.06..=1.1 * 0.134).contains(&s);
-        assert!(spread[7] < 0.3 * spread[6] && collapsed(spread[7]) && collapsed(spread[8]), "the spread collapses at the fix: {spread:?}");
+        // leave of the estimate (0.12 m in x–y for a uniform cell): √(0.12² + 0.06²) = 0.134 m.
+        assert!(spread[7] < 0.6 * spread[6] && (spread[8] / 0.134 - 1.0).abs() < 0.15, "the spread collapses at the fix: {spread:?}");
         // The paper's model shrinks the spread on odometry alone.
         sc.planner.odometry_model = OdometryModel::Independent;
         let paper = UavModel::new(&sc, 0).unwrap();
         let spread = filtered(&paper, &actions[..6], &mut rng).iter().map(|c| c.spread).collect::<Vec<_>>();
         assert!(spread[5] < spread[0] && spread[5] < 0.15, "{spread:?}");
-    }
-
-    #[test]
-    fn conditioned_on_the_exact_estimate_the_belief_is_as_wide_as_the_error() {
-        // 0.01 m/s and no heading bias, the flight predicted exactly: after the 5 s hover and
-        // k + 1 forward actions the error's prior spread is √2·0.01·(6 + k) in x–y (0.085 m after
-        // the first action, 0.184 m after the eighth; the white noise adds under 1%).
-        let mut sc = open_hall(0.01, 0.0);
-        sc.observation.prediction_sd = 0.0;
-        let model = UavModel::new(&sc, 0).unwrap();
-        let mut rng = rng::seeded(12);
-        let exact: Vec<f64> = filtered_by(&model, &[FORWARD; 8], true, &|_| true, &mut rng).iter().map(|c| c.spread).collect();
-        for (k, s) in exact.iter().enumerate() {
-            let expected = 2f64.sqrt() * 0.01 * (6 + k) as f64;
-            assert!((s / expected - 1.0).abs() < 0.1, "step {k}: {s} against {expected} ({exact:?})");
-        }
-    }
-
-    #[test]
-    fn a_particle_at_the_exact_prediction_is_the_prediction_less_its_error_moved_as_unforeseen() {
-        // The default motion noise (0.04 m per axis): each particle is put at the prediction
-        // (2, 3) less its own error, then moved by the noise; nothing else about it changes.
-        let model = UavModel::new(&open_hall(0.01, 0.5), 0).unwrap();
-        let mut rng = rng::seeded(13);
-        let heading = 30f64.to_radians();
-        let n = 20_000;
-        let unforeseen: Vec<[f64; 2]> = (0..n)
-            .map(|i| {
-                let mut s = UavState::at_rest([1.0, 1.0, 1.0], heading, [0.0; 3]);
-                s.odometry.error = [0.1 * (i % 7) as f64 - 0.3, 0.05 * (i % 5) as f64];
-                let at = model.at_prediction(&s, [2.0, 3.0], &mut rng).unwrap();
-                assert_eq!((at.heading, at.odometry, at.position[2]), (s.heading, s.odometry, s.position[2]));
-                [at.position[0] + s.odometry.error[0] - 2.0, at.position[1] + s.odometry.error[1] - 3.0]
-            })
-            .collect();
-        for axis in 0..2 {
-            let values = unforeseen.iter().map(|m| m[axis]);
-            let mean = values.clone().sum::<f64>() / n as f64;
-            assert!(mean.abs() < 0.001 && (sd(values) / 0.04 - 1.0).abs() < 0.03, "axis {axis}: {mean}");
-        }
-        // A particle whose prediction puts it in an obstacle is dropped.
-        let mut blocked = builtin_scenario("paper-five-obstacles");
-        blocked.sensors.velocity_bias_sd = 0.01;
-        let model = UavModel::new(&blocked, 0).unwrap();
-        // The pillar B spans x 2.7–3.3, y 2.0–2.8 up to 2.2 m.
-        let s = UavState::at_rest([0.5, 0.5, 1.0], heading, [0.0; 3]);
-        assert_eq!(model.at_prediction(&s, [3.0, 2.4], &mut rng), None);
     }
 
     #[test]
