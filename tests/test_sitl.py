@@ -54,10 +54,16 @@ class Vehicle:
         tables = self.tables.read_text() if self.tables is not None else ""
         return self.launch(base, target, extra, (CONTROL[kind] if control is None else control) + tables, lambda run, scenario: ("run", scenario, "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args))
 
+    def start_identify(self, base: str) -> tuple[subprocess.Popen, Observer, Path, dict]:
+        """Starts ``ubnav identify --vehicle`` on ``base`` from where the vehicle stands (its
+        tables to ``tables.toml``, its logs to ``logs/``); the process, observer, directory and
+        scenario."""
+        return self.launch(base, (START[0], START[1] - 2.0, 0.15), "", CONTROL[self.autopilot.kind], lambda run, path: ("identify", path, "--vehicle", self.autopilot.connection, "--out", str(run / "tables.toml"), "--logs", str(run / "logs"), "--repeats", str(IDENTIFY_REPEATS[self.autopilot.kind])))
+
     def identify(self, base: str) -> tuple[int, Path, dict]:
-        """``ubnav identify --vehicle`` on ``base`` from where the vehicle stands (its tables
-        to ``tables.toml``, its logs to ``logs/``); its exit code, directory and scenario."""
-        process, observer, run, scenario = self.launch(base, (START[0], START[1] - 2.0, 0.15), "", CONTROL[self.autopilot.kind], lambda run, path: ("identify", path, "--vehicle", self.autopilot.connection, "--out", str(run / "tables.toml"), "--logs", str(run / "logs"), "--repeats", str(IDENTIFY_REPEATS[self.autopilot.kind])))
+        """An identification flown to its end ([`start_identify`]); its exit code, directory
+        and scenario."""
+        process, observer, run, scenario = self.start_identify(base)
         code, _ = self.finish(process, observer, run)
         return code, run, scenario
 
@@ -179,6 +185,22 @@ def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request)
         end = next(row[2] for row in rows if row[0] >= rows[changed][0] + scenario["actions"]["duration"])
         assert (end - start) / (reference - start) > 0.5, f"{name}: from {start:.3f} to {end:.3f} of {reference:.3f}"
     assert not vehicle.poses[-1]["armed"], "landed and disarmed"
+
+
+def test_ctrl_c_during_the_identification_lands_and_keeps_the_logs_flown(arducopter: Vehicle):
+    # 25 s at the hover altitude: the 5 s hover and the first steps are flown, not all six.
+    process, observer, run, _ = arducopter.start_identify("paper-five-obstacles")
+    assert observer.wait_for(flying_for(25.0), 120.0), (run / "ubnav.log").read_text()[-2000:]
+    process.send_signal(signal.SIGINT)
+    code, _ = arducopter.finish(process, observer, run)
+    log = (run / "ubnav.log").read_text()
+    assert code == 130 and f"the logs of the steps flown are in {run / 'logs'}" in log, log[-2000:]
+    assert not (run / "tables.toml").exists()
+    flown = sorted(p.stem for p in (run / "logs").glob("*.csv"))
+    assert "forward" in flown and len(flown) < 6, flown
+    rows = (run / "logs" / "forward.csv").read_text().splitlines()
+    assert rows[0] == "time,reference,measured" and len(rows) > 100, rows[:3]
+    assert not arducopter.poses[-1]["armed"], "landed and disarmed"
 
 
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)

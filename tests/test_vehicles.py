@@ -373,6 +373,17 @@ def test_an_identification_stopped_by_a_lost_link_keeps_the_logs_flown(tmp_path:
     assert rows[0] == "time,reference,measured" and len(rows) > 100
 
 
+def test_an_interrupted_identification_says_where_its_logs_are(tmp_path: Path, capsys, monkeypatch):
+    # The core's KeyboardInterrupt carries what was done; the command prints it, exit 130.
+    def interrupted(scenario, connection, logs=None, repeats=1):
+        raise KeyboardInterrupt(f"the manoeuvres were interrupted; the vehicle was told to land (the logs of the steps flown are in {logs})")
+
+    monkeypatch.setattr("ubnav.cli.identify_vehicle", interrupted)
+    code = main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:14540", "--logs", str(tmp_path / "logs")])
+    err = capsys.readouterr().err
+    assert code == 130 and "interrupted: the manoeuvres were interrupted" in err and f"the logs of the steps flown are in {tmp_path / 'logs'}" in err, err
+
+
 def test_identify_refuses_a_bad_vehicle_or_two_sources(tmp_path: Path, capsys):
     assert main(["identify", "paper-five-obstacles", "--vehicle", "udp:127.0.0.1:70000"]) == 2
     assert "port `70000` must be a number from 1 to 65535" in capsys.readouterr().err

@@ -623,9 +623,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (Error, FileNotFoundError, ValueError, CampaignError) as e:
         errors.print(Text.assemble(("error: ", "bold red"), str(e)))
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
+        # An interruption the program explains (what it did with the vehicle, where the logs
+        # went) says so; a bare Ctrl-C has nothing to add.
+        said = f": {e}" if str(e) else ""
         resume = f" (the finished runs are kept and summarised: `ubnav report {args.out}` reports them, the same command resumes)" if args.command in ("eval", "sweep") else ""
-        errors.print(Text(f"interrupted{resume}"))
+        errors.print(Text(f"interrupted{said}{resume}"))
         return 130
     except BrokenPipeError:
         _quiet_stdout()

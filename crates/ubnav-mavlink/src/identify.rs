@@ -31,8 +31,8 @@ const HOLD_SPEED: f64 = 0.3;
 /// The hover logged before each step's reference change (s).
 const BEFORE_STEP: f64 = 0.5;
 /// After the return over the start, the vehicle holds there in windows of `REST_WINDOW` (s)
-/// until its mean horizontal velocity over one is below `REST_SPEED` (m/s), for at most
-/// `REST_TIMEOUT` (s): a step started while it still slowed from the return flew its first
+/// until its mean horizontal velocity and its altitude's rate over one are below `REST_SPEED`
+/// (m/s), for at most `REST_TIMEOUT` (s): a step started while it still slowed from the return flew its first
 /// tenths of a second the wrong way (PX4 SIH: −0.47 of a lateral step).
 const REST_WINDOW: f64 = 0.5;
 const REST_SPEED: f64 = 0.03;
@@ -116,7 +116,7 @@ pub enum IdentifyError {
     #[error("the manoeuvres need room the scenario's region does not have: {0}")]
     Room(String),
     #[error("repeats must be 1 to {MAX_REPEATS} rounds of the manoeuvres, not {0}")]
-    Repeats(usize),
+    Repeats(i64),
     #[error("{0} during the manoeuvres; landing")]
     Interrupted(String),
     #[error("the vehicle left the scenario's flying region during the `{step}` step (estimated at {position}); landing")]
@@ -133,10 +133,14 @@ pub fn identify_vehicle(connection: &str, scenario: &Scenario, repeats: usize, a
     identify_logged(connection, scenario, repeats, abort, &mut logs).map_err(|error| Failed { error, logs })
 }
 
+/// `requested` rounds of the manoeuvres as a count, or the error naming the request when it is
+/// outside 1 to [`MAX_REPEATS`] (a negative one from a binding included).
+pub fn checked_repeats(requested: i64) -> Result<usize, IdentifyError> {
+    usize::try_from(requested).ok().filter(|r| (1..=MAX_REPEATS).contains(r)).ok_or(IdentifyError::Repeats(requested))
+}
+
 fn identify_logged(connection: &str, scenario: &Scenario, repeats: usize, abort: &AtomicBool, logs: &mut StepLogs) -> Result<Identified, IdentifyError> {
-    if !(1..=MAX_REPEATS).contains(&repeats) {
-        return Err(IdentifyError::Repeats(repeats));
-    }
+    checked_repeats(i64::try_from(repeats).unwrap_or(i64::MAX))?;
     let sizes = StepSizes::of(scenario).map_err(IdentifyError::Room)?;
     let fence = Aabb::new(scenario.region.min, scenario.region.max).inflated(scenario.failsafe.geofence_margin);
     check_room(scenario, &sizes)?;
@@ -254,15 +258,28 @@ fn hover_noise(readings: &[(f64, SensorReadings)]) -> HoverNoise {
     }
 }
 
-/// Whether the mean horizontal velocity of `readings` is below `REST_SPEED`: the mean, as the
-/// estimator's velocity is noisier than that in a steady hover.
+/// Whether `readings` show the vehicle at rest: their mean horizontal velocity below
+/// `REST_SPEED` (the mean, as the estimator's velocity is noisier than that in a steady hover),
+/// and the altitude's rate over them (a least-squares slope, the altimeter being noisy too) as
+/// well: a step begun while the altitude still settled would log that drift as its response.
 fn at_rest(readings: &[(f64, SensorReadings)]) -> bool {
     if readings.is_empty() {
         return false;
     }
     let n = readings.len() as f64;
-    let mean = |v: fn(&SensorReadings) -> f64| readings.iter().map(|(_, r)| v(r)).sum::<f64>() / n;
-    mean(|r| r.forward_velocity).hypot(mean(|r| r.lateral_velocity)) < REST_SPEED
+    let mean = |v: &dyn Fn(&(f64, SensorReadings)) -> f64| readings.iter().map(v).sum::<f64>() / n;
+    let horizontal = mean(&|(_, r)| r.forward_velocity).hypot(mean(&|(_, r)| r.lateral_velocity));
+    horizontal < REST_SPEED && altitude_rate(readings).abs() < REST_SPEED
+}
+
+/// The least-squares slope of the altitude over time in `readings` (m/s; 0 when they span no
+/// time).
+fn altitude_rate(readings: &[(f64, SensorReadings)]) -> f64 {
+    let n = readings.len() as f64;
+    let t_mean = readings.iter().map(|(t, _)| t).sum::<f64>() / n;
+    let z_mean = readings.iter().map(|(_, r)| r.altitude).sum::<f64>() / n;
+    let (covariance, spread) = readings.iter().fold((0.0, 0.0), |(c, s), (t, r)| (c + (t - t_mean) * (r.altitude - z_mean), s + (t - t_mean).powi(2)));
+    if spread > 0.0 { covariance / spread } else { 0.0 }
 }
 
 impl MavlinkDriver {
@@ -363,6 +380,23 @@ mod tests {
     }
 
     #[test]
+    fn rest_needs_the_altitude_settled_too() {
+        // Level velocities; the altitude noisy by ±1 cm about a trend of 0, 2 and 5 cm/s.
+        let climbing = |rate: f64| -> Vec<_> {
+            (0..50).map(|i| {
+                let t = i as f64 * 0.01;
+                (t, SensorReadings { altitude: 0.7 + rate * t + if i % 2 == 0 { 0.01 } else { -0.01 }, ..SensorReadings::default() })
+            }).collect()
+        };
+        assert!(at_rest(&climbing(0.0)));
+        assert!(at_rest(&climbing(0.02)));
+        assert!(!at_rest(&climbing(0.05)), "still climbing at 5 cm/s");
+        assert!(!at_rest(&climbing(-0.05)), "still sinking");
+        assert!((altitude_rate(&climbing(0.05)) - 0.05).abs() < 0.01);
+        assert_eq!(altitude_rate(&climbing(0.05)[..1]), 0.0);
+    }
+
+    #[test]
     fn a_step_log_joins_the_hover_and_the_step_on_one_clock() {
         let step = Step { name: "forward", which: Loop::Velocity, forward: 0.6, lateral: 0.0, change: 0.0 };
         let hover = Reference { heading: 1.0, altitude: 0.7, ..Reference::default() };
@@ -420,9 +454,11 @@ mod tests {
         let sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
         for repeats in [0, MAX_REPEATS + 1] {
             let e = identify_vehicle("udp:127.0.0.1:9", &sc, repeats, &AtomicBool::new(false)).unwrap_err();
-            assert_eq!(e, Failed { error: IdentifyError::Repeats(repeats), logs: Vec::new() });
+            assert_eq!(e, Failed { error: IdentifyError::Repeats(repeats as i64), logs: Vec::new() });
             assert!(e.to_string().contains("1 to 10"), "{e}");
         }
+        assert_eq!(checked_repeats(-1).unwrap_err().to_string(), "repeats must be 1 to 10 rounds of the manoeuvres, not -1");
+        assert_eq!(checked_repeats(3), Ok(3));
     }
 
     #[test]

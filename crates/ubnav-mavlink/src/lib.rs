@@ -31,7 +31,7 @@ use ubnav_core::vehicle::camera::{Camera, WithCamera};
 use ubnav_core::vehicle::{Command, DriverError, Reference, SensorReadings, TruePose, VehicleDriver, VehicleEvent};
 
 pub use address::mavlink_address;
-pub use identify::{Failed as IdentifyFailed, HoverNoise, Identified, IdentifyError, MAX_REPEATS as MAX_IDENTIFY_REPEATS, StepLogs, identify_vehicle};
+pub use identify::{Failed as IdentifyFailed, HoverNoise, Identified, IdentifyError, MAX_REPEATS as MAX_IDENTIFY_REPEATS, StepLogs, checked_repeats as checked_identify_repeats, identify_vehicle};
 pub use protocol::{Autopilot, SEARCH_TARGET_NUM};
 
 use link::{Heartbeat, Link};

@@ -58,13 +58,12 @@ pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str,
     let flag = abort.map_or_else(|| Arc::new(AtomicBool::new(false)), |a| a.flag.clone());
     let sc = &scenario.inner;
     // Out of range (negative ones included) is the core's error, not an OverflowError.
-    let rounds = usize::try_from(repeats).unwrap_or(0);
+    let rounds = ubnav_mavlink::checked_identify_repeats(repeats).map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
     let flown = interruptible(py, &flag, || ubnav_mavlink::identify_vehicle(connection, sc, rounds, &flag))?;
     let identified = match flown {
         Ok(identified) => identified,
         Err(failed) => {
             let err = match failed.error {
-                ubnav_mavlink::IdentifyError::Repeats(_) => pyo3::exceptions::PyValueError::new_err(format!("repeats must be 1 to {} rounds of the manoeuvres, not {repeats}", ubnav_mavlink::MAX_IDENTIFY_REPEATS)),
                 _ if flag.load(Ordering::Relaxed) => pyo3::exceptions::PyKeyboardInterrupt::new_err("the manoeuvres were interrupted; the vehicle was told to land"),
                 e => VehicleError::new_err(e.to_string()),
             };
