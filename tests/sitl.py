@@ -245,6 +245,18 @@ def velocity_estimate_error(poses: list[dict]) -> tuple[float, float] | None:
     return rms(0), rms(1)
 
 
+def attitude_estimate_error(poses: list[dict]) -> tuple[float, float, float] | None:
+    """How far the autopilot's attitude estimate was from the truth while airborne: the rms of
+    the estimated minus the true roll, pitch and heading (degrees). None where the observer
+    had no true attitude."""
+    flying = [p for p in poses if "estimate_tilt" in p and p["armed"] and p["position"][2] > 0.4]
+    if not flying:
+        return None
+    wrap = lambda a: math.atan2(math.sin(a), math.cos(a))  # noqa: E731
+    differences = [(p["estimate_tilt"][0] - p["tilt"][0], p["estimate_tilt"][1] - p["tilt"][1], wrap(p["estimate_heading"] - p["heading"])) for p in flying]
+    return tuple(math.degrees(math.sqrt(sum(d[i] ** 2 for d in differences) / len(differences))) for i in range(3))
+
+
 def step_checks(record: dict, scenario_json: dict, poses: list[dict]) -> list[str]:
     """Each flown step against the observer: a forward, backward or roll step moves the vehicle
     0.6 ± 0.2 m the right way (at least FROM_REST when it starts from rest or a turn of

@@ -107,10 +107,12 @@ class Camera:
         self.reference = sih_reference(self.link, args.timeout) if self.truth is not None else None
         self.ground = None  # ArduCopter: the simulator's altitude (m) where the vehicle stood at the start
         self.true_ned, self.true_height, self.true_yaw = None, None, None
+        self.true_tilt = None  # (roll, pitch) (rad), where the simulator tells them
         self.out = open(args.out, "a", buffering=1)
         self.ned = None
         self.ned_velocity = None
         self.yaw = None
+        self.tilt = None  # the autopilot's estimated (roll, pitch) (rad)
         self.mode, self.armed = None, False
         for message in TELEMETRY + ((MAV.MAVLINK_MSG_ID_SIM_STATE,) if args.truth == "link" else ()):
             self.link.mav.command_long_send(self.link.target_system, self.link.target_component, MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 0, message, 20000, 0, 0, 0, 0, 0)
@@ -135,11 +137,12 @@ class Camera:
             self.ned_velocity = (msg.vx, msg.vy, msg.vz)
             self.write()
         elif kind == "ATTITUDE":
-            self.yaw = msg.yaw
+            self.yaw, self.tilt = msg.yaw, (msg.roll, msg.pitch)
         elif kind == "HEARTBEAT" and msg.autopilot != MAV.MAV_AUTOPILOT_INVALID:
             self.mode, self.armed = msg.custom_mode, bool(msg.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
         elif kind == "SIM_STATE":
             self.true_state(msg.alt, msg.yaw)
+            self.true_tilt = (msg.roll, msg.pitch)
 
     def absorb_truth(self, msg) -> None:
         if msg.get_type() != "HIL_STATE_QUATERNION":
@@ -150,6 +153,7 @@ class Camera:
         self.true_ned = (north, east, altitude - msg.alt / 1000.0)
         w, x, y, z = msg.attitude_quaternion
         self.true_yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        self.true_tilt = (math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)), math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x)))))
 
     def true_state(self, altitude: float, yaw: float) -> None:
         """ArduCopter's SIM_STATE: the simulator's true altitude (m above sea level) and NED yaw (rad)."""
@@ -166,6 +170,11 @@ class Camera:
             # The autopilot's own estimate beside the truth, for how far it is off.
             pose["estimate"] = self.in_world(self.ned)
             pose["estimate_velocity"] = world_vector(self.ned_velocity)
+        if self.true_yaw is not None and self.true_tilt is not None and self.tilt is not None:
+            # The estimated attitude beside the true one: roll and pitch (rad, NED body frame),
+            # and the heading in the world frame.
+            pose["tilt"], pose["estimate_tilt"] = list(self.true_tilt), list(self.tilt)
+            pose["estimate_heading"] = math.atan2(math.cos(self.yaw), math.sin(self.yaw))
         self.out.write(json.dumps(pose) + "\n")
 
     def see(self) -> None:

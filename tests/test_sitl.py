@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, IDENTIFY_REPEATS, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, extra_parameters, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command, velocity_estimate_error
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, IDENTIFY_REPEATS, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, extra_parameters, missing, mission_scenario, origin_for, pilot_command, step_checks, attitude_estimate_error, ubnav_command, velocity_estimate_error
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -159,8 +159,9 @@ MISSIONS = [(base, solver) for base in TARGETS for solver in ("pomcp", "abt")]
 def test_identify_flies_the_step_responses_on_the_vehicle(fixture: str, request):
     vehicle = request.getfixturevalue(fixture)
     code, run, scenario = vehicle.identify("paper-five-obstacles")
-    error = velocity_estimate_error(vehicle.poses)
+    error, attitude = velocity_estimate_error(vehicle.poses), attitude_estimate_error(vehicle.poses)
     estimate = "" if error is None else f"\nthe autopilot's velocity estimate against the truth: {error[0]:.3f} m/s rms east, {error[1]:.3f} north"
+    estimate += "" if attitude is None else f"\nits attitude estimate against the truth: roll {attitude[0]:.2f}°, pitch {attitude[1]:.2f}°, heading {attitude[2]:.2f}° rms"
     assert code == 0, (run / "ubnav.log").read_text()[-3000:] + estimate
     text = (run / "tables.toml").read_text()
     # Loaded as a scenario's: each table starts at 0 and settles within 2% of 1 by the action's end.
