@@ -260,8 +260,9 @@ fn hover_noise(readings: &[(f64, SensorReadings)]) -> HoverNoise {
 
 /// Whether `readings` show the vehicle at rest: their mean horizontal velocity below
 /// `REST_SPEED` (the mean, as the estimator's velocity is noisier than that in a steady hover),
-/// and the altitude's rate over them (a least-squares slope, the altimeter being noisy too) as
-/// well: a step begun while the altitude still settled would log that drift as its response.
+/// and the altitude's rate over them not above it (a least-squares slope, allowed two of its
+/// standard errors: a barometric altitude is noisier than a rangefinder's): a step begun while
+/// the altitude still settled would log that drift as its response.
 fn at_rest(readings: &[(f64, SensorReadings)]) -> bool {
     if readings.is_empty() {
         return false;
@@ -269,17 +270,23 @@ fn at_rest(readings: &[(f64, SensorReadings)]) -> bool {
     let n = readings.len() as f64;
     let mean = |v: &dyn Fn(&(f64, SensorReadings)) -> f64| readings.iter().map(v).sum::<f64>() / n;
     let horizontal = mean(&|(_, r)| r.forward_velocity).hypot(mean(&|(_, r)| r.lateral_velocity));
-    horizontal < REST_SPEED && altitude_rate(readings).abs() < REST_SPEED
+    let (rate, standard_error) = altitude_rate(readings);
+    horizontal < REST_SPEED && rate.abs() < REST_SPEED + 2.0 * standard_error
 }
 
-/// The least-squares slope of the altitude over time in `readings` (m/s; 0 when they span no
-/// time).
-fn altitude_rate(readings: &[(f64, SensorReadings)]) -> f64 {
+/// The least-squares slope of the altitude over time in `readings` (m/s) and its standard
+/// error; (0, 0) when they span no time or are too few to tell.
+fn altitude_rate(readings: &[(f64, SensorReadings)]) -> (f64, f64) {
     let n = readings.len() as f64;
     let t_mean = readings.iter().map(|(t, _)| t).sum::<f64>() / n;
     let z_mean = readings.iter().map(|(_, r)| r.altitude).sum::<f64>() / n;
     let (covariance, spread) = readings.iter().fold((0.0, 0.0), |(c, s), (t, r)| (c + (t - t_mean) * (r.altitude - z_mean), s + (t - t_mean).powi(2)));
-    if spread > 0.0 { covariance / spread } else { 0.0 }
+    if spread <= 0.0 || readings.len() < 3 {
+        return (0.0, 0.0);
+    }
+    let slope = covariance / spread;
+    let residuals = readings.iter().map(|(t, r)| (r.altitude - z_mean - slope * (t - t_mean)).powi(2)).sum::<f64>();
+    (slope, (residuals / (n - 2.0) / spread).sqrt())
 }
 
 impl MavlinkDriver {
@@ -381,19 +388,23 @@ mod tests {
 
     #[test]
     fn rest_needs_the_altitude_settled_too() {
-        // Level velocities; the altitude noisy by ±1 cm about a trend of 0, 2 and 5 cm/s.
-        let climbing = |rate: f64| -> Vec<_> {
+        // Level velocities; 0.5 s of altitude at 100 Hz about a trend, with alternating noise.
+        let climbing = |rate: f64, noise: f64| -> Vec<_> {
             (0..50).map(|i| {
                 let t = i as f64 * 0.01;
-                (t, SensorReadings { altitude: 0.7 + rate * t + if i % 2 == 0 { 0.01 } else { -0.01 }, ..SensorReadings::default() })
+                (t, SensorReadings { altitude: 0.7 + rate * t + if i % 2 == 0 { noise } else { -noise }, ..SensorReadings::default() })
             }).collect()
         };
-        assert!(at_rest(&climbing(0.0)));
-        assert!(at_rest(&climbing(0.02)));
-        assert!(!at_rest(&climbing(0.05)), "still climbing at 5 cm/s");
-        assert!(!at_rest(&climbing(-0.05)), "still sinking");
-        assert!((altitude_rate(&climbing(0.05)) - 0.05).abs() < 0.01);
-        assert_eq!(altitude_rate(&climbing(0.05)[..1]), 0.0);
+        assert!(at_rest(&climbing(0.0, 0.01)));
+        assert!(at_rest(&climbing(0.02, 0.01)));
+        assert!(!at_rest(&climbing(0.08, 0.01)), "still climbing at 8 cm/s");
+        assert!(!at_rest(&climbing(-0.08, 0.01)), "still sinking");
+        // A rangefinder's 1 mm tells 4 cm/s apart; a barometer's 10 cm cannot, and is not held up.
+        assert!(!at_rest(&climbing(0.04, 0.001)));
+        assert!(at_rest(&climbing(0.04, 0.1)));
+        let (rate, standard_error) = altitude_rate(&climbing(0.05, 0.01));
+        assert!((rate - 0.05).abs() < 0.01 && standard_error > 0.005 && standard_error < 0.02, "{rate} ± {standard_error}");
+        assert_eq!(altitude_rate(&climbing(0.05, 0.01)[..2]), (0.0, 0.0));
     }
 
     #[test]
