@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, IDENTIFY_REPEATS, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, extra_parameters, missing, mission_scenario, origin_for, pilot_command, step_checks, attitude_estimate_error, ubnav_command, velocity_estimate_error
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, IDENTIFY_REPEATS, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, attitude_estimate_error, extra_parameters, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command, velocity_estimate_error
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}

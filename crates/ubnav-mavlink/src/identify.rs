@@ -32,8 +32,9 @@ const HOLD_SPEED: f64 = 0.3;
 const BEFORE_STEP: f64 = 0.5;
 /// After the return over the start, the vehicle holds there in windows of `REST_WINDOW` (s)
 /// until its mean horizontal velocity and its altitude's rate over one are below `REST_SPEED`
-/// (m/s), for at most `REST_TIMEOUT` (s): a step started while it still slowed from the return flew its first
-/// tenths of a second the wrong way (PX4 SIH: −0.47 of a lateral step).
+/// (m/s; [`at_rest`]), for at most `REST_TIMEOUT` (s): a step started while it still slowed
+/// from the return flew its first tenths of a second the wrong way (PX4 SIH: −0.47 of a lateral
+/// step).
 const REST_WINDOW: f64 = 0.5;
 const REST_SPEED: f64 = 0.03;
 const REST_TIMEOUT: f64 = 4.0;
