@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from conftest import ROOT
-from fake_px4 import ArduCopter, Px4
+from fake_px4 import ArduCopter, Px4, wrap
 
 SITL_DIR = Path(os.environ.get("UBNAV_SITL_DIR", ROOT.parent / "shared" / "sitl"))
 ARDUCOPTER = Path(os.environ.get("UBNAV_ARDUCOPTER", SITL_DIR / "ardupilot" / "arducopter"))
@@ -221,12 +221,17 @@ def pose_at(poses: list[dict], t: float) -> dict | None:
 FROM_REST = 0.2
 
 
+def airborne_with(poses: list[dict], key: str) -> list[dict]:
+    """The poses recorded armed above 0.4 m that carry ``key``."""
+    return [p for p in poses if key in p and p["armed"] and p["position"][2] > 0.4]
+
+
 def velocity_estimate_error(poses: list[dict]) -> tuple[float, float] | None:
     """How far the autopilot's velocity estimate was from the truth while airborne: the rms over
     0.25 s samples of ``estimate_velocity`` minus the rate of the true position over ±0.25 s,
     per world axis (x east, y north; m/s). None without the estimate beside the truth (only PX4
     SIH's observer has both)."""
-    flying = [p for p in poses if "estimate_velocity" in p and p["armed"] and p["position"][2] > 0.4]
+    flying = airborne_with(poses, "estimate_velocity")
     if len(flying) < 2:
         return None
     times = [p["t"] for p in flying]
@@ -249,10 +254,9 @@ def attitude_estimate_error(poses: list[dict]) -> tuple[float, float, float] | N
     """How far the autopilot's attitude estimate was from the truth while airborne: the rms of
     the estimated minus the true roll, pitch and heading (degrees). None where the observer
     had no true attitude."""
-    flying = [p for p in poses if "estimate_tilt" in p and p["armed"] and p["position"][2] > 0.4]
+    flying = airborne_with(poses, "estimate_tilt")
     if not flying:
         return None
-    wrap = lambda a: math.atan2(math.sin(a), math.cos(a))  # noqa: E731
     differences = [(p["estimate_tilt"][0] - p["tilt"][0], p["estimate_tilt"][1] - p["tilt"][1], wrap(p["estimate_heading"] - p["heading"])) for p in flying]
     return tuple(math.degrees(math.sqrt(sum(d[i] ** 2 for d in differences) / len(differences))) for i in range(3))
 
@@ -282,7 +286,7 @@ def step_checks(record: dict, scenario_json: dict, poses: list[dict]) -> list[st
             continue
         heading = math.radians(action["heading_deg"])
         for p in (a, b):
-            off = math.degrees(abs(math.atan2(math.sin(p["heading"] - heading), math.cos(p["heading"] - heading))))
+            off = math.degrees(abs(wrap(p["heading"] - heading)))
             if off > 3.0:
                 problems.append(f"step {i} ({step['action_name']}): heading {math.degrees(p['heading']):.1f}° is {off:.1f}° off the plan's")
         full = end - start >= duration - 0.05 and i + 1 < len(steps)

@@ -79,6 +79,12 @@ def world_vector(ned) -> tuple[float, float, float]:
     return (east, north, -down)
 
 
+def world_heading(yaw: float) -> float:
+    """A NED yaw (rad, from north towards east) as the world's heading (from +x towards +y):
+    90° − yaw."""
+    return math.atan2(math.cos(yaw), math.sin(yaw))
+
+
 def sih_reference(link, timeout: float) -> tuple[float, float, float]:
     """SIH's reference latitude, longitude (deg) and ground-plane altitude (m), its parameters."""
     values: dict[str, float] = {}
@@ -121,7 +127,7 @@ class Camera:
         x, y, z = self.in_world(self.ned if self.true_ned is None else self.true_ned)
         z = z if self.true_height is None else self.origin[2] + self.true_height
         yaw = self.yaw if self.true_yaw is None else self.true_yaw
-        return (x, y, z), math.atan2(math.cos(yaw), math.sin(yaw))  # heading = 90° − yaw
+        return (x, y, z), world_heading(yaw)
 
     def in_world(self, ned) -> tuple[float, float, float]:
         """A local NED position in the world, the local origin at ``--origin``."""
@@ -174,7 +180,7 @@ class Camera:
             # The estimated attitude beside the true one: roll and pitch (rad, NED body frame),
             # and the heading in the world frame.
             pose["tilt"], pose["estimate_tilt"] = list(self.true_tilt), list(self.tilt)
-            pose["estimate_heading"] = math.atan2(math.cos(self.yaw), math.sin(self.yaw))
+            pose["estimate_heading"] = world_heading(self.yaw)
         self.out.write(json.dumps(pose) + "\n")
 
     def see(self) -> None:

@@ -269,8 +269,8 @@ fn at_rest(readings: &[(f64, SensorReadings)]) -> bool {
         return false;
     }
     let n = readings.len() as f64;
-    let mean = |v: &dyn Fn(&(f64, SensorReadings)) -> f64| readings.iter().map(v).sum::<f64>() / n;
-    let horizontal = mean(&|(_, r)| r.forward_velocity).hypot(mean(&|(_, r)| r.lateral_velocity));
+    let mean = |v: fn(&SensorReadings) -> f64| readings.iter().map(|(_, r)| v(r)).sum::<f64>() / n;
+    let horizontal = mean(|r| r.forward_velocity).hypot(mean(|r| r.lateral_velocity));
     let (rate, standard_error) = altitude_rate(readings);
     horizontal < REST_SPEED && rate.abs() < REST_SPEED + 2.0 * standard_error
 }
@@ -278,11 +278,14 @@ fn at_rest(readings: &[(f64, SensorReadings)]) -> bool {
 /// The least-squares slope of the altitude over time in `readings` (m/s) and its standard
 /// error; (0, 0) when they span no time or are too few to tell.
 fn altitude_rate(readings: &[(f64, SensorReadings)]) -> (f64, f64) {
+    if readings.len() < 3 {
+        return (0.0, 0.0);
+    }
     let n = readings.len() as f64;
     let t_mean = readings.iter().map(|(t, _)| t).sum::<f64>() / n;
     let z_mean = readings.iter().map(|(_, r)| r.altitude).sum::<f64>() / n;
     let (covariance, spread) = readings.iter().fold((0.0, 0.0), |(c, s), (t, r)| (c + (t - t_mean) * (r.altitude - z_mean), s + (t - t_mean).powi(2)));
-    if spread <= 0.0 || readings.len() < 3 {
+    if spread <= 0.0 {
         return (0.0, 0.0);
     }
     let slope = covariance / spread;
