@@ -1,9 +1,9 @@
 //! How the planner's preferred rollouts end from one place: `rollout_outcomes SCENARIO TARGET
-//! X,Y,Z [SINCE_FIX] [N] [SEED]` plays N (2000) rollouts as POMCP and ABT value new leaves (a
-//! preferred action drawn at random, any action where none is preferred) from the UAV at rest
-//! at X,Y,Z with its dead reckoning SINCE_FIX (0) seconds from take-off, each with a target and
-//! sensor biases drawn from the scenario's priors, until a terminal step or the horizon. It
-//! prints how many reached the target, collided, left the region or ran out of steps, how many
+//! X,Y,Z [SINCE_FIX] [N] [SEED]` plays N (2000) rollouts of the policy POMCP and ABT value new
+//! leaves by (`RolloutPolicy::Preferred`: a preferred action drawn at random, any action where
+//! none is preferred) from the UAV at rest at X,Y,Z with its dead reckoning SINCE_FIX (0)
+//! seconds from take-off, each with a target and sensor biases drawn from the scenario's
+//! priors, until a terminal step or the horizon. It prints how many reached the target, collided, left the region or ran out of steps, how many
 //! of the failures came on a step where no action was preferred, and where most of them were.
 use std::collections::BTreeMap;
 
@@ -11,7 +11,7 @@ use ubnav_core::evaluation::Problem;
 use ubnav_core::models::uav::UavModel;
 use ubnav_core::pomdp::Pomdp;
 use ubnav_core::rng::{self, Rng};
-use ubnav_core::solvers::search::DepthRule;
+use ubnav_core::solvers::search::{DepthRule, RolloutPolicy, Scratch};
 
 #[derive(Default)]
 struct Tally {
@@ -70,11 +70,10 @@ fn roll_out(model: &UavModel, from: [f64; 3], since_fix: f32, horizon: usize, rn
     state.odometry.error = [0.0, 0.0];
     state.odometry.fixed_at = [from[0], from[1]];
     state.odometry.since_fix = since_fix;
-    let mut preferred = Vec::new();
+    let mut scratch = Scratch::new(model.num_actions());
     for steps in 1..=horizon {
-        model.preferred_actions(&state, &mut preferred).expect("preferred actions");
-        let unguided = preferred.is_empty();
-        let action = if unguided { rng::uniform_index(rng, model.num_actions()) } else { preferred[rng::uniform_index(rng, preferred.len())] };
+        let action = RolloutPolicy::Preferred.choose(model, &state, rng, &mut scratch).expect("an action").expect("every action is legal");
+        let unguided = scratch.preferred.is_empty();
         let step = model.step(&state, action, rng).expect("a step");
         if step.terminal {
             let p = step.state.position;

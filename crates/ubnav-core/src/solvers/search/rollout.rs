@@ -15,6 +15,26 @@ pub enum RolloutPolicy {
     Preferred,
 }
 
+impl RolloutPolicy {
+    /// The action the policy plays in `state` (`None`: the state has no legal action). Under
+    /// [`RolloutPolicy::Preferred`], `scratch.preferred` holds the model's preferred actions
+    /// afterwards, empty where it drew from the legal ones.
+    #[inline]
+    pub fn choose<M: Pomdp>(self, model: &M, state: &M::State, rng: &mut Rng, scratch: &mut Scratch) -> Result<Option<ActionId>, ModelError> {
+        match self {
+            RolloutPolicy::Uniform => model.sample_legal_action(state, rng, &mut scratch.legal),
+            RolloutPolicy::Preferred => {
+                model.preferred_actions(state, &mut scratch.preferred)?;
+                if scratch.preferred.is_empty() {
+                    model.sample_legal_action(state, rng, &mut scratch.legal)
+                } else {
+                    Ok(Some(scratch.preferred[uniform_index(rng, scratch.preferred.len())]))
+                }
+            }
+        }
+    }
+}
+
 /// Reusable buffers so that the hot loop never allocates.
 #[derive(Debug, Default, Clone)]
 pub struct Scratch {
@@ -70,18 +90,7 @@ pub fn rollout_visiting<M: Pomdp>(
     let mut weight = 1.0;
     let mut steps = 0;
     while depth < horizon {
-        let action = match policy {
-            RolloutPolicy::Uniform => model.sample_legal_action(&state, rng, &mut scratch.legal)?,
-            RolloutPolicy::Preferred => {
-                model.preferred_actions(&state, &mut scratch.preferred)?;
-                if scratch.preferred.is_empty() {
-                    model.sample_legal_action(&state, rng, &mut scratch.legal)?
-                } else {
-                    Some(scratch.preferred[uniform_index(rng, scratch.preferred.len())])
-                }
-            }
-        };
-        let Some(action) = action else { break };
+        let Some(action) = policy.choose(model, &state, rng, scratch)? else { break };
         let step = model.step(&state, action, rng)?;
         steps += 1;
         value += weight * step.reward;
