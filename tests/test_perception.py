@@ -331,15 +331,17 @@ def test_a_mission_flies_with_perception_in_the_loop():
     assert after_fix and all(u["rejection"] == u["particles"] > 0 and not u["node_in_tree"] and u["reused"] == 0 for u in after_fix), after_fix
 
 
-def test_a_failing_camera_ends_the_mission_with_an_error_naming_it():
+def test_a_failing_camera_ends_the_mission_as_failed_with_the_error_naming_it():
     class Broken:
         rate = 10.0
 
         def frame(self, time, truth, readings):
             raise RuntimeError("lens cap on")
 
-    with pytest.raises(ubnav.ModelError, match="the camera failed at t = 0.01 s: RuntimeError: lens cap on"):
-        ubnav.missions.run_mission(scenario(), TARGET, simulations=50, camera=Broken())
+    record = ubnav.missions.run_mission(scenario(), TARGET, simulations=50, camera=Broken())
+    assert record["outcome"] == "failed" and record["steps"] == 0
+    assert [(e["kind"], e["detail"]) for e in record["events"]] == [("error", "vehicle driver failed: the camera failed at t = 0.01 s: RuntimeError: lens cap on")]
+    assert ubnav.missions.outcome_line(record).endswith("; error: vehicle driver failed: the camera failed at t = 0.01 s: RuntimeError: lens cap on")
 
 
 def test_rendered_frames_replayed_from_a_ros2_bag_give_the_same_detections(tmp_path):

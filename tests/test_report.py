@@ -325,7 +325,7 @@ DAMAGE = [
     ("no_clock", lambda r: r.pop("clock"), "not a mission record: missing 'clock'"),
     ("time_nan", lambda r: r["records"][0].update(time=float("nan")), "records[0].time: must be a finite number, got NaN"),
     ("steps_negative", lambda r: r.update(steps=-1), "steps: must be a whole number ≥ 0, got -1"),
-    ("outcome_unknown", lambda r: r.update(outcome="crashed"), 'outcome: must be one of detected, collision, out_of_region, timeout, link_lost, geofence, aborted, preempted, takeoff_failed, got "crashed"'),
+    ("outcome_unknown", lambda r: r.update(outcome="crashed"), 'outcome: must be one of detected, collision, out_of_region, timeout, link_lost, geofence, aborted, preempted, takeoff_failed, failed, got "crashed"'),
     ("planner_simulations_text", lambda r: r["records"][0]["planner"].update(simulations="many"), 'records[0].planner.simulations: must be a whole number ≥ 0, got "many"'),
     ("root_action_no_visits", lambda r: r["records"][0]["planner"]["root_actions"][0].pop("visits"), "records[0].planner.root_actions[0].visits: missing"),
     ("update_no_reused", lambda r: r["records"][1]["update"].pop("reused"), "records[1].update.reused: missing"),

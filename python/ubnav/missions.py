@@ -32,6 +32,7 @@ SUMMARY_FIELDS = (
     "link_lost_rate",
     "geofence_rate",
     "aborted_rate",
+    "failed_rate",
     "flight_time_mean",
     "flight_time_sd",
     "return_mean",
@@ -253,11 +254,12 @@ def outcome_line(record: dict) -> str:
     >>> outcome_line(run_mission(ubnav.load_scenario("paper-five-obstacles"), (5.0, 1.0, 0.15), simulations=100)).startswith("paper-five-obstacles pomcp seed 0: ")
     True
     """
-    return (
+    line = (
         f"{record['scenario']} {record['solver']} seed {record['seed']}: {record['outcome']} after "
         f"{record['flight_time']:.1f} s ({record['steps']} actions), discounted return "
         f"{record['discounted_return']:.1f}, {record['tag_fixes']} tag fixes, {len(record['events'])} events"
     )
+    return line + "".join(f"; error: {e['detail']}" for e in record["events"] if e["kind"] == "error")
 
 
 def _run_key(solver: str, target_index: int, run: int) -> str:
@@ -587,6 +589,7 @@ def _summarise(solver: str, target: Target, results: list[dict]) -> dict:
         "link_lost_rate": rate("link_lost"),
         "geofence_rate": rate("geofence"),
         "aborted_rate": rate("aborted"),
+        "failed_rate": rate("failed"),
         "flight_time_mean": flight_mean,
         "flight_time_sd": flight_sd,
         "return_mean": return_mean,

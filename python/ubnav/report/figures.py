@@ -321,7 +321,7 @@ def outcome_rates(ev: Evaluation, path: Path) -> Path:
     width = 0.8 / max(len(solvers), 1)
     fig = _figure(max(7.5, 2.2 + 1.7 * len(targets) * max(1, len(solvers)) / 1.5), 4.8)
     ax = fig.add_subplot()
-    kinds = (("success_rate", "detected", "detected (success)"), ("collision_rate", "collision", "collision"), ("out_of_region_rate", "out_of_region", "left the region"), ("timeout_rate", "timeout", "timeout"), ("link_lost_rate", "link_lost", "link lost"), ("geofence_rate", "geofence", "geofence"), ("aborted_rate", "aborted", "aborted"))
+    kinds = (("success_rate", "detected", "detected (success)"), ("collision_rate", "collision", "collision"), ("out_of_region_rate", "out_of_region", "left the region"), ("timeout_rate", "timeout", "timeout"), ("link_lost_rate", "link_lost", "link lost"), ("geofence_rate", "geofence", "geofence"), ("aborted_rate", "aborted", "aborted"), ("failed_rate", "failed", "failed (error)"))
     # The failsafe outcomes appear only when some run ended in one.
     kinds = tuple(k for k in kinds if k[0] in ("success_rate", "collision_rate", "out_of_region_rate", "timeout_rate") or any(row.get(k[0]) for row in ev.rows))
     labelled = set()

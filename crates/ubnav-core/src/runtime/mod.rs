@@ -11,16 +11,18 @@
 //! - [`Clock::Realtime`]: the planner runs in its own thread while the 100 Hz loop is paced by
 //!   the wall clock from the take-off, so mission time is elapsed wall-clock time throughout;
 //!   the search stops `runtime.planning_margin` (or twice the worst overrun measured in the
-//!   mission, if more) before the action ends, and an answer that is still late makes the
-//!   vehicle hover, time passing 1:1, until it comes; the event is recorded.
+//!   mission, if more, up to half the action) before the action ends, and an answer that is
+//!   still late makes the vehicle hover, time passing 1:1, until it comes; the event is
+//!   recorded.
 //!
 //! Failsafes, the same for every driver, each recorded as an event: a silent link holds
 //! position and starts no new action, then lands (`link_lost`); the estimated position leaving
 //! the flying region by more than the geofence margin lands (`geofence`); an operator abort lands
 //! (`aborted`); a late planner hovers (`planner_late`); a pilot taking the vehicle over ends the
-//! mission without another command (`preempted`). Every other mission ends with the vehicle told
-//! to land; a landing command that cannot be sent is recorded (`land_failed`), never lost with
-//! the record.
+//! mission without another command (`preempted`). An error mid-flight (a driver or camera that
+//! fails, a command that cannot be sent) ends the mission as `failed` with an `error` event.
+//! Every other mission ends with the vehicle told to land; a landing command that cannot be
+//! sent is recorded (`land_failed`), never lost with the record.
 
 pub mod consistency;
 mod observer;
@@ -168,20 +170,45 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
     }
 
     /// Flies the mission with `solver`, whose model must be this mission's.
-    pub fn fly<S>(mut self, solver: &mut S) -> Result<MissionRecord, RuntimeError>
+    pub fn fly<S>(mut self, solver: &mut S) -> MissionRecord
     where
         S: AdaptiveSolver<Change> + Send,
         S::Model: Pomdp<State = UavState, Observation = UavObservation>,
     {
         let wall = Instant::now();
+        self.record.timing.takeoff_unix_ns = unix_now_ns();
+        self.hook.started(&mut self.record);
+        self.epoch = (self.clock == Clock::Realtime).then(Instant::now);
+        // An error mid-flight (a driver, a camera, a command not sent) still ends the mission
+        // with the vehicle told to land and the record kept: a lost record is the worst failure.
+        if let Err(e) = self.fly_steps(solver) {
+            let now = self.flight_time();
+            self.record.event(now, "error", &e.to_string());
+            self.ended = Some((Outcome::Failed, now));
+        }
+        let (outcome, flight_time) = self.ended.expect("the steps run until the mission ends");
+        self.end_flight(outcome);
+        self.record.finish(outcome, flight_time, self.observer.fixes(), wall.elapsed());
+        if outcome == Outcome::Detected
+            && let Some(cell) = self.observer.detection()
+        {
+            self.record.detected_target_position = Some(self.observer.target_world_position(&self.model, cell));
+        }
+        self.hook.finished(&mut self.record);
+        self.record
+    }
+
+    /// The take-off hover (the first plan computed meanwhile) and the steps, until the mission
+    /// ends.
+    fn fly_steps<S>(&mut self, solver: &mut S) -> Result<(), RuntimeError>
+    where
+        S: AdaptiveSolver<Change> + Send,
+        S::Model: Pomdp<State = UavState, Observation = UavObservation>,
+    {
         let ticks_per_action = (self.scenario.actions.duration / self.dt).round() as usize;
         let hover_ticks = (self.scenario.vehicle.hover_time / self.dt).round() as usize;
         let mut rng = rng::seeded(derive_seed(self.seed, 3));
-        self.record.timing.takeoff_unix_ns = unix_now_ns();
-        self.hook.started(&mut self.record);
         let budget = self.budget;
-        self.epoch = (self.clock == Clock::Realtime).then(Instant::now);
-        // Take-off and hover; the first plan is computed meanwhile.
         let mut pending = self.execute(hover_ticks, |stop| plan_by(solver, budget, stop).map(|p| (p, None)))?;
         if pending.is_ok() {
             let drift = self.observer.estimate().position;
@@ -280,16 +307,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
                 self.ended = Some((Outcome::Timeout, self.flight_time()));
             }
         }
-        let (outcome, flight_time) = self.ended.expect("the loop runs until the mission ends");
-        self.end_flight(outcome);
-        self.record.finish(outcome, flight_time, self.observer.fixes(), wall.elapsed());
-        if outcome == Outcome::Detected
-            && let Some(cell) = self.observer.detection()
-        {
-            self.record.detected_target_position = Some(self.observer.target_world_position(&self.model, cell));
-        }
-        self.hook.finished(&mut self.record);
-        Ok(self.record)
+        Ok(())
     }
 
     /// Lands the vehicle unless a pilot has it (a failsafe's landing is an event), and notes
@@ -356,8 +374,12 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             return Ok(answer);
         };
         let deadline = epoch + self.since_epoch(self.time + ticks as f64 * self.dt)?;
-        let margin = self.scenario.runtime.planning_margin.max(2.0 * self.overrun);
+        // The measured widening leaves the search at least half the ticks: beyond that an
+        // overrun is waited for in hover, with the event.
+        let widened = (2.0 * self.overrun).min(0.5 * ticks as f64 * self.dt);
+        let margin = self.scenario.runtime.planning_margin.max(widened);
         let stop = deadline.checked_sub(self.since_epoch(margin)?).unwrap_or(deadline);
+        let begun = Instant::now();
         std::thread::scope(|scope| {
             let handle = scope.spawn(move || {
                 let answer = job(Some(stop));
@@ -376,7 +398,10 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let Ok((answer, answered)) = handle.join() else {
                 return Ok(Err(SolverError::InvalidConfig("the planner thread panicked".into())));
             };
-            self.note_answer(stop, deadline, answered, margin);
+            // A search told to stop before it began overran by what it took, not by the
+            // margin: measured from the stop, a margin longer than the action would feed
+            // itself and double with every plan.
+            self.note_answer(stop.max(begun), deadline, answered, margin);
             Ok(answer)
         })
     }

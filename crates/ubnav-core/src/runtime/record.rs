@@ -38,6 +38,9 @@ pub enum Outcome {
     /// The vehicle did not take off (arming refused, the take-off not reached or not steady in
     /// time); it was told to land.
     TakeoffFailed,
+    /// The mission stopped on an error (the `error` event says which: a driver or camera that
+    /// failed, a command that could not be sent); the vehicle was told to land.
+    Failed,
 }
 
 impl Outcome {
@@ -52,6 +55,7 @@ impl Outcome {
             Outcome::Aborted => "aborted",
             Outcome::Preempted => "preempted",
             Outcome::TakeoffFailed => "takeoff_failed",
+            Outcome::Failed => "failed",
         }
     }
 }

@@ -81,5 +81,5 @@ pub fn fly<D: VehicleDriver>(scenario: &Scenario, model: Arc<UavModel>, driver: 
     // The mission borrows the observer for less long than the caller lends it.
     let mission = mission.with_observer(observer.map(|o| o as &mut dyn MissionObserver));
     let settings = planner_settings(scenario, budget, options.threads, derive_seed(options.seed, 11));
-    mission.fly(&mut AnySolver::new(options.solver, model, &settings)?)
+    Ok(mission.fly(&mut AnySolver::new(options.solver, model, &settings)?))
 }

@@ -46,7 +46,7 @@ fn the_record_schema_requires_every_key_a_record_has() {
         .iter()
         .flat_map(|s| s["enum"].as_array().cloned().unwrap_or_else(|| vec![s["const"].clone()]))
         .collect();
-    let all = [Outcome::Detected, Outcome::Collision, Outcome::OutOfRegion, Outcome::Timeout, Outcome::LinkLost, Outcome::Geofence, Outcome::Aborted, Outcome::Preempted, Outcome::TakeoffFailed];
+    let all = [Outcome::Detected, Outcome::Collision, Outcome::OutOfRegion, Outcome::Timeout, Outcome::LinkLost, Outcome::Geofence, Outcome::Aborted, Outcome::Preempted, Outcome::TakeoffFailed, Outcome::Failed];
     assert_eq!(outcomes, all.map(|o| serde_json::Value::from(o.name())));
 }
 
@@ -156,7 +156,7 @@ fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: 
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, budget, 1, 2))).unwrap();
     let mut solver = Faulty { inner, calls: 0, fail_on, sleep, change_sleep };
-    Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver).unwrap()
+    Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver)
 }
 
 #[test]
@@ -248,7 +248,7 @@ fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, budget, 1, 2))).unwrap();
     // Every plan takes 1.4 s in 1 s actions (and 0.5 s of hover): each is late by 0.4 s or more.
     let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::from_millis(1400), change_sleep: Duration::ZERO };
-    let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver).unwrap();
+    let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver);
     let late: Vec<&EventRecord> = r.events.iter().filter(|e| e.kind == "planner_late").collect();
     assert!(late.len() >= 2, "{:?}", r.events);
     assert!(r.timing.planner_slack_seconds.iter().all(|s| *s < -0.3), "{:?}", r.timing.planner_slack_seconds);
@@ -261,6 +261,11 @@ fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
     // A step whose plan is late lasts until the answer, 1.4 s of mission time or more.
     let starts: Vec<f64> = r.records.iter().map(|s| s.time).collect();
     assert!(starts.windows(2).all(|w| w[1] - w[0] > 1.3), "{starts:?}");
+    // The overruns widen the margin up to half the action, no further: measured from a stop
+    // that came before the search began, the margin fed itself (1.9, 4.6, 9.6 s here, and on
+    // PX4 past a day within a minute, which ended the mission on an error).
+    let margins = &r.timing.planning_margin_seconds;
+    assert!(margins.len() >= 3 && margins.iter().all(|m| *m <= 0.5 * sc.actions.duration + 1e-9), "{margins:?}");
 }
 
 #[test]
@@ -377,8 +382,8 @@ fn the_scenario_chooses_how_abt_meets_a_change() {
 }
 
 /// The simulator behind a link that goes silent between two times, a tag fix that puts the
-/// estimate at a chosen place, or an operator who aborts at a chosen time (times in seconds since
-/// take-off, hover included).
+/// estimate at a chosen place, an operator who aborts, or a driver that fails at a chosen time
+/// (times in seconds since take-off, hover included).
 struct FaultyLink {
     sim: SimVehicle,
     time: f64,
@@ -387,12 +392,13 @@ struct FaultyLink {
     stale: Option<(f64, f64)>,
     false_fix: Option<(f64, Vec3)>,
     abort: Option<(f64, Arc<AtomicBool>)>,
+    broken: Option<f64>,
     landed: bool,
 }
 
 impl FaultyLink {
     fn new(sim: SimVehicle) -> Self {
-        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, landed: false }
+        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, broken: None, landed: false }
     }
 }
 
@@ -402,6 +408,9 @@ impl VehicleDriver for FaultyLink {
     }
     fn tick(&mut self, dt: f64) -> Result<SensorReadings, DriverError> {
         self.time += dt;
+        if self.broken.is_some_and(|at| self.time >= at) {
+            return Err(DriverError::Failed("the flow sensor stopped answering".into()));
+        }
         let mut readings = self.sim.tick(dt)?;
         if let Some((at, position)) = self.false_fix
             && self.time >= at
@@ -444,7 +453,7 @@ fn failsafe_mission(sc: &Scenario, edit: impl FnOnce(&mut FaultyLink)) -> (Missi
     edit(&mut link);
     let flag = link.abort.as_ref().map_or_else(|| Arc::new(AtomicBool::new(false)), |(_, f)| f.clone());
     let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, Budget::simulations(300), 1, 2))).unwrap();
-    let r = Mission::new(sc, model, &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).with_abort(flag).fly(&mut solver).unwrap();
+    let r = Mission::new(sc, model, &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).with_abort(flag).fly(&mut solver);
     (r, link.landed)
 }
 
@@ -545,6 +554,18 @@ fn an_operator_abort_lands() {
 }
 
 #[test]
+fn a_driver_failing_mid_flight_lands_and_keeps_the_record() {
+    let sc = scenario("paper-five-obstacles");
+    let at = sc.vehicle.hover_time + 2.5;
+    let (r, landed) = failsafe_mission(&sc, |l| l.broken = Some(at));
+    assert_eq!(r.outcome, Outcome::Failed);
+    assert_eq!(kinds(&r), ["error"]);
+    assert_eq!(r.events[0].detail, "vehicle driver failed: the flow sensor stopped answering");
+    // The steps that ended before the failure are in the record.
+    assert!(landed && r.steps == 2 && (r.flight_time - 2.5).abs() < 0.02, "{} steps, {} s", r.steps, r.flight_time);
+}
+
+#[test]
 fn a_planning_time_no_duration_holds_is_an_error_not_a_panic() {
     // A scenario built in code skips the file's validation; the conversion still checks.
     let mut sc = scenario("paper-five-obstacles");
@@ -598,11 +619,11 @@ fn a_hover_that_moves_the_estimate_moves_the_belief() {
     let fly = |solver: &mut dyn FnMut(&mut DriftingHover) -> MissionRecord| solver(&mut DriftingHover { time: 0.0, hover: sc.vehicle.hover_time, drift: [0.012, 0.0], reference });
     let abt = fly(&mut |vehicle| {
         let mut solver = crate::solvers::Abt::new(model.clone(), AbtConfig::from_settings(&settings)).unwrap();
-        Mission::new(&sc, model.clone(), vehicle, Clock::Lockstep, 1, "abt", None).fly(&mut solver).unwrap()
+        Mission::new(&sc, model.clone(), vehicle, Clock::Lockstep, 1, "abt", None).fly(&mut solver)
     });
     let pomcp = fly(&mut |vehicle| {
         let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&settings)).unwrap();
-        Mission::new(&sc, model.clone(), vehicle, Clock::Lockstep, 1, "pomcp", None).fly(&mut solver).unwrap()
+        Mission::new(&sc, model.clone(), vehicle, Clock::Lockstep, 1, "pomcp", None).fly(&mut solver)
     });
     for r in [&abt, &pomcp] {
         let predicted = r.records[0].predicted_pose.unwrap();

@@ -385,7 +385,8 @@ pub struct Runtime {
     /// Belief particles kept per step in mission records.
     pub record_particles: usize,
     /// Real time: the planner's search stops this long before the action ends (s), so that
-    /// its answer is in by then; the runtime widens it to twice the worst overrun it measures.
+    /// its answer is in by then; the runtime widens it to twice the worst overrun it measures,
+    /// up to half the action.
     pub planning_margin: f64,
 }
 
