@@ -22,6 +22,7 @@ use std::time::{Duration, Instant};
 
 use mavlink::dialects::common::MavCmd;
 use ubnav_core::control::{Measured, MotionController};
+use ubnav_core::frames;
 use ubnav_core::geometry::Vec3;
 use ubnav_core::models::uav::UavModel;
 use ubnav_core::runtime::{self, MissionObserver, MissionRecord, Outcome, RuntimeError, SimulationOptions};
@@ -82,6 +83,8 @@ pub struct MavlinkDriver {
     stale_after: Duration,
     /// Whether the take-off is done: from then on, leaving the control mode is a pilot's doing.
     airborne: bool,
+    /// The autopilot's local position as the climb began: where the vehicle was placed.
+    placed_ned: Option<Vec3>,
     landed: bool,
 }
 
@@ -154,6 +157,7 @@ impl MavlinkDriver {
             link_land_after: scenario.failsafe.link_land_after,
             stale_after,
             airborne: false,
+            placed_ned: None,
             landed: false,
         })
     }
@@ -271,6 +275,7 @@ impl MavlinkDriver {
     /// within `mavlink.takeoff_tolerance` of the altitude for `mavlink.takeoff_settle`.
     fn climb(&mut self, controller: Option<&mut MotionController>, hover: &Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
         let (origin, tolerance, settle) = (self.origin, self.config.takeoff_tolerance, Duration::from_secs_f64(self.config.takeoff_settle));
+        self.placed_ned = self.link.shared().telemetry.position_ned;
         let mut steady_since: Option<Instant> = None;
         let reached = self.fly_until(controller, hover, self.config.takeoff_timeout, abort, |t| {
             let within = t.altitude(origin).is_some_and(|a| (a - hover.altitude).abs() < tolerance);
@@ -404,6 +409,19 @@ impl VehicleDriver for MavlinkDriver {
 
     fn dropped_readings(&self) -> usize {
         self.link.shared().telemetry.dropped
+    }
+
+    /// The take-off's drift by the autopilot's local position (PX4 SIH's drifted 0.4-0.6 m
+    /// while it climbed, which a mission that started its dead reckoning at the place missed).
+    fn moved_before_start(&self) -> [f64; 2] {
+        let now = self.link.shared().telemetry.position_ned;
+        match (self.placed_ned, now) {
+            (Some(placed), Some(now)) => {
+                let moved = frames::ned_vector_to_world(std::array::from_fn(|i| now[i] - placed[i]));
+                [moved[0], moved[1]]
+            }
+            _ => [0.0; 2],
+        }
     }
 
     /// `MAV_CMD_NAV_LAND`. A denial is an error; no acknowledgement is not, because the link may

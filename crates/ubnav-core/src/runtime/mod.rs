@@ -115,6 +115,8 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
     /// (belief snapshots, restarts).
     pub fn new(scenario: &'a Scenario, model: Arc<UavModel>, driver: &'a mut D, clock: Clock, seed: u64, solver_name: &str, true_target: Option<Vec3>) -> Self {
         let start = scenario.uav.start;
+        let moved = driver.moved_before_start();
+        let placed = [start[0] + moved[0], start[1] + moved[1], start[2]];
         let heading = scenario.uav.heading_deg.to_radians();
         let rate = scenario.runtime.rate;
         let mut record = MissionRecord::new(scenario, &model, solver_name, seed, clock);
@@ -123,7 +125,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             scenario,
             driver,
             controller: MotionController::new(&scenario.control),
-            observer: ObservationModule::new(start, heading),
+            observer: ObservationModule::new(placed, heading),
             reference: Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: start[2] },
             clock,
             seed,

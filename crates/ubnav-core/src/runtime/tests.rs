@@ -393,12 +393,14 @@ struct FaultyLink {
     false_fix: Option<(f64, Vec3)>,
     abort: Option<(f64, Arc<AtomicBool>)>,
     broken: Option<f64>,
+    /// How far the vehicle drifted before the mission's clock started (its take-off).
+    moved: [f64; 2],
     landed: bool,
 }
 
 impl FaultyLink {
     fn new(sim: SimVehicle) -> Self {
-        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, broken: None, landed: false }
+        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, broken: None, moved: [0.0; 2], landed: false }
     }
 }
 
@@ -442,6 +444,9 @@ impl VehicleDriver for FaultyLink {
     fn land(&mut self) -> Result<(), DriverError> {
         self.landed = true;
         Ok(())
+    }
+    fn moved_before_start(&self) -> [f64; 2] {
+        self.moved
     }
 }
 
@@ -551,6 +556,28 @@ fn an_operator_abort_lands() {
     assert_eq!(kinds(&r), ["aborted", "land"]);
     assert!((r.flight_time - 1.5).abs() < 0.02 && landed);
     assert_eq!(Outcome::Aborted.name(), "aborted");
+}
+
+#[test]
+fn the_dead_reckoning_starts_where_the_take_off_left_the_vehicle() {
+    // An autopilot's take-off drifted the vehicle 0.4 m east and 0.2 m south of its place (its
+    // own estimate says so) before the mission's clock started.
+    let sc = scenario("paper-five-obstacles");
+    let moved = [0.4, -0.2];
+    let target = [5.0, 6.0, 0.15];
+    let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
+    let placed = [sc.uav.start[0] + moved[0], sc.uav.start[1] + moved[1], sc.uav.start[2]];
+    let mut link = FaultyLink::new(SimVehicle::new(&sc, model.clone(), placed, sc.uav.heading_deg.to_radians(), target, 1));
+    link.moved = moved;
+    let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, Budget::simulations(300), 1, 2))).unwrap();
+    let r = Mission::new(&sc, model, &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).fly(&mut solver);
+    let (truth, estimate) = (r.trajectory.true_pose[0], r.trajectory.estimated_pose[0]);
+    assert!((estimate[0] - placed[0]).abs() < 0.02 && (estimate[1] - placed[1]).abs() < 0.02, "{estimate:?}");
+    assert!((truth[0] - estimate[0]).hypot(truth[1] - estimate[1]) < 0.02, "truth {truth:?}, estimate {estimate:?}");
+    // The belief followed: the first step's particles are centred on the vehicle, not its place.
+    let uav = &r.records[0].belief.uav;
+    let mean = [0, 1].map(|i| uav.iter().map(|p| p[i]).sum::<f64>() / uav.len() as f64);
+    assert!((mean[0] - placed[0]).hypot(mean[1] - placed[1]) < 0.1, "{mean:?}");
 }
 
 #[test]

@@ -77,6 +77,10 @@ impl<D: VehicleDriver> VehicleDriver for WithCamera<'_, D> {
         self.driver.telemetry_stale()
     }
 
+    fn moved_before_start(&self) -> [f64; 2] {
+        self.driver.moved_before_start()
+    }
+
     fn dropped_readings(&self) -> usize {
         self.driver.dropped_readings()
     }

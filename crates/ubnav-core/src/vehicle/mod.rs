@@ -149,6 +149,14 @@ pub trait VehicleDriver {
         0
     }
 
+    /// How far the vehicle moved on the floor (world x, y; m) from where it was placed before
+    /// the mission's clock starts, by its own estimate: an autopilot's take-off can drift
+    /// half a metre, and the dead reckoning starts from the place plus this. A simulator's
+    /// mission starts where it places the vehicle.
+    fn moved_before_start(&self) -> [f64; 2] {
+        [0.0; 2]
+    }
+
     /// Lands the vehicle where it is: the end of every mission not preempted by a pilot. A
     /// simulated flight simply ends.
     fn land(&mut self) -> Result<(), DriverError> {
