@@ -215,7 +215,7 @@ def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, 
 # the plan's at the steps of the last three (the estimate held it), steps from rest covered
 # 0.0-0.6 m, and the step-response tables are the built-in simulator's (`ubnav identify --vehicle`
 # measured 0.86-1.00 of the velocity step at the action's end, not settled within 2%).
-PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 3-13° off its estimate, step-response tables not identified on it", strict=False)
+PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 3-13° off its estimate, its velocity estimate ~0.1 m/s off (the dead reckoning 1-3 m off in 45 s), step-response tables not identified on it", strict=False)
 # Bounds a PX4 mission that does not find the target (the paper's 120 s would take the suite's time).
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
 
