@@ -60,7 +60,7 @@ def test_eval_summarises_and_resumes(tmp_path: Path):
     assert len(rows) == 1
     row = rows[0]
     assert row["runs"] == 3 and row["target"] == [5.0, 1.0, 0.15]
-    outcomes = ("success", "collision", "out_of_region", "timeout", "link_lost", "geofence", "aborted")
+    outcomes = ("success", "collision", "out_of_region", "timeout", "link_lost", "geofence", "aborted", "failed")
     assert abs(sum(row[f"{o}_rate"] for o in outcomes) - 1.0) < 1e-12
     assert row["success_rate"] == 1.0, "the target beside the start is always found"
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -340,7 +340,7 @@ def test_a_failing_camera_ends_the_mission_as_failed_with_the_error_naming_it():
 
     record = ubnav.missions.run_mission(scenario(), TARGET, simulations=50, camera=Broken())
     assert record["outcome"] == "failed" and record["steps"] == 0
-    assert [(e["kind"], e["detail"]) for e in record["events"]] == [("error", "vehicle driver failed: the camera failed at t = 0.01 s: RuntimeError: lens cap on")]
+    assert [(e["kind"], e["detail"]) for e in record["events"]] == [("failed", "vehicle driver failed: the camera failed at t = 0.01 s: RuntimeError: lens cap on"), ("land", "failed")]
     assert ubnav.missions.outcome_line(record).endswith("; error: vehicle driver failed: the camera failed at t = 0.01 s: RuntimeError: lens cap on")
 
 

@@ -469,3 +469,10 @@ def test_a_zoomed_view_shows_the_obstacles_it_cuts_whole(mission_dir):
     rlo, rhi = scene.region_min, scene.region_max
     assert x0 <= max(o.min[0], rlo[0] - 0.2) and x1 >= min(o.max[0], rhi[0] + 0.2)
     assert y0 <= max(o.min[1], rlo[1] - 0.2) and y1 >= min(o.max[1], rhi[1] + 0.2)
+
+
+def test_a_mission_that_failed_on_an_error_gives_the_error_as_its_reason():
+    from ubnav.report.tables import end_reason
+
+    events = [{"time": 2.5, "kind": "failed", "detail": "vehicle driver failed: the flow sensor stopped answering"}, {"time": 2.5, "kind": "land", "detail": "failed"}]
+    assert end_reason({"outcome": "failed", "events": events}) == "vehicle driver failed: the flow sensor stopped answering"

@@ -259,7 +259,7 @@ def outcome_line(record: dict) -> str:
         f"{record['flight_time']:.1f} s ({record['steps']} actions), discounted return "
         f"{record['discounted_return']:.1f}, {record['tag_fixes']} tag fixes, {len(record['events'])} events"
     )
-    return line + "".join(f"; error: {e['detail']}" for e in record["events"] if e["kind"] == "error")
+    return line + "".join(f"; error: {e['detail']}" for e in record["events"] if e["kind"] == "failed")
 
 
 def _run_key(solver: str, target_index: int, run: int) -> str:

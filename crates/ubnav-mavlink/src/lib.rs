@@ -472,8 +472,8 @@ pub fn fly_vehicle_seen(connection: &str, scenario: &Scenario, target_mean: Vec3
         Some((camera, rate)) => runtime::fly(scenario, model, &mut WithCamera::new(&mut driver, camera, rate), &options, None, observer, abort),
         None => runtime::fly(scenario, model, &mut driver, &options, None, observer, abort),
     };
-    // The runtime has landed the vehicle unless it failed (or a pilot has it: then this does
-    // nothing, as the driver knows).
+    // The runtime has landed the vehicle unless it could not start the mission (building the
+    // solver failed), or a pilot has it: then this does nothing, as the driver knows.
     if flown.is_err() {
         let _ = driver.land();
     }

@@ -125,7 +125,7 @@ def _evaluation_report(ev: Evaluation, out: Path, animation: str, html: bool, ma
     groups = [(t, ms) for t, ms in groups if ms]
     if groups:
         figs.append(("Trajectories of run 0 per target, solvers in their colours (POMCP red, ABT black, as in the paper's Figures 6, 7, 9, 10).", figures.trajectories(scene, groups, out / "trajectories.png", f"{scene.name}: trajectories of run 0")))
-    figs.append(("Outcomes per solver and target: success (target detected, no collision), collision, leaving the region, timeout.", figures.outcome_rates(ev, out / "outcomes.png")))
+    figs.append(("Outcomes per solver and target: success (target detected, no collision), collision, leaving the region, timeout, and any failsafe or error ending.", figures.outcome_rates(ev, out / "outcomes.png")))
     figs.append(("Flight time to detection over the successful runs, per target and solver, with Table 3's times where the paper has the row.", figures.flight_times(ev, out / "flight_times.png")))
     first = ev.first_mission
     if first is not None:

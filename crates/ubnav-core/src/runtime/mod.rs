@@ -20,7 +20,7 @@
 //! the flying region by more than the geofence margin lands (`geofence`); an operator abort lands
 //! (`aborted`); a late planner hovers (`planner_late`); a pilot taking the vehicle over ends the
 //! mission without another command (`preempted`). An error mid-flight (a driver or camera that
-//! fails, a command that cannot be sent) ends the mission as `failed` with an `error` event.
+//! fails) lands and ends the mission as `failed`, the event saying which.
 //! Every other mission ends with the vehicle told to land; a landing command that cannot be
 //! sent is recorded (`land_failed`), never lost with the record.
 
@@ -106,7 +106,8 @@ pub struct Mission<'a, D: VehicleDriver> {
     /// The solver's budget per plan, when known: in real time its time is cut to what is left
     /// before the action ends, less the margin.
     budget: Option<Budget>,
-    /// The worst time from the search's stop to its answer measured so far (s).
+    /// The worst time from the search's stop (or its start, when the stop came first) to its
+    /// answer measured so far (s).
     overrun: f64,
 }
 
@@ -115,8 +116,6 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
     /// (belief snapshots, restarts).
     pub fn new(scenario: &'a Scenario, model: Arc<UavModel>, driver: &'a mut D, clock: Clock, seed: u64, solver_name: &str, true_target: Option<Vec3>) -> Self {
         let start = scenario.uav.start;
-        let moved = driver.moved_before_start();
-        let placed = [start[0] + moved[0], start[1] + moved[1], start[2]];
         let heading = scenario.uav.heading_deg.to_radians();
         let rate = scenario.runtime.rate;
         let mut record = MissionRecord::new(scenario, &model, solver_name, seed, clock);
@@ -125,7 +124,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             scenario,
             driver,
             controller: MotionController::new(&scenario.control),
-            observer: ObservationModule::new(placed, heading),
+            observer: ObservationModule::new(start, heading),
             reference: Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: start[2] },
             clock,
             seed,
@@ -178,6 +177,10 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         S::Model: Pomdp<State = UavState, Observation = UavObservation>,
     {
         let wall = Instant::now();
+        // The dead reckoning starts where the autopilot's take-off left the vehicle, read as
+        // the clock starts.
+        let (start, moved) = (self.scenario.uav.start, self.driver.moved_before_start());
+        self.observer = ObservationModule::new([start[0] + moved[0], start[1] + moved[1], start[2]], self.scenario.uav.heading_deg.to_radians());
         self.record.timing.takeoff_unix_ns = unix_now_ns();
         self.hook.started(&mut self.record);
         self.epoch = (self.clock == Clock::Realtime).then(Instant::now);
@@ -185,8 +188,8 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         // with the vehicle told to land and the record kept: a lost record is the worst failure.
         if let Err(e) = self.fly_steps(solver) {
             let now = self.flight_time();
-            self.record.event(now, "error", &e.to_string());
-            self.ended = Some((Outcome::Failed, now));
+            self.record.event(now, Outcome::Failed.name(), &e.to_string());
+            self.ended = self.ended.or(Some((Outcome::Failed, now)));
         }
         let (outcome, flight_time) = self.ended.expect("the steps run until the mission ends");
         self.end_flight(outcome);
@@ -318,7 +321,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         let now = self.flight_time();
         if outcome != Outcome::Preempted {
             let landed = self.driver.land();
-            if matches!(outcome, Outcome::LinkLost | Outcome::Geofence | Outcome::Aborted) {
+            if matches!(outcome, Outcome::LinkLost | Outcome::Geofence | Outcome::Aborted | Outcome::Failed) {
                 self.record.event(now, "land", outcome.name());
             }
             if let Err(e) = landed {
@@ -598,7 +601,8 @@ where
     solver.reset(belief)
 }
 
-/// Moves the belief by `drift`, the horizontal way the dead reckoning went during the hover.
+/// Moves the belief by `drift`, the horizontal way the dead reckoning went during the hover
+/// (from the place, so with the drift of the autopilot's take-off before it).
 /// The initial belief puts the dead-reckoned position at `uav.start`, and every observation
 /// is the cell of the estimate's prediction: a vehicle whose hover moved its estimate (a real
 /// autopilot's velocity hold drifts by centimetres) would observe cells its particles cannot

@@ -262,7 +262,7 @@ fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
     let starts: Vec<f64> = r.records.iter().map(|s| s.time).collect();
     assert!(starts.windows(2).all(|w| w[1] - w[0] > 1.3), "{starts:?}");
     // The overruns widen the margin up to half the action, no further: measured from a stop
-    // that came before the search began, the margin fed itself (1.9, 4.6, 9.6 s here, and on
+    // that came before the search began, the margin fed itself (2.0, 4.8, 10.4 s here, and on
     // PX4 past a day within a minute, which ended the mission on an error).
     let margins = &r.timing.planning_margin_seconds;
     assert!(margins.len() >= 3 && margins.iter().all(|m| *m <= 0.5 * sc.actions.duration + 1e-9), "{margins:?}");
@@ -586,9 +586,9 @@ fn a_driver_failing_mid_flight_lands_and_keeps_the_record() {
     let at = sc.vehicle.hover_time + 2.5;
     let (r, landed) = failsafe_mission(&sc, |l| l.broken = Some(at));
     assert_eq!(r.outcome, Outcome::Failed);
-    assert_eq!(kinds(&r), ["error"]);
+    assert_eq!(kinds(&r), ["failed", "land"]);
     assert_eq!(r.events[0].detail, "vehicle driver failed: the flow sensor stopped answering");
-    // The steps that ended before the failure are in the record.
+    // The steps that ended before the failure are in the record (the one it cut short is not).
     assert!(landed && r.steps == 2 && (r.flight_time - 2.5).abs() < 0.02, "{} steps, {} s", r.steps, r.flight_time);
 }
 
