@@ -38,8 +38,8 @@ pub enum Outcome {
     /// The vehicle did not take off (arming refused, the take-off not reached or not steady in
     /// time); it was told to land.
     TakeoffFailed,
-    /// The mission stopped on an error (the `error` event says which: a driver or camera that
-    /// failed, a command that could not be sent); the vehicle was told to land.
+    /// The mission stopped on an error (the `failed` event says which: a driver or camera that
+    /// failed, a real-time pacing out of range); the vehicle was told to land.
     Failed,
 }
 
