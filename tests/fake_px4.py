@@ -146,6 +146,7 @@ class FakePx4:
         self.deny_arm = args.deny_arm
         self.cut_link_at = args.cut_link_at
         self.tag_offset = [float(v) for v in args.tag_offset.split(",")] if args.tag_offset else [0.0, 0.0]
+        self.local_offset = [float(v) for v in args.local_offset.split(",")] if args.local_offset else [0.0, 0.0]
         self.profile = AUTOPILOTS[args.autopilot]
         self.silent = False
         self.armed = False
@@ -342,7 +343,7 @@ class FakePx4:
         # Body (forward, left) → world (x East, y North) → NED.
         vx = math.cos(h) * r["forward_velocity"] - math.sin(h) * r["lateral_velocity"]
         vy = math.sin(h) * r["forward_velocity"] + math.cos(h) * r["lateral_velocity"]
-        north, east, down = y - self.origin[1], x - self.origin[0], self.origin[2] - z
+        north, east, down = y - self.origin[1] + self.local_offset[0], x - self.origin[0] + self.local_offset[1], self.origin[2] - z
         yaw = wrap(math.pi / 2 - h)
         self.send(lambda m: m.attitude_send(t_ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0))
         self.send(lambda m: m.local_position_ned_send(t_ms, north, east, down, vy, vx, 0.0))
@@ -408,6 +409,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--autopilot", choices=sorted(AUTOPILOTS), default="px4", help="whose MAVLink dialect and mode rules to follow")
     p.add_argument("--deny-arm", action="store_true", help="refuse to arm")
     p.add_argument("--tag-offset", metavar="DX,DY", help="report AR tags as if the vehicle were offset by this (a mis-surveyed tag)")
+    p.add_argument("--local-offset", metavar="NORTH,EAST", help="the local position the vehicle boots at (an estimator whose origin is elsewhere)")
     p.add_argument("--cut-link-at", type=float, metavar="S", help="cut the link S seconds after arming")
     FakePx4(p.parse_args(argv)).run()
 

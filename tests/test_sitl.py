@@ -218,19 +218,22 @@ def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, 
 PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 3-13° off its estimate, its velocity estimate ~0.1 m/s off (the dead reckoning 1-3 m off in 45 s), step-response tables not identified on it", strict=False)
 # Bounds a PX4 mission that does not find the target (the paper's 120 s would take the suite's time).
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
+# PX4 SIH flies with GNSS: its local position (within 0.2-0.3 m of SIH's truth) holds the estimate,
+# where its velocity estimate, ~0.1 m/s off for tens of seconds, would carry the dead reckoning off.
+PX4_GNSS = "\nposition_sd = 0.15\n"
 
 
 @pytest.mark.unverified
 @PX4_MODEL_MISMATCH
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
 def test_px4_flies_the_paper_scenarios_to_detection(px4: Vehicle, base: str, solver: str):
-    assert_flown(*px4.fly(base, TARGETS[base], "", "--solver", solver, control=CONTROL["px4"] + PX4_TIME_LIMIT))
+    assert_flown(*px4.fly(base, TARGETS[base], PX4_GNSS, "--solver", solver, control=CONTROL["px4"] + PX4_TIME_LIMIT))
 
 
 @pytest.mark.unverified
 @PX4_MODEL_MISMATCH
 def test_px4_flies_the_rates_path_to_detection(px4: Vehicle):
-    assert_flown(*px4.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], '\ncommand = "rates"\n', control=RATES_CONTROL + PX4_TIME_LIMIT))
+    assert_flown(*px4.fly("paper-five-obstacles", TARGETS["paper-five-obstacles"], '\ncommand = "rates"\n' + PX4_GNSS, control=RATES_CONTROL + PX4_TIME_LIMIT))
 
 
 def interrupt_when(vehicle: Vehicle, condition, base="paper-five-obstacles"):

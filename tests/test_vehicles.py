@@ -5,6 +5,7 @@ and sends on 127.0.0.1, on free ports; missions are short (real time, 0.25 s pla
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import signal
@@ -134,6 +135,20 @@ def test_a_mission_flies_through_the_fake_px4_to_detection(tmp_path: Path, comma
 
         report = make_report(write_mission(record, tmp_path / "run").parent, scenario=ubnav.load_scenario(path), animation="none")
         assert report.html.exists()
+
+
+def test_position_fixes_hold_the_estimate_from_where_the_climb_began(tmp_path: Path):
+    """With mavlink.position_sd the local position is the estimate's, and without mavlink.origin
+    the place the climb begins is uav.start, wherever the autopilot's local frame started (here
+    2 m South and 1 m West of the vehicle)."""
+    path = scenario_file(tmp_path, extra="position_sd = 0.05\n")
+    port = free_port()
+    with fake_px4(path, BESIDE, port, "--local-offset=-2.0,-1.0") as fake:
+        record = fly_mission(ubnav.load_scenario(path), f"udp:127.0.0.1:{port}", BESIDE, seed=1)
+        assert fake.wait_for("mode AUTO.LAND"), fake.lines
+    assert record["outcome"] == "detected", record["events"]
+    first = record["trajectory"]["estimated_pose"][0]
+    assert math.hypot(first[0] - 3.0, first[1] - 0.55) < 0.05, first
 
 
 def test_ubnav_run_flies_the_vehicle_and_ctrl_c_lands_it(tmp_path: Path):

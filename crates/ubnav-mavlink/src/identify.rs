@@ -301,7 +301,7 @@ impl MavlinkDriver {
         let until = Instant::now() + Duration::from_secs_f64(seconds);
         let mut readings = Vec::new();
         while Instant::now() < until {
-            let position = self.link.shared().telemetry.position_ned.map(|p| ubnav_core::frames::ned_to_world(p, self.origin));
+            let position = self.link.shared().telemetry.position_ned.map(|p| ubnav_core::frames::ned_to_world(p, self.readout.origin));
             let toward = position.map_or([0.0; 3], |p| {
                 let v = [HOLD_GAIN * (home[0] - p[0]), HOLD_GAIN * (home[1] - p[1]), 0.0];
                 let scale = (HOLD_SPEED / v[0].hypot(v[1])).min(1.0);
@@ -345,7 +345,7 @@ impl MavlinkDriver {
                 })
             })?;
             let readings = self.readings();
-            if let Some(p) = self.link.shared().telemetry.position_ned.map(|p| ubnav_core::frames::ned_to_world(p, self.origin))
+            if let Some(p) = self.link.shared().telemetry.position_ned.map(|p| ubnav_core::frames::ned_to_world(p, self.readout.origin))
                 && !fence.contains(p)
             {
                 return Err(IdentifyError::OutOfRegion { step: step.to_owned(), position: format!("({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]) });

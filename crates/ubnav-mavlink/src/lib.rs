@@ -33,7 +33,7 @@ use ubnav_core::vehicle::{Command, DriverError, Reference, SensorReadings, TrueP
 
 pub use address::mavlink_address;
 pub use identify::{Failed as IdentifyFailed, HoverNoise, Identified, IdentifyError, MAX_REPEATS as MAX_IDENTIFY_REPEATS, StepLogs, checked_repeats as checked_identify_repeats, identify_vehicle};
-pub use protocol::{Autopilot, SEARCH_TARGET_NUM};
+pub use protocol::{Autopilot, Readout, SEARCH_TARGET_NUM};
 
 use link::{Heartbeat, Link};
 
@@ -71,20 +71,20 @@ pub struct MavlinkDriver {
     link: Link,
     config: Mavlink,
     model: Arc<UavModel>,
-    /// The autopilot's local NED origin in the world frame.
-    origin: Vec3,
     autopilot: Autopilot,
     /// The autopilot's (system, component).
     target: (u8, u8),
     control: ubnav_core::scenario::Control,
     /// Silence after which a take-off gives the link up (`failsafe.link_land_after`, s).
     link_land_after: f64,
-    /// Age after which a velocity reading is stale (`mavlink.telemetry_timeout`).
-    stale_after: Duration,
+    /// The local NED origin, the telemetry's staleness and the position fixes.
+    readout: Readout,
     /// Whether the take-off is done: from then on, leaving the control mode is a pilot's doing.
     airborne: bool,
     /// The autopilot's local position as the climb began: where the vehicle was placed.
     placed_ned: Option<Vec3>,
+    /// Where it was placed in the world (`uav.start`, horizontal).
+    start: [f64; 2],
     landed: bool,
 }
 
@@ -146,18 +146,19 @@ impl MavlinkDriver {
         if let Some(origin) = config.gps_origin {
             link.send(&protocol::gps_origin(origin, target.0))?;
         }
+        let readout = Readout { origin: config.origin(&scenario.uav), stale_after, position_sd: config.position_sd };
         Ok(Self {
             link,
-            origin: config.origin(&scenario.uav),
+            readout,
             config,
             model,
             autopilot: heartbeat.autopilot,
             target,
             control: scenario.control.clone(),
             link_land_after: scenario.failsafe.link_land_after,
-            stale_after,
             airborne: false,
             placed_ned: None,
+            start: [scenario.uav.start[0], scenario.uav.start[1]],
             landed: false,
         })
     }
@@ -198,7 +199,7 @@ impl MavlinkDriver {
     /// on, up to `mavlink.ready_timeout`.
     fn take_off_guided(&mut self, hover: Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
         self.link.shared().setpoint = None;
-        let altitude = (hover.altitude - self.origin[2]) as f32;
+        let altitude = (hover.altitude - self.readout.origin[2]) as f32;
         let ready_by = Instant::now() + Duration::from_secs_f64(self.config.ready_timeout);
         loop {
             self.interruption(abort)?;
@@ -274,8 +275,9 @@ impl MavlinkDriver {
     /// Climbs (under `controller`, or the autopilot's own take-off when `None`) until steady
     /// within `mavlink.takeoff_tolerance` of the altitude for `mavlink.takeoff_settle`.
     fn climb(&mut self, controller: Option<&mut MotionController>, hover: &Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
-        let (origin, tolerance, settle) = (self.origin, self.config.takeoff_tolerance, Duration::from_secs_f64(self.config.takeoff_settle));
         self.placed_ned = self.link.shared().telemetry.position_ned;
+        self.anchor_origin();
+        let (origin, tolerance, settle) = (self.readout.origin, self.config.takeoff_tolerance, Duration::from_secs_f64(self.config.takeoff_settle));
         let mut steady_since: Option<Instant> = None;
         let reached = self.fly_until(controller, hover, self.config.takeoff_timeout, abort, |t| {
             let within = t.altitude(origin).is_some_and(|a| (a - hover.altitude).abs() < tolerance);
@@ -287,6 +289,16 @@ impl MavlinkDriver {
         }
         let last = self.link.shared().telemetry.altitude(origin).unwrap_or(0.0);
         Err(MavlinkError::Takeoff { altitude: hover.altitude, seconds: self.config.takeoff_timeout, reached: last }.into())
+    }
+
+    /// Without `mavlink.origin`, puts the local origin where the vehicle was placed, at
+    /// `uav.start` on the floor: an autopilot's local origin is where its estimator started,
+    /// which after a first flight is not under the vehicle.
+    fn anchor_origin(&mut self) {
+        if let (None, Some(placed)) = (self.config.origin, self.placed_ned) {
+            let placed = frames::ned_vector_to_world(placed);
+            self.readout.origin = [self.start[0] - placed[0], self.start[1] - placed[1], self.readout.origin[2]];
+        }
     }
 
     /// Why a take-off must stop now, if it must: the operator's abort, or a link closed or
@@ -313,7 +325,7 @@ impl MavlinkDriver {
 
     /// The latest telemetry as sensor readings (its detections taken out).
     fn readings(&self) -> SensorReadings {
-        self.link.shared().telemetry.take_readings(&self.model, self.origin, self.stale_after)
+        self.link.shared().telemetry.take_readings(&self.model, &self.readout)
     }
 
     /// Runs the motion control module (when given) on the telemetry at its rate, streaming its
@@ -326,7 +338,7 @@ impl MavlinkDriver {
             self.interruption(abort)?;
             let mut shared = self.link.shared();
             if let Some(controller) = controller.as_deref_mut() {
-                let r = shared.telemetry.take_readings(&self.model, self.origin, self.stale_after);
+                let r = shared.telemetry.take_readings(&self.model, &self.readout);
                 let measured = Measured { forward_velocity: r.forward_velocity, lateral_velocity: r.lateral_velocity, heading: r.heading, altitude: r.altitude };
                 let command = controller.command(reference, &measured, dt);
                 shared.setpoint = Some((protocol::setpoint(&self.config, self.autopilot, &command, r.heading, self.target), Instant::now()));
@@ -404,7 +416,7 @@ impl VehicleDriver for MavlinkDriver {
     }
 
     fn telemetry_stale(&self) -> bool {
-        self.link.shared().telemetry.velocity_stale(self.stale_after)
+        self.link.shared().telemetry.velocity_stale(self.readout.stale_after)
     }
 
     fn dropped_readings(&self) -> usize {

@@ -9,7 +9,7 @@ use ubnav_core::frames;
 use ubnav_core::geometry::Vec3;
 use ubnav_core::models::uav::UavModel;
 use ubnav_core::scenario::{CommandPath, Mavlink};
-use ubnav_core::vehicle::{Command, SensorReadings, TagFix};
+use ubnav_core::vehicle::{Command, PositionFix, SensorReadings, TagFix};
 
 use crate::MavlinkError;
 
@@ -200,6 +200,18 @@ pub fn gps_origin(origin: Vec3, system: u8) -> MavMessage {
 const MAX_SPEED: f64 = 50.0;
 const MAX_DISTANCE: f64 = 10_000.0;
 
+/// How the driver turns the telemetry into sensor readings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Readout {
+    /// The autopilot's local NED origin in the world frame.
+    pub origin: Vec3,
+    /// Age after which a LOCAL_POSITION_NED is stale (`mavlink.telemetry_timeout`).
+    pub stale_after: Duration,
+    /// `mavlink.position_sd`: the local position read as a position fix of this accuracy
+    /// (m per axis); `None` dead-reckons on the velocity alone.
+    pub position_sd: Option<f64>,
+}
+
 /// What the autopilot last reported, in its frames.
 #[derive(Debug, Clone, Default)]
 pub struct Telemetry {
@@ -291,13 +303,22 @@ impl Telemetry {
         self.velocity_ned.filter(|_| !self.velocity_stale(stale_after))
     }
 
+    /// The local position as a position fix in the world frame, when the readout asks for one
+    /// and the position is fresh (it comes with the velocity).
+    fn position_fix(&self, readout: &Readout) -> Option<PositionFix> {
+        let sd = readout.position_sd?;
+        let p = self.position_ned.filter(|_| !self.velocity_stale(readout.stale_after))?;
+        let world = frames::ned_to_world(p, readout.origin);
+        Some(PositionFix { position: [world[0], world[1]], sd })
+    }
+
     /// The sensor readings, taking the detections out (each is read once). A tag the scenario
     /// does not have, or a detection outside the image, is dropped. A velocity older than
     /// `stale_after` reads as zero: odometry must not carry a silent vehicle on at its last
     /// speed, for it holds (an autopilot without setpoints does) or is gone.
-    pub fn take_readings(&mut self, model: &UavModel, origin: Vec3, stale_after: Duration) -> SensorReadings {
+    pub fn take_readings(&mut self, model: &UavModel, readout: &Readout) -> SensorReadings {
         let heading = self.heading().unwrap_or(0.0);
-        let body = self.fresh_velocity(stale_after).map_or([0.0; 3], |v| frames::world_to_body(frames::ned_vector_to_world(v), heading));
+        let body = self.fresh_velocity(readout.stale_after).map_or([0.0; 3], |v| frames::world_to_body(frames::ned_vector_to_world(v), heading));
         let tag_fix = self.tag.take().and_then(|(tag, frd)| {
             let center = model.tag_center(tag)?;
             let offset = frames::body_to_world(frames::frd_to_body(frd), heading);
@@ -307,8 +328,9 @@ impl Telemetry {
             forward_velocity: body[0],
             lateral_velocity: body[1],
             heading,
-            altitude: self.altitude(origin).unwrap_or(0.0),
+            altitude: self.altitude(readout.origin).unwrap_or(0.0),
             tag_fix,
+            position_fix: self.position_fix(readout),
             target_in_image: self.target_angles.take().and_then(|a| model.image_cell_of_angles(a)),
         }
     }
@@ -327,8 +349,10 @@ mod tests {
     use ubnav_core::scenario::{Scenario, builtin};
     use ubnav_core::vehicle::{ControlOutput, Reference};
 
-    /// Long enough for a test's readings to stay fresh.
-    const FRESH: Duration = Duration::from_secs(60);
+    /// A readout whose readings stay fresh through a test, dead-reckoning.
+    fn fresh(origin: Vec3) -> Readout {
+        Readout { origin, stale_after: Duration::from_secs(60), position_sd: None }
+    }
 
     fn scenario() -> Scenario {
         Scenario::from_toml(builtin("paper-four-obstacles-tags").unwrap(), "four").unwrap()
@@ -440,7 +464,7 @@ mod tests {
         // PX4 SIH: a range just below zero arrives as 65519 cm; it must not become 655 m.
         t.absorb(&range(65519));
         assert_eq!(t.dropped, 1);
-        assert!((t.take_readings(&model, origin, FRESH).altitude - 0.7).abs() < 1e-12, "the last good range is kept");
+        assert!((t.take_readings(&model, &fresh(origin)).altitude - 0.7).abs() < 1e-12, "the last good range is kept");
         t.absorb(&MavMessage::ATTITUDE(ATTITUDE_DATA { yaw: f32::NAN, ..ATTITUDE_DATA::DEFAULT }));
         t.absorb(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { vx: 400.0, ..LOCAL_POSITION_NED_DATA::DEFAULT }));
         assert_eq!((t.dropped, t.yaw, t.velocity_ned), (3, None, None));
@@ -456,13 +480,29 @@ mod tests {
         // Facing North (heading 90°), flying North at 0.6 and West at 0.2 m/s, 0.7 m up.
         t.absorb(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { x: 0.6, y: 0.0, z: -0.7, vx: 0.6, vy: -0.2, vz: 0.0, time_boot_ms: 0 }));
         t.absorb(&MavMessage::ATTITUDE(ATTITUDE_DATA { yaw: 0.0, ..ATTITUDE_DATA::DEFAULT }));
-        let r = t.take_readings(&model, origin, FRESH);
+        let r = t.take_readings(&model, &fresh(origin));
         assert!((r.heading - FRAC_PI_2).abs() < 1e-12);
         assert!((r.forward_velocity - 0.6).abs() < 1e-6 && (r.lateral_velocity - 0.2).abs() < 1e-6, "West is to the left: {r:?}");
         assert!((r.altitude - 0.7).abs() < 1e-6);
         // The range sensor wins over the local position.
         t.absorb(&MavMessage::DISTANCE_SENSOR(DISTANCE_SENSOR_DATA { current_distance: 72, max_distance: 1000, orientation: MavSensorOrientation::MAV_SENSOR_ROTATION_PITCH_270, ..DISTANCE_SENSOR_DATA::DEFAULT }));
-        assert!((t.take_readings(&model, origin, FRESH).altitude - 0.72).abs() < 1e-12);
+        assert!((t.take_readings(&model, &fresh(origin)).altitude - 0.72).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_local_position_is_a_position_fix_when_asked_for() {
+        let sc = scenario();
+        let model = UavModel::new(&sc, 0).unwrap();
+        let origin = sc.mavlink.origin(&sc.uav);
+        let mut t = Telemetry::default();
+        // 0.6 m North and 0.2 m West of the NED origin, which is under uav.start (3.0, 0.55).
+        t.absorb(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { x: 0.6, y: -0.2, z: -0.7, ..LOCAL_POSITION_NED_DATA::DEFAULT }));
+        assert_eq!(t.take_readings(&model, &fresh(origin)).position_fix, None, "dead reckoning unless asked");
+        let aided = Readout { position_sd: Some(0.3), ..fresh(origin) };
+        let fix = t.take_readings(&model, &aided).position_fix.unwrap();
+        assert!((fix.position[0] - 2.8).abs() < 1e-6 && (fix.position[1] - 1.15).abs() < 1e-6 && fix.sd == 0.3, "{fix:?}");
+        t.velocity_at = Some(Instant::now().checked_sub(Duration::from_millis(600)).expect("a monotonic clock 600 ms past its origin"));
+        assert_eq!(t.take_readings(&model, &Readout { stale_after: Duration::from_millis(500), ..aided }).position_fix, None, "a stale position is no fix");
     }
 
     #[test]
@@ -474,9 +514,9 @@ mod tests {
         t.absorb(&MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { z: -0.7, vx: 0.6, vy: -0.2, ..LOCAL_POSITION_NED_DATA::DEFAULT }));
         t.absorb(&MavMessage::ATTITUDE(ATTITUDE_DATA { yaw: 0.0, ..ATTITUDE_DATA::DEFAULT }));
         let stale_after = Duration::from_millis(500);
-        assert!((t.take_readings(&model, origin, stale_after).forward_velocity - 0.6).abs() < 1e-6);
+        assert!((t.take_readings(&model, &Readout { stale_after, ..fresh(origin) }).forward_velocity - 0.6).abs() < 1e-6);
         t.velocity_at = Some(Instant::now().checked_sub(Duration::from_millis(600)).expect("a monotonic clock 600 ms past its origin"));
-        let r = t.take_readings(&model, origin, stale_after);
+        let r = t.take_readings(&model, &Readout { stale_after, ..fresh(origin) });
         assert_eq!((r.forward_velocity, r.lateral_velocity), (0.0, 0.0), "{r:?}");
         assert!((r.altitude - 0.7).abs() < 1e-6 && r.heading.abs() > 1.0, "the rest is the last known: {r:?}");
     }
@@ -492,16 +532,16 @@ mod tests {
         // (−0.1 down) when facing North (right is East, +x): the UAV is at (2.9, 1.15, 0.7).
         let tag = LANDING_TARGET_DATA { target_num: 1, frame: MavFrame::MAV_FRAME_BODY_FRD, x: 0.75, y: 0.1, z: -0.1, position_valid: MavBool::MAV_BOOL_TRUE, ..LANDING_TARGET_DATA::DEFAULT };
         t.absorb(&MavMessage::LANDING_TARGET(tag.clone()));
-        let fix = t.take_readings(&model, origin, FRESH).tag_fix.unwrap();
+        let fix = t.take_readings(&model, &fresh(origin)).tag_fix.unwrap();
         assert_eq!(fix.tag, 1);
         let p = fix.position;
         assert!((p[0] - 2.9).abs() < 1e-6 && (p[1] - 1.15).abs() < 1e-6 && (p[2] - 0.7).abs() < 1e-6, "{p:?}");
-        assert_eq!(t.take_readings(&model, origin, FRESH).tag_fix, None, "each detection is read once");
+        assert_eq!(t.take_readings(&model, &fresh(origin)).tag_fix, None, "each detection is read once");
         t.absorb(&MavMessage::LANDING_TARGET(LANDING_TARGET_DATA { target_num: 77, ..tag }));
-        assert_eq!(t.take_readings(&model, origin, FRESH).tag_fix, None, "no tag 77 in the scenario");
+        assert_eq!(t.take_readings(&model, &fresh(origin)).tag_fix, None, "no tag 77 in the scenario");
         // The search target right of and behind the image centre: cell [2, 2].
         let target = LANDING_TARGET_DATA { target_num: SEARCH_TARGET_NUM, angle_x: 0.4f32.atan(), angle_y: 0.2f32.atan(), ..LANDING_TARGET_DATA::DEFAULT };
         t.absorb(&MavMessage::LANDING_TARGET(target));
-        assert_eq!(t.take_readings(&model, origin, FRESH).target_in_image, Some([2, 2]));
+        assert_eq!(t.take_readings(&model, &fresh(origin)).target_in_image, Some([2, 2]));
     }
 }

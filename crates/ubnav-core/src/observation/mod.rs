@@ -1,5 +1,6 @@
 //! The observation module (paper Section 3.3): dead reckoning with Equation (4) from the sensed
-//! body velocities and heading, position resets from AR-tag fixes, target detections turned
+//! body velocities and heading, position resets from AR-tag fixes and from the vehicle's own
+//! position fixes where it has them (GNSS, VIO, motion capture), target detections turned
 //! into world positions, and the prediction of the pose at the end of the action now executing
 //! (the planner plans for `t + T_a`), turned into the POMDP's discrete observation; the belief
 //! update for a camera's fix, whose heading and accuracy its detector measured.
@@ -10,7 +11,7 @@ use crate::geometry::Vec3;
 use crate::models::uav::{UavModel, UavObservation, UavState};
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng::{self, Rng};
-use crate::vehicle::{FixPose, SensorReadings, TagFix};
+use crate::vehicle::{FixPose, PositionFix, SensorReadings, TagFix};
 
 /// The estimated pose and body velocities.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,18 +36,21 @@ pub struct ObservationModule {
     fixes: usize,
     /// The latest fix since [`Self::take_fix`] last ran, with the seconds dead reckoned since.
     untaken_fix: Option<(TagFix, f64)>,
+    /// The vehicle's position fix applied in the latest reading.
+    position_fix: Option<PositionFix>,
     detection: Option<[u16; 2]>,
 }
 
 impl ObservationModule {
     /// Dead reckoning starts at the take-off point with the measured heading.
     pub fn new(start: Vec3, heading: f64) -> Self {
-        Self { estimate: Estimate { position: start, heading, forward_velocity: 0.0, lateral_velocity: 0.0 }, last_fix: None, fixes: 0, untaken_fix: None, detection: None }
+        Self { estimate: Estimate { position: start, heading, forward_velocity: 0.0, lateral_velocity: 0.0 }, last_fix: None, fixes: 0, untaken_fix: None, position_fix: None, detection: None }
     }
 
     /// One sensor period of `dt` seconds. Equation (4) integrates the body velocities rotated by
     /// the measured heading; the altitude is the altimeter's; a tag fix replaces the horizontal
-    /// position (the altimeter stays the better altitude source).
+    /// position (the altimeter stays the better altitude source), and so does the vehicle's
+    /// position fix in a reading without a tag fix (a camera's centimetres beat a GNSS fix).
     pub fn update(&mut self, r: &SensorReadings, dt: f64) {
         let e = &mut self.estimate;
         e.heading = r.heading;
@@ -66,6 +70,13 @@ impl ObservationModule {
             self.fixes += 1;
             self.untaken_fix = Some((fix, 0.0));
         }
+        self.position_fix = r.position_fix.filter(|_| r.tag_fix.is_none());
+        if let Some(fix) = self.position_fix {
+            e.position[0] = fix.position[0];
+            e.position[1] = fix.position[1];
+            // The camera's fix no longer holds the estimate: the belief follows this one.
+            self.untaken_fix = None;
+        }
         self.detection = r.target_in_image;
     }
 
@@ -76,6 +87,11 @@ impl ObservationModule {
     /// The fix of the latest reading.
     pub fn fix_read(&self) -> Option<TagFix> {
         self.last_fix
+    }
+
+    /// The vehicle's position fix applied in the latest reading.
+    pub fn position_fix_read(&self) -> Option<PositionFix> {
+        self.position_fix
     }
 
     /// The latest fix applied since the last call, and the seconds dead reckoned since it:
@@ -134,6 +150,21 @@ pub fn belief_after_fix(model: &UavModel, belief: &ParticleBelief<UavState>, act
     belief.filter_by_rejection(successor, observation, target, max_attempts, rng)
 }
 
+/// The drift model's belief after `action` with `observation`, the vehicle's position `fix`
+/// holding the estimate when the action started: each particle is placed by the fix
+/// ([`UavModel::placed_by_fix`]; a model that flies the vehicle a little faster or slower than
+/// it truly does would otherwise carry the belief off the fixes, step by step, until no
+/// particle matched), and the successors matching `observation` are kept as in
+/// [`ParticleBelief::update_by_rejection`].
+#[allow(clippy::too_many_arguments)]
+pub fn belief_after_position_fix(model: &UavModel, belief: &ParticleBelief<UavState>, action: ActionId, observation: &UavObservation, fix: &PositionFix, target: usize, max_attempts: usize, rng: &mut Rng) -> Result<(ParticleBelief<UavState>, UpdateStats), ModelError> {
+    let successor = |s: &UavState, rng: &mut Rng| match model.placed_by_fix(s, fix.position, fix.sd, rng) {
+        Some(placed) => model.step(&placed, action, rng).map(Some),
+        None => Ok(None),
+    };
+    belief.filter_by_rejection(successor, observation, target, max_attempts, rng)
+}
+
 /// The drift model's belief after `action` with `observation`, an AR-tag `fix` having reset the
 /// dead reckoning `since` seconds before the action started and after the belief last followed
 /// an observation, the dead reckoning reporting `estimate` when the action started: a particle
@@ -172,7 +203,7 @@ mod tests {
     }
 
     fn reading(vf: f64, vl: f64, heading_deg: f64) -> SensorReadings {
-        SensorReadings { forward_velocity: vf, lateral_velocity: vl, heading: heading_deg.to_radians(), altitude: 0.7, tag_fix: None, target_in_image: None }
+        SensorReadings { forward_velocity: vf, lateral_velocity: vl, heading: heading_deg.to_radians(), altitude: 0.7, ..SensorReadings::default() }
     }
 
     #[test]
@@ -336,6 +367,59 @@ mod tests {
             assert!((mean - estimate[axis]).abs() < 0.004 && (sd / expected - 1.0).abs() < 0.05, "axis {axis}: {mean} ± {sd} against {expected}");
             let (reported, spread) = mean_sd(after.iter().map(|s| s.position[axis] + s.odometry.error[axis]));
             assert!((reported - estimate[axis]).abs() < 0.003 && (spread / moved - 1.0).abs() < 0.05, "axis {axis}: the estimate {reported} ± {spread} against {moved}");
+        }
+    }
+
+    #[test]
+    fn a_position_fix_holds_the_estimate_unless_a_tag_fix_came_with_it() {
+        let mut m = ObservationModule::new([0.0, 0.0, 0.7], 0.0);
+        let fix = PositionFix { position: [1.0, 2.0], sd: 0.3 };
+        let mut r = reading(0.6, 0.0, 0.0);
+        r.position_fix = Some(fix);
+        m.update(&r, 0.01);
+        assert_eq!((m.estimate().position, m.position_fix_read()), ([1.0, 2.0, 0.7], Some(fix)));
+        // A camera's fix in the same reading is the better one; the belief follows it.
+        r.tag_fix = Some(TagFix { tag: 4, position: [1.5, 2.5, 0.9], pose: None });
+        m.update(&r, 0.01);
+        assert_eq!((m.estimate().position, m.position_fix_read()), ([1.5, 2.5, 0.7], None));
+        // The next position fix holds the estimate again: no camera's fix is left to catch up on.
+        r.tag_fix = None;
+        m.update(&r, 0.01);
+        assert_eq!((m.estimate().position, m.take_fix(), m.fixes()), ([1.0, 2.0, 0.7], None, 1));
+    }
+
+    #[test]
+    fn a_position_fix_places_the_belief_about_it_wherever_the_belief_was() {
+        // The particles are 0.5 m from the fix, their dead reckoning another 0.6 m off: after a
+        // hover the positions are the fix's spread (0.1 m) about it, grown by
+        // observation.prediction_sd, and the estimate (position + error) is the fix moved by the
+        // hover's flow noise and prediction_sd, as in the missed fix's test.
+        let mut sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+        sc.sensors.velocity_bias_sd = 0.0;
+        let model = UavModel::new(&sc, 0).unwrap();
+        let mut rng = crate::rng::seeded(8);
+        let fix = PositionFix { position: [3.15, 1.05], sd: 0.1 };
+        let n = 4000;
+        let particles = (0..n)
+            .map(|_| {
+                let mut s = model.sample_initial_state(&mut rng).unwrap();
+                (s.position, s.heading) = ([3.55, 0.75, 0.7], 90f64.to_radians());
+                s.odometry.error = [0.5, -0.4];
+                s.odometry.heading_bias = 0.0;
+                s
+            })
+            .collect();
+        let seen = UavObservation { cell: [10, 3, 2], tag: None, target: None };
+        let (after, stats) = belief_after_position_fix(&model, &ParticleBelief::new(particles), HOVER, &seen, &fix, n, 100 * n, &mut rng).unwrap();
+        assert_eq!(stats.accepted, n);
+        let after = after.into_particles();
+        let expected = (fix.sd.powi(2) + sc.observation.prediction_sd.powi(2)).sqrt();
+        let moved = (sc.observation.prediction_sd.powi(2) + sc.sensors.velocity_sd.powi(2) / sc.runtime.rate * sc.actions.duration).sqrt();
+        for axis in 0..2 {
+            let (mean, sd) = mean_sd(after.iter().map(|s| s.position[axis]));
+            assert!((mean - fix.position[axis]).abs() < 0.006 && (sd / expected - 1.0).abs() < 0.05, "axis {axis}: {mean} ± {sd} against {expected}");
+            let (reported, spread) = mean_sd(after.iter().map(|s| s.position[axis] + s.odometry.error[axis]));
+            assert!((reported - fix.position[axis]).abs() < 0.003 && (spread / moved - 1.0).abs() < 0.05, "axis {axis}: the estimate {reported} ± {spread} against {moved}");
         }
     }
 

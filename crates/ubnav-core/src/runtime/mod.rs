@@ -42,7 +42,7 @@ use crate::error::ModelError;
 use crate::control::{Measured, MotionController};
 use crate::geometry::{Aabb, Vec3};
 use crate::models::uav::{UavModel, UavObservation, UavState};
-use crate::observation::{Estimate, ObservationModule, belief_after_fix, belief_after_missed_fix};
+use crate::observation::{Estimate, ObservationModule, belief_after_fix, belief_after_missed_fix, belief_after_position_fix};
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{Change, Scenario, ScheduledChange};
@@ -268,26 +268,33 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let step = StepStart { index: k, time: self.flight_time(), action, predicted, observation, plan, belief, consistency };
             self.hook.step_started(&mut self.record, &step);
             // A camera's fix read as the action starts updates the drift model's belief with
-            // the heading and accuracy its detector measured; one read while the last action
-            // flew, with the estimate it left.
+            // the heading and accuracy its detector measured; the vehicle's position fix, with
+            // its accuracy; a camera's fix read while the last action flew, with the estimate
+            // it left.
             let drifts = self.model.odometry_drifts();
             let untaken = self.observer.take_fix().filter(|_| drifts);
             let fix = self.observer.fix_read().and_then(|f| f.pose).filter(|_| drifts);
+            let position = self.observer.position_fix_read().filter(|_| drifts);
             let missed = untaken.filter(|_| self.observer.fix_read().is_none());
             let fixes_before = self.observer.fixes();
             let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
-            pending = match (action, observation, fix, missed) {
-                (Some(a), Some(o), Some(fix), _) => {
+            pending = match (action, observation, fix, position, missed) {
+                (Some(a), Some(o), Some(fix), _, _) => {
                     let solver = &mut *solver;
                     let filter = move |b: &_, n, attempts| belief_after_fix(&model, b, a, &o, &fix, n, attempts, &mut fix_rng);
                     self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
                 }
-                (Some(a), Some(o), None, Some((fix, since))) => {
+                (Some(a), Some(o), None, Some(fix), _) => {
+                    let solver = &mut *solver;
+                    let filter = move |b: &_, n, attempts| belief_after_position_fix(&model, b, a, &o, &fix, n, attempts, &mut fix_rng);
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
+                }
+                (Some(a), Some(o), None, None, Some((fix, since))) => {
                     let (solver, at) = (&mut *solver, [estimate[0], estimate[1]]);
                     let filter = move |b: &_, n, attempts| belief_after_missed_fix(&model, b, a, &o, (&fix, since), at, n, attempts, &mut fix_rng);
                     self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
                 }
-                (Some(a), Some(o), None, None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
+                (Some(a), Some(o), None, None, None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
                 _ => {
                     // No action to follow: after a failure, restart the belief around the
                     // current estimate; after a change, keep it. Plan while holding position.

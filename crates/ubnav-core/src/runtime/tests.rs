@@ -5,6 +5,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use super::*;
+use crate::rng::{self, Rng};
 use crate::scenario::builtin;
 use crate::solvers::{AbtConfig, Budget, FromSettings, Pomcp, PomcpConfig, SolverKind};
 use crate::vehicle::sim::SimVehicle;
@@ -395,12 +396,17 @@ struct FaultyLink {
     broken: Option<f64>,
     /// How far the vehicle drifted before the mission's clock started (its take-off).
     moved: [f64; 2],
+    /// Added to the flow's body velocities (forward, left; m/s): a biased velocity estimate.
+    flow_offset: [f64; 2],
+    /// Position fixes of the true position with this standard deviation, in every reading.
+    position_sd: Option<f64>,
+    rng: Rng,
     landed: bool,
 }
 
 impl FaultyLink {
     fn new(sim: SimVehicle) -> Self {
-        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, broken: None, moved: [0.0; 2], landed: false }
+        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, broken: None, moved: [0.0; 2], flow_offset: [0.0; 2], position_sd: None, rng: rng::seeded(7), landed: false }
     }
 }
 
@@ -414,6 +420,12 @@ impl VehicleDriver for FaultyLink {
             return Err(DriverError::Failed("the flow sensor stopped answering".into()));
         }
         let mut readings = self.sim.tick(dt)?;
+        readings.forward_velocity += self.flow_offset[0];
+        readings.lateral_velocity += self.flow_offset[1];
+        if let (Some(sd), Some(truth)) = (self.position_sd, self.sim.truth()) {
+            let position = [0, 1].map(|i| truth.position[i] + sd * rng::standard_normal(&mut self.rng));
+            readings.position_fix = Some(crate::vehicle::PositionFix { position, sd });
+        }
         if let Some((at, position)) = self.false_fix
             && self.time >= at
         {
@@ -578,6 +590,30 @@ fn the_dead_reckoning_starts_where_the_take_off_left_the_vehicle() {
     let uav = &r.records[0].belief.uav;
     let mean = [0, 1].map(|i| uav.iter().map(|p| p[i]).sum::<f64>() / uav.len() as f64);
     assert!((mean[0] - placed[0]).hypot(mean[1] - placed[1]) < 0.1, "{mean:?}");
+}
+
+#[test]
+fn position_fixes_hold_the_estimate_a_biased_flow_would_drift_off() {
+    // PX4 SIH's velocity estimate ran 0.1 m/s off the truth for tens of seconds while its GNSS
+    // position stayed within 0.3 m. With the position as a fix in every reading the estimate
+    // stays within its accuracy and the belief follows it; on the flow alone it drifts away.
+    let sc = scenario("paper-five-obstacles");
+    let target = [5.0, 6.0, 0.15];
+    let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
+    let fly = |position_sd: Option<f64>| {
+        let mut link = FaultyLink::new(SimVehicle::new(&sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1));
+        (link.flow_offset, link.position_sd) = ([0.1, 0.0], position_sd);
+        let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, Budget::simulations(1000), 1, 2))).unwrap();
+        Mission::new(&sc, model.clone(), &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).fly(&mut solver)
+    };
+    let worst_error = |r: &MissionRecord| r.trajectory.true_pose.iter().zip(&r.trajectory.estimated_pose).map(|(t, e)| (t[0] - e[0]).hypot(t[1] - e[1])).fold(0.0, f64::max);
+    let aided = fly(Some(0.1));
+    assert_eq!(aided.outcome, Outcome::Detected, "{:?}", aided.events);
+    // Each reading's fix is 0.1 m off per axis (sd): over 2000 readings the worst is about 4 sd.
+    assert!(worst_error(&aided) < 0.5, "{} m", worst_error(&aided));
+    assert!(!kinds(&aided).contains(&"hover_fallback"), "the belief followed every fix: {:?}", aided.events);
+    let dead_reckoned = fly(None);
+    assert!(worst_error(&dead_reckoned) > 0.05 * dead_reckoned.flight_time, "{} m in {} s", worst_error(&dead_reckoned), dead_reckoned.flight_time);
 }
 
 #[test]

@@ -455,6 +455,12 @@ pub struct Mavlink {
     /// longitude (degrees), altitude (m above mean sea level). It waits for one before arming.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gps_origin: Option<Vec3>,
+    /// With a navigation source beside the odometry (GNSS, visual-inertial odometry, motion
+    /// capture), the autopilot's local position is the estimate's horizontal position, a fix of
+    /// this standard deviation per axis (m) in every reading. Omitted: dead reckoning on the
+    /// velocity alone, as the paper's GPS-denied vehicle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_sd: Option<f64>,
     /// The autopilot's local NED origin in world coordinates (m); below `uav.start` when
     /// omitted, i.e. the vehicle takes off from under the mission's start.
     #[serde(default, skip_serializing_if = "Option::is_none")]

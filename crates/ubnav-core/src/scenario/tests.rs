@@ -333,6 +333,18 @@ fn particle_counts_have_a_maximum() {
 }
 
 #[test]
+fn a_position_fix_needs_a_positive_accuracy() {
+    for value in ["0.0", "-0.3", "nan", "11.0"] {
+        let e = error_of(&with(&format!("[mavlink]\nposition_sd = {value}")));
+        assert_eq!(e.field, "mavlink.position_sd", "{value}");
+        assert!(e.problem.contains("(0, 10]") || e.problem.contains("finite"), "{e}");
+    }
+    let sc = Scenario::from_toml(&with("[mavlink]\nposition_sd = 0.3"), "t.toml").unwrap();
+    let default = Scenario::from_toml(&with(""), "t.toml").unwrap();
+    assert_eq!((sc.mavlink.position_sd, default.mavlink.position_sd), (Some(0.3), None));
+}
+
+#[test]
 fn a_gps_origin_is_a_place_on_earth() {
     let e = error_of(&with("[mavlink]\ngps_origin = [95.0, 10.0, 500.0]"));
     assert_eq!(e.field, "mavlink.gps_origin");

@@ -269,6 +269,9 @@ fn mavlink(m: &Mavlink) -> Check {
     if let Some(o) = &m.origin {
         each("mavlink.origin", o, finite)?;
     }
+    if let Some(sd) = m.position_sd {
+        within("mavlink.position_sd", sd, 0.0, 10.0)?;
+    }
     if let Some([latitude, longitude, altitude]) = m.gps_origin {
         if !(-90.0..=90.0).contains(&latitude) || !(-180.0..=180.0).contains(&longitude) || !altitude.is_finite() || altitude.abs() > 1e5 {
             return fail("mavlink.gps_origin", format!("must be [latitude -90..90, longitude -180..180 (degrees), altitude (m, within 100 km)], got [{latitude}, {longitude}, {altitude}]"));

@@ -76,6 +76,14 @@ impl FixPose {
     }
 }
 
+/// A horizontal position (world x, y; m) from the vehicle's navigation, with its standard
+/// deviation per axis (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionFix {
+    pub position: [f64; 2],
+    pub sd: f64,
+}
+
 /// What the on-board sensors report in one driver period.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SensorReadings {
@@ -87,6 +95,9 @@ pub struct SensorReadings {
     /// Fused ultrasonic/barometric altitude (m).
     pub altitude: f64,
     pub tag_fix: Option<TagFix>,
+    /// The vehicle's own horizontal position, where it has a navigation source beside the
+    /// odometry (GNSS, visual-inertial odometry, motion capture).
+    pub position_fix: Option<PositionFix>,
     /// The target's [column, row] in the downward image, when the camera sees it.
     pub target_in_image: Option<[u16; 2]>,
 }

@@ -140,6 +140,7 @@ impl SimVehicle {
             heading: state.heading + self.heading_bias + noise(&mut self.rng, s.heading_sd_deg.to_radians()),
             altitude: state.position[2] + noise(&mut self.rng, s.altitude_sd),
             tag_fix,
+            position_fix: None,
             target_in_image: self.model.target_image_cell(&state),
         }
     }

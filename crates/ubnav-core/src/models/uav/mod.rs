@@ -356,6 +356,21 @@ impl UavModel {
         Some((UavState { odometry, ..*state }, likelihood))
     }
 
+    /// `state` placed by the vehicle's position fix at `fix` (world x, y) of standard deviation
+    /// `sd` per axis: the vehicle's navigation, not the belief's flights, says where it is, so
+    /// the position is drawn about the fix and the dead reckoning's error is what the fix leaves
+    /// (the estimate is the fix); the rest of the state is kept. `None` where the draw collides
+    /// or leaves the region.
+    pub fn placed_by_fix(&self, state: &UavState, fix: [f64; 2], sd: f64, rng: &mut Rng) -> Option<UavState> {
+        let error: [f64; 2] = std::array::from_fn(|_| sd * rng::standard_normal(rng));
+        let position = [fix[0] - error[0], fix[1] - error[1], state.position[2]];
+        if !self.in_region(position) || self.collides(position) {
+            return None;
+        }
+        let odometry = Odometry { error, since_fix: 0.0, fixed_at: [position[0], position[1]], ..state.odometry };
+        Some(UavState { position, odometry, ..*state })
+    }
+
     /// Whether the belief's odometry error drifts (`planner.odometry_model = "drift"`).
     pub fn odometry_drifts(&self) -> bool {
         self.drift.is_some()
