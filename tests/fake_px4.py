@@ -51,6 +51,7 @@ from ubnav._core import SimVehicle, UavModel  # noqa: E402
 
 MAV = mavutil.mavlink
 DT = 0.01
+GRAVITY = 9.81
 TELEMETRY_EVERY = 2  # ticks: 50 Hz
 OFFBOARD_TIMEOUT = 0.5  # s, PX4's COM_OF_LOSS_T default
 SEARCH_TARGET_NUM = 255
@@ -85,10 +86,8 @@ class Px4:
     guided_takeoff = False
     relative_body_yaw = False
 
-    @staticmethod
-    def climb_of_thrust(thrust: float, cfg: dict) -> float:
-        """SET_ATTITUDE_TARGET's thrust is absolute (MPC_THR_HOVER hovers)."""
-        return (thrust - cfg["hover_thrust"]) / cfg["climb_thrust"]
+    # SET_ATTITUDE_TARGET's thrust is absolute: MPC_THR_HOVER hovers, more accelerates upwards.
+    absolute_thrust = True
 
     @staticmethod
     def custom_mode(mode) -> int:
@@ -111,6 +110,7 @@ class ArduCopter:
     needs_stream = False
     guided_takeoff = True
     relative_body_yaw = True  # BODY_NED yaw is relative to the current heading
+    absolute_thrust = False
 
     @staticmethod
     def climb_of_thrust(thrust: float, cfg: dict) -> float:
@@ -157,6 +157,7 @@ class FakePx4:
         self.setpoint = None
         self.setpoint_times: list[float] = []
         self.readings = self.sim.tick(0.0)
+        self.climb = 0.0
         self.last_forward = (0.0, 0.0)
         self.armed_at = None
         self.boot = time.monotonic()
@@ -275,7 +276,20 @@ class FakePx4:
         return pitch, roll, yaw, -sp.vz
 
     def control(self) -> tuple[float, float, float, float]:
-        """This tick's (pitch rate, roll rate, yaw rate, climb rate) for the simulator."""
+        """This tick's (pitch rate, roll rate, yaw rate, climb rate) for the simulator; the
+        climb rate is kept for an absolute thrust to accelerate from."""
+        out = self.commanded()
+        self.climb = out[3]
+        return out
+
+    def climb_of_thrust(self, thrust: float) -> float:
+        """The climb rate SET_ATTITUDE_TARGET's thrust makes: an absolute thrust (PX4) is an
+        acceleration, g (thrust / hover_thrust - 1); ArduCopter's a climb-rate demand."""
+        if not self.profile.absolute_thrust:
+            return self.profile.climb_of_thrust(thrust, self.mavlink_cfg)
+        return self.climb + GRAVITY * (thrust / self.mavlink_cfg["hover_thrust"] - 1.0) * DT
+
+    def commanded(self) -> tuple[float, float, float, float]:
         x, y, z, h, _, _ = self.sim.truth()
         if self.mode == self.profile.control and self.climbing_to is not None:
             pitch, roll, yaw = self.rates_for_velocity(0.0, 0.0, h)
@@ -288,7 +302,7 @@ class FakePx4:
             # The thrust model of [mavlink]; FRD body rates (about forward, right, down), or,
             # when the rates are ignored, a level attitude at the quaternion's yaw (held by the
             # fake's velocity loops, which level the vehicle).
-            climb = self.profile.climb_of_thrust(sp.thrust, self.mavlink_cfg)
+            climb = self.climb_of_thrust(sp.thrust)
             if sp.type_mask & MAV.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE:
                 return -sp.body_pitch_rate, -sp.body_roll_rate, -sp.body_yaw_rate, climb
             w, _, _, z_q = sp.q
@@ -346,7 +360,7 @@ class FakePx4:
         north, east, down = y - self.origin[1] + self.local_offset[0], x - self.origin[0] + self.local_offset[1], self.origin[2] - z
         yaw = wrap(math.pi / 2 - h)
         self.send(lambda m: m.attitude_send(t_ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0))
-        self.send(lambda m: m.local_position_ned_send(t_ms, north, east, down, vy, vx, 0.0))
+        self.send(lambda m: m.local_position_ned_send(t_ms, north, east, down, vy, vx, -self.climb))
         lat = HOME[0] + math.degrees(north / EARTH_RADIUS)
         lon = HOME[1] + math.degrees(east / (EARTH_RADIUS * math.cos(math.radians(HOME[0]))))
         hdg = int(math.degrees(yaw) % 360 * 100)

@@ -341,7 +341,8 @@ impl MavlinkDriver {
                 let r = shared.telemetry.take_readings(&self.model, &self.readout);
                 let measured = Measured { forward_velocity: r.forward_velocity, lateral_velocity: r.lateral_velocity, heading: r.heading, altitude: r.altitude };
                 let command = controller.command(reference, &measured, dt);
-                shared.setpoint = Some((protocol::setpoint(&self.config, self.autopilot, &command, r.heading, self.target), Instant::now()));
+                let motion = shared.telemetry.motion(r.heading, self.readout.stale_after);
+                shared.setpoint = Some((protocol::setpoint(&self.config, self.autopilot, &command, motion, self.target), Instant::now()));
             }
             if done(&shared.telemetry) {
                 return Ok(true);
@@ -375,8 +376,8 @@ impl VehicleDriver for MavlinkDriver {
     fn send(&mut self, command: &Command) -> Result<(), DriverError> {
         if !self.landed {
             let mut shared = self.link.shared();
-            let heading = shared.telemetry.heading().unwrap_or(command.reference.heading);
-            shared.setpoint = Some((protocol::setpoint(&self.config, self.autopilot, command, heading, self.target), Instant::now()));
+            let motion = shared.telemetry.motion(command.reference.heading, self.readout.stale_after);
+            shared.setpoint = Some((protocol::setpoint(&self.config, self.autopilot, command, motion, self.target), Instant::now()));
         }
         Ok(())
     }

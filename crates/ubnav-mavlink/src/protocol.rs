@@ -65,12 +65,19 @@ impl Autopilot {
     }
 }
 
+/// How the vehicle moves by the latest telemetry: its heading (rad) and climb rate (m/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Motion {
+    pub heading: f64,
+    pub climb_rate: f64,
+}
+
 /// The setpoint message of `command` on the configured path for `autopilot` at `target`
-/// (system, component), the vehicle facing `heading` (rad, the latest telemetry's).
-pub fn setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, heading: f64, target: (u8, u8)) -> MavMessage {
+/// (system, component), the vehicle moving as `motion` says.
+pub fn setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, motion: Motion, target: (u8, u8)) -> MavMessage {
     match config.command {
-        CommandPath::Velocity => velocity_setpoint(command, heading, config.drag_feedforward, target),
-        CommandPath::Rates => rates_setpoint(config, autopilot, command, target),
+        CommandPath::Velocity => velocity_setpoint(command, motion.heading, config.drag_feedforward, target),
+        CommandPath::Rates => rates_setpoint(config, autopilot, command, motion.climb_rate, target),
     }
 }
 
@@ -106,9 +113,9 @@ fn velocity_setpoint(command: &Command, heading: f64, drag: f64, (system, compon
     })
 }
 
-/// The motion control module's body rates (FRD) and its climb rate as the autopilot's thrust
-/// (see [`thrust`]). The attitude is ignored.
-fn rates_setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, (system, component): (u8, u8)) -> MavMessage {
+/// The motion control module's body rates (FRD) and its climb rate as the autopilot's thrust,
+/// the vehicle climbing at `climb_rate` (see [`thrust`]). The attitude is ignored.
+fn rates_setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, climb_rate: f64, (system, component): (u8, u8)) -> MavMessage {
     let u = &command.output;
     let rates = frames::rates_to_frd(u.roll_rate, u.pitch_rate, u.yaw_rate);
     MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
@@ -116,7 +123,7 @@ fn rates_setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, (sy
         body_roll_rate: rates[0] as f32,
         body_pitch_rate: rates[1] as f32,
         body_yaw_rate: rates[2] as f32,
-        thrust: thrust(config, autopilot, u.climb_rate) as f32,
+        thrust: thrust(config, autopilot, u.climb_rate, climb_rate) as f32,
         target_system: system,
         target_component: component,
         type_mask: AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE,
@@ -135,7 +142,7 @@ pub fn hold_setpoint(config: &Mavlink, autopilot: Autopilot, yaw: f64, (system, 
             let ignore_rates = AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE;
             MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
                 q: [cos as f32, 0.0, 0.0, sin as f32],
-                thrust: thrust(config, autopilot, 0.0) as f32,
+                thrust: thrust(config, autopilot, 0.0, 0.0) as f32,
                 target_system: system,
                 target_component: component,
                 type_mask: ignore_rates,
@@ -145,12 +152,15 @@ pub fn hold_setpoint(config: &Mavlink, autopilot: Autopilot, yaw: f64, (system, 
     }
 }
 
-/// The rates path's thrust for a climb rate (m/s), clamped to [0, 1]. PX4's thrust is absolute:
-/// `hover_thrust + climb_thrust · climb rate`. ArduCopter's is a climb-rate demand: 0.5 holds,
-/// 1 and 0 are its climb and descent limits `ardupilot_climb_up` / `ardupilot_climb_down`.
-pub fn thrust(config: &Mavlink, autopilot: Autopilot, climb_rate: f64) -> f64 {
+/// The rates path's thrust for a climb rate (m/s) of a vehicle climbing at `measured` (m/s),
+/// clamped to [0, 1]. PX4's thrust is absolute, an acceleration: `hover_thrust + climb_thrust ·
+/// (climb rate − measured)`, a climb-rate loop (thrust proportional to the demand alone made
+/// the altitude loop a double integrator, which oscillated 0-1.2 m on PX4 SIH). ArduCopter's is
+/// a climb-rate demand, its own loop closing it: 0.5 holds, 1 and 0 are its climb and descent
+/// limits `ardupilot_climb_up` / `ardupilot_climb_down`.
+pub fn thrust(config: &Mavlink, autopilot: Autopilot, climb_rate: f64, measured: f64) -> f64 {
     let t = match autopilot {
-        Autopilot::Px4 => config.hover_thrust + config.climb_thrust * climb_rate,
+        Autopilot::Px4 => config.hover_thrust + config.climb_thrust * (climb_rate - measured),
         Autopilot::ArduPilot => 0.5 + 0.5 * climb_rate / if climb_rate >= 0.0 { config.ardupilot_climb_up } else { config.ardupilot_climb_down },
     };
     t.clamp(0.0, 1.0)
@@ -298,6 +308,12 @@ impl Telemetry {
         self.velocity_at.is_some_and(|at| at.elapsed() > stale_after)
     }
 
+    /// The heading (`fallback` when the attitude is unknown) and the climb rate (0 when the
+    /// velocity is stale).
+    pub fn motion(&self, fallback: f64, stale_after: Duration) -> Motion {
+        Motion { heading: self.heading().unwrap_or(fallback), climb_rate: self.fresh_velocity(stale_after).map_or(0.0, |v| -v[2]) }
+    }
+
     /// The velocity (NED), unless it is older than `stale_after`.
     fn fresh_velocity(&self, stale_after: Duration) -> Option<Vec3> {
         self.velocity_ned.filter(|_| !self.velocity_stale(stale_after))
@@ -387,12 +403,12 @@ mod tests {
         let config = scenario().mavlink;
         // Facing North (heading 90°): forward 0.6 is North, 0.3 to the left is West (−0.3 East),
         // climbing 0.4 is −0.4 down.
-        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::ArduPilot, &command(), FRAC_PI_2, (1, 1)) else { panic!() };
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::ArduPilot, &command(), Motion { heading: FRAC_PI_2, ..Motion::default() }, (1, 1)) else { panic!() };
         assert_eq!(m.coordinate_frame, MavFrame::MAV_FRAME_LOCAL_NED);
         assert!((m.vx - 0.6).abs() < 1e-6 && (m.vy + 0.3).abs() < 1e-6 && (m.vz + 0.4).abs() < 1e-6, "{m:?}");
         assert!(m.yaw.abs() < 1e-7, "heading 90° is yaw 0 (North), whatever the vehicle's heading");
         // Facing East (heading 0): forward is East, left is North; the yaw is still the action's.
-        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::Px4, &command(), 0.0, (1, 1)) else { panic!() };
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::Px4, &command(), Motion::default(), (1, 1)) else { panic!() };
         assert!((m.vx - 0.3).abs() < 1e-6 && (m.vy - 0.6).abs() < 1e-6, "{m:?}");
         assert!(m.yaw.abs() < 1e-7);
         assert!(m.type_mask.contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE));
@@ -404,7 +420,7 @@ mod tests {
     #[test]
     fn a_drag_feed_forward_is_the_velocity_times_it() {
         let config = Mavlink { drag_feedforward: 1.5, ..scenario().mavlink };
-        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::Px4, &command(), 0.0, (1, 1)) else { panic!() };
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = setpoint(&config, Autopilot::Px4, &command(), Motion::default(), (1, 1)) else { panic!() };
         assert!((m.afx - 0.45).abs() < 1e-6 && (m.afy - 0.9).abs() < 1e-6 && (m.afz + 0.6).abs() < 1e-6, "{m:?}");
         let accelerations = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AY_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AZ_IGNORE;
         assert!(!m.type_mask.intersects(accelerations), "all three used (PX4 takes none unless all are)");
@@ -416,19 +432,24 @@ mod tests {
     fn rate_setpoints_change_sign_and_climb_is_each_autopilots_thrust() {
         let mut config = scenario().mavlink;
         config.command = CommandPath::Rates;
-        let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::Px4, &command(), 0.0, (1, 1)) else { panic!() };
+        let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::Px4, &command(), Motion::default(), (1, 1)) else { panic!() };
         assert_eq!((m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate), (-0.2, -0.1, -0.3));
-        // PX4, absolute thrust: 0.5 + 0.25 · 0.4 = 0.6.
+        // PX4, absolute thrust on the climb rate's error: 0.5 + 0.25 · 0.4 = 0.6 from a hover,
+        // 0.5 + 0.25 · (0.4 − 0.6) = 0.45 climbing faster than asked.
         assert!((m.thrust - 0.6).abs() < 1e-6);
-        assert_eq!(thrust(&config, Autopilot::Px4, 10.0), 1.0);
-        assert_eq!(thrust(&config, Autopilot::Px4, -10.0), 0.0);
+        let climbing = Motion { climb_rate: 0.6, ..Motion::default() };
+        let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::Px4, &command(), climbing, (1, 1)) else { panic!() };
+        assert!((m.thrust - 0.45).abs() < 1e-6, "{}", m.thrust);
+        assert_eq!(thrust(&config, Autopilot::Px4, 10.0, 0.0), 1.0);
+        assert_eq!(thrust(&config, Autopilot::Px4, -10.0, 0.0), 0.0);
         // ArduCopter, a climb-rate demand: 0.5 holds, 0.4 m/s of 2.5 up is 0.58, 0.3 m/s of
         // 1.5 down is 0.4.
-        let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::ArduPilot, &command(), 0.0, (1, 1)) else { panic!() };
+        // Its own loop closes the demand, whatever the vehicle's climb rate.
+        let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::ArduPilot, &command(), climbing, (1, 1)) else { panic!() };
         assert!((m.thrust - 0.58).abs() < 1e-6, "{}", m.thrust);
-        assert_eq!(thrust(&config, Autopilot::ArduPilot, 0.0), 0.5);
-        assert!((thrust(&config, Autopilot::ArduPilot, -0.3) - 0.4).abs() < 1e-12);
-        assert_eq!(thrust(&config, Autopilot::ArduPilot, 9.0), 1.0);
+        assert_eq!(thrust(&config, Autopilot::ArduPilot, 0.0, 0.0), 0.5);
+        assert!((thrust(&config, Autopilot::ArduPilot, -0.3, 0.0) - 0.4).abs() < 1e-12);
+        assert_eq!(thrust(&config, Autopilot::ArduPilot, 9.0, 0.0), 1.0);
     }
 
     #[test]
