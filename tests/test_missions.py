@@ -9,6 +9,7 @@ import pytest
 
 import ubnav
 from ubnav.missions import evaluate, parse_target, parse_targets, run_mission
+from ubnav.outcomes import SUMMARISED
 
 REQUIRED = {"outcome", "flight_time", "discounted_return", "steps", "records", "trajectory", "events", "timing"}
 
@@ -53,6 +54,15 @@ def test_run_rejects_bad_targets(tmp_path: Path):
     assert out.returncode == 2 and "target: [50.0, 2.0, 0.1] lies outside the flying region" in " ".join(out.stderr.split())
 
 
+def test_the_outcome_table_has_every_outcome_the_core_records():
+    from ubnav.logs.record import mission_record_schema
+    from ubnav.outcomes import OUTCOMES
+
+    variants = mission_record_schema()["$defs"]["Outcome"]["oneOf"]
+    recorded = [name for v in variants for name in v.get("enum", [v.get("const")])]
+    assert sorted(k.outcome for k in OUTCOMES) == sorted(recorded)
+
+
 def test_eval_summarises_and_resumes(tmp_path: Path):
     scenario = ubnav.load_scenario("paper-five-obstacles")
     targets = [(5.0, 1.0, 0.15)]
@@ -60,8 +70,7 @@ def test_eval_summarises_and_resumes(tmp_path: Path):
     assert len(rows) == 1
     row = rows[0]
     assert row["runs"] == 3 and row["target"] == [5.0, 1.0, 0.15]
-    outcomes = ("success", "collision", "out_of_region", "timeout", "link_lost", "geofence", "aborted", "failed")
-    assert abs(sum(row[f"{o}_rate"] for o in outcomes) - 1.0) < 1e-12
+    assert abs(sum(row[k.rate] for k in SUMMARISED) - 1.0) < 1e-12
     assert row["success_rate"] == 1.0, "the target beside the start is always found"
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary == rows

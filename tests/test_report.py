@@ -15,6 +15,7 @@ from PIL import Image
 
 import ubnav
 from ubnav.missions import evaluate, run_mission, write_mission
+from ubnav.outcomes import OUTCOMES
 from ubnav.report import ReportError, make_report, style
 from ubnav.report.data import load
 from ubnav.report.tables import PAPER_TABLE3, comparison, paper_row
@@ -276,7 +277,7 @@ def test_evaluation_report(eval_dir, tmp_path):
     img = assert_not_blank(tmp_path / "rep" / "trajectories.png")
     assert pixels_near(img, style.SOLVER_COLOURS["pomcp"], 30) > 300
     img = assert_not_blank(tmp_path / "rep" / "outcomes.png")
-    assert pixels_near(img, style.OUTCOME_COLOURS["detected"], 20) > 2000
+    assert pixels_near(img, OUTCOMES[0].colour, 20) > 2000
     assert_not_blank(tmp_path / "rep" / "flight_times.png")
     text = (tmp_path / "rep" / "report.html").read_text()
     assert text.count('class="mission"') == 2 and "<select" in text, "one interactive scene per solver and target"

@@ -209,13 +209,11 @@ def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, 
     assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", solver))
 
 
-# Measured on the PX4 SIH SITL with tests/sitl_px4.parm (one boot, the missions in this file's
-# order): five-obstacles POMCP detected at the start (every check passed), ABT timed out at 46 s,
-# four-obstacles POMCP detected in 22 s, ABT ended at the geofence; the true heading was 6-13° off
-# the plan's at the steps of the last three (the estimate held it), steps from rest covered
-# 0.0-0.6 m, and the step-response tables are the built-in simulator's (`ubnav identify --vehicle`
-# measured 0.86-1.00 of the velocity step at the action's end, not settled within 2%).
-PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 3-13° off its estimate, its velocity estimate ~0.1 m/s off (the dead reckoning 1-3 m off in 45 s), step-response tables not identified on it", strict=False)
+# Measured on the PX4 SIH SITL with tests/sitl_px4.parm and PX4_GNSS (four boots, the missions
+# in this file's order): every mission detected its target, but the true heading was 3.1-4.8 deg
+# off the plan at some steps (PX4's estimate held it) and steps from rest or a reversal covered
+# -0.02-0.19 m (docs/vehicles.md).
+PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 3-5° off its estimate, its velocity response lagging (steps from rest short of 0.2 m), step-response tables not identified on it", strict=False)
 # Bounds a PX4 mission that does not find the target (the paper's 120 s would take the suite's time).
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
 # PX4 SIH flies with GNSS: its local position (within 0.2-0.3 m of SIH's truth) holds the estimate,

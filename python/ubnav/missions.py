@@ -18,6 +18,7 @@ from ubnav.engine import MissionJob, MissionResult, fly, make_runner
 from ubnav.files import make_dir, read_json, write_text
 from ubnav.logs.mission_log import LogError, MissionLog
 from ubnav.logs.record import is_finite_number
+from ubnav.outcomes import SUMMARISED
 
 Target = tuple[float, float, float]
 
@@ -25,14 +26,7 @@ SUMMARY_FIELDS = (
     "solver",
     "target",
     "runs",
-    "success_rate",
-    "collision_rate",
-    "out_of_region_rate",
-    "timeout_rate",
-    "link_lost_rate",
-    "geofence_rate",
-    "aborted_rate",
-    "failed_rate",
+    *(k.rate for k in SUMMARISED),
     "flight_time_mean",
     "flight_time_sd",
     "return_mean",
@@ -582,14 +576,7 @@ def _summarise(solver: str, target: Target, results: list[dict]) -> dict:
         "solver": solver,
         "target": list(target),
         "runs": n,
-        "success_rate": rate("detected"),
-        "collision_rate": rate("collision"),
-        "out_of_region_rate": rate("out_of_region"),
-        "timeout_rate": rate("timeout"),
-        "link_lost_rate": rate("link_lost"),
-        "geofence_rate": rate("geofence"),
-        "aborted_rate": rate("aborted"),
-        "failed_rate": rate("failed"),
+        **{k.rate: rate(k.outcome) for k in SUMMARISED},
         "flight_time_mean": flight_mean,
         "flight_time_sd": flight_sd,
         "return_mean": return_mean,

@@ -18,6 +18,7 @@ import numpy as np
 
 from ubnav._core import Error, Scenario, ScenarioError, UavModel, UavState, geodesic_route
 from ubnav.files import read_json
+from ubnav import outcomes
 from ubnav.logs.record import check_mission_record
 from ubnav.scenarios import load_scenario
 
@@ -254,7 +255,7 @@ class Mission:
             tag = later[0] if later else None
         last = n - 1
         mid = (tag // 2 if tag and tag >= 2 else n // 2) if n > 2 else None
-        end_label = {"detected": "target detected", "collision": "collision", "out_of_region": "left the region", "timeout": "time limit", "link_lost": "link lost", "geofence": "geofence", "aborted": "aborted", "preempted": "pilot took over", "takeoff_failed": "take-off failed", "failed": "error"}.get(self.outcome, self.outcome)
+        end_label = outcomes.label(self.outcome)
         steps = [(0, "initial belief"), (mid, "after some steps"), (tag, "AR tag read"), (last, f"last action ({end_label} at its end)")]
         seen, out = set(), []
         for k, label in steps:

@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch
 
+from ubnav.outcomes import SUMMARISED
 from ubnav.report import style
 from ubnav.report.data import Evaluation, Mission, Scene
 from ubnav.report.tables import paper_row
@@ -321,18 +322,16 @@ def outcome_rates(ev: Evaluation, path: Path) -> Path:
     width = 0.8 / max(len(solvers), 1)
     fig = _figure(max(7.5, 2.2 + 1.7 * len(targets) * max(1, len(solvers)) / 1.5), 4.8)
     ax = fig.add_subplot()
-    kinds = (("success_rate", "detected", "detected (success)"), ("collision_rate", "collision", "collision"), ("out_of_region_rate", "out_of_region", "left the region"), ("timeout_rate", "timeout", "timeout"), ("link_lost_rate", "link_lost", "link lost"), ("geofence_rate", "geofence", "geofence"), ("aborted_rate", "aborted", "aborted"), ("failed_rate", "failed", "failed (error)"))
-    # The failsafe outcomes appear only when some run ended in one.
-    kinds = tuple(k for k in kinds if k[0] in ("success_rate", "collision_rate", "out_of_region_rate", "timeout_rate") or any(row.get(k[0]) for row in ev.rows))
+    kinds = [k for k in SUMMARISED if k.always_drawn or any(row.get(k.rate) for row in ev.rows)]
     labelled = set()
     ticks, ticklabels = [], []
     for row in ev.rows:
         ti, si = targets.index(tuple(row["target"])), solvers.index(row["solver"])
         x = ti + (si - (len(solvers) - 1) / 2) * width
         bottom = 0.0
-        for key, outcome, name in kinds:
-            v = 100 * (row.get(key) or 0.0)
-            ax.bar(x, v, bottom=bottom, width=width * 0.85, color=style.OUTCOME_COLOURS[outcome], ec=style.solver_colour(row["solver"], solvers), lw=1.2)
+        for kind in kinds:
+            v = 100 * (row.get(kind.rate) or 0.0)
+            ax.bar(x, v, bottom=bottom, width=width * 0.85, color=kind.colour, ec=style.solver_colour(row["solver"], solvers), lw=1.2)
             bottom += v
         ax.text(x, 104, f"{100 * row['success_rate']:.0f}%\nn={row['runs']}", ha="center", va="bottom", fontsize=7.5)
         ticks.append(x)
@@ -349,7 +348,7 @@ def outcome_rates(ev: Evaluation, path: Path) -> Path:
     ax.set_ylim(0, 122)
     ax.set_yticks(range(0, 101, 20))
     ax.set_title(f"Outcomes per solver and target — {ev.scene.name}", fontsize=11)
-    handles = [Patch(fc=style.OUTCOME_COLOURS[o], ec="none", label=name) for _, o, name in kinds]
+    handles = [Patch(fc=k.colour, ec="none", label=k.label) for k in kinds]
     handles += [Patch(fc="white", ec=style.solver_colour(sv, solvers), lw=1.5, label=f"edge: {sv}") for sv in solvers]
     if "paper" in labelled:
         handles.append(Line2D([], [], marker="D", color="white", mec="black", mew=1.5, ms=7, ls="none", label="paper: real-flight success\n(Table 3)"))

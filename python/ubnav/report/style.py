@@ -25,7 +25,6 @@ ROUTE = "#1f77b4"  # the geodesic route the planner is guided along
 TRUE_PATH = "#111111"
 EST_PATH = "#d62728"  # Figure 8: on-board estimate red, VICON (here: the simulator's truth) black
 EVENT = "#8b4513"  # runtime events (hover fallback, planner late)
-OUTCOME_COLOURS = {"detected": "#2ca02c", "collision": "#d62728", "out_of_region": "#ff7f0e", "timeout": "#9e9e9e", "link_lost": "#8c564b", "geofence": "#9467bd", "aborted": "#17becf", "failed": "#000000"}
 TAG_SIZE = 0.3  # drawn edge of an AR tag (m); the scenario format does not give one
 
 
