@@ -218,7 +218,7 @@ PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 3-5° off i
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
 # PX4 SIH flies with GNSS: its local position (within 0.2-0.3 m of SIH's truth) holds the estimate,
 # where its velocity estimate, ~0.1 m/s off for tens of seconds, would carry the dead reckoning off.
-PX4_GNSS = "\nposition_sd = 0.15\n"
+PX4_GNSS = "\n[sensors]\nposition_sd = 0.15\n"
 
 
 @pytest.mark.unverified

@@ -138,10 +138,10 @@ def test_a_mission_flies_through_the_fake_px4_to_detection(tmp_path: Path, comma
 
 
 def test_position_fixes_hold_the_estimate_from_where_the_climb_began(tmp_path: Path):
-    """With mavlink.position_sd the local position is the estimate's, and without mavlink.origin
+    """With sensors.position_sd the local position is the estimate's, and without mavlink.origin
     the place the climb begins is uav.start, wherever the autopilot's local frame started (here
     2 m South and 1 m West of the vehicle)."""
-    path = scenario_file(tmp_path, extra="position_sd = 0.05\n")
+    path = scenario_file(tmp_path, extra="[sensors]\nposition_sd = 0.05\n")
     port = free_port()
     with fake_px4(path, BESIDE, port, "--local-offset=-2.0,-1.0") as fake:
         record = fly_mission(ubnav.load_scenario(path), f"udp:127.0.0.1:{port}", BESIDE, seed=1)

@@ -146,7 +146,7 @@ impl MavlinkDriver {
         if let Some(origin) = config.gps_origin {
             link.send(&protocol::gps_origin(origin, target.0))?;
         }
-        let readout = Readout { origin: config.origin(&scenario.uav), stale_after, position_sd: config.position_sd };
+        let readout = Readout { origin: config.origin(&scenario.uav), stale_after, position_sd: scenario.sensors.position_sd };
         Ok(Self {
             link,
             readout,

@@ -217,7 +217,7 @@ pub struct Readout {
     pub origin: Vec3,
     /// Age after which a LOCAL_POSITION_NED is stale (`mavlink.telemetry_timeout`).
     pub stale_after: Duration,
-    /// `mavlink.position_sd`: the local position read as a position fix of this accuracy
+    /// `sensors.position_sd`: the local position read as a position fix of this accuracy
     /// (m per axis); `None` dead-reckons on the velocity alone.
     pub position_sd: Option<f64>,
 }

@@ -5,7 +5,6 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use super::*;
-use crate::rng::{self, Rng};
 use crate::scenario::builtin;
 use crate::solvers::{AbtConfig, Budget, FromSettings, Pomcp, PomcpConfig, SolverKind};
 use crate::vehicle::sim::SimVehicle;
@@ -398,15 +397,12 @@ struct FaultyLink {
     moved: [f64; 2],
     /// Added to the flow's body velocities (forward, left; m/s): a biased velocity estimate.
     flow_offset: [f64; 2],
-    /// Position fixes of the true position with this standard deviation, in every reading.
-    position_sd: Option<f64>,
-    rng: Rng,
     landed: bool,
 }
 
 impl FaultyLink {
     fn new(sim: SimVehicle) -> Self {
-        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, broken: None, moved: [0.0; 2], flow_offset: [0.0; 2], position_sd: None, rng: rng::seeded(7), landed: false }
+        Self { sim, time: 0.0, silent: None, stale: None, false_fix: None, abort: None, broken: None, moved: [0.0; 2], flow_offset: [0.0; 2], landed: false }
     }
 }
 
@@ -422,10 +418,6 @@ impl VehicleDriver for FaultyLink {
         let mut readings = self.sim.tick(dt)?;
         readings.forward_velocity += self.flow_offset[0];
         readings.lateral_velocity += self.flow_offset[1];
-        if let (Some(sd), Some(truth)) = (self.position_sd, self.sim.truth()) {
-            let position = [0, 1].map(|i| truth.position[i] + sd * rng::standard_normal(&mut self.rng));
-            readings.position_fix = Some(crate::vehicle::PositionFix { position, sd });
-        }
         if let Some((at, position)) = self.false_fix
             && self.time >= at
         {
@@ -597,12 +589,13 @@ fn position_fixes_hold_the_estimate_a_biased_flow_would_drift_off() {
     // PX4 SIH's velocity estimate ran 0.1 m/s off the truth for tens of seconds while its GNSS
     // position stayed within 0.3 m. With the position as a fix in every reading the estimate
     // stays within its accuracy and the belief follows it; on the flow alone it drifts away.
-    let sc = scenario("paper-five-obstacles");
     let target = [5.0, 6.0, 0.15];
-    let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
     let fly = |position_sd: Option<f64>| {
+        let mut sc = scenario("paper-five-obstacles");
+        sc.sensors.position_sd = position_sd;
+        let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
         let mut link = FaultyLink::new(SimVehicle::new(&sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1));
-        (link.flow_offset, link.position_sd) = ([0.1, 0.0], position_sd);
+        link.flow_offset = [0.1, 0.0];
         let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, Budget::simulations(1000), 1, 2))).unwrap();
         Mission::new(&sc, model.clone(), &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).fly(&mut solver)
     };

@@ -332,6 +332,13 @@ pub struct Sensors {
     pub altitude_sd: f64,
     /// Where the simulator's tag fixes and target detections come from.
     pub camera: CameraMode,
+    /// A navigation source beside the odometry (GNSS, visual-inertial odometry, motion capture):
+    /// a horizontal position fix of this standard deviation per axis (m) in every reading,
+    /// which holds the estimate. The simulator draws it about the true position; the MAVLink
+    /// driver reads the autopilot's local position. Omitted: dead reckoning alone, as the
+    /// paper's GPS-denied vehicle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_sd: Option<f64>,
 }
 
 /// `synthetic`: the cameras' geometry on the true pose (the paper's model); `rendered`: images
@@ -346,7 +353,7 @@ pub enum CameraMode {
 impl Sensors {
     /// Sensors without noise or bias (for identification experiments and tests).
     pub fn perfect() -> Self {
-        Self { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0, camera: CameraMode::Synthetic }
+        Self { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0, camera: CameraMode::Synthetic, position_sd: None }
     }
 }
 
@@ -455,12 +462,6 @@ pub struct Mavlink {
     /// longitude (degrees), altitude (m above mean sea level). It waits for one before arming.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gps_origin: Option<Vec3>,
-    /// With a navigation source beside the odometry (GNSS, visual-inertial odometry, motion
-    /// capture), the autopilot's local position is the estimate's horizontal position, a fix of
-    /// this standard deviation per axis (m) in every reading. Omitted: dead reckoning on the
-    /// velocity alone, as the paper's GPS-denied vehicle.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub position_sd: Option<f64>,
     /// The autopilot's local NED origin in world coordinates (m); below `uav.start` when
     /// omitted, i.e. the vehicle takes off from under the mission's start.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -335,13 +335,13 @@ fn particle_counts_have_a_maximum() {
 #[test]
 fn a_position_fix_needs_a_positive_accuracy() {
     for value in ["0.0", "-0.3", "nan", "11.0"] {
-        let e = error_of(&with(&format!("[mavlink]\nposition_sd = {value}")));
-        assert_eq!(e.field, "mavlink.position_sd", "{value}");
+        let e = error_of(&with(&format!("[sensors]\nposition_sd = {value}")));
+        assert_eq!(e.field, "sensors.position_sd", "{value}");
         assert!(e.problem.contains("(0, 10]") || e.problem.contains("finite"), "{e}");
     }
-    let sc = Scenario::from_toml(&with("[mavlink]\nposition_sd = 0.3"), "t.toml").unwrap();
+    let sc = Scenario::from_toml(&with("[sensors]\nposition_sd = 0.3"), "t.toml").unwrap();
     let default = Scenario::from_toml(&with(""), "t.toml").unwrap();
-    assert_eq!((sc.mavlink.position_sd, default.mavlink.position_sd), (Some(0.3), None));
+    assert_eq!((sc.sensors.position_sd, default.sensors.position_sd), (Some(0.3), None));
 }
 
 #[test]

@@ -203,6 +203,9 @@ fn flight_system(s: &Scenario) -> Check {
     }
     heading_sd_deg("sensors.heading_sd_deg", n.heading_sd_deg)?;
     heading_sd_deg("sensors.heading_bias_sd_deg", n.heading_bias_sd_deg)?;
+    if let Some(sd) = n.position_sd {
+        within("sensors.position_sd", sd, 0.0, 10.0)?;
+    }
     rate("control.rate", s.control.rate)?;
     for (name, g) in [("velocity", &s.control.velocity), ("heading", &s.control.heading), ("altitude", &s.control.altitude)] {
         for (field, x) in [("kp", g.kp), ("ki", g.ki), ("kd", g.kd), ("integral_limit", g.integral_limit), ("derivative_filter", g.derivative_filter)] {
@@ -269,9 +272,7 @@ fn mavlink(m: &Mavlink) -> Check {
     if let Some(o) = &m.origin {
         each("mavlink.origin", o, finite)?;
     }
-    if let Some(sd) = m.position_sd {
-        within("mavlink.position_sd", sd, 0.0, 10.0)?;
-    }
+
     if let Some([latitude, longitude, altitude]) = m.gps_origin {
         if !(-90.0..=90.0).contains(&latitude) || !(-180.0..=180.0).contains(&longitude) || !altitude.is_finite() || altitude.abs() > 1e5 {
             return fail("mavlink.gps_origin", format!("must be [latitude -90..90, longitude -180..180 (degrees), altitude (m, within 100 km)], got [{latitude}, {longitude}, {altitude}]"));

@@ -10,7 +10,7 @@
 
 use std::sync::Arc;
 
-use super::{Command, ControlOutput, DriverError, SensorReadings, TagFix, TruePose, VehicleDriver, VehicleEvent};
+use super::{Command, ControlOutput, DriverError, PositionFix, SensorReadings, TagFix, TruePose, VehicleDriver, VehicleEvent};
 use crate::geometry::Vec3;
 use crate::models::uav::{UavModel, UavState};
 use crate::rng::{self, Rng};
@@ -134,13 +134,15 @@ impl SimVehicle {
             let position = std::array::from_fn(|i| state.position[i] + noise(&mut self.rng, self.tag_sd[i]));
             TagFix { tag, position, pose: None }
         });
+        // A navigation source's fix (GNSS, VIO, motion capture) about the true position.
+        let position_fix = s.position_sd.map(|sd| PositionFix { position: [0, 1].map(|i| state.position[i] + noise(&mut self.rng, sd)), sd });
         SensorReadings {
             forward_velocity: state.forward_velocity + self.velocity_bias[0] + noise(&mut self.rng, s.velocity_sd),
             lateral_velocity: state.lateral_velocity + self.velocity_bias[1] + noise(&mut self.rng, s.velocity_sd),
             heading: state.heading + self.heading_bias + noise(&mut self.rng, s.heading_sd_deg.to_radians()),
             altitude: state.position[2] + noise(&mut self.rng, s.altitude_sd),
             tag_fix,
-            position_fix: None,
+            position_fix,
             target_in_image: self.model.target_image_cell(&state),
         }
     }
