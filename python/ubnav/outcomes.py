@@ -1,6 +1,6 @@
 """How a mission ends: each outcome the runtime records (``Outcome`` in the Rust core), the
-summary field that counts it, how reports name it and the colour they draw it in. Everything
-that lists outcomes reads this table."""
+summary field that counts it, how reports name it and the colour they draw it in. The
+evaluation summaries, the reports' outcome chart, end labels and sweep panels read this table."""
 
 from __future__ import annotations
 

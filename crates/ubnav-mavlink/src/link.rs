@@ -211,7 +211,9 @@ fn current_setpoint(shared: &Shared, config: &Mavlink) -> Option<MavMessage> {
         return Some(message.clone());
     }
     let h = shared.heartbeat?;
-    Some(protocol::hold_setpoint(config, h.autopilot, shared.telemetry.yaw.unwrap_or(0.0), (h.system, h.component)))
+    // The time-out was checked when the driver connected: it holds as a duration.
+    let climb_rate = shared.telemetry.motion(0.0, Duration::from_secs_f64(config.telemetry_timeout)).climb_rate;
+    Some(protocol::hold_setpoint(config, h.autopilot, shared.telemetry.yaw.unwrap_or(0.0), climb_rate, (h.system, h.component)))
 }
 
 fn stream(connection: Arc<Connection>, shared: Arc<Mutex<Shared>>, stop: Arc<AtomicBool>, config: Mavlink) -> impl FnOnce() + Send + 'static {

@@ -131,9 +131,10 @@ fn rates_setpoint(config: &Mavlink, autopilot: Autopilot, command: &Command, cli
     })
 }
 
-/// The setpoint that holds the vehicle where it is, facing `yaw` (NED, rad), sent when the
-/// commands stop coming: zero velocities, or a level attitude at the thrust that holds altitude.
-pub fn hold_setpoint(config: &Mavlink, autopilot: Autopilot, yaw: f64, (system, component): (u8, u8)) -> MavMessage {
+/// The setpoint that holds the vehicle where it is, facing `yaw` (NED, rad), climbing at
+/// `climb_rate` (m/s), sent when the commands stop coming: zero velocities, or a level attitude
+/// at the thrust that stops the climb.
+pub fn hold_setpoint(config: &Mavlink, autopilot: Autopilot, yaw: f64, climb_rate: f64, (system, component): (u8, u8)) -> MavMessage {
     let heading = frames::yaw_to_heading(yaw);
     match config.command {
         CommandPath::Velocity => velocity_setpoint(&Command { reference: ubnav_core::vehicle::Reference { heading, ..Default::default() }, ..Default::default() }, heading, config.drag_feedforward, (system, component)),
@@ -142,7 +143,7 @@ pub fn hold_setpoint(config: &Mavlink, autopilot: Autopilot, yaw: f64, (system, 
             let ignore_rates = AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE | AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE;
             MavMessage::SET_ATTITUDE_TARGET(SET_ATTITUDE_TARGET_DATA {
                 q: [cos as f32, 0.0, 0.0, sin as f32],
-                thrust: thrust(config, autopilot, 0.0, 0.0) as f32,
+                thrust: thrust(config, autopilot, 0.0, climb_rate) as f32,
                 target_system: system,
                 target_component: component,
                 type_mask: ignore_rates,
@@ -424,7 +425,7 @@ mod tests {
         assert!((m.afx - 0.45).abs() < 1e-6 && (m.afy - 0.9).abs() < 1e-6 && (m.afz + 0.6).abs() < 1e-6, "{m:?}");
         let accelerations = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AX_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AY_IGNORE | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_AZ_IGNORE;
         assert!(!m.type_mask.intersects(accelerations), "all three used (PX4 takes none unless all are)");
-        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(hold) = hold_setpoint(&config, Autopilot::Px4, 0.0, (1, 1)) else { panic!() };
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(hold) = hold_setpoint(&config, Autopilot::Px4, 0.0, 0.0, (1, 1)) else { panic!() };
         assert_eq!((hold.afx, hold.afy), (0.0, 0.0));
     }
 
@@ -455,14 +456,15 @@ mod tests {
     #[test]
     fn hold_setpoints_stop_the_vehicle() {
         let mut config = scenario().mavlink;
-        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = hold_setpoint(&config, Autopilot::Px4, 0.3, (1, 1)) else { panic!() };
+        let MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) = hold_setpoint(&config, Autopilot::Px4, 0.3, 0.0, (1, 1)) else { panic!() };
         assert_eq!((m.vx, m.vy, m.vz), (0.0, 0.0, 0.0));
         assert!((m.yaw - 0.3).abs() < 1e-6, "the yaw is kept");
         config.command = CommandPath::Rates;
-        let MavMessage::SET_ATTITUDE_TARGET(m) = hold_setpoint(&config, Autopilot::Px4, FRAC_PI_2, (1, 1)) else { panic!() };
-        // Level, yawed 90° about down: q = (cos 45°, 0, 0, sin 45°); hover thrust; rates ignored.
+        let MavMessage::SET_ATTITUDE_TARGET(m) = hold_setpoint(&config, Autopilot::Px4, FRAC_PI_2, 0.4, (1, 1)) else { panic!() };
+        // Level, yawed 90° about down: q = (cos 45°, 0, 0, sin 45°); rates ignored; climbing at
+        // 0.4 m/s, the thrust that stops it, 0.5 − 0.25 · 0.4 = 0.4 (hover thrust once still).
         assert!((m.q[0] - m.q[3]).abs() < 1e-6 && (m.q[0] - 0.70710677).abs() < 1e-6 && m.q[1] == 0.0);
-        assert_eq!(m.thrust, 0.5);
+        assert!((m.thrust - 0.4).abs() < 1e-6, "{}", m.thrust);
         assert!(m.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE));
         assert!(!m.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE));
     }

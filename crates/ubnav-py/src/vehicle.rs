@@ -60,6 +60,7 @@ impl PySimVehicle {
         d.set_item("heading", r.heading)?;
         d.set_item("altitude", r.altitude)?;
         d.set_item("tag_fix", r.tag_fix.map(|f| (f.tag, (f.position[0], f.position[1], f.position[2]))))?;
+        d.set_item("position_fix", r.position_fix.map(|f| ((f.position[0], f.position[1]), f.sd)))?;
         d.set_item("target_in_image", r.target_in_image.map(|c| (c[0], c[1])))?;
         Ok(d)
     }

@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch
 
+from ubnav import outcomes
 from ubnav.outcomes import SUMMARISED
 from ubnav.report import style
 from ubnav.report.data import Evaluation, Mission, Scene
@@ -28,7 +29,6 @@ from ubnav.report.tables import paper_row
 
 DPI = 110
 LETTERS = "abcdefghijklmnopqrstuvwxyz"
-OUTCOME_WORDS = {"detected": "detected", "collision": "collision", "out_of_region": "left region", "timeout": "timeout", "link_lost": "link lost", "geofence": "geofence", "aborted": "aborted"}
 
 
 def _figure(w: float, h: float) -> Figure:
@@ -127,7 +127,7 @@ def trajectories(scene: Scene, groups: Sequence[tuple[tuple, Sequence[Mission]]]
             _path_3d(ax3, scene, m, c)
             altitude = _path_top(ax, scene, m, c)
             _end_marks_top(ax, scene, m, c)
-            lines.append(f"{m.solver}: {OUTCOME_WORDS.get(m.outcome, m.outcome)} at {m.record['flight_time']:.1f} s")
+            lines.append(f"{m.solver}: {outcomes.label(m.outcome)} at {m.record['flight_time']:.1f} s")
         if altitude is not None:
             fig.colorbar(altitude, ax=ax, shrink=0.8, pad=0.02).set_label("altitude (m)", fontsize=8)
         letter = f"({LETTERS[i]}) " if n > 1 else ""

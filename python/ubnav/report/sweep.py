@@ -20,11 +20,12 @@ import numpy as np
 
 from ubnav.campaigns import read_sweep
 from ubnav.files import make_dir, write_text
+from ubnav.outcomes import SUMMARISED
 from ubnav.report import style
 from ubnav.report.figures import _figure, save
 
 Z95 = 1.959963984540054
-RATES = (("success_rate", "success"), ("collision_rate", "collision"), ("out_of_region_rate", "left region"), ("timeout_rate", "timeout"))
+RATES = tuple((k.rate, k.label) for k in SUMMARISED if k.always_drawn)
 MEANS = (("flight_time", "flight time of successes (s)"), ("return", "discounted return"))
 
 

@@ -587,15 +587,17 @@ fn the_dead_reckoning_starts_where_the_take_off_left_the_vehicle() {
 #[test]
 fn position_fixes_hold_the_estimate_a_biased_flow_would_drift_off() {
     // PX4 SIH's velocity estimate ran 0.1 m/s off the truth for tens of seconds while its GNSS
-    // position stayed within 0.3 m. With the position as a fix in every reading the estimate
-    // stays within its accuracy and the belief follows it; on the flow alone it drifts away.
+    // position stayed within 0.3 m. Here the flow reads 0.1 m/s slow, so the vehicle, holding
+    // the measured speed, flies faster than the model. With the position as a fix in every
+    // reading the estimate stays within its accuracy and the belief follows it; on the flow
+    // alone it drifts away.
     let target = [5.0, 6.0, 0.15];
     let fly = |position_sd: Option<f64>| {
         let mut sc = scenario("paper-five-obstacles");
         sc.sensors.position_sd = position_sd;
         let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
         let mut link = FaultyLink::new(SimVehicle::new(&sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1));
-        link.flow_offset = [0.1, 0.0];
+        link.flow_offset = [-0.1, 0.0];
         let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, Budget::simulations(1000), 1, 2))).unwrap();
         Mission::new(&sc, model.clone(), &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).fly(&mut solver)
     };

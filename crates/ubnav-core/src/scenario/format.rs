@@ -462,14 +462,14 @@ pub struct Mavlink {
     /// longitude (degrees), altitude (m above mean sea level). It waits for one before arming.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gps_origin: Option<Vec3>,
-    /// The autopilot's local NED origin in world coordinates (m); below `uav.start` when
-    /// omitted, i.e. the vehicle takes off from under the mission's start.
+    /// The autopilot's local NED origin in world coordinates (m). Omitted: the MAVLink driver
+    /// puts it where the vehicle stands as its climb begins, at `uav.start` on the floor.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub origin: Option<Vec3>,
 }
 
 impl Mavlink {
-    /// The local NED origin in world coordinates.
+    /// The local NED origin in world coordinates until the climb begins (see `origin`).
     pub fn origin(&self, uav: &Uav) -> Vec3 {
         self.origin.unwrap_or([uav.start[0], uav.start[1], 0.0])
     }

@@ -334,14 +334,17 @@ fn particle_counts_have_a_maximum() {
 
 #[test]
 fn a_position_fix_needs_a_positive_accuracy() {
-    for value in ["0.0", "-0.3", "nan", "11.0"] {
+    // The default geofence margin is 0.5 m: at most 0.1667 m.
+    for value in ["0.0", "-0.3", "nan", "0.17"] {
         let e = error_of(&with(&format!("[sensors]\nposition_sd = {value}")));
         assert_eq!(e.field, "sensors.position_sd", "{value}");
-        assert!(e.problem.contains("(0, 10]") || e.problem.contains("finite"), "{e}");
+        assert!(e.problem.contains("a third of failsafe.geofence_margin (0.5 m)") || e.problem.contains("finite"), "{e}");
     }
-    let sc = Scenario::from_toml(&with("[sensors]\nposition_sd = 0.3"), "t.toml").unwrap();
+    let e = error_of(&with("[sensors]\nposition_sd = 0.1\n[planner]\nodometry_model = \"independent\""));
+    assert!(e.field == "sensors.position_sd" && e.problem.contains("odometry_model = \"drift\""), "{e}");
+    let sc = Scenario::from_toml(&with("[sensors]\nposition_sd = 0.15"), "t.toml").unwrap();
     let default = Scenario::from_toml(&with(""), "t.toml").unwrap();
-    assert_eq!((sc.sensors.position_sd, default.sensors.position_sd), (Some(0.3), None));
+    assert_eq!((sc.sensors.position_sd, default.sensors.position_sd), (Some(0.15), None));
 }
 
 #[test]

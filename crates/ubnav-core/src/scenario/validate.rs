@@ -203,9 +203,6 @@ fn flight_system(s: &Scenario) -> Check {
     }
     heading_sd_deg("sensors.heading_sd_deg", n.heading_sd_deg)?;
     heading_sd_deg("sensors.heading_bias_sd_deg", n.heading_bias_sd_deg)?;
-    if let Some(sd) = n.position_sd {
-        within("sensors.position_sd", sd, 0.0, 10.0)?;
-    }
     rate("control.rate", s.control.rate)?;
     for (name, g) in [("velocity", &s.control.velocity), ("heading", &s.control.heading), ("altitude", &s.control.altitude)] {
         for (field, x) in [("kp", g.kp), ("ki", g.ki), ("kd", g.kd), ("integral_limit", g.integral_limit), ("derivative_filter", g.derivative_filter)] {
@@ -235,6 +232,9 @@ fn flight_system(s: &Scenario) -> Check {
         return fail("failsafe.link_land_after", format!("must be longer than failsafe.link_hold_after ({} s), got {}", f.link_hold_after, f.link_land_after));
     }
     non_negative("failsafe.geofence_margin", f.geofence_margin)?;
+    if let Some(sd) = s.sensors.position_sd {
+        position_sd(sd, f.geofence_margin, s.planner.odometry_model)?;
+    }
     mavlink(&s.mavlink)?;
     telemetry_timeout(s.mavlink.telemetry_timeout, f.link_hold_after)
 }
@@ -272,7 +272,6 @@ fn mavlink(m: &Mavlink) -> Check {
     if let Some(o) = &m.origin {
         each("mavlink.origin", o, finite)?;
     }
-
     if let Some([latitude, longitude, altitude]) = m.gps_origin {
         if !(-90.0..=90.0).contains(&latitude) || !(-180.0..=180.0).contains(&longitude) || !altitude.is_finite() || altitude.abs() > 1e5 {
             return fail("mavlink.gps_origin", format!("must be [latitude -90..90, longitude -180..180 (degrees), altitude (m, within 100 km)], got [{latitude}, {longitude}, {altitude}]"));
@@ -572,6 +571,20 @@ fn actions(s: &Scenario) -> Check {
 }
 
 /// The tables sample one action from the command change to its end: `duration / dt` intervals.
+/// A position fix holds the estimate in every reading and the geofence acts on the estimate:
+/// within a third of the margin, the fix's noise alone (3 sd) does not land the vehicle. Only
+/// the drift model's belief has an error to place by a fix.
+fn position_sd(sd: f64, geofence_margin: f64, odometry: OdometryModel) -> Check {
+    finite("sensors.position_sd", sd)?;
+    if !(sd > 0.0 && 3.0 * sd <= geofence_margin) {
+        return fail("sensors.position_sd", format!("must be > 0 and at most a third of failsafe.geofence_margin ({geofence_margin} m), so that the fix's noise alone does not cross the geofence, got {sd}"));
+    }
+    if odometry != OdometryModel::Drift {
+        return fail("sensors.position_sd", "needs planner.odometry_model = \"drift\" (the paper's independent-error model has no dead-reckoning error for a fix to reset)".to_owned());
+    }
+    Ok(())
+}
+
 pub(crate) fn validate_step_intervals(duration: f64, dt: f64) -> Option<usize> {
     let n = (duration / dt).round();
     ((n * dt - duration).abs() <= 1e-9 * duration.max(1.0) && n >= 1.0).then_some(n as usize)

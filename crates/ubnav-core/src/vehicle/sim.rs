@@ -6,7 +6,8 @@
 //! commands with first-order lags; the horizontal disturbance is an Ornstein–Uhlenbeck
 //! acceleration in the world frame. Sensors: optical-flow velocities and heading with white
 //! noise and a per-flight bias, altitude with white noise, the front camera's AR-tag fixes and
-//! the downward camera's target detections from the model's camera geometry on the true pose.
+//! the downward camera's target detections from the model's camera geometry on the true pose,
+//! and, with `sensors.position_sd`, a navigation source's position fix with white noise.
 
 use std::sync::Arc;
 

@@ -339,6 +339,7 @@ impl UavModel {
         // The observation module predicted the action's end before the flight's own randomness.
         let cell = self.dead_reckoned_cell(&next, rng);
         drift.unpredicted_motion(&mut next, rng);
+        drift.navigate(&mut next, rng);
         let observation = UavObservation { cell, tag: tag.map(|i| self.sensing.tag_id(i)), target };
         Ok(Step { state: next, observation, reward, terminal })
     }

@@ -19,7 +19,9 @@
 //! `observation.prediction_sd` (the controllers' transients, the air), which moves the vehicle
 //! and its estimate alike. An AR tag read when the action starts resets the error it starts
 //! with to the tag's accuracy `observation.tag_sd`: the belief spreads between fixes and
-//! collapses at one.
+//! collapses at one. A vehicle with its own navigation (`sensors.position_sd`: GNSS, VIO,
+//! motion capture) has a position fix in every reading: its error ends every action reset to
+//! that accuracy, so the planner foresees an error that does not grow.
 
 
 use crate::geometry::Vec3;
@@ -41,6 +43,8 @@ pub(crate) struct Drift {
     prediction_sd: f64,
     /// The flow's white noise as an error variance per second flown (m²/s per axis).
     white_rate: f64,
+    /// The accuracy of the vehicle's own position fixes (`sensors.position_sd`), if it has any.
+    navigation_sd: Option<f64>,
     rollout_clearance: f64,
 }
 
@@ -62,6 +66,7 @@ impl Drift {
             tag_sd: [s.observation.tag_sd[0], s.observation.tag_sd[1]],
             prediction_sd: s.observation.prediction_sd,
             white_rate: n.velocity_sd.powi(2) / s.runtime.rate,
+            navigation_sd: n.position_sd,
             rollout_clearance: s.planner.rollout_clearance,
         })
     }
@@ -72,23 +77,38 @@ impl Drift {
         let velocity_bias = [self.velocity_bias_sd * rng::standard_normal(rng), self.velocity_bias_sd * rng::standard_normal(rng)];
         let heading_bias = (self.heading_bias_sd * rng::standard_normal(rng)) as f32;
         let [dx, dy] = world(velocity_bias, heading.sin_cos(), self.hover_time);
+        if let Some(sd) = self.navigation_sd {
+            let error = [sd * rng::standard_normal(rng), sd * rng::standard_normal(rng)];
+            return Odometry { error, velocity_bias, heading_bias, since_fix: 0.0, fixed_at: origin };
+        }
         let error = [dx + self.hover_sd * rng::standard_normal(rng), dy + self.hover_sd * rng::standard_normal(rng)];
         Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time as f32, fixed_at: origin }
     }
 
+    /// The vehicle's own position fix at the end of an action, where it has one: the error is
+    /// reset to the fix's accuracy where the vehicle is.
+    #[inline]
+    pub(crate) fn navigate(&self, next: &mut UavState, rng: &mut Rng) {
+        if let Some(sd) = self.navigation_sd {
+            next.odometry.error = [sd * rng::standard_normal(rng), sd * rng::standard_normal(rng)];
+            next.odometry.since_fix = 0.0;
+            next.odometry.fixed_at = [next.position[0], next.position[1]];
+        }
+    }
+
     /// How far a rollout steering by the estimate keeps off the obstacles at `state`:
-    /// `planner.rollout_clearance` times the error's prior sd per axis there, from the tag's
-    /// accuracy at the last fix (or take-off), the velocity bias and the white noise integrated
+    /// `planner.rollout_clearance` times the error's prior sd per axis there, from the last
+    /// fix's accuracy (the tag's, or the vehicle's own navigation's), the velocity bias and the white noise integrated
     /// over the seconds since, and the heading bias turning the displacement from where that
     /// was (`σ_δ·|p − p_fix|`, 3.5 cm per metre at 2°: it dominates at a small velocity bias).
     #[inline]
     pub(crate) fn clearance(&self, state: &UavState) -> f64 {
         let Odometry { since_fix, fixed_at, .. } = state.odometry;
         let since_fix = f64::from(since_fix);
-        let tag = self.tag_sd[0].max(self.tag_sd[1]);
+        let fix = self.navigation_sd.unwrap_or(self.tag_sd[0].max(self.tag_sd[1]));
         let p = estimated_position(state);
         let displacement_squared = (p[0] - fixed_at[0]).powi(2) + (p[1] - fixed_at[1]).powi(2);
-        let variance = tag * tag + (self.velocity_bias_sd * since_fix).powi(2) + self.white_rate * since_fix + self.heading_bias_sd.powi(2) * displacement_squared;
+        let variance = fix * fix + (self.velocity_bias_sd * since_fix).powi(2) + self.white_rate * since_fix + self.heading_bias_sd.powi(2) * displacement_squared;
         self.rollout_clearance * variance.sqrt()
     }
 
