@@ -209,10 +209,11 @@ def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, 
     assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", solver))
 
 
-# Measured on the PX4 SIH SITL with tests/sitl_px4.parm and PX4_GNSS (two boots, the missions in
-# this file's order; two more with other parameters): every mission detected its target, but the
-# true heading was 3.1-4.8 deg off the plan at some steps (PX4's estimate held it) and steps from
-# rest or a reversal covered 0.04-0.19 m (docs/vehicles.md).
+# Measured on the PX4 SIH SITL with tests/sitl_px4.parm and PX4_GNSS (three boots, the missions
+# in this file's order; two more with other parameters): every mission detected its target and
+# one passed every check, but in the others the true heading was 3.1-4.8 deg off the plan at
+# some steps (PX4's estimate held it) and steps from rest or a reversal covered -0.02-0.19 m
+# (docs/vehicles.md).
 PX4_MODEL_MISMATCH = pytest.mark.xfail(reason="PX4 SIH: true heading 3-5° off its estimate, its velocity response lagging (steps from rest short of 0.2 m), step-response tables not identified on it", strict=False)
 # Bounds a PX4 mission that does not find the target (the paper's 120 s would take the suite's time).
 PX4_TIME_LIMIT = "\n[runtime]\ntime_limit = 45.0\n"
