@@ -335,7 +335,9 @@ PERFECT_SENSORS = "[sensors]\nvelocity_sd = 0.0\nvelocity_bias_sd = 0.0\nheading
 
 def identify_scenario(tmp_path: Path) -> Path:
     """The quick scenario for identifying the fake: the rates path, noiseless sensors."""
-    path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS)
+    # PX4's absolute thrust adds a climb-rate loop under the altitude loop: kp 3 keeps the climb
+    # within the centimetre the fake's range sensor reads (kp 4 overshot to 1.07 of the step).
+    path = scenario_file(tmp_path, extra='command = "rates"\n' + PERFECT_SENSORS + "[control.altitude]\nkp = 3.0\n")
     # A confirmation waits for the fake's next heartbeat, 1 s apart: QUICK's 1 s command time-out
     # raced it (the arming was refused as unconfirmed under load).
     path.write_text(path.read_text().replace("command_timeout = 1.0", "command_timeout = 3.0"))

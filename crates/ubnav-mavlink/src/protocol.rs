@@ -435,12 +435,12 @@ mod tests {
         config.command = CommandPath::Rates;
         let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::Px4, &command(), Motion::default(), (1, 1)) else { panic!() };
         assert_eq!((m.body_roll_rate, m.body_pitch_rate, m.body_yaw_rate), (-0.2, -0.1, -0.3));
-        // PX4, absolute thrust on the climb rate's error: 0.5 + 0.25 · 0.4 = 0.6 from a hover,
-        // 0.5 + 0.25 · (0.4 − 0.6) = 0.45 climbing faster than asked.
-        assert!((m.thrust - 0.6).abs() < 1e-6);
+        // PX4, absolute thrust on the climb rate's error: 0.5 + 1.0 · 0.4 = 0.9 from a hover,
+        // 0.5 + 1.0 · (0.4 − 0.6) = 0.3 climbing faster than asked.
+        assert!((m.thrust - 0.9).abs() < 1e-6);
         let climbing = Motion { climb_rate: 0.6, ..Motion::default() };
         let MavMessage::SET_ATTITUDE_TARGET(m) = setpoint(&config, Autopilot::Px4, &command(), climbing, (1, 1)) else { panic!() };
-        assert!((m.thrust - 0.45).abs() < 1e-6, "{}", m.thrust);
+        assert!((m.thrust - 0.3).abs() < 1e-6, "{}", m.thrust);
         assert_eq!(thrust(&config, Autopilot::Px4, 10.0, 0.0), 1.0);
         assert_eq!(thrust(&config, Autopilot::Px4, -10.0, 0.0), 0.0);
         // ArduCopter, a climb-rate demand: 0.5 holds, 0.4 m/s of 2.5 up is 0.58, 0.3 m/s of
@@ -462,9 +462,9 @@ mod tests {
         config.command = CommandPath::Rates;
         let MavMessage::SET_ATTITUDE_TARGET(m) = hold_setpoint(&config, Autopilot::Px4, FRAC_PI_2, 0.4, (1, 1)) else { panic!() };
         // Level, yawed 90° about down: q = (cos 45°, 0, 0, sin 45°); rates ignored; climbing at
-        // 0.4 m/s, the thrust that stops it, 0.5 − 0.25 · 0.4 = 0.4 (hover thrust once still).
+        // 0.4 m/s, the thrust that stops it, 0.5 − 1.0 · 0.4 = 0.1 (hover thrust once still).
         assert!((m.q[0] - m.q[3]).abs() < 1e-6 && (m.q[0] - 0.70710677).abs() < 1e-6 && m.q[1] == 0.0);
-        assert!((m.thrust - 0.4).abs() < 1e-6, "{}", m.thrust);
+        assert!((m.thrust - 0.1).abs() < 1e-6, "{}", m.thrust);
         assert!(m.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE));
         assert!(!m.type_mask.contains(AttitudeTargetTypemask::ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE));
     }
