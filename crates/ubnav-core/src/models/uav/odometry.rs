@@ -78,8 +78,7 @@ impl Drift {
         let heading_bias = (self.heading_bias_sd * rng::standard_normal(rng)) as f32;
         let [dx, dy] = world(velocity_bias, heading.sin_cos(), self.hover_time);
         if let Some(sd) = self.navigation_sd {
-            let error = [sd * rng::standard_normal(rng), sd * rng::standard_normal(rng)];
-            return Odometry { error, velocity_bias, heading_bias, since_fix: 0.0, fixed_at: origin };
+            return Odometry { error: self.fix(Some(sd), rng), velocity_bias, heading_bias, since_fix: 0.0, fixed_at: origin };
         }
         let error = [dx + self.hover_sd * rng::standard_normal(rng), dy + self.hover_sd * rng::standard_normal(rng)];
         Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time as f32, fixed_at: origin }
@@ -90,7 +89,7 @@ impl Drift {
     #[inline]
     pub(crate) fn navigate(&self, next: &mut UavState, rng: &mut Rng) {
         if let Some(sd) = self.navigation_sd {
-            next.odometry.error = [sd * rng::standard_normal(rng), sd * rng::standard_normal(rng)];
+            next.odometry.error = self.fix(Some(sd), rng);
             next.odometry.since_fix = 0.0;
             next.odometry.fixed_at = [next.position[0], next.position[1]];
         }
@@ -98,9 +97,10 @@ impl Drift {
 
     /// How far a rollout steering by the estimate keeps off the obstacles at `state`:
     /// `planner.rollout_clearance` times the error's prior sd per axis there, from the last
-    /// fix's accuracy (the tag's, or the vehicle's own navigation's), the velocity bias and the white noise integrated
-    /// over the seconds since, and the heading bias turning the displacement from where that
-    /// was (`σ_δ·|p − p_fix|`, 3.5 cm per metre at 2°: it dominates at a small velocity bias).
+    /// fix's accuracy (the tag's, or the vehicle's own navigation's), the velocity bias and the
+    /// white noise integrated over the seconds since, and the heading bias turning the
+    /// displacement from where that was (`σ_δ·|p − p_fix|`, 3.5 cm per metre at 2°: it
+    /// dominates at a small velocity bias).
     #[inline]
     pub(crate) fn clearance(&self, state: &UavState) -> f64 {
         let Odometry { since_fix, fixed_at, .. } = state.odometry;
