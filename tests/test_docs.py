@@ -19,12 +19,33 @@ def keys(value, out):
     return out
 
 
+# Every optional key of the schema, which a scenario leaves out by default, set: the
+# four-obstacle scenario's tags have centres, and this adds the rest.
+OPTIONAL_KEYS = """
+[planner]
+max_depth = 40
+[sensors]
+position_sd = 0.1
+[mavlink]
+origin = [0.0, 0.0, 0.0]
+gps_origin = [47.4, 8.5, 400.0]
+[[changes]]
+time = 2.0
+kind = "add_obstacle"
+name = "wall"
+min = [0.2, 0.2, 0.0]
+max = [0.4, 0.4, 1.0]
+"""
+
+
 def test_every_scenario_key_is_documented():
     doc = (ROOT / "docs" / "scenarios.md").read_text()
     documented = set(re.findall(r"`([a-z_]+)`", doc)) | set(re.findall(r"`\[+([a-z_.]+)\]+`", doc))
     documented |= {part for name in documented for part in name.split(".")}
-    # The four-obstacle scenario has tags with centres, so every key of the schema occurs.
-    all_keys = keys(json.loads(Scenario.builtin("paper-four-obstacles-tags").to_json()), set())
+    text = (ROOT / "scenarios" / "paper-four-obstacles-tags.toml").read_text() + OPTIONAL_KEYS
+    scenario = json.loads(Scenario.from_toml(text, "every-key.toml").to_json())
+    assert scenario["sensors"]["position_sd"] == 0.1 and scenario["changes"], "the optional keys are set"
+    all_keys = keys(scenario, set())
     missing = sorted(all_keys - documented)
     assert not missing, f"undocumented scenario keys: {missing}"
 

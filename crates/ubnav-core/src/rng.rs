@@ -20,6 +20,19 @@ pub fn standard_normal(rng: &mut Rng) -> f64 {
     StandardNormal.sample(rng)
 }
 
+/// The correlation over `seconds` of a first-order Gauss–Markov process whose correlation time
+/// is `tau` (s): `exp(−seconds/τ)`, and 0 for a white process (`tau` = 0).
+pub fn gauss_markov_correlation(seconds: f64, tau: f64) -> f64 {
+    if tau > 0.0 { (-seconds / tau).exp() } else { 0.0 }
+}
+
+/// A stationary first-order Gauss–Markov process of standard deviation `sd` one step on from
+/// `value`, `correlation` being its correlation over the step: the spread stays `sd`.
+#[inline]
+pub fn gauss_markov(value: f64, correlation: f64, sd: f64, rng: &mut Rng) -> f64 {
+    correlation * value + sd * (1.0 - correlation * correlation).sqrt() * standard_normal(rng)
+}
+
 /// What is wrong with the parameters of a normal distribution, if anything: a mean that is not
 /// finite or a standard deviation that is negative or not finite would give NaN or ±inf draws.
 pub fn normal_problem(mean: f64, sd: f64) -> Option<String> {
@@ -114,6 +127,18 @@ mod tests {
         // Variance of N(0,1) truncated to (-2, 2): 1 - 2·2·φ(2)/(2Φ(2)-1) = 0.7737.
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 0.7737).abs() < 0.01, "variance {var}");
+    }
+
+    #[test]
+    fn a_gauss_markov_step_keeps_the_correlated_part_and_the_spread() {
+        // From 1 with correlation 0.6 and sd 0.5: mean 0.6, sd 0.5·√(1 − 0.36) = 0.4.
+        let mut rng = seeded(5);
+        let n = 200_000;
+        let draws: Vec<f64> = (0..n).map(|_| gauss_markov(1.0, 0.6, 0.5, &mut rng)).collect();
+        let mean = draws.iter().sum::<f64>() / n as f64;
+        let sd = (draws.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
+        assert!((mean - 0.6).abs() < 0.005 && (sd - 0.4).abs() < 0.005, "{mean} ± {sd}");
+        assert_eq!((gauss_markov_correlation(2.0, 0.0), gauss_markov_correlation(2.0, 4.0)), (0.0, (-0.5f64).exp()));
     }
 
     #[test]

@@ -189,6 +189,7 @@ impl MavlinkDriver {
         self.fly_until(Some(&mut controller), &hover, self.config.stream_before_mode, abort, |_| false)?;
         self.switch_mode()?;
         self.arm_when_ready(abort)?;
+        self.note_placement();
         self.climb(Some(&mut controller), &hover, abort)
     }
 
@@ -203,6 +204,8 @@ impl MavlinkDriver {
         let ready_by = Instant::now() + Duration::from_secs_f64(self.config.ready_timeout);
         loop {
             self.interruption(abort)?;
+            // Read on the ground: once the take-off command is accepted the vehicle climbs.
+            self.note_placement();
             match self.guided_attempt(altitude) {
                 Ok(()) => break,
                 Err(MavlinkError::Denied { .. } | MavlinkError::NotConfirmed(..)) if Instant::now() < ready_by => self.pause(ARM_RETRY, abort)?,
@@ -275,7 +278,6 @@ impl MavlinkDriver {
     /// Climbs (under `controller`, or the autopilot's own take-off when `None`) until steady
     /// within `mavlink.takeoff_tolerance` of the altitude for `mavlink.takeoff_settle`.
     fn climb(&mut self, controller: Option<&mut MotionController>, hover: &Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
-        self.placed_ned = self.link.shared().telemetry.position_ned;
         self.anchor_origin();
         let (origin, tolerance, settle) = (self.readout.origin, self.config.takeoff_tolerance, Duration::from_secs_f64(self.config.takeoff_settle));
         let mut steady_since: Option<Instant> = None;
@@ -289,6 +291,11 @@ impl MavlinkDriver {
         }
         let last = self.link.shared().telemetry.altitude(origin).unwrap_or(0.0);
         Err(MavlinkError::Takeoff { altitude: hover.altitude, seconds: self.config.takeoff_timeout, reached: last }.into())
+    }
+
+    /// Where the vehicle stands before it climbs, by its local position.
+    fn note_placement(&mut self) {
+        self.placed_ned = self.link.shared().telemetry.position_ned;
     }
 
     /// Without `mavlink.origin`, puts the local origin where the vehicle was placed, at

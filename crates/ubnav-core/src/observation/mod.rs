@@ -158,7 +158,7 @@ pub fn belief_after_fix(model: &UavModel, belief: &ParticleBelief<UavState>, act
 /// [`ParticleBelief::update_by_rejection`].
 #[allow(clippy::too_many_arguments)]
 pub fn belief_after_position_fix(model: &UavModel, belief: &ParticleBelief<UavState>, action: ActionId, observation: &UavObservation, fix: &PositionFix, target: usize, max_attempts: usize, rng: &mut Rng) -> Result<(ParticleBelief<UavState>, UpdateStats), ModelError> {
-    let successor = |s: &UavState, rng: &mut Rng| match model.placed_by_fix(s, fix.position, fix.sd, rng) {
+    let successor = |s: &UavState, rng: &mut Rng| match model.placed_by_fix(s, fix.position) {
         Some(placed) => model.step(&placed, action, rng).map(Some),
         None => Ok(None),
     };
@@ -390,12 +390,13 @@ mod tests {
 
     #[test]
     fn a_position_fix_places_the_belief_about_it_wherever_the_belief_was() {
-        // The particles are 0.5 m from the fix, their dead reckoning another 0.6 m off: after a
-        // hover the positions are the fix's spread (0.1 m) about it, grown by
-        // observation.prediction_sd, and the estimate (position + error) is the fix moved by the
-        // hover's flow noise and prediction_sd, as in the missed fix's test.
+        // The particles are 0.5 m from the fix, their errors the fix's (0.1 m): after a hover
+        // the positions are the fix's spread about it, grown by observation.prediction_sd, and
+        // the next fix (position + error) is off the fix by the error's wander over the action
+        // (correlation ρ) and prediction_sd: (1 − ρ)² + (1 − ρ²) of the fix's variance.
         let mut sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
         sc.sensors.velocity_bias_sd = 0.0;
+        sc.sensors.position_sd = Some(0.1);
         let model = UavModel::new(&sc, 0).unwrap();
         let mut rng = crate::rng::seeded(8);
         let fix = PositionFix { position: [3.15, 1.05], sd: 0.1 };
@@ -404,7 +405,7 @@ mod tests {
             .map(|_| {
                 let mut s = model.sample_initial_state(&mut rng).unwrap();
                 (s.position, s.heading) = ([3.55, 0.75, 0.7], 90f64.to_radians());
-                s.odometry.error = [0.5, -0.4];
+                s.odometry.error = [0; 2].map(|_| fix.sd * crate::rng::standard_normal(&mut rng));
                 s.odometry.heading_bias = 0.0;
                 s
             })
@@ -414,7 +415,8 @@ mod tests {
         assert_eq!(stats.accepted, n);
         let after = after.into_particles();
         let expected = (fix.sd.powi(2) + sc.observation.prediction_sd.powi(2)).sqrt();
-        let moved = (sc.observation.prediction_sd.powi(2) + sc.sensors.velocity_sd.powi(2) / sc.runtime.rate * sc.actions.duration).sqrt();
+        let rho = crate::rng::gauss_markov_correlation(sc.actions.duration, sc.sensors.position_correlation_time);
+        let moved = (sc.observation.prediction_sd.powi(2) + fix.sd.powi(2) * ((1.0 - rho).powi(2) + 1.0 - rho * rho)).sqrt();
         for axis in 0..2 {
             let (mean, sd) = mean_sd(after.iter().map(|s| s.position[axis]));
             assert!((mean - fix.position[axis]).abs() < 0.006 && (sd / expected - 1.0).abs() < 0.05, "axis {axis}: {mean} ± {sd} against {expected}");

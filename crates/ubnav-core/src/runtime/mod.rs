@@ -180,6 +180,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         // The dead reckoning starts where the autopilot's take-off left the vehicle, read as
         // the clock starts.
         let (start, moved) = (self.scenario.uav.start, self.driver.moved_before_start());
+        self.record.takeoff_drift = moved;
         self.observer = ObservationModule::new([start[0] + moved[0], start[1] + moved[1], start[2]], self.scenario.uav.heading_deg.to_radians());
         self.record.timing.takeoff_unix_ns = unix_now_ns();
         self.hook.started(&mut self.record);

@@ -151,6 +151,9 @@ pub struct MissionRecord {
     pub seed: u64,
     pub clock: &'static str,
     pub start: Vec3,
+    /// How far the take-off moved the vehicle from `start` (x, y, m), by the vehicle's own
+    /// local position (0 in simulation): the dead reckoning starts there.
+    pub takeoff_drift: [f64; 2],
     /// The true target position, when known (simulation).
     pub target: Option<Vec3>,
     pub target_belief_mean: Vec3,
@@ -210,6 +213,7 @@ impl MissionRecord {
                 Clock::Realtime => "realtime",
             },
             start: scenario.uav.start,
+            takeoff_drift: [0.0; 2],
             target: None,
             target_belief_mean: model.target_mean(),
             action_names: (0..model.num_actions()).map(|a| model.action_name(a)).collect(),

@@ -575,6 +575,7 @@ fn the_dead_reckoning_starts_where_the_take_off_left_the_vehicle() {
     link.moved = moved;
     let mut solver = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, Budget::simulations(300), 1, 2))).unwrap();
     let r = Mission::new(&sc, model, &mut link, Clock::Lockstep, 1, "pomcp", Some(target)).fly(&mut solver);
+    assert_eq!(r.takeoff_drift, moved, "the record says how far the take-off moved it");
     let (truth, estimate) = (r.trajectory.true_pose[0], r.trajectory.estimated_pose[0]);
     assert!((estimate[0] - placed[0]).abs() < 0.02 && (estimate[1] - placed[1]).abs() < 0.02, "{estimate:?}");
     assert!((truth[0] - estimate[0]).hypot(truth[1] - estimate[1]) < 0.02, "truth {truth:?}, estimate {estimate:?}");

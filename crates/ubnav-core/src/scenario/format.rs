@@ -339,6 +339,10 @@ pub struct Sensors {
     /// paper's GPS-denied vehicle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub position_sd: Option<f64>,
+    /// How long the navigation fix's error takes to wander off (s): a first-order Gauss–Markov
+    /// error of correlation `exp(−t/τ)` over `t` seconds, as GNSS errors are modelled; 0 makes
+    /// every reading's error independent (motion capture).
+    pub position_correlation_time: f64,
 }
 
 /// `synthetic`: the cameras' geometry on the true pose (the paper's model); `rendered`: images
@@ -353,7 +357,7 @@ pub enum CameraMode {
 impl Sensors {
     /// Sensors without noise or bias (for identification experiments and tests).
     pub fn perfect() -> Self {
-        Self { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0, camera: CameraMode::Synthetic, position_sd: None }
+        Self { velocity_sd: 0.0, velocity_bias_sd: 0.0, heading_sd_deg: 0.0, heading_bias_sd_deg: 0.0, altitude_sd: 0.0, camera: CameraMode::Synthetic, position_sd: None, position_correlation_time: 0.0 }
     }
 }
 

@@ -345,6 +345,11 @@ fn a_position_fix_needs_a_positive_accuracy() {
     let sc = Scenario::from_toml(&with("[sensors]\nposition_sd = 0.15"), "t.toml").unwrap();
     let default = Scenario::from_toml(&with(""), "t.toml").unwrap();
     assert_eq!((sc.sensors.position_sd, default.sensors.position_sd), (Some(0.15), None));
+    for value in ["-1.0", "inf"] {
+        let e = error_of(&with(&format!("[sensors]\nposition_sd = 0.1\nposition_correlation_time = {value}")));
+        assert_eq!(e.field, "sensors.position_correlation_time", "{value}");
+    }
+    assert_eq!(default.sensors.position_correlation_time, 10.0);
 }
 
 #[test]

@@ -232,6 +232,7 @@ fn flight_system(s: &Scenario) -> Check {
         return fail("failsafe.link_land_after", format!("must be longer than failsafe.link_hold_after ({} s), got {}", f.link_hold_after, f.link_land_after));
     }
     non_negative("failsafe.geofence_margin", f.geofence_margin)?;
+    non_negative("sensors.position_correlation_time", s.sensors.position_correlation_time)?;
     if let Some(sd) = s.sensors.position_sd {
         position_sd(sd, f.geofence_margin, s.planner.odometry_model)?;
     }

@@ -7,7 +7,8 @@
 //! acceleration in the world frame. Sensors: optical-flow velocities and heading with white
 //! noise and a per-flight bias, altitude with white noise, the front camera's AR-tag fixes and
 //! the downward camera's target detections from the model's camera geometry on the true pose,
-//! and, with `sensors.position_sd`, a navigation source's position fix with white noise.
+//! and, with `sensors.position_sd`, a navigation source's position fix whose error is
+//! first-order Gauss–Markov (`sensors.position_correlation_time`), as GNSS errors are.
 
 use std::sync::Arc;
 
@@ -44,6 +45,8 @@ pub struct SimVehicle {
     disturbance: [f64; 2],
     velocity_bias: [f64; 2],
     heading_bias: f64,
+    /// The navigation source's position error (world x, y; with `sensors.position_sd`).
+    navigation_error: [f64; 2],
     command: ControlOutput,
     event: Option<VehicleEvent>,
     rng: Rng,
@@ -57,6 +60,7 @@ impl SimVehicle {
         let s = scenario.sensors.clone();
         let velocity_bias = [s.velocity_bias_sd * rng::standard_normal(&mut rng), s.velocity_bias_sd * rng::standard_normal(&mut rng)];
         let heading_bias = s.heading_bias_sd_deg.to_radians() * rng::standard_normal(&mut rng);
+        let navigation_error = s.position_sd.map_or([0.0; 2], |sd| [0; 2].map(|_| sd * rng::standard_normal(&mut rng)));
         let v = &scenario.vehicle;
         Self {
             model,
@@ -78,6 +82,7 @@ impl SimVehicle {
             disturbance: [0.0; 2],
             velocity_bias,
             heading_bias,
+            navigation_error,
             command: ControlOutput::default(),
             event: None,
             rng,
@@ -125,6 +130,10 @@ impl SimVehicle {
         p.position[0] += (cos * p.forward_velocity - sin * p.lateral_velocity) * dt;
         p.position[1] += (sin * p.forward_velocity + cos * p.lateral_velocity) * dt;
         p.position[2] += self.climb_rate * dt;
+        if let Some(sd) = self.sensors.position_sd {
+            let correlation = rng::gauss_markov_correlation(dt, self.sensors.position_correlation_time);
+            self.navigation_error = self.navigation_error.map(|e| rng::gauss_markov(e, correlation, sd, &mut self.rng));
+        }
     }
 
     fn read_sensors(&mut self) -> SensorReadings {
@@ -136,7 +145,7 @@ impl SimVehicle {
             TagFix { tag, position, pose: None }
         });
         // A navigation source's fix (GNSS, VIO, motion capture) about the true position.
-        let position_fix = s.position_sd.map(|sd| PositionFix { position: [0, 1].map(|i| state.position[i] + noise(&mut self.rng, sd)), sd });
+        let position_fix = s.position_sd.map(|sd| PositionFix { position: [0, 1].map(|i| state.position[i] + self.navigation_error[i]), sd });
         SensorReadings {
             forward_velocity: state.forward_velocity + self.velocity_bias[0] + noise(&mut self.rng, s.velocity_sd),
             lateral_velocity: state.lateral_velocity + self.velocity_bias[1] + noise(&mut self.rng, s.velocity_sd),
@@ -274,6 +283,30 @@ mod tests {
         assert_eq!(v.event(), Some(VehicleEvent::Collision));
         let y = v.truth().unwrap().position[1];
         assert!(y > 1.6 && y < 1.75, "stopped at the pillar's face minus the collision radius: {y}");
+    }
+
+    #[test]
+    fn the_position_fix_error_wanders_as_a_gauss_markov_process() {
+        // 0.1 m per axis with a correlation time of 0.5 s, read at 100 Hz over 600 s: its
+        // spread is 0.1 m, its correlation over 0.5 s e^−1 and over one reading e^−0.02; with
+        // a correlation time of 0 the readings' errors are independent.
+        let errors = |tau: f64| {
+            let mut v = sim(|sc| {
+                quiet(sc);
+                (sc.sensors.position_sd, sc.sensors.position_correlation_time) = (Some(0.1), tau);
+            });
+            (0..60_000).map(|_| v.tick(0.01).unwrap().position_fix.unwrap().position[0] - v.truth().unwrap().position[0]).collect::<Vec<_>>()
+        };
+        let correlation = |e: &[f64], lag: usize| {
+            let (a, b) = (&e[..e.len() - lag], &e[lag..]);
+            a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() / a.iter().map(|x| x * x).sum::<f64>()
+        };
+        let wandering = errors(0.5);
+        let sd = (wandering.iter().map(|e| e * e).sum::<f64>() / wandering.len() as f64).sqrt();
+        assert!((sd / 0.1 - 1.0).abs() < 0.1, "{sd}");
+        let (half_second, reading) = (correlation(&wandering, 50), correlation(&wandering, 1));
+        assert!((half_second - (-1f64).exp()).abs() < 0.07 && (reading - (-0.02f64).exp()).abs() < 0.005, "{half_second}, {reading}");
+        assert!(correlation(&errors(0.0), 1).abs() < 0.02);
     }
 
     #[test]

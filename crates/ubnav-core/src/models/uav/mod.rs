@@ -339,7 +339,7 @@ impl UavModel {
         // The observation module predicted the action's end before the flight's own randomness.
         let cell = self.dead_reckoned_cell(&next, rng);
         drift.unpredicted_motion(&mut next, rng);
-        drift.navigate(&mut next, rng);
+        drift.navigate(state, &mut next, rng);
         let observation = UavObservation { cell, tag: tag.map(|i| self.sensing.tag_id(i)), target };
         Ok(Step { state: next, observation, reward, terminal })
     }
@@ -357,13 +357,13 @@ impl UavModel {
         Some((UavState { odometry, ..*state }, likelihood))
     }
 
-    /// `state` placed by the vehicle's position fix at `fix` (world x, y) of standard deviation
-    /// `sd` per axis: the vehicle's navigation, not the belief's flights, says where it is, so
-    /// the position is drawn about the fix and the dead reckoning's error is what the fix leaves
-    /// (the estimate is the fix); the rest of the state is kept. `None` where the draw collides
-    /// or leaves the region.
-    pub fn placed_by_fix(&self, state: &UavState, fix: [f64; 2], sd: f64, rng: &mut Rng) -> Option<UavState> {
-        let error: [f64; 2] = std::array::from_fn(|_| sd * rng::standard_normal(rng));
+    /// `state` placed by the vehicle's position fix at `fix` (world x, y): the vehicle's
+    /// navigation, not the belief's flights, says where it is, so the position is the fix less
+    /// the state's error, which is the fix's (the estimate is the fix; the model's flights draw
+    /// that error, [`Drift::navigate`]); the rest of the state is kept. `None` where that
+    /// collides or leaves the region.
+    pub fn placed_by_fix(&self, state: &UavState, fix: [f64; 2]) -> Option<UavState> {
+        let error = state.odometry.error;
         let position = [fix[0] - error[0], fix[1] - error[1], state.position[2]];
         if !self.in_region(position) || self.collides(position) {
             return None;

@@ -20,8 +20,10 @@
 //! and its estimate alike. An AR tag read when the action starts resets the error it starts
 //! with to the tag's accuracy `observation.tag_sd`: the belief spreads between fixes and
 //! collapses at one. A vehicle with its own navigation (`sensors.position_sd`: GNSS, VIO,
-//! motion capture) has a position fix in every reading: its error ends every action reset to
-//! that accuracy, so the planner foresees an error that does not grow.
+//! motion capture) has a position fix in every reading, which holds the estimate: its error
+//! ends every action as the fix's, a first-order Gauss–Markov error of that accuracy which
+//! wanders from the one the action started with (`sensors.position_correlation_time`), so the
+//! planner foresees an error that does not grow.
 
 
 use crate::geometry::Vec3;
@@ -45,6 +47,8 @@ pub(crate) struct Drift {
     white_rate: f64,
     /// The accuracy of the vehicle's own position fixes (`sensors.position_sd`), if it has any.
     navigation_sd: Option<f64>,
+    /// The navigation fix error's correlation over one action.
+    navigation_correlation: f64,
     rollout_clearance: f64,
 }
 
@@ -67,6 +71,7 @@ impl Drift {
             prediction_sd: s.observation.prediction_sd,
             white_rate: n.velocity_sd.powi(2) / s.runtime.rate,
             navigation_sd: n.position_sd,
+            navigation_correlation: rng::gauss_markov_correlation(s.actions.duration, n.position_correlation_time),
             rollout_clearance: s.planner.rollout_clearance,
         })
     }
@@ -84,12 +89,15 @@ impl Drift {
         Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time as f32, fixed_at: origin }
     }
 
-    /// The vehicle's own position fix at the end of an action, where it has one: the error is
-    /// reset to the fix's accuracy where the vehicle is.
+    /// The vehicle's own position fix at the end of an action from `state`, where it has one:
+    /// the error is the fix's, wandered on from the one the action started with (the fix's
+    /// too, whatever an AR tag read meanwhile: the next reading's fix replaced it), and the
+    /// fix is where the vehicle is.
     #[inline]
-    pub(crate) fn navigate(&self, next: &mut UavState, rng: &mut Rng) {
+    pub(crate) fn navigate(&self, state: &UavState, next: &mut UavState, rng: &mut Rng) {
         if let Some(sd) = self.navigation_sd {
-            next.odometry.error = self.fix(Some(sd), rng);
+            let error = state.odometry.error;
+            next.odometry.error = error.map(|e| rng::gauss_markov(e, self.navigation_correlation, sd, rng));
             next.odometry.since_fix = 0.0;
             next.odometry.fixed_at = [next.position[0], next.position[1]];
         }
