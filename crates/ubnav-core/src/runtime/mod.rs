@@ -10,8 +10,8 @@
 //!   same seed is identical.
 //! - [`Clock::Realtime`]: the planner runs in its own thread while the 100 Hz loop is paced by
 //!   the wall clock from the take-off, so mission time is elapsed wall-clock time throughout;
-//!   the search stops `runtime.planning_margin` (or twice the worst overrun measured in the
-//!   mission, if more, up to half the action) before the action ends, and an answer that is
+//!   the search stops `runtime.planning_margin` (or twice the worst overrun among the latest
+//!   `runtime.overrun_window` answers, if more, up to half the action) before the action ends, and an answer that is
 //!   still late makes the vehicle hover, time passing 1:1, until it comes; the event is
 //!   recorded.
 //!
@@ -29,6 +29,7 @@ mod observer;
 mod record;
 mod simulate;
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -106,9 +107,9 @@ pub struct Mission<'a, D: VehicleDriver> {
     /// The solver's budget per plan, when known: in real time its time is cut to what is left
     /// before the action ends, less the margin.
     budget: Option<Budget>,
-    /// The worst time from the search's stop (or its start, when the stop came first) to its
-    /// answer measured so far (s).
-    overrun: f64,
+    /// The time from the search's stop (or its start, when the stop came first) to its answer
+    /// (s), for the latest `runtime.overrun_window` answers.
+    overruns: VecDeque<f64>,
 }
 
 impl<'a, D: VehicleDriver> Mission<'a, D> {
@@ -145,7 +146,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             hook: observer::Hook::new(None, scenario),
             epoch: None,
             budget: None,
-            overrun: 0.0,
+            overruns: VecDeque::new(),
             model,
         }
     }
@@ -389,7 +390,8 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         let deadline = epoch + self.since_epoch(self.time + ticks as f64 * self.dt)?;
         // The measured widening leaves the search at least half the ticks: beyond that an
         // overrun is waited for in hover, with the event.
-        let widened = (2.0 * self.overrun).min(0.5 * ticks as f64 * self.dt);
+        let worst = self.overruns.iter().copied().fold(0.0, f64::max);
+        let widened = (2.0 * worst).min(0.5 * ticks as f64 * self.dt);
         let margin = self.scenario.runtime.planning_margin.max(widened);
         let stop = deadline.checked_sub(self.since_epoch(margin)?).unwrap_or(deadline);
         let begun = Instant::now();
@@ -424,7 +426,10 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
     fn note_answer(&mut self, stop: Instant, deadline: Instant, answered: Instant, margin: f64) {
         let seconds = |a: Instant, b: Instant| if a >= b { (a - b).as_secs_f64() } else { -(b - a).as_secs_f64() };
         let slack = seconds(deadline, answered);
-        self.overrun = self.overrun.max(seconds(answered, stop));
+        if self.overruns.len() == self.scenario.runtime.overrun_window {
+            self.overruns.pop_front();
+        }
+        self.overruns.push_back(seconds(answered, stop));
         self.record.timing.planner_slack_seconds.push(slack);
         self.record.timing.planning_margin_seconds.push(margin);
         if slack < 0.0 && self.ended.is_none() {

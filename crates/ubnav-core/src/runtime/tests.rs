@@ -108,6 +108,8 @@ struct Faulty<S> {
     calls: usize,
     fail_on: Vec<usize>,
     sleep: Duration,
+    /// Calls that take this much longer still.
+    slow_on: (Vec<usize>, Duration),
     /// How long meeting a change of the environment takes.
     change_sleep: Duration,
 }
@@ -120,6 +122,9 @@ impl<S: OnlineSolver> OnlineSolver for Faulty<S> {
     fn plan(&mut self) -> Result<Plan, SolverError> {
         self.calls += 1;
         std::thread::sleep(self.sleep);
+        if self.slow_on.0.contains(&self.calls) {
+            std::thread::sleep(self.slow_on.1);
+        }
         if self.fail_on.contains(&self.calls) {
             return Err(SolverError::NoLegalAction);
         }
@@ -155,7 +160,7 @@ fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: 
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, budget, 1, 2))).unwrap();
-    let mut solver = Faulty { inner, calls: 0, fail_on, sleep, change_sleep };
+    let mut solver = Faulty { inner, calls: 0, fail_on, sleep, slow_on: (vec![], Duration::ZERO), change_sleep };
     Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver)
 }
 
@@ -247,7 +252,7 @@ fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
     let budget = Budget::simulations(50);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, budget, 1, 2))).unwrap();
     // Every plan takes 1.4 s in 1 s actions (and 0.5 s of hover): each is late by 0.4 s or more.
-    let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::from_millis(1400), change_sleep: Duration::ZERO };
+    let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::from_millis(1400), slow_on: (vec![], Duration::ZERO), change_sleep: Duration::ZERO };
     let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver);
     let late: Vec<&EventRecord> = r.events.iter().filter(|e| e.kind == "planner_late").collect();
     assert!(late.len() >= 2, "{:?}", r.events);
@@ -266,6 +271,28 @@ fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
     // PX4 past a day within a minute, which ended the mission on an error).
     let margins = &r.timing.planning_margin_seconds;
     assert!(margins.len() >= 3 && margins.iter().all(|m| *m <= 0.5 * sc.actions.duration + 1e-9), "{margins:?}");
+}
+
+#[test]
+fn one_slow_answer_widens_the_margin_for_the_window_only() {
+    // The second plan sleeps 1.4 s in 1 s actions: it answers about 0.45 s after its stop, so
+    // the next three searches stop half the action early (twice that, capped); then the
+    // margin is the scenario's again, the prompt answers' overruns being milliseconds.
+    let mut sc = scenario("paper-five-obstacles");
+    (sc.vehicle.hover_time, sc.runtime.time_limit, sc.runtime.overrun_window) = (0.5, 6.0, 3);
+    let target = [5.0, 6.0, 0.15];
+    let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
+    let mut vehicle = SimVehicle::new(&sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
+    let budget = Budget::simulations(50);
+    let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, budget, 1, 2))).unwrap();
+    let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::ZERO, slow_on: (vec![2], Duration::from_millis(1400)), change_sleep: Duration::ZERO };
+    let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver);
+    let margins = &r.timing.planning_margin_seconds;
+    assert!(margins.len() >= 7, "{margins:?} ({:?})", r.events);
+    let half = 0.5 * sc.actions.duration;
+    assert!(margins[..2].iter().all(|m| *m < 0.2), "before the slow answer: {margins:?}");
+    assert!(margins[2..5].iter().all(|m| (m - half).abs() < 1e-9), "the window after it: {margins:?}");
+    assert!(margins[5..].iter().all(|m| *m < 0.2), "after the window: {margins:?}");
 }
 
 #[test]

@@ -396,9 +396,12 @@ pub struct Runtime {
     /// Belief particles kept per step in mission records.
     pub record_particles: usize,
     /// Real time: the planner's search stops this long before the action ends (s), so that
-    /// its answer is in by then; the runtime widens it to twice the worst overrun it measures,
-    /// up to half the action.
+    /// its answer is in by then; the runtime widens it to twice the worst overrun among the
+    /// latest `overrun_window` answers, up to half the action.
     pub planning_margin: f64,
+    /// How many of the latest real-time answers the margin's widening looks at: one slow
+    /// answer (a loaded machine for a moment) shortens the searches after it only this long.
+    pub overrun_window: usize,
 }
 
 /// The runtime's failsafes, the same for every vehicle driver.

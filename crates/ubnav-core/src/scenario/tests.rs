@@ -367,6 +367,7 @@ fn the_planning_margin_fits_in_an_action() {
     assert!(e.problem.contains("shorter than actions.duration (1 s)"), "{e}");
     assert_eq!(error_of(&with("[runtime]\nplanning_margin = -0.1")).field, "runtime.planning_margin");
     assert!(Scenario::from_toml(&with("[runtime]\nplanning_margin = 0.0"), "t.toml").is_ok());
+    assert_eq!(error_of(&with("[runtime]\noverrun_window = 0")).field, "runtime.overrun_window");
 }
 
 #[test]

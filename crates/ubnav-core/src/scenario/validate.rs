@@ -214,6 +214,9 @@ fn flight_system(s: &Scenario) -> Check {
     rate("runtime.rate", r.rate)?;
     seconds("runtime.time_limit", r.time_limit)?;
     non_negative("runtime.planning_margin", r.planning_margin)?;
+    if r.overrun_window == 0 {
+        return fail("runtime.overrun_window", "must be at least 1 answer, got 0".to_owned());
+    }
     if r.planning_margin >= s.actions.duration {
         return fail("runtime.planning_margin", format!("must be shorter than actions.duration ({} s), got {} s", s.actions.duration, r.planning_margin));
     }
