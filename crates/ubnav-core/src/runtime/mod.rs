@@ -280,23 +280,24 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let missed = untaken.filter(|_| self.observer.fix_read().is_none());
             let fixes_before = self.observer.fixes();
             let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
-            pending = match (action, observation, fix, position, missed) {
+            // A step cut short by an error is recorded too: the record must say what flew last.
+            let executed = match (action, observation, fix, position, missed) {
                 (Some(a), Some(o), Some(fix), _, _) => {
                     let solver = &mut *solver;
                     let filter = move |b: &_, n, attempts| belief_after_fix(&model, b, a, &o, &fix, n, attempts, &mut fix_rng);
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))
                 }
                 (Some(a), Some(o), None, Some(fix), _) => {
                     let solver = &mut *solver;
                     let filter = move |b: &_, n, attempts| belief_after_position_fix(&model, b, a, &o, &fix, n, attempts, &mut fix_rng);
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))
                 }
                 (Some(a), Some(o), None, None, Some((fix, since))) => {
                     let (solver, at) = (&mut *solver, [estimate[0], estimate[1]]);
                     let filter = move |b: &_, n, attempts| belief_after_missed_fix(&model, b, a, &o, (&fix, since), at, n, attempts, &mut fix_rng);
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))?
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))
                 }
-                (Some(a), Some(o), None, None, None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop))?,
+                (Some(a), Some(o), None, None, None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop)),
                 _ => {
                     // No action to follow: after a failure, restart the belief around the
                     // current estimate; after a change, keep it. Plan while holding position.
@@ -309,13 +310,14 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
                             solver.apply_change(change)?;
                         }
                         plan_by(solver, budget, stop).map(|p| (p, None))
-                    })?
+                    })
                 }
             };
             let reward = self.step_reward();
             let fixes = self.observer.fixes() - fixes_before;
             self.record.push_step(step, reward, self.truth_pose(), self.estimate_pose(), fixes);
             self.hook.step_ended(&mut self.record);
+            pending = executed?;
             k += 1;
             if self.ended.is_none() && self.flight_time() >= time_limit {
                 self.ended = Some((Outcome::Timeout, self.flight_time()));

@@ -647,8 +647,13 @@ fn a_driver_failing_mid_flight_lands_and_keeps_the_record() {
     assert_eq!(r.outcome, Outcome::Failed);
     assert_eq!(kinds(&r), ["failed", "land"]);
     assert_eq!(r.events[0].detail, "vehicle driver failed: the flow sensor stopped answering");
-    // The steps that ended before the failure are in the record (the one it cut short is not).
-    assert!(landed && r.steps == 2 && (r.flight_time - 2.5).abs() < 0.02, "{} steps, {} s", r.steps, r.flight_time);
+    // The steps that ended before the failure are in the record, and the one it cut short,
+    // with the pose where the failure left the vehicle.
+    assert!(landed && r.steps == 3 && (r.flight_time - 2.5).abs() < 0.02, "{} steps, {} s", r.steps, r.flight_time);
+    let cut = r.records.last().unwrap();
+    assert!((cut.time - 2.0).abs() < 0.02 && cut.action.is_some(), "{} s, {}", cut.time, cut.action_name);
+    let last = r.trajectory.estimated_pose.last().unwrap();
+    assert!((cut.estimated_pose[1] - last[1]).abs() < 0.01, "the cut step ends where the flight did: {:?}, {last:?}", cut.estimated_pose);
 }
 
 #[test]
