@@ -204,8 +204,11 @@ impl MavlinkDriver {
         let ready_by = Instant::now() + Duration::from_secs_f64(self.config.ready_timeout);
         loop {
             self.interruption(abort)?;
-            // Read on the ground: once the take-off command is accepted the vehicle climbs.
-            self.note_placement();
+            // Read on the ground, before arming: once armed, a take-off command whose
+            // acknowledgement was lost may have the vehicle climbing already.
+            if !self.link.shared().heartbeat.is_some_and(|h| h.armed) {
+                self.note_placement();
+            }
             match self.guided_attempt(altitude) {
                 Ok(()) => break,
                 Err(MavlinkError::Denied { .. } | MavlinkError::NotConfirmed(..)) if Instant::now() < ready_by => self.pause(ARM_RETRY, abort)?,
@@ -278,6 +281,8 @@ impl MavlinkDriver {
     /// Climbs (under `controller`, or the autopilot's own take-off when `None`) until steady
     /// within `mavlink.takeoff_tolerance` of the altitude for `mavlink.takeoff_settle`.
     fn climb(&mut self, controller: Option<&mut MotionController>, hover: &Reference, abort: &AtomicBool) -> Result<(), TakeoffEnd> {
+        // No local position before arming: where the climb begins, as close as there is.
+        self.placed_ned = self.placed_ned.or(self.link.shared().telemetry.position_ned);
         self.anchor_origin();
         let (origin, tolerance, settle) = (self.readout.origin, self.config.takeoff_tolerance, Duration::from_secs_f64(self.config.takeoff_settle));
         let mut steady_since: Option<Instant> = None;

@@ -428,7 +428,8 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
     fn note_answer(&mut self, stop: Instant, deadline: Instant, answered: Instant, margin: f64) {
         let seconds = |a: Instant, b: Instant| if a >= b { (a - b).as_secs_f64() } else { -(b - a).as_secs_f64() };
         let slack = seconds(deadline, answered);
-        if self.overruns.len() == self.scenario.runtime.overrun_window {
+        // A scenario built in code skips the file's validation (a window of at least 1).
+        while self.overruns.len() >= self.scenario.runtime.overrun_window.max(1) {
             self.overruns.pop_front();
         }
         self.overruns.push_back(seconds(answered, stop));

@@ -140,6 +140,10 @@ pub struct Timing {
     pub planning_margin_seconds: Vec<f64>,
 }
 
+fn no_drift(drift: &[f64; 2]) -> bool {
+    *drift == [0.0; 2]
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct MissionRecord {
     pub scenario: String,
@@ -152,7 +156,9 @@ pub struct MissionRecord {
     pub clock: &'static str,
     pub start: Vec3,
     /// How far the take-off moved the vehicle from `start` (x, y, m), by the vehicle's own
-    /// local position (0 in simulation): the dead reckoning starts there.
+    /// local position: the dead reckoning starts there. Left out where it is 0 (simulation),
+    /// so records written before it was kept are still read.
+    #[serde(skip_serializing_if = "no_drift")]
     pub takeoff_drift: [f64; 2],
     /// The true target position, when known (simulation).
     pub target: Option<Vec3>,

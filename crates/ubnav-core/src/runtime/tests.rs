@@ -114,6 +114,13 @@ struct Faulty<S> {
     change_sleep: Duration,
 }
 
+impl<S> Faulty<S> {
+    /// `inner`, prompt and never failing.
+    fn new(inner: S) -> Self {
+        Self { inner, calls: 0, fail_on: vec![], sleep: Duration::ZERO, slow_on: (vec![], Duration::ZERO), change_sleep: Duration::ZERO }
+    }
+}
+
 impl<S: OnlineSolver> OnlineSolver for Faulty<S> {
     type Model = S::Model;
     fn model(&self) -> &S::Model {
@@ -160,7 +167,7 @@ fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: 
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, budget, 1, 2))).unwrap();
-    let mut solver = Faulty { inner, calls: 0, fail_on, sleep, slow_on: (vec![], Duration::ZERO), change_sleep };
+    let mut solver = Faulty { fail_on, sleep, change_sleep, ..Faulty::new(inner) };
     Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver)
 }
 
@@ -252,7 +259,7 @@ fn a_late_planner_is_waited_for_in_hover_with_mission_time_on_the_wall_clock() {
     let budget = Budget::simulations(50);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, budget, 1, 2))).unwrap();
     // Every plan takes 1.4 s in 1 s actions (and 0.5 s of hover): each is late by 0.4 s or more.
-    let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::from_millis(1400), slow_on: (vec![], Duration::ZERO), change_sleep: Duration::ZERO };
+    let mut solver = Faulty { sleep: Duration::from_millis(1400), ..Faulty::new(inner) };
     let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver);
     let late: Vec<&EventRecord> = r.events.iter().filter(|e| e.kind == "planner_late").collect();
     assert!(late.len() >= 2, "{:?}", r.events);
@@ -285,7 +292,7 @@ fn one_slow_answer_widens_the_margin_for_the_window_only() {
     let mut vehicle = SimVehicle::new(&sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let budget = Budget::simulations(50);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, budget, 1, 2))).unwrap();
-    let mut solver = Faulty { inner, calls: 0, fail_on: vec![], sleep: Duration::ZERO, slow_on: (vec![2], Duration::from_millis(1400)), change_sleep: Duration::ZERO };
+    let mut solver = Faulty { slow_on: (vec![2], Duration::from_millis(1400)), ..Faulty::new(inner) };
     let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver);
     let margins = &r.timing.planning_margin_seconds;
     assert!(margins.len() >= 7, "{margins:?} ({:?})", r.events);
@@ -632,7 +639,8 @@ fn position_fixes_hold_the_estimate_a_biased_flow_would_drift_off() {
     let worst_error = |r: &MissionRecord| r.trajectory.true_pose.iter().zip(&r.trajectory.estimated_pose).map(|(t, e)| (t[0] - e[0]).hypot(t[1] - e[1])).fold(0.0, f64::max);
     let aided = fly(Some(0.1));
     assert_eq!(aided.outcome, Outcome::Detected, "{:?}", aided.events);
-    // Each reading's fix is 0.1 m off per axis (sd): over 2000 readings the worst is about 4 sd.
+    // Each reading's fix is 0.1 m off per axis (sd), wandering over 10 s: the worst over the
+    // flight is within about 4 sd.
     assert!(worst_error(&aided) < 0.5, "{} m", worst_error(&aided));
     assert!(!kinds(&aided).contains(&"hover_fallback"), "the belief followed every fix: {:?}", aided.events);
     let dead_reckoned = fly(None);

@@ -77,7 +77,8 @@ impl FixPose {
 }
 
 /// A horizontal position (world x, y; m) from the vehicle's navigation, with its standard
-/// deviation per axis (m).
+/// deviation per axis (m) as the source states it (`sensors.position_sd`; the planner's
+/// model of the fix's error is the scenario's).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PositionFix {
     pub position: [f64; 2],

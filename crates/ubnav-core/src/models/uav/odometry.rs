@@ -71,9 +71,16 @@ impl Drift {
             prediction_sd: s.observation.prediction_sd,
             white_rate: n.velocity_sd.powi(2) / s.runtime.rate,
             navigation_sd: n.position_sd,
+            // One action between fixes: a late plan's hover lengthens it in real time, and the
+            // error then wanders a little more than the model foresees.
             navigation_correlation: rng::gauss_markov_correlation(s.actions.duration, n.position_correlation_time),
             rollout_clearance: s.planner.rollout_clearance,
         })
+    }
+
+    /// The accuracy of the vehicle's own position fixes, if it has any.
+    pub(crate) fn navigation_sd(&self) -> Option<f64> {
+        self.navigation_sd
     }
 
     /// One flight's biases and the error they left at the end of the hover, at `heading`, the

@@ -600,3 +600,22 @@ fn preferred_actions_steer_by_the_estimate_clear_of_its_error() {
     paper.preferred_actions(&late, &mut out).unwrap();
     assert!(out.contains(&BACKWARD), "{out:?}");
 }
+
+/// A belief restarted around the estimate of a vehicle with its own navigation is the fix's
+/// spread about it (0.05 m here), not the dead reckoning's `observation.odometry_sd`.
+#[test]
+fn a_restarted_belief_with_position_fixes_has_the_fixes_spread() {
+    let mut sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
+    sc.sensors.position_sd = Some(0.05);
+    let model = UavModel::new(&sc, 0).unwrap();
+    let mut rng = seeded(4);
+    let estimate = UavState { position: [3.0, 0.55, 0.7], heading: 90f64.to_radians(), ..model.sample_initial_state(&mut rng).unwrap() };
+    let belief = model.belief_around(&estimate, &[], 4000, &mut rng).unwrap();
+    for axis in 0..2 {
+        let values: Vec<f64> = belief.particles().iter().map(|s| s.position[axis]).collect();
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64).sqrt();
+        assert!((mean - estimate.position[axis]).abs() < 0.005 && (sd / 0.05 - 1.0).abs() < 0.05, "axis {axis}: {mean} ± {sd}");
+        assert!(belief.particles().iter().all(|s| (s.position[axis] + s.odometry.error[axis] - estimate.position[axis]).abs() < 1e-9));
+    }
+}
