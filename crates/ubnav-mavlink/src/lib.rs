@@ -310,6 +310,11 @@ impl MavlinkDriver {
         if let (None, Some(placed)) = (self.config.origin, self.placed_ned) {
             let placed = frames::ned_vector_to_world(placed);
             self.readout.origin = [self.start[0] - placed[0], self.start[1] - placed[1], self.readout.origin[2]];
+            // Said where the autopilot's own messages go: a frame the user did not set.
+            eprintln!(
+                "ubnav: the vehicle stands at ({:.2}, {:.2}) m east/north of the autopilot's local origin: that place is uav.start ({:.2}, {:.2}); set mavlink.origin for a fixed frame",
+                placed[0], placed[1], self.start[0], self.start[1]
+            );
         }
     }
 
