@@ -11,9 +11,9 @@
 //! - [`Clock::Realtime`]: the planner runs in its own thread while the 100 Hz loop is paced by
 //!   the wall clock from the take-off, so mission time is elapsed wall-clock time throughout;
 //!   the search stops `runtime.planning_margin` (or twice the worst overrun among the latest
-//!   `runtime.overrun_window` answers, if more, up to half the action) before the action ends, and an answer that is
-//!   still late makes the vehicle hover, time passing 1:1, until it comes; the event is
-//!   recorded.
+//!   `runtime.overrun_window` answers, if more, up to half the action) before the action
+//!   ends, and an answer that is still late makes the vehicle hover, time passing 1:1, until
+//!   it comes; the event is recorded.
 //!
 //! Failsafes, the same for every driver, each recorded as an event: a silent link holds
 //! position and starts no new action, then lands (`link_lost`); the estimated position leaving

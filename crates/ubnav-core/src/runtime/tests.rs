@@ -159,15 +159,16 @@ impl<S: AdaptiveSolver<Change>> AdaptiveSolver<Change> for Faulty<S> {
 }
 
 fn faulty_mission(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Duration, budget: Budget) -> MissionRecord {
-    faulty_mission_with(sc, clock, fail_on, sleep, Duration::ZERO, budget)
+    faulty_mission_with(sc, clock, budget, |f| Faulty { fail_on, sleep, ..f })
 }
 
-fn faulty_mission_with(sc: &Scenario, clock: Clock, fail_on: Vec<usize>, sleep: Duration, change_sleep: Duration, budget: Budget) -> MissionRecord {
+/// A mission of `sc` on the simulator whose POMCP solver `faulty` makes fail or take long.
+fn faulty_mission_with(sc: &Scenario, clock: Clock, budget: Budget, faulty: impl FnOnce(Faulty<Pomcp<Arc<UavModel>>>) -> Faulty<Pomcp<Arc<UavModel>>>) -> MissionRecord {
     let target = [5.0, 6.0, 0.15];
     let model = Arc::new(UavModel::with_target(sc, target).unwrap());
     let mut vehicle = SimVehicle::new(sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
     let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(sc, budget, 1, 2))).unwrap();
-    let mut solver = Faulty { fail_on, sleep, change_sleep, ..Faulty::new(inner) };
+    let mut solver = faulty(Faulty::new(inner));
     Mission::new(sc, model, &mut vehicle, clock, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver)
 }
 
@@ -179,7 +180,7 @@ fn in_real_time_the_solver_meets_a_change_while_the_vehicle_is_driven() {
     sc.changes.push(ScheduledChange { time: 1.0, change: Change::RemoveObstacle { name: "E-low".into() } });
     // Meeting the change takes 0.6 s of a 1 s held action: the ticks go on meanwhile, so the
     // mission's wall time follows its flight time instead of falling 0.6 s behind.
-    let r = faulty_mission_with(&sc, Clock::Realtime, vec![], Duration::ZERO, Duration::from_millis(600), Budget::time(Duration::from_millis(100)));
+    let r = faulty_mission_with(&sc, Clock::Realtime, Budget::time(Duration::from_millis(100)), |f| Faulty { change_sleep: Duration::from_millis(600), ..f });
     assert_eq!(r.events.iter().filter(|e| e.kind == "environment_change").count(), 1, "{:?}", r.events);
     assert!(r.events.iter().all(|e| e.kind != "planner_late"), "{:?}", r.events);
     let behind = r.timing.wall_seconds - (sc.vehicle.hover_time + r.flight_time);
@@ -287,13 +288,7 @@ fn one_slow_answer_widens_the_margin_for_the_window_only() {
     // margin is the scenario's again, the prompt answers' overruns being milliseconds.
     let mut sc = scenario("paper-five-obstacles");
     (sc.vehicle.hover_time, sc.runtime.time_limit, sc.runtime.overrun_window) = (0.5, 6.0, 3);
-    let target = [5.0, 6.0, 0.15];
-    let model = Arc::new(UavModel::with_target(&sc, target).unwrap());
-    let mut vehicle = SimVehicle::new(&sc, model.clone(), sc.uav.start, sc.uav.heading_deg.to_radians(), target, 1);
-    let budget = Budget::simulations(50);
-    let inner = Pomcp::new(model.clone(), PomcpConfig::from_settings(&planner_settings(&sc, budget, 1, 2))).unwrap();
-    let mut solver = Faulty { slow_on: (vec![2], Duration::from_millis(1400)), ..Faulty::new(inner) };
-    let r = Mission::new(&sc, model, &mut vehicle, Clock::Realtime, 1, "pomcp", Some(target)).with_budget(budget).fly(&mut solver);
+    let r = faulty_mission_with(&sc, Clock::Realtime, Budget::simulations(50), |f| Faulty { slow_on: (vec![2], Duration::from_millis(1400)), ..f });
     let margins = &r.timing.planning_margin_seconds;
     assert!(margins.len() >= 7, "{margins:?} ({:?})", r.events);
     let half = 0.5 * sc.actions.duration;

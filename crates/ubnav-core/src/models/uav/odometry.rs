@@ -88,10 +88,10 @@ impl Drift {
     pub(crate) fn initial(&self, heading: f64, origin: [f64; 2], rng: &mut Rng) -> Odometry {
         let velocity_bias = [self.velocity_bias_sd * rng::standard_normal(rng), self.velocity_bias_sd * rng::standard_normal(rng)];
         let heading_bias = (self.heading_bias_sd * rng::standard_normal(rng)) as f32;
-        let [dx, dy] = world(velocity_bias, heading.sin_cos(), self.hover_time);
         if let Some(sd) = self.navigation_sd {
             return Odometry { error: self.fix(Some(sd), rng), velocity_bias, heading_bias, since_fix: 0.0, fixed_at: origin };
         }
+        let [dx, dy] = world(velocity_bias, heading.sin_cos(), self.hover_time);
         let error = [dx + self.hover_sd * rng::standard_normal(rng), dy + self.hover_sd * rng::standard_normal(rng)];
         Odometry { error, velocity_bias, heading_bias, since_fix: self.hover_time as f32, fixed_at: origin }
     }
