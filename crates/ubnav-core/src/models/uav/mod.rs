@@ -388,13 +388,13 @@ impl UavModel {
     pub fn belief_around(&self, estimate: &UavState, targets: &[Vec3], n: usize, rng: &mut Rng) -> Result<ParticleBelief<UavState>, ModelError> {
         // With the vehicle's own navigation the estimate is its fix: the error is the fix's.
         let odometry_sd = self.sensing.odometry_sd();
-        let sd = match self.drift.as_ref().and_then(odometry::Drift::navigation_sd) {
-            Some(s) => [s, s, odometry_sd[2]],
-            None => odometry_sd,
+        let (sd, what) = match self.drift.as_ref().and_then(odometry::Drift::navigation_sd) {
+            Some(s) => ([s, s, odometry_sd[2]], "a UAV position around the estimate (sensors.position_sd)"),
+            None => (odometry_sd, "a UAV position around the estimate (observation.odometry_sd)"),
         };
         let mut particles = Vec::with_capacity(n);
         for _ in 0..n {
-            let position = self.sample_free("a UAV position around the estimate (observation.odometry_sd)", rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.in_region(p) && !self.collides(p))?;
+            let position = self.sample_free(what, rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.in_region(p) && !self.collides(p))?;
             let target = match targets.len() {
                 0 => self.sample_initial_state(rng)?.target,
                 k => targets[rng::index(rng, k)],

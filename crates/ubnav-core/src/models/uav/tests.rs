@@ -618,4 +618,9 @@ fn a_restarted_belief_with_position_fixes_has_the_fixes_spread() {
         assert!((mean - estimate.position[axis]).abs() < 0.005 && (sd / 0.05 - 1.0).abs() < 0.05, "axis {axis}: {mean} ± {sd}");
         assert!(belief.particles().iter().all(|s| (s.position[axis] + s.odometry.error[axis] - estimate.position[axis]).abs() < 1e-9));
     }
+    // An estimate inside B-pillar, 0.05 m being too little to leave it: the error names the
+    // field that set the spread.
+    let inside = UavState { position: [3.0, 2.4, 0.7], ..estimate };
+    let e = model.belief_around(&inside, &[], 10, &mut rng).unwrap_err().to_string();
+    assert!(e.contains("sensors.position_sd"), "{e}");
 }
