@@ -16,7 +16,7 @@ def test_default_tables_are_the_simulated_vehicles():
     scenario = ubnav.load_scenario("paper-five-obstacles")
     measured = identify(scenario)
     defaults = json.loads(scenario.to_json())["step_response"]
-    for loop in ("velocity", "heading", "altitude"):
+    for loop in ("velocity", "velocity_reversal", "heading", "altitude"):
         assert measured[loop] == pytest.approx(defaults[loop], abs=6e-4), loop
 
 

@@ -11,7 +11,7 @@ from ubnav import _core
 from ubnav._core import Scenario
 from ubnav.files import read_text
 
-LOOPS = ("velocity", "heading", "altitude")
+LOOPS = ("velocity", "velocity_reversal", "heading", "altitude")
 
 
 def read_log(path: Path) -> tuple[list[float], list[float], list[float]]:
@@ -32,8 +32,10 @@ def read_log(path: Path) -> tuple[list[float], list[float], list[float]]:
 
 
 def identify(scenario: Scenario, log: Path | None = None, loop: str | None = None) -> dict:
-    """The scenario's step-response tables: all three measured on the built-in simulator, or
-    the scenario's own with ``loop`` replaced by the response in ``log``."""
+    """The scenario's step-response tables: all four measured on the built-in simulator, or
+    the scenario's own with ``loop`` replaced by the response in ``log`` (for
+    ``velocity_reversal``, a log of a reversal: the reference from the largest speed to its
+    opposite)."""
     if log is None:
         return _core.identify_simulated(scenario)
     if loop not in LOOPS:
@@ -81,8 +83,12 @@ def _write_logs(directory: Path, logs: dict) -> None:
 
 def as_toml(tables: dict, noise: dict | None = None, heading_flown: bool = True, repeats: int = 1) -> str:
     row = lambda values: "[" + ", ".join(f"{v:.3f}" for v in values) + "]"  # noqa: E731
-    unflown = "# heading: the scenario's own table, not flown (no action turns the vehicle, so no mission steps this loop)\n"
-    body = "\n".join(("" if heading_flown or name != "heading" else unflown) + f"{name} = {row(tables[name])}" for name in LOOPS)
+    unflown = {
+        "heading": None if heading_flown else "# heading: the scenario's own table, not flown (no action turns the vehicle, so no mission steps this loop)\n",
+        # Only a vehicle's identification (noise measured) flies no reversal.
+        "velocity_reversal": None if noise is None else "# velocity_reversal: not flown (a reversal needs twice a step's room), the velocity step's response; fly one and read its log with --log FILE --loop velocity_reversal\n",
+    }
+    body = "\n".join((unflown.get(name) or "") + f"{name} = {row(tables[name])}" for name in LOOPS)
     rounds = f"# Each table flown is the mean of its loop's steps over {repeats} rounds of the manoeuvres.\n" if repeats > 1 else ""
     text = f"[step_response]\n{rounds}dt = {tables['dt']}\n{body}\n"
     if noise is not None:

@@ -84,8 +84,9 @@ fn finite_log(log: &[LogSample]) -> Result<(), String> {
 
 /// A step of `size` on `which` flown by the built-in simulator under the motion controller,
 /// without disturbances or sensor noise, logged at the runtime rate for `duration` after the
-/// step (plus a second of hover before it).
-pub fn simulate_step(scenario: &Scenario, which: Loop, size: f64, duration: f64) -> Result<Vec<LogSample>, DriverError> {
+/// step (plus a second before it, the reference held `from` off the hover: a velocity's
+/// reversal steps from a flight).
+pub fn simulate_step(scenario: &Scenario, which: Loop, from: f64, size: f64, duration: f64) -> Result<Vec<LogSample>, DriverError> {
     let mut quiet = scenario.clone();
     quiet.vehicle.disturbance_sd = 0.0;
     quiet.sensors = crate::scenario::Sensors::perfect();
@@ -100,17 +101,14 @@ pub fn simulate_step(scenario: &Scenario, which: Loop, size: f64, duration: f64)
     let mut controller = MotionController::new(&quiet.control);
     let dt = 1.0 / quiet.runtime.rate;
     let mut reference = Reference { forward_velocity: 0.0, lateral_velocity: 0.0, heading, altitude: start[2] };
+    shift(&mut reference, which, from);
     let mut readings = vehicle.tick(dt)?;
     let mut log = Vec::new();
     let pre = (1.0 / dt).round() as usize;
     let total = pre + (duration / dt).round() as usize + 1;
     for k in 0..total {
         if k == pre {
-            match which {
-                Loop::Velocity => reference.forward_velocity += size,
-                Loop::Heading => reference.heading += size,
-                Loop::Altitude => reference.altitude += size,
-            }
+            shift(&mut reference, which, size);
         }
         let m = Measured { forward_velocity: readings.forward_velocity, lateral_velocity: readings.lateral_velocity, heading: readings.heading, altitude: readings.altitude };
         let (r, y) = match which {
@@ -123,6 +121,15 @@ pub fn simulate_step(scenario: &Scenario, which: Loop, size: f64, duration: f64)
         readings = vehicle.tick(dt)?;
     }
     Ok(log)
+}
+
+/// `reference` with `which`'s value moved by `by`.
+fn shift(reference: &mut Reference, which: Loop, by: f64) {
+    match which {
+        Loop::Velocity => reference.forward_velocity += by,
+        Loop::Heading => reference.heading += by,
+        Loop::Altitude => reference.altitude += by,
+    }
 }
 
 /// The sizes of the identification steps, Table 1's: the largest forward and lateral speeds
@@ -149,17 +156,25 @@ impl StepSizes {
     }
 }
 
-/// The three tables of the scenario's vehicle and controllers, on the scenario's `dt`: steps of
-/// Table 1's sizes (the largest forward speed, a 30° turn, the largest climb).
+/// The four tables of the scenario's vehicle and controllers, on the scenario's `dt`: steps of
+/// Table 1's sizes (the largest forward speed, a 30° turn, the largest climb) and the reversal
+/// from the largest horizontal speed to its opposite.
 pub fn identify_simulated(scenario: &Scenario) -> Result<StepResponse, String> {
     let dt = scenario.step_response.dt;
     let duration = scenario.actions.duration;
     let sizes = StepSizes::of(scenario)?;
-    let table = |which: Loop, size: f64| -> Result<Vec<f64>, String> {
-        let log = simulate_step(scenario, which, size, duration).map_err(|e| e.to_string())?;
+    let table = |which: Loop, from: f64, size: f64| -> Result<Vec<f64>, String> {
+        let log = simulate_step(scenario, which, from, size, duration).map_err(|e| e.to_string())?;
         response_from_log(&log, dt, duration)
     };
-    Ok(StepResponse { dt, velocity: table(Loop::Velocity, sizes.forward)?, heading: table(Loop::Heading, sizes.heading)?, altitude: table(Loop::Altitude, sizes.climb)? })
+    let speed = sizes.forward.max(sizes.lateral);
+    Ok(StepResponse {
+        dt,
+        velocity: table(Loop::Velocity, 0.0, sizes.forward)?,
+        velocity_reversal: table(Loop::Velocity, speed, -2.0 * speed)?,
+        heading: table(Loop::Heading, 0.0, sizes.heading)?,
+        altitude: table(Loop::Altitude, 0.0, sizes.climb)?,
+    })
 }
 
 /// The mean of several normalised responses of one loop (steps both ways, forward and
@@ -235,13 +250,17 @@ mod tests {
     fn the_simulated_loops_settle_within_the_action() {
         let sc = Scenario::from_toml(builtin("paper-five-obstacles").unwrap(), "five").unwrap();
         let tables = identify_simulated(&sc).unwrap();
-        for (name, t) in [("velocity", &tables.velocity), ("heading", &tables.heading), ("altitude", &tables.altitude)] {
+        for (name, t) in [("velocity", &tables.velocity), ("velocity_reversal", &tables.velocity_reversal), ("heading", &tables.heading), ("altitude", &tables.altitude)] {
             assert_eq!(t.len(), 11, "{name}");
             assert_eq!(t[0], 0.0);
             // Figure 2: steady state within 1 s — within 2% of the reference at the action's end.
             assert!((t[10] - 1.0).abs() < 0.02, "{name}: {t:?}");
             assert!(t.iter().all(|v| *v < 1.1), "{name} overshoots by less than 10%: {t:?}");
         }
+        // A reversal from 0.6 m/s, a step of 1.2 m/s, meets the 12° tilt limit (2.1 m/s²): over
+        // the action it flies more than 0.1 m short of the unit step's response.
+        let lag: f64 = (0..10).map(|k| tables.velocity[k] + tables.velocity[k + 1] - tables.velocity_reversal[k] - tables.velocity_reversal[k + 1]).sum::<f64>() * 0.5 * 0.1 * 1.2;
+        assert!(lag > 0.1, "{lag}: {:?} against {:?}", tables.velocity_reversal, tables.velocity);
         // The tables validate as a scenario's own.
         let mut identified = sc.clone();
         identified.step_response = tables;

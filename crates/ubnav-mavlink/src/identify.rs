@@ -211,7 +211,12 @@ fn fly_steps(driver: &mut MavlinkDriver, scenario: &Scenario, rounds: &[(String,
         })
     };
     let heading = || if turns { of(Loop::Heading) } else { Ok(scenario.step_response.heading.clone()) };
-    let step_response = (|| Ok(StepResponse { dt, velocity: of(Loop::Velocity)?, heading: heading()?, altitude: of(Loop::Altitude)? }))();
+    // No reversal is flown (it needs twice a step's room): the vehicle's own step response is
+    // the better guess for it than another vehicle's reversal.
+    let step_response = (|| {
+        let velocity = of(Loop::Velocity)?;
+        Ok(StepResponse { dt, velocity_reversal: velocity.clone(), velocity, heading: heading()?, altitude: of(Loop::Altitude)? })
+    })();
     Ok(Identified { step_response, heading_flown: turns, noise, logs: std::mem::take(logs), unrested })
 }
 

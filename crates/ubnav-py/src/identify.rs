@@ -13,7 +13,8 @@ use crate::scenario::PyScenario;
 use crate::vehicle::PyMissionAbort;
 
 /// The scenario's `[step_response]` tables measured on the built-in simulator with its
-/// `[vehicle]` and `[control]` values: a dict with dt, velocity, heading and altitude.
+/// `[vehicle]` and `[control]` values: a dict with dt, velocity, velocity_reversal, heading and
+/// altitude.
 #[pyfunction]
 pub fn identify_simulated(py: Python<'_>, scenario: &PyScenario) -> PyResult<Py<PyAny>> {
     let sc = &scenario.inner;
@@ -21,6 +22,7 @@ pub fn identify_simulated(py: Python<'_>, scenario: &PyScenario) -> PyResult<Py<
     let d = PyDict::new(py);
     d.set_item("dt", tables.dt)?;
     d.set_item("velocity", tables.velocity)?;
+    d.set_item("velocity_reversal", tables.velocity_reversal)?;
     d.set_item("heading", tables.heading)?;
     d.set_item("altitude", tables.altitude)?;
     Ok(d.into_any().unbind())
@@ -42,7 +44,8 @@ pub fn response_from_log(time: Vec<f64>, reference: Vec<f64>, measured: Vec<f64>
 
 /// Flies the step-response manoeuvres on the MAVLink vehicle at `connection` (take-off, a
 /// hover, velocity steps forward, backward, left and right, a turn each way, a climb and a
-/// descent, landing) and returns a dict: `step_response` (dt, velocity, heading, altitude; None
+/// descent, landing) and returns a dict: `step_response` (dt, velocity, velocity_reversal (the
+/// velocity step's: no reversal is flown), heading, altitude; None
 /// with the reason in `problem` when a loop does not settle within an action),
 /// `noise` (velocity_sd, heading_sd_deg, altitude_sd, samples: the spread of the readings in
 /// the hover), `heading_identified` (false when no action turns the vehicle: the heading table is
@@ -77,6 +80,7 @@ pub fn identify_vehicle(py: Python<'_>, scenario: &PyScenario, connection: &str,
             let tables = PyDict::new(py);
             tables.set_item("dt", sr.dt)?;
             tables.set_item("velocity", sr.velocity.clone())?;
+            tables.set_item("velocity_reversal", sr.velocity_reversal.clone())?;
             tables.set_item("heading", sr.heading.clone())?;
             tables.set_item("altitude", sr.altitude.clone())?;
             d.set_item("step_response", tables)?;

@@ -187,6 +187,16 @@ pub fn belief_after_missed_fix(model: &UavModel, belief: &ParticleBelief<UavStat
     belief.filter_by_rejection(successor, observation, target, max_attempts, rng)
 }
 
+/// The drift model's belief placed by the position `estimate` the dead reckoning reports, or
+/// with `rng` the one the observation module predicted for an action's end
+/// ([`UavModel::placed_at_estimate`]): the particles that can be placed so. `None` where the
+/// model places no belief so (the paper's model, the vehicle's own position fixes) or no
+/// particle can be placed (the estimate inside an obstacle for every error the belief holds).
+pub fn belief_at_estimate(model: &UavModel, belief: &ParticleBelief<UavState>, estimate: [f64; 2], mut rng: Option<&mut Rng>) -> Option<ParticleBelief<UavState>> {
+    let placed: Vec<UavState> = belief.particles().iter().filter_map(|s| model.placed_at_estimate(s, estimate, rng.as_deref_mut())).collect();
+    (!placed.is_empty()).then(|| ParticleBelief::new(placed))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -43,7 +43,7 @@ use crate::error::ModelError;
 use crate::control::{Measured, MotionController};
 use crate::geometry::{Aabb, Vec3};
 use crate::models::uav::{UavModel, UavObservation, UavState};
-use crate::observation::{Estimate, ObservationModule, belief_after_fix, belief_after_missed_fix, belief_after_position_fix};
+use crate::observation::{Estimate, ObservationModule, belief_after_fix, belief_after_missed_fix, belief_after_position_fix, belief_at_estimate};
 use crate::pomdp::{ActionId, Pomdp};
 use crate::rng;
 use crate::scenario::{Change, Scenario, ScheduledChange};
@@ -229,6 +229,7 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         let mut changes: Vec<&ScheduledChange> = self.scenario.changes.iter().collect();
         changes.sort_by(|a, b| a.time.total_cmp(&b.time));
         let mut changes = changes.into_iter().peekable();
+        let mut held_from: Option<Estimate> = None;
         while self.ended.is_none() {
             // Scheduled changes of the environment happen between actions, in the world and in
             // the planner's model alike; the solver meets them in the planning job of the action
@@ -242,6 +243,11 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
                 let at = self.flight_time();
                 self.hook.world_changed(&mut self.record, at, &c.change);
                 changed.push(&c.change);
+            }
+            if let Some(from) = held_from.take()
+                && pending.is_ok()
+            {
+                follow_hold(&self.model, solver, &from, &self.observer.estimate())?;
             }
             let (action, plan, restart) = match pending {
                 Ok((plan, update)) => {
@@ -280,28 +286,33 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
             let missed = untaken.filter(|_| self.observer.fix_read().is_none());
             let fixes_before = self.observer.fixes();
             let (model, mut fix_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 4), k as u64)));
+            // The belief at the action's end is placed by the estimate predicted for it.
+            let (placer, mut place_rng) = (Arc::clone(&self.model), rng::seeded(derive_seed(derive_seed(self.seed, 5), k as u64)));
+            let end = predicted.map(|p| [p.position[0], p.position[1]]);
+            let place = move |b: &ParticleBelief<UavState>| end.and_then(|at| belief_at_estimate(&placer, b, at, Some(&mut place_rng)));
             // A step cut short by an error is recorded too: the record must say what flew last.
             let executed = match (action, observation, fix, position, missed) {
                 (Some(a), Some(o), Some(fix), _, _) => {
                     let solver = &mut *solver;
                     let filter = move |b: &_, n, attempts| belief_after_fix(&model, b, a, &o, &fix, n, attempts, &mut fix_rng);
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, place, budget, stop))
                 }
                 (Some(a), Some(o), None, Some(fix), _) => {
                     let solver = &mut *solver;
                     let filter = move |b: &_, n, attempts| belief_after_position_fix(&model, b, a, &o, &fix, n, attempts, &mut fix_rng);
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, place, budget, stop))
                 }
                 (Some(a), Some(o), None, None, Some((fix, since))) => {
                     let (solver, at) = (&mut *solver, [estimate[0], estimate[1]]);
                     let filter = move |b: &_, n, attempts| belief_after_missed_fix(&model, b, a, &o, (&fix, since), at, n, attempts, &mut fix_rng);
-                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, budget, stop))
+                    self.execute(ticks_per_action, move |stop| follow_fix_and_plan(solver, filter, place, budget, stop))
                 }
-                (Some(a), Some(o), None, None, None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, budget, stop)),
+                (Some(a), Some(o), None, None, None) => self.execute(ticks_per_action, |stop| follow_and_plan(solver, a, &o, place, budget, stop)),
                 _ => {
                     // No action to follow: after a failure, restart the belief around the
                     // current estimate; after a change, keep it. Plan while holding position.
                     let estimate = self.observer.estimate();
+                    held_from = Some(estimate);
                     let restarted = if restart { restart_belief(&self.model, solver, &estimate, &mut rng) } else { Ok(()) };
                     let solver = &mut *solver;
                     self.execute(ticks_per_action, move |stop| {
@@ -565,10 +576,30 @@ fn unix_now_ns() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64)
 }
 
-/// The planner's job while an action executes: follow the predicted observation, then plan.
-fn follow_and_plan<S: OnlineSolver>(solver: &mut S, action: ActionId, observation: &<S::Model as Pomdp>::Observation, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult {
+/// The planner's job while an action executes: follow the predicted observation, refine the
+/// belief by `place` (see [`belief_at_estimate`]), then plan.
+fn follow_and_plan<S, P>(solver: &mut S, action: ActionId, observation: &<S::Model as Pomdp>::Observation, place: P, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult
+where
+    S: OnlineSolver,
+    S::Model: Pomdp<State = UavState>,
+    P: FnOnce(&ParticleBelief<UavState>) -> Option<ParticleBelief<UavState>>,
+{
     let update = solver.update(action, observation)?;
+    refine_by(solver, place)?;
     Ok((plan_by(solver, budget, stop)?, Some(update)))
+}
+
+/// The solver's belief refined by `place`, where it places one.
+fn refine_by<S, P>(solver: &mut S, place: P) -> Result<(), SolverError>
+where
+    S: OnlineSolver,
+    S::Model: Pomdp<State = UavState>,
+    P: FnOnce(&ParticleBelief<UavState>) -> Option<ParticleBelief<UavState>>,
+{
+    match place(solver.belief()) {
+        Some(placed) => solver.refine_belief(placed),
+        None => Ok(()),
+    }
 }
 
 /// How many model steps a particle of the belief after a camera's fix may take, as the
@@ -577,16 +608,18 @@ const FIX_ATTEMPTS_PER_PARTICLE: usize = 100;
 
 /// [`follow_and_plan`] after a camera's fix: `filter` gives the belief after it from the
 /// solver's, as many particles as before within as many model steps per particle as
-/// [`FIX_ATTEMPTS_PER_PARTICLE`]; it becomes the solver's (its tree starts afresh), then it plans.
-fn follow_fix_and_plan<S, F>(solver: &mut S, filter: F, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult
+/// [`FIX_ATTEMPTS_PER_PARTICLE`]; placed by `place`, it becomes the solver's (its tree starts
+/// afresh), then it plans.
+fn follow_fix_and_plan<S, F, P>(solver: &mut S, filter: F, place: P, budget: Option<Budget>, stop: Option<Instant>) -> PlannerResult
 where
     S: OnlineSolver,
     S::Model: Pomdp<State = UavState>,
     F: FnOnce(&ParticleBelief<UavState>, usize, usize) -> Result<(ParticleBelief<UavState>, UpdateStats), ModelError>,
+    P: FnOnce(&ParticleBelief<UavState>) -> Option<ParticleBelief<UavState>>,
 {
     let n = solver.belief().len().max(1);
     let (belief, stats) = filter(solver.belief(), n, n * FIX_ATTEMPTS_PER_PARTICLE)?;
-    solver.reset(belief)?;
+    solver.reset(place(&belief).unwrap_or(belief))?;
     let update = UpdateReport { rejection: stats.accepted, particles: stats.accepted, ..UpdateReport::default() };
     Ok((plan_by(solver, budget, stop)?, Some(update)))
 }
@@ -633,9 +666,37 @@ where
     if drift == [0.0; 2] {
         return Ok(());
     }
-    let moved = |s: &UavState| UavState { position: [s.position[0] + drift[0], s.position[1] + drift[1], s.position[2]], ..*s };
-    let belief = ParticleBelief::new(solver.belief().particles().iter().map(moved).collect());
+    let belief = moved_by(solver.belief(), drift, None);
     solver.reset(belief)
+}
+
+/// After a hold (no action flown for an action's time: a silent link, a change of the
+/// environment, a restarted belief; the vehicle may have held from inside the action before),
+/// the belief the hold kept follows the vehicle to where the estimate is at its end, `to`
+/// (placed by it, [`belief_at_estimate`]; under the paper's model moved as the estimate moved
+/// from `from`), at `to`'s velocities: the vehicle has stopped. The search is kept (ABT's
+/// revision of a change lives in it); the next action's observation is then met by particles
+/// that fly from where the vehicle holds, as it does.
+fn follow_hold<S>(model: &UavModel, solver: &mut S, from: &Estimate, to: &Estimate) -> Result<(), SolverError>
+where
+    S: OnlineSolver,
+    S::Model: Pomdp<State = UavState>,
+{
+    let velocities = Some((to.forward_velocity, to.lateral_velocity));
+    let belief = match belief_at_estimate(model, solver.belief(), [to.position[0], to.position[1]], None) {
+        Some(placed) => moved_by(&placed, [0.0; 2], velocities),
+        None => moved_by(solver.belief(), [to.position[0] - from.position[0], to.position[1] - from.position[1]], velocities),
+    };
+    solver.refine_belief(belief)
+}
+
+/// `belief` moved horizontally by `by`, at `velocities` (forward, lateral) where given.
+fn moved_by(belief: &ParticleBelief<UavState>, by: [f64; 2], velocities: Option<(f64, f64)>) -> ParticleBelief<UavState> {
+    let moved = |s: &UavState| {
+        let (forward_velocity, lateral_velocity) = velocities.unwrap_or((s.forward_velocity, s.lateral_velocity));
+        UavState { position: [s.position[0] + by[0], s.position[1] + by[1], s.position[2]], forward_velocity, lateral_velocity, ..*s }
+    };
+    ParticleBelief::new(belief.particles().iter().map(moved).collect())
 }
 
 #[cfg(test)]

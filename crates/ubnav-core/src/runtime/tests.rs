@@ -143,6 +143,9 @@ impl<S: OnlineSolver> OnlineSolver for Faulty<S> {
     fn reset(&mut self, belief: ParticleBelief<<S::Model as Pomdp>::State>) -> Result<(), SolverError> {
         self.inner.reset(belief)
     }
+    fn refine_belief(&mut self, belief: ParticleBelief<<S::Model as Pomdp>::State>) -> Result<(), SolverError> {
+        self.inner.refine_belief(belief)
+    }
     fn belief(&self) -> &ParticleBelief<<S::Model as Pomdp>::State> {
         self.inner.belief()
     }
@@ -744,4 +747,26 @@ fn the_belief_follows_every_flight_that_read_a_tag() {
         let u = followed.update.unwrap_or_else(|| panic!("step {}: no update", j + 2));
         assert!(!u.node_in_tree && u.reused == 0 && u.rejection == u.particles, "the fixes of action {j} not followed: {u:?}");
     }
+}
+
+/// The belief the planner plans from holds the truth as a consistent filter does, in missions
+/// that read tags and reverse: 16 flights of `paper-four-obstacles-tags` at a 0.01 m/s bias.
+/// Placed at the predicted estimate with the prediction's measured error, the truth lies inside
+/// its 95% region on 85–99% of the steps and the mean NEES is near 2 (1.91 here; with the
+/// former 0.04 m prediction noise, 1.11 and 100%; with reversals flown by the unit step's
+/// response, 4.7).
+#[test]
+fn missions_plan_from_a_consistent_belief() {
+    let mut sc = scenario("paper-four-obstacles-tags");
+    sc.sensors.velocity_bias_sd = 0.01;
+    let (mut steps, mut inside, mut nees) = (0.0, 0.0, 0.0);
+    for seed in 0..16 {
+        let r = simulate(&sc, sc.target.locations[0], &lockstep(seed, 1500)).unwrap();
+        let n = r.records.iter().filter(|s| s.consistency.is_some()).count() as f64;
+        steps += n;
+        inside += n * r.belief_coverage_95.unwrap();
+        nees += n * r.belief_nees_mean.unwrap();
+    }
+    let (coverage, nees) = (inside / steps, nees / steps);
+    assert!((0.85..=0.99).contains(&coverage) && (1.7..=2.6).contains(&nees), "coverage {coverage}, NEES {nees} over {steps} steps");
 }

@@ -176,7 +176,11 @@ pub struct Motion {
 #[serde(deny_unknown_fields)]
 pub struct StepResponse {
     pub dt: f64,
+    /// The velocity loops' response to a step of the actions' largest speed (or smaller).
     pub velocity: Vec<f64>,
+    /// Their response to a step of twice that, a reversal: slower where the tilt limit binds.
+    /// Steps in between blend the two tables by their size.
+    pub velocity_reversal: Vec<f64>,
     pub heading: Vec<f64>,
     pub altitude: Vec<f64>,
 }

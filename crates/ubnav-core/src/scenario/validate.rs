@@ -600,7 +600,7 @@ fn step_response(s: &Scenario) -> Check {
     let Some(n) = validate_step_intervals(s.actions.duration, sr.dt) else {
         return fail("step_response.dt", format!("must divide the action duration {} s into whole steps, got {}", s.actions.duration, sr.dt));
     };
-    for (key, table) in [("velocity", &sr.velocity), ("heading", &sr.heading), ("altitude", &sr.altitude)] {
+    for (key, table) in [("velocity", &sr.velocity), ("velocity_reversal", &sr.velocity_reversal), ("heading", &sr.heading), ("altitude", &sr.altitude)] {
         let field = format!("step_response.{key}");
         if table.len() != n + 1 {
             return fail(field, format!("must have {} values (one every dt = {} s from 0 to the action duration {} s), got {}", n + 1, sr.dt, s.actions.duration, table.len()));

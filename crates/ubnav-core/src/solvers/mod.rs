@@ -49,6 +49,10 @@ pub trait OnlineSolver {
     /// Forgets the search and restarts from `belief`.
     fn reset(&mut self, belief: ParticleBelief<<Self::Model as Pomdp>::State>) -> Result<(), SolverError>;
 
+    /// The root's particles become `belief`, the search kept: the same belief refined by what
+    /// the observations the search branches on do not carry.
+    fn refine_belief(&mut self, belief: ParticleBelief<<Self::Model as Pomdp>::State>) -> Result<(), SolverError>;
+
     /// The particles of the current root.
     fn belief(&self) -> &ParticleBelief<<Self::Model as Pomdp>::State>;
 

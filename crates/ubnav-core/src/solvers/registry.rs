@@ -209,6 +209,10 @@ macro_rules! online_solver {
                 $dispatch!(self, s => s.reset(belief))
             }
 
+            fn refine_belief(&mut self, belief: ParticleBelief<M::State>) -> Result<(), SolverError> {
+                $dispatch!(self, s => s.refine_belief(belief))
+            }
+
             fn belief(&self) -> &ParticleBelief<M::State> {
                 $dispatch!(self, s => s.belief())
             }

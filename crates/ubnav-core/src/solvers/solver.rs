@@ -167,6 +167,14 @@ impl<M: Pomdp, K: Search> Solver<M, K> {
         Ok(())
     }
 
+    /// The root's particles become `belief`, the trees kept (episodes start from the root's
+    /// particles, so the search goes on from them).
+    pub fn refine_belief(&mut self, belief: ParticleBelief<M::State>) -> Result<(), SolverError> {
+        search::require_particles(&belief, "the refined belief")?;
+        self.belief = belief;
+        Ok(())
+    }
+
     /// Episodes through the current root over all threads (what it accumulated so far).
     pub fn root_visits(&self) -> u64 {
         self.trees.iter().map(SearchTree::root_visits).sum()

@@ -150,8 +150,9 @@ impl UavModel {
     /// Bounds on the distance one action can fly from any state: horizontal and vertical.
     pub fn reach(&self) -> (f64, f64) {
         let sr = &self.scenario.step_response;
-        let f = *sr.velocity.last().unwrap_or(&1.0);
-        let (a, b) = ((1.0 - f).abs(), f.abs());
+        // Over both velocity responses (a step's is a blend of them).
+        let finals = [&sr.velocity, &sr.velocity_reversal].map(|t| *t.last().unwrap_or(&1.0));
+        let (a, b) = finals.iter().fold((0.0, 0.0), |(a, b): (f64, f64), f| (a.max((1.0 - f).abs()), b.max(f.abs())));
         let commands = &self.scenario.actions.list;
         // Settled velocities satisfy |v'| ≤ a|v| + b·v_cmd, so |v| ≤ b·v_cmd / (1 − a) per axis.
         let settled = |speed: fn(&scenario::ActionSpec) -> f64| {

@@ -7,6 +7,10 @@
 //! deviation σ_a, drawn once per action from N(0, sd) restricted to (−limit, limit). When the
 //! command does not change, the responses act on a zero difference and Equation (2) is recovered
 //! exactly. The flight stops at the first interval end that collides or leaves the region.
+//!
+//! A velocity step larger than the actions' largest speed (a reversal, at most twice it) meets
+//! the vehicle's tilt limit: its response `r_v` is the scenario's reversal table blended with
+//! the unit step's by the step's size, per axis.
 
 use crate::geometry::{Aabb, Vec3, greater, lesser, wrap_angle};
 use crate::pomdp::ActionId;
@@ -49,31 +53,23 @@ pub(crate) struct Dynamics {
     commands: Vec<Command>,
     duration: f64,
     dt: f64,
-    /// Interval means of the velocity and heading responses, `(r[k] + r[k+1]) / 2`.
-    velocity_mid: Vec<f64>,
+    /// The velocity response to a step of up to `reversal_from` (m/s), and to a step of twice
+    /// that (a reversal); steps in between blend them ([`blend`]).
+    velocity: VelocityResponse,
+    reversal: VelocityResponse,
+    reversal_from: f64,
+    per_reversal_from: f64,
+    /// Interval means of the heading response, `(r[k] + r[k+1]) / 2`.
     heading_mid: Vec<f64>,
     /// Altitude response at the end of each interval, `r_z[k+1]`.
     altitude_end: Vec<f64>,
-    /// Velocity and heading responses at the end of each interval, `r[k+1]`.
-    velocity_end: Vec<f64>,
+    /// Heading response at the end of each interval, `r[k+1]`.
     heading_end: Vec<f64>,
-    velocity_final: f64,
     heading_final: f64,
-    /// Taylor coefficients `(−1)^⌊n/2⌋ Σ_k w_k (h_k − h_final)^n / n!` (h: heading means; w: 1 or
-    /// the velocity means m) for the closed-form displacement of [`Dynamics::displacement`].
+    /// Taylor coefficients `(−1)^⌊n/2⌋ Σ_k (h_k − h_final)^n / n!` (h: heading means) for the
+    /// closed-form displacement of [`Dynamics::displacement`].
     heading_moments: [f64; MOMENTS],
-    weighted_moments: [f64; MOMENTS],
-    /// The velocity interval means in ascending order and their prefix sums (from 0), for the
-    /// closed-form path length of [`Dynamics::abs_sum`].
-    velocity_mid_sorted: Vec<f64>,
-    velocity_mid_prefix: Vec<f64>,
-    /// The number of intervals and the sum of the velocity interval means.
-    intervals: f64,
-    velocity_mid_total: f64,
-    /// Bounds of the responses, for the swept volume of an action.
-    velocity_mid_low: f64,
-    velocity_mid_high: f64,
-    /// The largest `max(|m|, |1 − m|)` over the velocity interval means `m`.
+    /// The largest `max(|m|, |1 − m|)` over the velocity interval means `m` of both responses.
     velocity_mid_spread: f64,
     altitude_low: f64,
     altitude_high: f64,
@@ -90,39 +86,125 @@ const MOMENTS: usize = 10;
 /// At most this many obstacles are pre-selected per action; beyond it every obstacle is checked.
 const NEARBY_CAPACITY: usize = 8;
 
+/// The interval means `(r[k] + r[k+1]) / 2` of a response table of `n` intervals.
+fn interval_means(table: &[f64], n: usize) -> Vec<f64> {
+    (0..n).map(|k| 0.5 * (table[k] + table[k + 1])).collect()
+}
+
+/// Taylor coefficients `(−1)^⌊j/2⌋ Σ_k w_k (h_k − h_final)^j / j!` of the heading means `h`.
+fn moments(heading_mid: &[f64], heading_final: f64, weight: impl Fn(usize) -> f64) -> [f64; MOMENTS] {
+    let mut factorial = 1.0;
+    std::array::from_fn(|j| {
+        factorial *= j.max(1) as f64;
+        let sign = if j % 4 < 2 { 1.0 } else { -1.0 };
+        sign / factorial * (0..heading_mid.len()).map(|k| weight(k) * (heading_mid[k] - heading_final).powi(j as i32)).sum::<f64>()
+    })
+}
+
+/// One velocity step response and what the closed forms need of it.
+#[derive(Debug, Clone)]
+struct VelocityResponse {
+    /// Interval means `m_k`, values at the interval ends `r[k+1]`, and the final value.
+    mid: Vec<f64>,
+    end: Vec<f64>,
+    last: f64,
+    /// [`moments`] weighted by the means, for [`Dynamics::displacement`].
+    moments: [f64; MOMENTS],
+    /// The means in ascending order and their prefix sums (from 0), for [`Self::abs_sum`].
+    sorted: Vec<f64>,
+    prefix: Vec<f64>,
+    total: f64,
+    /// The number of intervals.
+    count: f64,
+    /// The lowest and highest mean, for the swept volume of an action.
+    low: f64,
+    high: f64,
+}
+
+impl VelocityResponse {
+    fn new(table: &[f64], n: usize, heading_mid: &[f64], heading_final: f64) -> Self {
+        let mid = interval_means(table, n);
+        let mut sorted = mid.clone();
+        sorted.sort_by(f64::total_cmp);
+        let prefix: Vec<f64> = std::iter::once(0.0)
+            .chain(sorted.iter().scan(0.0, |sum, m| {
+                *sum += m;
+                Some(*sum)
+            }))
+            .collect();
+        Self {
+            moments: moments(heading_mid, heading_final, |k| mid[k]),
+            end: table[1..].to_vec(),
+            last: table[n],
+            total: prefix[n],
+            count: n as f64,
+            low: sorted[0],
+            high: sorted[n - 1],
+            sorted,
+            prefix,
+            mid,
+        }
+    }
+
+    /// `Σ_k |a + b·m_k|` over the interval means `m_k`, without a pass over them: along the
+    /// sorted means the terms are monotone, so they change sign at most once and each side
+    /// sums to `a·count + b·(sum of its means)`.
+    #[inline]
+    fn abs_sum(&self, a: f64, b: f64) -> f64 {
+        let first_negative = a + b * self.low < 0.0;
+        if first_negative == (a + b * self.high < 0.0) {
+            return (a * self.count + b * self.total).abs();
+        }
+        self.abs_sum_across_sign_change(a, b, first_negative)
+    }
+
+    /// [`Self::abs_sum`] when `a + b·m` changes sign between the lowest and highest mean.
+    fn abs_sum_across_sign_change(&self, a: f64, b: f64, first_negative: bool) -> f64 {
+        // The means on the first side are a prefix (rounding keeps `a + b·m` monotone in m), so
+        // counting them finds where the sign changes. Counted rather than binary-searched: the
+        // search's probes form a chain of dependent loads and compares, the count's comparisons
+        // are independent and overlap.
+        let j = self.sorted.iter().filter(|&&m| (a + b * m < 0.0) == first_negative).count();
+        let head = self.prefix[j];
+        // (Counts as u32: converting a usize to f64 takes a dozen instructions on x86-64.)
+        let j = j as u32 as f64;
+        (a * j + b * head).abs() + (a * (self.count - j) + b * (self.total - head)).abs()
+    }
+}
+
+/// How far a velocity step of `dv` is from the unit step's response towards the reversal's:
+/// 0 up to `from` (the actions' largest speed), 1 from twice it; `per_from` is `1 / from`.
+#[inline]
+fn blend(dv: f64, from: f64, per_from: f64) -> f64 {
+    // Compared, not clamped: with no horizontal action (from = 0) a zero step stays 0, not NaN.
+    let size = dv.abs();
+    if size <= from { 0.0 } else { lesser((size - from) * per_from, 1.0) }
+}
+
+/// `a` blended towards `b` by `w`.
+#[inline]
+fn towards(a: f64, b: f64, w: f64) -> f64 {
+    a + w * (b - a)
+}
+
 impl Dynamics {
     pub(crate) fn new(s: &Scenario) -> Self {
         let sr = &s.step_response;
         let n = validate_step_intervals(s.actions.duration, sr.dt).expect("validated scenario");
-        let mids = |t: &[f64]| (0..n).map(|k| 0.5 * (t[k] + t[k + 1])).collect::<Vec<f64>>();
-        let fold = |t: &[f64], f: fn(f64, f64) -> f64, init: f64| t.iter().copied().fold(init, f);
-        let (velocity_mid, heading_mid) = (mids(&sr.velocity), mids(&sr.heading));
+        let heading_mid = interval_means(&sr.heading, n);
         let heading_final = sr.heading[n];
-        let moments = |weight: &dyn Fn(usize) -> f64| -> [f64; MOMENTS] {
-            let mut factorial = 1.0;
-            std::array::from_fn(|j| {
-                factorial *= j.max(1) as f64;
-                let sign = if j % 4 < 2 { 1.0 } else { -1.0 };
-                sign / factorial * (0..n).map(|k| weight(k) * (heading_mid[k] - heading_final).powi(j as i32)).sum::<f64>()
-            })
-        };
-        let mut velocity_mid_sorted = velocity_mid.clone();
-        velocity_mid_sorted.sort_by(f64::total_cmp);
-        let velocity_mid_prefix: Vec<f64> = std::iter::once(0.0).chain(velocity_mid_sorted.iter().scan(0.0, |sum, m| {
-            *sum += m;
-            Some(*sum)
-        }))
-        .collect();
+        let velocity = VelocityResponse::new(&sr.velocity, n, &heading_mid, heading_final);
+        let reversal = VelocityResponse::new(&sr.velocity_reversal, n, &heading_mid, heading_final);
+        let spread = |r: &VelocityResponse| r.mid.iter().map(|m| m.abs().max((1.0 - m).abs())).fold(0.0, f64::max);
+        let fold = |t: &[f64], f: fn(f64, f64) -> f64, init: f64| t.iter().copied().fold(init, f);
+        let reversal_from = s.actions.list.iter().map(|a| a.forward.abs().max(a.lateral.abs())).fold(0.0, f64::max);
         Self {
-            intervals: n as f64,
-            velocity_mid_total: velocity_mid_prefix[n],
-            velocity_mid_sorted,
-            velocity_mid_prefix,
-            heading_moments: moments(&|_| 1.0),
-            weighted_moments: moments(&|k| velocity_mid[k]),
-            velocity_mid_low: fold(&velocity_mid, f64::min, f64::INFINITY),
-            velocity_mid_high: fold(&velocity_mid, f64::max, f64::NEG_INFINITY),
-            velocity_mid_spread: velocity_mid.iter().map(|m| m.abs().max((1.0 - m).abs())).fold(0.0, f64::max),
+            heading_moments: moments(&heading_mid, heading_final, |_| 1.0),
+            velocity_mid_spread: spread(&velocity).max(spread(&reversal)),
+            reversal_from,
+            per_reversal_from: 1.0 / reversal_from,
+            velocity,
+            reversal,
             commands: s
                 .actions
                 .list
@@ -134,12 +216,9 @@ impl Dynamics {
                 .collect(),
             duration: s.actions.duration,
             dt: sr.dt,
-            velocity_mid,
             heading_mid,
             altitude_end: sr.altitude[1..].to_vec(),
-            velocity_end: sr.velocity[1..].to_vec(),
             heading_end: sr.heading[1..].to_vec(),
-            velocity_final: sr.velocity[n],
             heading_final,
             altitude_low: fold(&sr.altitude, f64::min, 0.0),
             altitude_high: fold(&sr.altitude, f64::max, 0.0),
@@ -183,34 +262,37 @@ impl Dynamics {
         (lesser(lesser(a, b), z), greater(greater(a, b), z))
     }
 
+    /// The blends ([`blend`]) of velocity steps forward and sideways.
+    #[inline]
+    fn blends(&self, dvf: f64, dvl: f64) -> (f64, f64) {
+        (blend(dvf, self.reversal_from, self.per_reversal_from), blend(dvl, self.reversal_from, self.per_reversal_from))
+    }
+
     /// A bound on the horizontal path length over the action, `Σ_k (|V_f,k| + |V_l,k|)·dt`.
     #[inline]
     pub(crate) fn path_length_bound(&self, vf0: f64, dvf: f64, vl0: f64, dvl: f64) -> f64 {
-        (self.abs_sum(vf0, dvf) + self.abs_sum(vl0, dvl)) * self.dt
+        self.blended_path_length_bound(vf0, dvf, vl0, dvl, self.blends(dvf, dvl))
     }
 
-    /// `Σ_k |a + b·m_k|` over the velocity interval means `m_k`, without a pass over them: along
-    /// the sorted means the terms are monotone, so they change sign at most once and each side
-    /// sums to `a·count + b·(sum of its means)`.
+    /// [`Self::path_length_bound`] with the steps' blends known.
     #[inline]
-    fn abs_sum(&self, a: f64, b: f64) -> f64 {
-        let first_negative = a + b * self.velocity_mid_low < 0.0;
-        if first_negative == (a + b * self.velocity_mid_high < 0.0) {
-            return (a * self.intervals + b * self.velocity_mid_total).abs();
-        }
-        self.abs_sum_across_sign_change(a, b, first_negative)
+    fn blended_path_length_bound(&self, vf0: f64, dvf: f64, vl0: f64, dvl: f64, (wf, wl): (f64, f64)) -> f64 {
+        (self.abs_sum(vf0, dvf, wf) + self.abs_sum(vl0, dvl, wl)) * self.dt
     }
 
-    /// [`Dynamics::abs_sum`] when `a + b·m` changes sign between the lowest and highest mean.
-    fn abs_sum_across_sign_change(&self, a: f64, b: f64, first_negative: bool) -> f64 {
-        // The means on the first side are a prefix (rounding keeps `a + b·m` monotone in m), so
-        // counting them finds where the sign changes. Counted rather than binary-searched: the
-        // search's probes form a chain of dependent loads and compares, the count's comparisons
-        // are independent and overlap.
-        let j = self.velocity_mid_sorted.iter().filter(|&&m| (a + b * m < 0.0) == first_negative).count();
-        let head = self.velocity_mid_prefix[j];
-        // (Counts as u32: converting a usize to f64 takes a dozen instructions on x86-64.)
-        (a * j as u32 as f64 + b * head).abs() + (a * (self.intervals - j as u32 as f64) + b * (self.velocity_mid_total - head)).abs()
+    /// `Σ_k |a + b·m_k|` over the interval means of the response to a step of `b`, blended by
+    /// `w`: a blended response's sum is at most the blend of the two responses' sums.
+    #[inline]
+    fn abs_sum(&self, a: f64, b: f64, w: f64) -> f64 {
+        let unit = self.velocity.abs_sum(a, b);
+        if w == 0.0 { unit } else { towards(unit, self.reversal.abs_sum(a, b), w) }
+    }
+
+    /// The lowest and highest interval mean of the response to a step of `dv`.
+    #[inline]
+    fn mid_range(&self, dv: f64) -> (f64, f64) {
+        let (u, r) = (&self.velocity, &self.reversal);
+        if blend(dv, self.reversal_from, self.per_reversal_from) == 0.0 { (u.low, u.high) } else { (lesser(u.low, r.low), greater(u.high, r.high)) }
     }
 
     /// A box holding every position the action can reach whatever the heading does (for
@@ -219,7 +301,8 @@ impl Dynamics {
         // |v| over an interval is largest at an end of the range of the interval means.
         let peak = |v0: f64, v: f64| {
             let dv = v - v0;
-            (v0 + dv * self.velocity_mid_low).abs().max((v0 + dv * self.velocity_mid_high).abs())
+            let (low, high) = self.mid_range(dv);
+            (v0 + dv * low).abs().max((v0 + dv * high).abs())
         };
         let reach = (peak(s.forward_velocity, c.forward) + peak(s.lateral_velocity, c.lateral)) * self.duration;
         let [x, y, _] = s.position;
@@ -237,17 +320,18 @@ impl Dynamics {
         let z0 = s.position[2];
         let (z_lo, z_hi) = self.altitude_range(z0, c.climb);
         let sweep = if turn.abs() < SMALL_TURN {
+            let blends = self.blends(dvf, dvl);
             // The displacement is taken in the frame of the end heading, whose sine and cosine the
             // sensors need anyway: one rotation per step.
-            let end = self.settled(s, c, base, turn, s.position);
+            let end = self.settled(s, c, base, turn, s.position, blends);
             let (sin_e, cos_e) = c.trig_near(end.heading);
-            let [bx, by] = self.displacement(turn, s.forward_velocity, dvf, s.lateral_velocity, dvl);
+            let [bx, by] = self.displacement(turn, (s.forward_velocity, dvf), (s.lateral_velocity, dvl), blends);
             let z = z0 + c.climb * self.altitude_end[self.altitude_end.len() - 1];
             let e = [s.position[0] + cos_e * bx - sin_e * by, s.position[1] + sin_e * bx + cos_e * by, z];
             // The interval ends form a polyline from the start to `e` no longer than the path
             // length L, so they lie in the ellipse with those foci and major axis L, within
             // b = √(L² − |chord|²) / 2 of the chord.
-            let path = self.path_length_bound(s.forward_velocity, dvf, s.lateral_velocity, dvl);
+            let path = self.blended_path_length_bound(s.forward_velocity, dvf, s.lateral_velocity, dvl, blends);
             let b = 0.5 * (path * path - (bx * bx + by * by)).max(0.0).sqrt() + 1e-9;
             let (p0, p1) = (s.position, e);
             let sweep = Aabb::new([lesser(p0[0], p1[0]) - b, lesser(p0[1], p1[1]) - b, z_lo], [greater(p0[0], p1[0]) + b, greater(p0[1], p1[1]) + b, z_hi]);
@@ -298,11 +382,13 @@ impl Dynamics {
         let (sin0, cos0) = c.trig_near(base);
         let r2 = radius * radius;
         let (dvf, dvl) = (c.forward - s.forward_velocity, c.lateral - s.lateral_velocity);
+        let (wf, wl) = self.blends(dvf, dvl);
+        let (unit, reversal) = (&self.velocity, &self.reversal);
         let z0 = s.position[2];
         let mut p = s.position;
-        for k in 0..self.velocity_mid.len() {
-            let vf = s.forward_velocity + dvf * self.velocity_mid[k];
-            let vl = s.lateral_velocity + dvl * self.velocity_mid[k];
+        for k in 0..unit.mid.len() {
+            let vf = s.forward_velocity + dvf * towards(unit.mid[k], reversal.mid[k], wf);
+            let vl = s.lateral_velocity + dvl * towards(unit.mid[k], reversal.mid[k], wl);
             let (sin, cos) = rotated(sin0, cos0, base, turn * self.heading_mid[k]);
             let next = [p[0] + (cos * vf - sin * vl) * self.dt, p[1] + (sin * vf + cos * vl) * self.dt, z0 + c.climb * self.altitude_end[k]];
             let event = if nearby.any_hit(obstacles, |o| o.distance_squared(next) < r2) {
@@ -318,13 +404,13 @@ impl Dynamics {
             }
             p = next;
             if let Some(watch) = watch
-                && k + 1 < self.velocity_mid.len()
+                && k + 1 < unit.mid.len()
             {
                 let at = UavState {
                     position: p,
                     heading: base + turn * self.heading_end[k],
-                    forward_velocity: s.forward_velocity + dvf * self.velocity_end[k],
-                    lateral_velocity: s.lateral_velocity + dvl * self.velocity_end[k],
+                    forward_velocity: s.forward_velocity + dvf * towards(unit.end[k], reversal.end[k], wf),
+                    lateral_velocity: s.lateral_velocity + dvl * towards(unit.end[k], reversal.end[k], wl),
                     target: s.target,
                     odometry: s.odometry,
                 };
@@ -334,37 +420,47 @@ impl Dynamics {
                 }
             }
         }
-        let end = self.settled(s, c, base, turn, p);
+        let end = self.settled(s, c, base, turn, p, (wf, wl));
         (end, Event::None, c.trig_near(end.heading))
     }
 
     /// The state at the end of an uninterrupted action.
     #[inline]
-    fn settled(&self, s: &UavState, c: &Command, base: f64, turn: f64, position: Vec3) -> UavState {
+    fn settled(&self, s: &UavState, c: &Command, base: f64, turn: f64, position: Vec3, (wf, wl): (f64, f64)) -> UavState {
+        let (dvf, dvl) = (c.forward - s.forward_velocity, c.lateral - s.lateral_velocity);
+        let last = |w: f64| towards(self.velocity.last, self.reversal.last, w);
         UavState {
             position,
             heading: base + turn * self.heading_final,
-            forward_velocity: s.forward_velocity + (c.forward - s.forward_velocity) * self.velocity_final,
-            lateral_velocity: s.lateral_velocity + (c.lateral - s.lateral_velocity) * self.velocity_final,
+            forward_velocity: s.forward_velocity + dvf * last(wf),
+            lateral_velocity: s.lateral_velocity + dvl * last(wl),
             target: s.target,
             odometry: s.odometry,
         }
     }
 
     /// The action's displacement in the frame of the end heading `Ψ₀ + σ_a + turn·h_final`, in
-    /// closed form: `Σ_k R(turn·(h_k − h_final))·(v₀ + Δv·m_k)·dt`, with the cosines and sines
-    /// expanded in Taylor series so that the sums over k become the precomputed moments.
+    /// closed form: `Σ_k R(turn·(h_k − h_final))·(v₀ + Δv·m_k)·dt` from the start velocities and
+    /// steps `(v₀, Δv)` forward and sideways, with the cosines and sines expanded in Taylor
+    /// series so that the sums over k become the precomputed moments (the means `m_k` of each
+    /// axis's blend of the two responses, [`blend`]).
     #[inline]
-    fn displacement(&self, turn: f64, vf0: f64, dvf: f64, vl0: f64, dvl: f64) -> [f64; 2] {
+    fn displacement(&self, turn: f64, (vf0, dvf): (f64, f64), (vl0, dvl): (f64, f64), (wf, wl): (f64, f64)) -> [f64; 2] {
         // Horner in turn²: the even coefficients give the cosine sums, the odd ones the sines.
         let t2 = turn * turn;
         // (Plain multiply-adds: `mul_add` is a library call on the baseline x86-64 target.)
         let even = |m: &[f64; MOMENTS]| (((m[8] * t2 + m[6]) * t2 + m[4]) * t2 + m[2]) * t2 + m[0];
         let odd = |m: &[f64; MOMENTS]| turn * ((((m[9] * t2 + m[7]) * t2 + m[5]) * t2 + m[3]) * t2 + m[1]);
-        let (c0, c1) = (even(&self.heading_moments), even(&self.weighted_moments));
-        let (s0, s1) = (odd(&self.heading_moments), odd(&self.weighted_moments));
-        let forward = vf0 * c0 + dvf * c1 - vl0 * s0 - dvl * s1;
-        let lateral = vf0 * s0 + dvf * s1 + vl0 * c0 + dvl * c1;
+        let (c0, s0) = (even(&self.heading_moments), odd(&self.heading_moments));
+        let (c1, s1) = (even(&self.velocity.moments), odd(&self.velocity.moments));
+        let ((cf, sf), (cl, sl)) = if wf == 0.0 && wl == 0.0 {
+            ((c1, s1), (c1, s1))
+        } else {
+            let (c2, s2) = (even(&self.reversal.moments), odd(&self.reversal.moments));
+            ((towards(c1, c2, wf), towards(s1, s2, wf)), (towards(c1, c2, wl), towards(s1, s2, wl)))
+        };
+        let forward = vf0 * c0 + dvf * cf - vl0 * s0 - dvl * sl;
+        let lateral = vf0 * s0 + dvf * sf + vl0 * c0 + dvl * cl;
         [forward * self.dt, lateral * self.dt]
     }
 }
@@ -490,8 +586,10 @@ mod tests {
         let values = [-0.6, 0.0, 0.6];
         for i in 0..20_000 {
             let (a, b) = if i < 9 { (values[i / 3], values[i % 3] - values[i / 3]) } else { (rng::uniform(&mut rng) * 2.0 - 1.0, rng::uniform(&mut rng) * 4.0 - 2.0) };
-            let direct: f64 = d.velocity_mid.iter().map(|m| (a + b * m).abs()).sum();
-            assert!((d.abs_sum(a, b) - direct).abs() < 1e-13, "a {a} b {b}: {} vs {direct}", d.abs_sum(a, b));
+            for r in [&d.velocity, &d.reversal] {
+                let direct: f64 = r.mid.iter().map(|m| (a + b * m).abs()).sum();
+                assert!((r.abs_sum(a, b) - direct).abs() < 1e-13, "a {a} b {b}: {} vs {direct}", r.abs_sum(a, b));
+            }
         }
     }
 }

@@ -372,6 +372,25 @@ impl UavModel {
         Some(UavState { position, odometry, ..*state })
     }
 
+    /// `state` placed by the position `estimate` (world x, y) its dead reckoning reports: the
+    /// vehicle knows the estimate itself and only its error is uncertain, so the position is
+    /// the estimate less the state's error. With `rng`, the estimate is the observation
+    /// module's prediction for an action's end, and the position moves by the motion the
+    /// prediction does not foresee (`observation.prediction_sd`, as [`Pomdp::step`] moves it).
+    /// The planner's observation carries the estimate only to its cell; a belief left at that
+    /// would let each particle's estimate wander across the cell. `None` under the paper's
+    /// model, with the vehicle's own position fixes (their estimate is placed by
+    /// [`Self::placed_by_fix`]), and where the position collides or leaves the region.
+    pub fn placed_at_estimate(&self, state: &UavState, estimate: [f64; 2], rng: Option<&mut Rng>) -> Option<UavState> {
+        let drift = self.drift.as_ref().filter(|d| d.navigation_sd().is_none())?;
+        let error = state.odometry.error;
+        let mut placed = UavState { position: [estimate[0] - error[0], estimate[1] - error[1], state.position[2]], ..*state };
+        if let Some(rng) = rng {
+            drift.unpredicted_motion(&mut placed, rng);
+        }
+        (self.in_region(placed.position) && !self.collides(placed.position)).then_some(placed)
+    }
+
     /// Whether the belief's odometry error drifts (`planner.odometry_model = "drift"`).
     pub fn odometry_drifts(&self) -> bool {
         self.drift.is_some()

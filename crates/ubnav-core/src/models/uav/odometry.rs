@@ -203,7 +203,7 @@ pub(crate) fn as_estimated(state: &UavState) -> UavState {
 mod tests {
     use super::*;
     use crate::belief::ParticleBelief;
-    use crate::models::uav::UavModel;
+    use crate::models::uav::{UavModel, UavObservation};
     use crate::pomdp::{ActionId, Pomdp};
     use crate::runtime::consistency::BeliefCheck;
     use crate::scenario::builtin;
@@ -331,10 +331,15 @@ mod tests {
     /// boundary, and the altimeter's cell can be a 5% one: an update may take a thousand draws a
     /// particle.
     fn filtered(model: &UavModel, actions: &[ActionId], rng: &mut Rng) -> Vec<BeliefCheck> {
+        filtered_if(model, actions, rng, |_| true)
+    }
+
+    /// [`filtered`] along a flight whose observations `wanted` accepts.
+    fn filtered_if(model: &UavModel, actions: &[ActionId], rng: &mut Rng, wanted: impl Fn(&[UavObservation]) -> bool) -> Vec<BeliefCheck> {
         let flight = loop {
             let mut truth = model.sample_initial_state(rng).unwrap();
             let steps: Vec<_> = actions.iter().map(|&a| model.step(&truth, a, rng).inspect(|s| truth = s.state).unwrap()).collect();
-            if steps.iter().all(|s| !s.terminal) {
+            if steps.iter().all(|s| !s.terminal) && wanted(&steps.iter().map(|s| s.observation).collect::<Vec<_>>()) {
                 break steps;
             }
         };
@@ -360,7 +365,10 @@ mod tests {
         let model = UavModel::new(&sc, 0).unwrap();
         let actions = [HOVER, HOVER, HOVER, HOVER, HOVER, HOVER, FORWARD, HOVER, HOVER];
         let mut rng = rng::seeded(10);
-        let spread = filtered(&model, &actions, &mut rng).iter().map(|c| c.spread).collect::<Vec<_>>();
+        // A flight whose drift keeps T1's tag out of the camera's range after the forward action
+        // shows no fix: the eighth observation must carry the tag.
+        let reads_tag = |o: &[UavObservation]| o[7].tag.is_some();
+        let spread = filtered_if(&model, &actions, &mut rng, reads_tag).iter().map(|c| c.spread).collect::<Vec<_>>();
         // The dead reckoning starts at the take-off point, so on odometry the spread is the prior
         // error's: a 0.03 m/s bias for the 5 s hover and the k actions flown, √2·0.03·(5 + k) in
         // x–y (the white noise adds under 1%), 0.255 m after the first action, 0.509 m after the
@@ -371,8 +379,9 @@ mod tests {
         }
         // Read at the start of the eighth action: the error is the tag's 3 cm and a second's
         // drift, √2·√(0.03² + 0.03²) = 0.06 m in x–y, beside what the observation's 0.3 m cells
-        // leave of the estimate (0.12 m in x–y for a uniform cell): √(0.12² + 0.06²) = 0.134 m.
-        assert!(spread[7] < 0.6 * spread[6] && (spread[8] / 0.134 - 1.0).abs() < 0.15, "the spread collapses at the fix: {spread:?}");
+        // leave of the estimate: at most a whole cell's (0.12 m in x–y for a uniform cell),
+        // √(0.12² + 0.06²) = 0.134 m, less where two steps' cells overlap.
+        assert!(spread[7] < 0.6 * spread[6] && (0.06..0.134 * 1.1).contains(&spread[8]), "the spread collapses at the fix: {spread:?}");
         // The paper's model shrinks the spread on odometry alone.
         sc.planner.odometry_model = OdometryModel::Independent;
         let paper = UavModel::new(&sc, 0).unwrap();

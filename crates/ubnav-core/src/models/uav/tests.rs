@@ -60,11 +60,30 @@ fn forward_from_rest_follows_the_step_response() {
 fn command_change_applies_the_transient() {
     let m = five();
     let mut s = at([3.0, 0.0, 0.7]);
+    s.forward_velocity = -0.3;
+    let (s2, _) = m.fly(&s, BACKWARD, 0.0);
+    // Δy = −0.3·1.0 + (−0.6 + 0.3)·0.1·8.132 = −0.54396 (8.132: the velocity table's interval
+    // means summed).
+    assert!(close(s2.position[1], -0.54396, 1e-12), "{:?}", s2.position);
+    assert!(close(s2.forward_velocity, -0.6, 1e-12));
+}
+
+/// A reversal (a step of twice the largest speed) follows `step_response.velocity_reversal`,
+/// whose interval means sum to 6.913; a step of 1.5 times it, half way between the tables.
+#[test]
+fn a_reversal_follows_its_own_response() {
+    let m = five();
+    let mut s = at([3.0, 0.0, 0.7]);
     s.forward_velocity = 0.6;
     let (s2, _) = m.fly(&s, BACKWARD, 0.0);
-    // Δy = 0.6·1.0 + (−0.6 − 0.6)·0.1·8.132 = −0.37584.
-    assert!(close(s2.position[1], -0.37584, 1e-12), "{:?}", s2.position);
-    assert!(close(s2.forward_velocity, -0.6, 1e-12));
+    // Δy = 0.6·1.0 − 1.2·0.1·6.913 = −0.22956; the reversal table ends at 1.004.
+    assert!(close(s2.position[1], -0.22956, 1e-12), "{:?}", s2.position);
+    assert!(close(s2.forward_velocity, 0.6 - 1.2 * 1.004, 1e-12));
+    s.forward_velocity = 0.3;
+    let (s3, _) = m.fly(&s, BACKWARD, 0.0);
+    // Δy = 0.3 − 0.9·0.1·(8.132 + 6.913)/2 = −0.377025.
+    assert!(close(s3.position[1], -0.377025, 1e-12), "{:?}", s3.position);
+    assert!(close(s3.forward_velocity, 0.3 - 0.9 * 1.002, 1e-12));
 }
 
 #[test]
@@ -623,4 +642,41 @@ fn a_restarted_belief_with_position_fixes_has_the_fixes_spread() {
     let inside = UavState { position: [3.0, 2.4, 0.7], ..estimate };
     let e = model.belief_around(&inside, &[], 10, &mut rng).unwrap_err().to_string();
     assert!(e.contains("sensors.position_sd"), "{e}");
+}
+
+/// A belief placed by the estimate predicted for an action's end: each particle is the estimate
+/// less its own error, moved by `observation.prediction_sd` per axis, whatever cell-wide wander
+/// its position had; nothing is placed under the paper's model, with position fixes, or inside
+/// an obstacle.
+#[test]
+fn a_belief_is_placed_by_the_predicted_estimate_less_each_error() {
+    let model = five();
+    let mut rng = seeded(11);
+    let estimate = [3.0, 0.55];
+    let errors = |i: usize| [0.002 * i as f64 - 0.1, 0.05 - 0.001 * i as f64];
+    let mut offsets = [Vec::new(), Vec::new()];
+    for i in 0..4000 {
+        let wandered = UavState { odometry: Odometry { error: errors(i % 100), ..Odometry::default() }, ..at([2.8 + 0.1 * (i % 5) as f64, 0.6, 0.7]) };
+        let placed = model.placed_at_estimate(&wandered, estimate, Some(&mut rng)).unwrap();
+        assert_eq!((placed.position[2], placed.odometry), (0.7, wandered.odometry));
+        // At an estimate the dead reckoning reports, not predicts: exactly.
+        let reported = model.placed_at_estimate(&wandered, estimate, None).unwrap();
+        assert_eq!([reported.position[0], reported.position[1]], [0, 1].map(|i| estimate[i] - wandered.odometry.error[i]));
+        for axis in 0..2 {
+            offsets[axis].push(placed.position[axis] - (estimate[axis] - wandered.odometry.error[axis]));
+        }
+    }
+    for (axis, o) in offsets.iter().enumerate() {
+        let mean = o.iter().sum::<f64>() / o.len() as f64;
+        let sd = (o.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / o.len() as f64).sqrt();
+        let want = model.scenario().observation.prediction_sd;
+        assert!(mean.abs() < 0.003 && (sd / want - 1.0).abs() < 0.05, "axis {axis}: {mean} ± {sd} against {want}");
+    }
+    let state = at([3.0, 0.6, 0.7]);
+    assert!(paper_model("paper-five-obstacles", 3).placed_at_estimate(&state, estimate, Some(&mut rng)).is_none());
+    let mut sc = scenario("paper-five-obstacles");
+    sc.sensors.position_sd = Some(0.05);
+    assert!(UavModel::new(&sc, 3).unwrap().placed_at_estimate(&state, estimate, Some(&mut rng)).is_none());
+    // B-pillar's centre: no error the belief holds leaves it.
+    assert!(model.placed_at_estimate(&state, [3.0, 2.4], None).is_none());
 }
