@@ -50,8 +50,11 @@ pub trait OnlineSolver {
     fn reset(&mut self, belief: ParticleBelief<<Self::Model as Pomdp>::State>) -> Result<(), SolverError>;
 
     /// The root's particles become `belief`, the search kept: the same belief refined by what
-    /// the observations the search branches on do not carry.
-    fn refine_belief(&mut self, belief: ParticleBelief<<Self::Model as Pomdp>::State>) -> Result<(), SolverError>;
+    /// the observations the search branches on do not carry. A solver with no search to keep
+    /// restarts from it.
+    fn refine_belief(&mut self, belief: ParticleBelief<<Self::Model as Pomdp>::State>) -> Result<(), SolverError> {
+        self.reset(belief)
+    }
 
     /// The particles of the current root.
     fn belief(&self) -> &ParticleBelief<<Self::Model as Pomdp>::State>;
