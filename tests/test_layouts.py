@@ -99,3 +99,7 @@ def test_a_wall_closing_the_route_sends_the_uav_through_the_other_door(solver):
         # Through the left door: the UAV crossed the wall's line at x < 2.4.
         crossing = [s["true_pose"] for s, n in zip(record["records"], record["records"][1:]) if s["true_pose"][1] < 3.0 <= n["true_pose"][1]]
         assert record["outcome"] != "detected" or (crossing and crossing[0][0] < 2.4), crossing
+    # Without waiting at the door: the route through it is 17 s at 0.6 m/s after the 2 s before
+    # the change; a tree that tried every action everywhere held the UAV there for 20-45 s more.
+    times = [r["flight_time"] for r in records if r["outcome"] == "detected"]
+    assert max(times) < 40.0, times

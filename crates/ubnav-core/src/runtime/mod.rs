@@ -666,7 +666,7 @@ where
     if drift == [0.0; 2] {
         return Ok(());
     }
-    let belief = moved_by(solver.belief(), drift, None);
+    let belief = moved_by(solver.belief(), drift);
     solver.reset(belief)
 }
 
@@ -682,21 +682,21 @@ where
     S: OnlineSolver,
     S::Model: Pomdp<State = UavState>,
 {
-    let velocities = Some((to.forward_velocity, to.lateral_velocity));
-    let belief = match belief_at_estimate(model, solver.belief(), [to.position[0], to.position[1]], None) {
-        Some(placed) => moved_by(&placed, [0.0; 2], velocities),
-        None => moved_by(solver.belief(), [to.position[0] - from.position[0], to.position[1] - from.position[1]], velocities),
-    };
-    solver.refine_belief(belief)
+    let belief = belief_at_estimate(model, solver.belief(), [to.position[0], to.position[1]], None)
+        .unwrap_or_else(|| moved_by(solver.belief(), [to.position[0] - from.position[0], to.position[1] - from.position[1]]));
+    solver.refine_belief(at_velocities(&belief, to.forward_velocity, to.lateral_velocity))
 }
 
-/// `belief` moved horizontally by `by`, at `velocities` (forward, lateral) where given.
-fn moved_by(belief: &ParticleBelief<UavState>, by: [f64; 2], velocities: Option<(f64, f64)>) -> ParticleBelief<UavState> {
-    let moved = |s: &UavState| {
-        let (forward_velocity, lateral_velocity) = velocities.unwrap_or((s.forward_velocity, s.lateral_velocity));
-        UavState { position: [s.position[0] + by[0], s.position[1] + by[1], s.position[2]], forward_velocity, lateral_velocity, ..*s }
-    };
+/// `belief` moved horizontally by `by`.
+fn moved_by(belief: &ParticleBelief<UavState>, by: [f64; 2]) -> ParticleBelief<UavState> {
+    let moved = |s: &UavState| UavState { position: [s.position[0] + by[0], s.position[1] + by[1], s.position[2]], ..*s };
     ParticleBelief::new(belief.particles().iter().map(moved).collect())
+}
+
+/// `belief` with every particle at the forward and lateral velocities given.
+fn at_velocities(belief: &ParticleBelief<UavState>, forward_velocity: f64, lateral_velocity: f64) -> ParticleBelief<UavState> {
+    let set = |s: &UavState| UavState { forward_velocity, lateral_velocity, ..*s };
+    ParticleBelief::new(belief.particles().iter().map(set).collect())
 }
 
 #[cfg(test)]

@@ -363,13 +363,10 @@ impl UavModel {
     /// that error, [`Drift::navigate`]); the rest of the state is kept. `None` where that
     /// collides or leaves the region.
     pub fn placed_by_fix(&self, state: &UavState, fix: [f64; 2]) -> Option<UavState> {
-        let error = state.odometry.error;
-        let position = [fix[0] - error[0], fix[1] - error[1], state.position[2]];
-        if !self.in_region(position) || self.collides(position) {
-            return None;
-        }
-        let odometry = Odometry { error, since_fix: 0.0, fixed_at: [position[0], position[1]], ..state.odometry };
-        Some(UavState { position, odometry, ..*state })
+        let placed = self.estimated_at(state, fix);
+        let position = placed.position;
+        let odometry = Odometry { since_fix: 0.0, fixed_at: [position[0], position[1]], ..state.odometry };
+        self.is_free(position).then_some(UavState { odometry, ..placed })
     }
 
     /// `state` placed by the position `estimate` (world x, y) its dead reckoning reports: the
@@ -383,12 +380,23 @@ impl UavModel {
     /// [`Self::placed_by_fix`]), and where the position collides or leaves the region.
     pub fn placed_at_estimate(&self, state: &UavState, estimate: [f64; 2], rng: Option<&mut Rng>) -> Option<UavState> {
         let drift = self.drift.as_ref().filter(|d| d.navigation_sd().is_none())?;
-        let error = state.odometry.error;
-        let mut placed = UavState { position: [estimate[0] - error[0], estimate[1] - error[1], state.position[2]], ..*state };
+        let mut placed = self.estimated_at(state, estimate);
         if let Some(rng) = rng {
             drift.unpredicted_motion(&mut placed, rng);
         }
-        (self.in_region(placed.position) && !self.collides(placed.position)).then_some(placed)
+        self.is_free(placed.position).then_some(placed)
+    }
+
+    /// `state` moved to where its dead reckoning reports `estimate` (world x, y): the estimate
+    /// less the state's error.
+    fn estimated_at(&self, state: &UavState, estimate: [f64; 2]) -> UavState {
+        let error = state.odometry.error;
+        UavState { position: [estimate[0] - error[0], estimate[1] - error[1], state.position[2]], ..*state }
+    }
+
+    /// Whether `p` lies inside the region and outside every obstacle.
+    fn is_free(&self, p: Vec3) -> bool {
+        self.in_region(p) && !self.collides(p)
     }
 
     /// Whether the belief's odometry error drifts (`planner.odometry_model = "drift"`).
@@ -413,7 +421,7 @@ impl UavModel {
         };
         let mut particles = Vec::with_capacity(n);
         for _ in 0..n {
-            let position = self.sample_free(what, rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.in_region(p) && !self.collides(p))?;
+            let position = self.sample_free(what, rng, |rng| std::array::from_fn(|i| estimate.position[i] + sd[i] * rng::standard_normal(rng)), |p| self.is_free(p))?;
             let target = match targets.len() {
                 0 => self.sample_initial_state(rng)?.target,
                 k => targets[rng::index(rng, k)],
@@ -549,10 +557,16 @@ impl Pomdp for UavModel {
         self.rewards.discount
     }
 
-    /// Every action can be commanded anywhere: a flight into an obstacle or out of the region is
-    /// an outcome, not an illegal action.
-    fn every_action_legal(&self) -> bool {
-        true
+    /// The actions whose noiseless flight from where the dead reckoning puts the UAV clears
+    /// every obstacle and stays in the region (all of them where none does).
+    fn legal_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        out.clear();
+        let estimated = odometry::as_estimated(state);
+        out.extend((0..self.num_actions()).filter(|&a| self.dynamics.fly(&estimated, a, 0.0, &self.airspace, self.collision_radius).1 == Event::None));
+        if out.is_empty() {
+            out.extend(0..self.num_actions());
+        }
+        Ok(())
     }
 
     fn reward_range(&self) -> (f64, f64) {
@@ -568,7 +582,7 @@ impl Pomdp for UavModel {
     /// the hover is all it does not know (`uav.start_sd` stays the vertical spread).
     fn sample_initial_state(&self, rng: &mut Rng) -> Result<UavState, ModelError> {
         let gaussian = |mean: Vec3, sd: Vec3| move |rng: &mut Rng| std::array::from_fn(|i| mean[i] + sd[i] * rng::standard_normal(rng));
-        let position = self.sample_free("the UAV's start (uav.start, uav.start_sd, uav.collision_radius, planner.safety_margin)", rng, gaussian(self.start, self.start_sd), |p| self.in_region(p) && !self.collides(p))?;
+        let position = self.sample_free("the UAV's start (uav.start, uav.start_sd, uav.collision_radius, planner.safety_margin)", rng, gaussian(self.start, self.start_sd), |p| self.is_free(p))?;
         let inside_obstacle = |p: Vec3| self.airspace.obstacles().iter().any(|o| o.contains(p));
         let target = self.sample_free("the target (target.locations, target.sd)", rng, gaussian(self.target_mean, self.target_sd), |p| self.in_region(p) && !inside_obstacle(p))?;
         let heading = self.heading + self.heading_sd * rng::standard_normal(rng);

@@ -554,18 +554,28 @@ fn preferred_actions_fall_back_to_the_safe_ones_among_many_actions() {
     assert_eq!(out, (0..70).step_by(2).collect::<Vec<_>>());
 }
 
-/// The promise that lets callers skip `legal_actions`: it lists every action wherever the UAV is.
+/// The planner never commands a flight into an obstacle it knows of where its dead reckoning
+/// puts the UAV: a tree that tried every action everywhere valued each place by how many of its
+/// actions collide, and kept away from doors and gaps it had to pass.
 #[test]
-fn every_action_is_legal_everywhere() {
-    let m = five();
-    assert!(m.every_action_legal());
-    let mut rng = seeded(4);
+fn the_legal_actions_are_those_clear_of_the_obstacles_at_the_estimate() {
+    let m = four();
+    assert!(!m.every_action_legal());
+    let names = |legal: &[usize]| legal.iter().map(|&a| m.action_name(a)).collect::<Vec<_>>();
     let mut legal = Vec::new();
-    for _ in 0..100 {
-        let s = m.sample_initial_state(&mut rng).unwrap();
-        m.legal_actions(&s, &mut legal).unwrap();
-        assert_eq!(legal, (0..m.num_actions()).collect::<Vec<_>>());
-    }
+    // 0.15 m short of T1's face (y = 1.9) with the sphere's 0.3 m radius: forward's 0.6 m
+    // collides, every other action is clear.
+    let mut s = at([3.0, 1.15, 0.7]);
+    m.legal_actions(&s, &mut legal).unwrap();
+    assert_eq!(names(&legal), ["backward", "roll_left", "roll_right", "up", "down", "hover"]);
+    // The same true position, estimated 0.5 m further back: forward is clear at the estimate.
+    s.odometry.error = [0.0, -0.5];
+    m.legal_actions(&s, &mut legal).unwrap();
+    assert_eq!(legal, (0..m.num_actions()).collect::<Vec<_>>());
+    // Estimated inside T1, every flight collides at once: all actions stay legal.
+    s.odometry.error = [0.0, 1.0];
+    m.legal_actions(&s, &mut legal).unwrap();
+    assert_eq!(legal, (0..m.num_actions()).collect::<Vec<_>>());
 }
 
 #[test]
