@@ -96,6 +96,14 @@ pub trait Pomdp {
         Ok((!scratch.is_empty()).then(|| scratch[crate::rng::uniform_index(rng, scratch.len())]))
     }
 
+    /// The actions a search tree gives a node whose state is `state`, written into `out`
+    /// (cleared first). Default: the legal ones. A model may leave out actions no policy worth
+    /// having takes there: the tree spends no simulations on them, while rollouts still draw
+    /// from the legal (or the preferred) actions, so it costs nothing per rollout step.
+    fn tree_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        self.legal_actions(state, out)
+    }
+
     /// Domain knowledge for rollouts and tree priors: the actions worth trying first in
     /// `state`, written into `out` (cleared first). Empty means no preference.
     fn preferred_actions(&self, _state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
@@ -180,6 +188,8 @@ macro_rules! forward_pomdp {
             fn sample_legal_action(&self, state: &Self::State, rng: &mut Rng, scratch: &mut Vec<ActionId>) -> Result<Option<ActionId>, ModelError> {
                 (**self).sample_legal_action(state, rng, scratch)
             }
+            #[inline(always)]
+            fn tree_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).tree_actions(state, out) }
             #[inline(always)]
             fn preferred_actions(&self, state: &Self::State, out: &mut Vec<ActionId>) -> Result<(), ModelError> { (**self).preferred_actions(state, out) }
             #[inline(always)]

@@ -557,9 +557,18 @@ impl Pomdp for UavModel {
         self.rewards.discount
     }
 
+    /// Every action can be commanded anywhere: a flight into an obstacle or out of the region is
+    /// an outcome, not an illegal action.
+    fn every_action_legal(&self) -> bool {
+        true
+    }
+
     /// The actions whose noiseless flight from where the dead reckoning puts the UAV clears
-    /// every obstacle and stays in the region (all of them where none does).
-    fn legal_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+    /// every obstacle and stays in the region (all of them where none does): the planner never
+    /// commands a flight into an obstacle it knows of. A tree that tried every action everywhere
+    /// valued each place by how many of its actions collide there (its values are means over
+    /// the tries) and kept away from the doors and gaps it had to pass.
+    fn tree_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         out.clear();
         let estimated = odometry::as_estimated(state);
         out.extend((0..self.num_actions()).filter(|&a| self.dynamics.fly(&estimated, a, 0.0, &self.airspace, self.collision_radius).1 == Event::None));
@@ -643,6 +652,8 @@ impl Pomdp for UavModel {
     /// the dead reckoning puts the UAV, and under the drift model clear of the obstacles by the
     /// error the estimate may have (`planner.rollout_clearance`): closer along the geodesic, and
     /// where the straight line is the way closer in straight line to the state's own target.
+    /// Where no flight clears the obstacles by that error, the tree's actions: those clear by
+    /// the collision radius alone.
     fn preferred_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         // The vehicle knows where it is only from its dead reckoning: a rollout that steered by
         // the particle's true position would thread every gap whatever the error, and value the
@@ -650,19 +661,22 @@ impl Pomdp for UavModel {
         // that steers by the estimate but grazes the obstacles collides with half the particles
         // beside it.
         let radius = self.collision_radius + self.drift.as_ref().map_or(0.0, |d| d.clearance(state));
-        let state = &odometry::as_estimated(state);
-        match self.detour(state.position) {
+        let estimated = &odometry::as_estimated(state);
+        match self.detour(estimated.position) {
             Some(now) => {
                 let guide = self.geodesic();
-                self.collect_preferred(state, out, radius, |p| guide.distance(p) < now - 1e-6);
+                self.collect_preferred(estimated, out, radius, |p| guide.distance(p) < now - 1e-6);
             }
             None => {
                 // Squared horizontal distances (this runs at every rollout step, where a square
                 // root per action is dear): closer by more than 1 µm means below `(now − 1e-6)²`.
-                let squared = |p: Vec3| (state.target[0] - p[0]).powi(2) + (state.target[1] - p[1]).powi(2);
-                let closer = squared(state.position).sqrt() - 1e-6;
-                self.collect_preferred(state, out, radius, |p| closer > 0.0 && squared(p) < closer * closer);
+                let squared = |p: Vec3| (estimated.target[0] - p[0]).powi(2) + (estimated.target[1] - p[1]).powi(2);
+                let closer = squared(estimated.position).sqrt() - 1e-6;
+                self.collect_preferred(estimated, out, radius, |p| closer > 0.0 && squared(p) < closer * closer);
             }
+        }
+        if out.is_empty() {
+            self.tree_actions(state, out)?;
         }
         Ok(())
     }

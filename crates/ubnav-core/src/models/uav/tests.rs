@@ -8,6 +8,7 @@ const FORWARD: ActionId = 0;
 const BACKWARD: ActionId = 1;
 const ROLL_LEFT: ActionId = 2;
 const UP: ActionId = 4;
+const DOWN: ActionId = 5;
 const HOVER: ActionId = 6;
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
@@ -554,28 +555,39 @@ fn preferred_actions_fall_back_to_the_safe_ones_among_many_actions() {
     assert_eq!(out, (0..70).step_by(2).collect::<Vec<_>>());
 }
 
-/// The planner never commands a flight into an obstacle it knows of where its dead reckoning
-/// puts the UAV: a tree that tried every action everywhere valued each place by how many of its
-/// actions collide, and kept away from doors and gaps it had to pass.
+/// The promise that lets callers skip `legal_actions`: it lists every action wherever the UAV is.
 #[test]
-fn the_legal_actions_are_those_clear_of_the_obstacles_at_the_estimate() {
-    let m = four();
-    assert!(!m.every_action_legal());
-    let names = |legal: &[usize]| legal.iter().map(|&a| m.action_name(a)).collect::<Vec<_>>();
+fn every_action_is_legal_everywhere() {
+    let m = five();
+    assert!(m.every_action_legal());
+    let mut rng = seeded(4);
     let mut legal = Vec::new();
+    for _ in 0..100 {
+        let s = m.sample_initial_state(&mut rng).unwrap();
+        m.legal_actions(&s, &mut legal).unwrap();
+        assert_eq!(legal, (0..m.num_actions()).collect::<Vec<_>>());
+    }
+}
+
+/// The search tree tries only the flights that clear the obstacles at the estimate.
+#[test]
+fn the_tree_actions_are_those_clear_of_the_obstacles_at_the_estimate() {
+    let m = four();
+    let names = |actions: &[usize]| actions.iter().map(|&a| m.action_name(a)).collect::<Vec<_>>();
+    let mut actions = Vec::new();
     // 0.15 m short of T1's face (y = 1.9) with the sphere's 0.3 m radius: forward's 0.6 m
     // collides, every other action is clear.
     let mut s = at([3.0, 1.15, 0.7]);
-    m.legal_actions(&s, &mut legal).unwrap();
-    assert_eq!(names(&legal), ["backward", "roll_left", "roll_right", "up", "down", "hover"]);
+    m.tree_actions(&s, &mut actions).unwrap();
+    assert_eq!(names(&actions), ["backward", "roll_left", "roll_right", "up", "down", "hover"]);
     // The same true position, estimated 0.5 m further back: forward is clear at the estimate.
     s.odometry.error = [0.0, -0.5];
-    m.legal_actions(&s, &mut legal).unwrap();
-    assert_eq!(legal, (0..m.num_actions()).collect::<Vec<_>>());
-    // Estimated inside T1, every flight collides at once: all actions stay legal.
+    m.tree_actions(&s, &mut actions).unwrap();
+    assert_eq!(actions, (0..m.num_actions()).collect::<Vec<_>>());
+    // Estimated inside T1, every flight collides at once: the tree keeps them all.
     s.odometry.error = [0.0, 1.0];
-    m.legal_actions(&s, &mut legal).unwrap();
-    assert_eq!(legal, (0..m.num_actions()).collect::<Vec<_>>());
+    m.tree_actions(&s, &mut actions).unwrap();
+    assert_eq!(actions, (0..m.num_actions()).collect::<Vec<_>>());
 }
 
 #[test]
@@ -624,6 +636,14 @@ fn preferred_actions_steer_by_the_estimate_clear_of_its_error() {
     sc.sensors.heading_bias_sd_deg = 2.0;
     UavModel::new(&sc, 0).unwrap().preferred_actions(&far, &mut out).unwrap();
     assert!(!out.contains(&BACKWARD), "{out:?}");
+    // In the gap 200 s after a fix, the clearance (6 m) keeps every flight off the obstacles:
+    // the rollout then draws from the tree's actions, clear by the collision radius (the
+    // side-steps hit T2 and T3).
+    let lost = UavState { position: [2.7, -1.2, 0.7], odometry: Odometry { since_fix: 200.0, ..s.odometry }, ..s };
+    m.preferred_actions(&lost, &mut out).unwrap();
+    let mut tree = vec![];
+    m.tree_actions(&lost, &mut tree).unwrap();
+    assert!(out == tree && tree == [FORWARD, BACKWARD, UP, DOWN, HOVER], "{out:?} {tree:?}");
     // The paper's model has no error in the state and keeps no clearance.
     let paper = paper_model("paper-four-obstacles-tags", 0);
     paper.preferred_actions(&late, &mut out).unwrap();

@@ -170,10 +170,10 @@ impl<S: Clone, O: Clone + Eq> Tree<S, O> {
         out
     }
 
-    /// The action children of `node` for the legal actions of `state`, with the prior on the
+    /// The action children of `node` for the tree actions of `state`, with the prior on the
     /// preferred ones.
     pub(super) fn expand<M: Pomdp<State = S, Observation = O>>(&mut self, model: &M, p: &Params, node: u32, state: &S) -> Result<(), ModelError> {
-        model.legal_actions(state, &mut self.scratch.legal)?;
+        model.tree_actions(state, &mut self.scratch.legal)?;
         if p.prior.is_some() {
             model.preferred_actions(state, &mut self.scratch.preferred)?;
         }

@@ -15,6 +15,8 @@ struct Tiger {
     transforms: bool,
     /// Prefer listening (for the prior test).
     prefer_listen: bool,
+    /// Give the tree only the doors to open (for the tree-actions test).
+    tree_opens_only: bool,
 }
 
 const LISTEN: ActionId = 0;
@@ -53,6 +55,11 @@ impl Pomdp for Tiger {
             }
             _ => return Err(ModelError::InvalidAction { action: a, num_actions: 3 }),
         })
+    }
+    fn tree_actions(&self, _s: &bool, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        out.clear();
+        out.extend(if self.tree_opens_only { &[OPEN_LEFT, OPEN_RIGHT][..] } else { &[LISTEN, OPEN_LEFT, OPEN_RIGHT][..] });
+        Ok(())
     }
     fn preferred_actions(&self, _s: &bool, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
         out.clear();
@@ -162,6 +169,18 @@ fn preferred_actions_get_the_prior() {
     assert_eq!(plan.stats.action(LISTEN).unwrap(), &ActionStats { action: LISTEN, visits: 10, value: 55.0 });
     assert_eq!(plan.stats.action(OPEN_LEFT).unwrap().visits, 1);
     assert_eq!(plan.stats.action(OPEN_RIGHT).unwrap().visits, 0);
+}
+
+/// The tree tries only the model's tree actions: without listening, Tiger's best plan
+/// (listen first) is out of reach and the search opens a door.
+#[test]
+fn the_tree_tries_only_the_tree_actions() {
+    let model = Tiger { tree_opens_only: true, ..Tiger::default() };
+    let plan = Pomcp::new(model, config(500, 3)).unwrap().plan().unwrap();
+    assert!(plan.stats.action(LISTEN).is_none() && plan.action != LISTEN, "{plan:?}");
+    assert_eq!(plan.stats.actions.iter().map(|a| a.visits).sum::<u64>(), 500);
+    let plan = Pomcp::new(Tiger::default(), config(500, 3)).unwrap().plan().unwrap();
+    assert_eq!(plan.action, LISTEN);
 }
 
 #[test]
