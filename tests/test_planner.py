@@ -143,6 +143,13 @@ def test_a_python_model_plans_step_by_step_with_a_numeric_belief():
     assert planner.belief.mean() > 0.9
     assert planner.plan() == 1
 
+    class GuessOnly(Coin):
+        def tree_actions(self, state):
+            return [0, 1]
+
+    # A tree given only the guesses never peeks, though peeking is worth it.
+    assert ubnav.Planner(GuessOnly(), simulations=300, seed=2).plan() in (0, 1)
+
 
 def test_points_are_accepted_as_numpy_arrays():
     scenario = ubnav.load_scenario("paper-five-obstacles")

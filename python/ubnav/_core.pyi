@@ -153,7 +153,8 @@ class PythonModel(Protocol[S, O]):
     reward_range: tuple[float, float]
     def initial_state(self, rng: Rng) -> S: ...
     def step(self, state: S, action: int, rng: Rng) -> tuple[S, O, float, bool]: ...
-    # Optional: legal_actions(state) -> list[int]; preferred_actions(state) -> list[int];
+    # Optional: legal_actions(state) -> list[int]; tree_actions(state) -> list[int] (what a
+    # search tree tries, default the legal ones); preferred_actions(state) -> list[int];
     # observation_probability(next_state, action, observation) -> float;
     # heuristic_value(state) -> float; action_name(action) -> str.
 

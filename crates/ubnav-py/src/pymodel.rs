@@ -60,6 +60,7 @@ impl PyObservation {
 /// Which optional methods the Python model has.
 struct Hooks {
     legal_actions: bool,
+    tree_actions: bool,
     preferred_actions: bool,
     observation_probability: bool,
     heuristic_value: bool,
@@ -100,6 +101,7 @@ impl PythonModel {
         }
         let hooks = Hooks {
             legal_actions: has_method(obj, "legal_actions"),
+            tree_actions: has_method(obj, "tree_actions"),
             preferred_actions: has_method(obj, "preferred_actions"),
             observation_probability: has_method(obj, "observation_probability"),
             heuristic_value: has_method(obj, "heuristic_value"),
@@ -192,6 +194,13 @@ impl Pomdp for PythonModel {
         out.clear();
         out.extend(0..self.num_actions);
         Ok(())
+    }
+
+    fn tree_actions(&self, state: &PyObj, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
+        if self.hooks.tree_actions {
+            return self.actions_from("tree_actions", state, out);
+        }
+        self.legal_actions(state, out)
     }
 
     fn preferred_actions(&self, state: &PyObj, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
