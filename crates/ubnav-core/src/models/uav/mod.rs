@@ -569,9 +569,8 @@ impl Pomdp for UavModel {
     /// valued each place by how many of its actions collide there (its values are means over
     /// the tries) and kept away from the doors and gaps it had to pass.
     fn tree_actions(&self, state: &UavState, out: &mut Vec<ActionId>) -> Result<(), ModelError> {
-        out.clear();
-        let estimated = odometry::as_estimated(state);
-        out.extend((0..self.num_actions()).filter(|&a| self.dynamics.fly(&estimated, a, 0.0, &self.airspace, self.collision_radius).1 == Event::None));
+        // No flight counts as closer: the collision-free ones, in action order.
+        self.collect_preferred(&odometry::as_estimated(state), out, self.collision_radius, |_| false);
         if out.is_empty() {
             out.extend(0..self.num_actions());
         }
