@@ -192,10 +192,12 @@ RATES_CONTROL = "\n[control.altitude]\nkp = 1.5\nki = 1.0\n"
 
 def mission_scenario(path: Path, base: str, origin, extra: str = "", control: str = "") -> Path:
     """The built-in scenario ``base`` flown from where the vehicle stands (its autopilot's local
-    origin put at ``origin`` in the world), with the altitude loop ``control``; ``extra`` goes
-    into [mavlink] or after it."""
+    origin put at ``origin`` in the world, or, with ``origin`` None, left to the driver to anchor
+    at ``uav.start``), with the altitude loop ``control``; ``extra`` goes into [mavlink] or after
+    it."""
     text = (ROOT / "scenarios" / f"{base}.toml").read_text()
-    path.write_text(text + control + f"\n[mavlink]\norigin = [{origin[0]:.4f}, {origin[1]:.4f}, {origin[2]:.4f}]\n" + extra)
+    fixed = "" if origin is None else f"origin = [{origin[0]:.4f}, {origin[1]:.4f}, {origin[2]:.4f}]\n"
+    path.write_text(text + control + "\n[mavlink]\n" + fixed + extra)
     return path
 
 

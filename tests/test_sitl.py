@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -45,14 +46,15 @@ class Vehicle:
         self.current: subprocess.Popen | None = None
         self.observer: Observer | None = None
 
-    def start(self, base: str, target, extra: str = "", *args: str, control: str | None = None) -> tuple[subprocess.Popen, Observer, Path, dict]:
+    def start(self, base: str, target, extra: str = "", *args: str, control: str | None = None, anchored: bool = False) -> tuple[subprocess.Popen, Observer, Path, dict]:
         """Starts a mission of ``base`` from where the vehicle stands, with the cameras and the
         observer on the second link, its altitude loop ``control`` (this SITL's by default) and
-        the step-response tables identified on this SITL; returns the ubnav process, the
+        the step-response tables identified on this SITL; ``anchored`` leaves `mavlink.origin`
+        out, for the driver to anchor the frame itself. Returns the ubnav process, the
         observer, the mission directory and the scenario (JSON)."""
         kind = self.autopilot.kind
         tables = self.tables.read_text() if self.tables is not None else ""
-        return self.launch(base, target, extra, (CONTROL[kind] if control is None else control) + tables, lambda run, scenario: ("run", scenario, "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args))
+        return self.launch(base, target, extra, (CONTROL[kind] if control is None else control) + tables, lambda run, scenario: ("run", scenario, "--vehicle", self.autopilot.connection, f"--target={','.join(map(str, target))}", "--out", str(run), "--no-report", *args), anchored)
 
     def start_identify(self, base: str) -> tuple[subprocess.Popen, Observer, Path, dict]:
         """Starts ``ubnav identify --vehicle`` on ``base`` from where the vehicle stands (its
@@ -67,13 +69,13 @@ class Vehicle:
         code, _ = self.finish(process, observer, run)
         return code, run, scenario
 
-    def launch(self, base: str, target, extra: str, control: str, command) -> tuple[subprocess.Popen, Observer, Path, dict]:
+    def launch(self, base: str, target, extra: str, control: str, command, anchored: bool = False) -> tuple[subprocess.Popen, Observer, Path, dict]:
         self.end_leftover()
         self.count += 1
         run = self.workdir / f"mission{self.count}"
         run.mkdir()
         self.origin = origin_for(START, self.poses, self.origin)
-        scenario_path = mission_scenario(run / "scenario.toml", base, self.origin, self.extra + extra, control)
+        scenario_path = mission_scenario(run / "scenario.toml", base, None if anchored else self.origin, self.extra + extra, control)
         log = open(run / "ubnav.log", "w")
         self.current = process = self.autopilot.inside(ubnav_command(*command(run, str(scenario_path))), stdout=log, stderr=subprocess.STDOUT)
         self.observer = observer = Observer(self.autopilot, scenario_path, target, self.origin, run / "poses.jsonl")
@@ -105,8 +107,8 @@ class Vehicle:
         path = run / "mission.json"
         return code, json.loads(path.read_text()) if path.exists() else None
 
-    def fly(self, base: str, target, extra: str = "", *args: str, control: str | None = None):
-        process, observer, run, scenario = self.start(base, target, extra, *args, control=control)
+    def fly(self, base: str, target, extra: str = "", *args: str, control: str | None = None, anchored: bool = False):
+        process, observer, run, scenario = self.start(base, target, extra, *args, control=control, anchored=anchored)
         code, record = self.finish(process, observer, run)
         assert record is not None, (run / "ubnav.log").read_text()[-3000:]
         return code, record, scenario, self.poses, run
@@ -207,6 +209,29 @@ def test_ctrl_c_during_the_identification_lands_and_keeps_the_logs_flown(arducop
 @pytest.mark.parametrize(("base", "solver"), MISSIONS)
 def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, base: str, solver: str):
     assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", solver))
+
+
+ANCHORED_ORIGIN = re.compile(r"the local origin at \((-?[0-9.]+), (-?[0-9.]+)\) in the world")
+
+
+# After the missions above the vehicle stands metres from where ArduCopter's estimator started:
+# without mavlink.origin the driver ties that place to uav.start and says so in the record, and
+# the cameras (placed by the observer's truth) see the tags and the target where the plan does.
+def test_without_an_origin_the_frame_is_anchored_where_the_vehicle_stands(arducopter: Vehicle):
+    base = "paper-four-obstacles-tags"
+    if math.dist(origin_for(START, arducopter.poses, arducopter.origin)[:2], START[:2]) < 0.5:
+        # Run alone: a first mission takes the vehicle away from where its estimator started.
+        assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", "pomcp"))
+    code, record, scenario, poses, run = arducopter.fly(base, TARGETS[base], "", "--solver", "pomcp", anchored=True)
+    assert_flown(code, record, scenario, poses, run)
+    anchorings = [e["detail"] for e in record["events"] if e["kind"] == "origin_anchored"]
+    assert len(anchorings) == 1, record["events"]
+    anchored = ANCHORED_ORIGIN.search(anchorings[0])
+    assert anchored, anchorings[0]
+    # The observer's origin is the one that puts the vehicle's true place at the start.
+    offset = math.dist([float(anchored[1]), float(anchored[2])], arducopter.origin[:2])
+    assert offset < 0.3, (anchorings[0], arducopter.origin)
+    assert math.dist(arducopter.origin[:2], START[:2]) > 0.5, "the local origin had moved away from the start, or the test shows nothing"
 
 
 # Measured on the PX4 SIH SITL with tests/sitl_px4.parm and PX4_GNSS (three boots, the missions

@@ -182,6 +182,9 @@ impl<'a, D: VehicleDriver> Mission<'a, D> {
         // the clock starts.
         let (start, moved) = (self.scenario.uav.start, self.driver.moved_before_start());
         self.record.takeoff_drift = moved;
+        if let Some(anchoring) = self.driver.frame_anchoring() {
+            self.record.event(0.0, "origin_anchored", &anchoring);
+        }
         self.observer = ObservationModule::new([start[0] + moved[0], start[1] + moved[1], start[2]], self.scenario.uav.heading_deg.to_radians());
         self.record.timing.takeoff_unix_ns = unix_now_ns();
         self.hook.started(&mut self.record);

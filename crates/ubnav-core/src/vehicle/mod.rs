@@ -169,6 +169,13 @@ pub trait VehicleDriver {
         [0.0; 2]
     }
 
+    /// How the driver tied the world frame to the vehicle's own when it chose the tie itself
+    /// rather than the scenario (the MAVLink driver without `mavlink.origin`): the record
+    /// keeps it as an `origin_anchored` event, since every position in it depends on it.
+    fn frame_anchoring(&self) -> Option<String> {
+        None
+    }
+
     /// Lands the vehicle where it is: the end of every mission not preempted by a pilot. A
     /// simulated flight simply ends.
     fn land(&mut self) -> Result<(), DriverError> {
