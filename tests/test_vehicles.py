@@ -140,7 +140,7 @@ def test_a_mission_flies_through_the_fake_px4_to_detection(tmp_path: Path, comma
 def test_position_fixes_hold_the_estimate_from_where_the_climb_began(tmp_path: Path):
     """With sensors.position_sd the local position is the estimate's, and without mavlink.origin
     the place the climb begins is uav.start, wherever the autopilot's local frame started (here
-    2 m South and 1 m West of the vehicle)."""
+    the vehicle stands 2 m South and 1 m West of it)."""
     path = scenario_file(tmp_path, extra="[sensors]\nposition_sd = 0.05\n")
     port = free_port()
     with fake_px4(path, BESIDE, port, "--local-offset=-2.0,-1.0") as fake:
@@ -149,6 +149,11 @@ def test_position_fixes_hold_the_estimate_from_where_the_climb_began(tmp_path: P
     assert record["outcome"] == "detected", record["events"]
     first = record["trajectory"]["estimated_pose"][0]
     assert math.hypot(first[0] - 3.0, first[1] - 0.55) < 0.05, first
+    # The record says where that put the local origin: 1 m East and 2 m North of uav.start.
+    anchoring = [e["detail"] for e in record["events"] if e["kind"] == "origin_anchored"]
+    assert len(anchoring) == 1, record["events"]
+    origin = re.search(r"the local origin at \((-?[\d.]+), (-?[\d.]+)\) in the world", anchoring[0])
+    assert origin and math.hypot(float(origin[1]) - 4.0, float(origin[2]) - 2.55) < 0.05, anchoring[0]
 
 
 def test_ubnav_run_flies_the_vehicle_and_ctrl_c_lands_it(tmp_path: Path):
@@ -166,7 +171,7 @@ def test_ubnav_run_flies_the_vehicle_and_ctrl_c_lands_it(tmp_path: Path):
     assert "the mission record is kept" in stderr
     record = json.loads((out / "mission.json").read_text())
     assert record["outcome"] == "aborted"
-    assert kinds(record) == ["aborted", "land"]
+    assert kinds(record) == ["origin_anchored", "aborted", "land"]
     assert "aborted" in stdout
     assert (out / "mission.mcap").stat().st_size > 0, "a real flight leaves a flight log too"
     assert main(["report", str(out)]) == 0
@@ -206,8 +211,8 @@ def test_a_cut_link_holds_then_lands(tmp_path: Path):
         assert fake.wait_for("mode AUTO.LOITER"), fake.lines
     assert record["outcome"] == "link_lost"
     # The telemetry stops with the heartbeats: stale after mavlink.telemetry_timeout (0.5 s).
-    assert kinds(record) == ["telemetry_stale", "link_hold", "link_lost", "land"]
-    stale, hold, lost = (e["time"] for e in record["events"][:3])
+    assert kinds(record) == ["origin_anchored", "telemetry_stale", "link_hold", "link_lost", "land"]
+    stale, hold, lost = (e["time"] for e in record["events"][1:4])
     assert 0.6 < hold - stale < 1.3, "stale from 0.5 s of silence, held from 1.5 s"
     assert 1.3 < lost - hold < 1.8, "held from 1.5 s of silence, landed after 3 s"
     assert all(s["action"] is None for s in record["records"] if s["time"] > hold + 1e-6)
@@ -236,8 +241,8 @@ def test_the_geofence_lands_on_the_estimate(tmp_path: Path):
         record = fly_mission(ubnav.load_scenario(path), f"udp:127.0.0.1:{port}", FAR, seed=1)
         assert fake.wait_for("mode AUTO.LAND"), fake.lines
     assert record["outcome"] == "geofence", record["events"]
-    assert kinds(record) == ["geofence", "land"]
-    x = float(re.search(r"estimated position \((-?[\d.]+),", record["events"][0]["detail"]).group(1))
+    assert kinds(record) == ["origin_anchored", "geofence", "land"]
+    x = float(re.search(r"estimated position \((-?[\d.]+),", record["events"][1]["detail"]).group(1))
     assert abs(x + 3.0) < 0.15, "the tag's (3.0, 0.55) fix, 6 m West"
 
 
