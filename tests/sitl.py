@@ -20,6 +20,7 @@ import bisect
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -199,6 +200,19 @@ def mission_scenario(path: Path, base: str, origin, extra: str = "", control: st
     fixed = "" if origin is None else f"origin = [{origin[0]:.4f}, {origin[1]:.4f}, {origin[2]:.4f}]\n"
     path.write_text(text + control + "\n[mavlink]\n" + fixed + extra)
     return path
+
+
+ANCHORED_ORIGIN = re.compile(r"the local origin at \((-?[0-9.]+), (-?[0-9.]+)\) in the world")
+
+
+def anchored_origin(record: dict) -> tuple[float, float]:
+    """Where a mission flown without ``mavlink.origin`` put the autopilot's local origin in the
+    world (x, y), by its one ``origin_anchored`` event."""
+    details = [e["detail"] for e in record["events"] if e["kind"] == "origin_anchored"]
+    assert len(details) == 1, record["events"]
+    found = ANCHORED_ORIGIN.search(details[0])
+    assert found, details[0]
+    return float(found[1]), float(found[2])
 
 
 def origin_for(start, poses: list[dict], previous_origin) -> tuple[float, float, float]:

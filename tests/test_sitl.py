@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -20,7 +19,7 @@ from pathlib import Path
 import pytest
 
 import ubnav
-from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, IDENTIFY_REPEATS, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, attitude_estimate_error, extra_parameters, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command, velocity_estimate_error
+from sitl import ARDUCOPTER_GPS_DENIED, ARDUCOPTER_GPS_DENIED_PARAMETERS, ARDUCOPTER_GPS_DENIED_STEP_RESPONSE, ARDUCOPTER_PARAMETERS, CONTROL, IDENTIFY_REPEATS, PILOT_HOLD, PILOT_HOLD_MODE, PX4_PARAMETERS, RATES_CONTROL, STEP_RESPONSES, Autopilot, Observer, anchored_origin, attitude_estimate_error, extra_parameters, missing, mission_scenario, origin_for, pilot_command, step_checks, ubnav_command, velocity_estimate_error
 
 START = (3.0, 0.55, 0.7)
 TARGETS = {"paper-five-obstacles": (5.0, 1.0, 0.15), "paper-four-obstacles-tags": (2.65, -2.33, 0.15)}
@@ -211,9 +210,6 @@ def test_arducopter_flies_the_paper_scenarios_to_detection(arducopter: Vehicle, 
     assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", solver))
 
 
-ANCHORED_ORIGIN = re.compile(r"the local origin at \((-?[0-9.]+), (-?[0-9.]+)\) in the world")
-
-
 # After the missions above the vehicle stands metres from where ArduCopter's estimator started:
 # without mavlink.origin the driver ties that place to uav.start and says so in the record, and
 # the cameras (placed by the observer's truth) see the tags and the target where the plan does.
@@ -224,13 +220,9 @@ def test_without_an_origin_the_frame_is_anchored_where_the_vehicle_stands(arduco
         assert_flown(*arducopter.fly(base, TARGETS[base], "", "--solver", "pomcp"))
     code, record, scenario, poses, run = arducopter.fly(base, TARGETS[base], "", "--solver", "pomcp", anchored=True)
     assert_flown(code, record, scenario, poses, run)
-    anchorings = [e["detail"] for e in record["events"] if e["kind"] == "origin_anchored"]
-    assert len(anchorings) == 1, record["events"]
-    anchored = ANCHORED_ORIGIN.search(anchorings[0])
-    assert anchored, anchorings[0]
     # The observer's origin is the one that puts the vehicle's true place at the start.
-    offset = math.dist([float(anchored[1]), float(anchored[2])], arducopter.origin[:2])
-    assert offset < 0.3, (anchorings[0], arducopter.origin)
+    anchored = anchored_origin(record)
+    assert math.dist(anchored, arducopter.origin[:2]) < 0.3, (anchored, arducopter.origin)
     assert math.dist(arducopter.origin[:2], START[:2]) > 0.5, "the local origin had moved away from the start, or the test shows nothing"
 
 

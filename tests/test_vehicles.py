@@ -27,6 +27,7 @@ from ubnav.identify import identify
 from ubnav.missions import fly_mission, write_mission
 
 from conftest import ROOT
+from sitl import anchored_origin
 
 FAKE = ROOT / "tests" / "fake_px4.py"
 BESIDE = (5.0, 1.0, 0.15)  # the target beside the start of the five-obstacle scenario
@@ -150,10 +151,8 @@ def test_position_fixes_hold_the_estimate_from_where_the_climb_began(tmp_path: P
     first = record["trajectory"]["estimated_pose"][0]
     assert math.hypot(first[0] - 3.0, first[1] - 0.55) < 0.05, first
     # The record says where that put the local origin: 1 m East and 2 m North of uav.start.
-    anchoring = [e["detail"] for e in record["events"] if e["kind"] == "origin_anchored"]
-    assert len(anchoring) == 1, record["events"]
-    origin = re.search(r"the local origin at \((-?[\d.]+), (-?[\d.]+)\) in the world", anchoring[0])
-    assert origin and math.hypot(float(origin[1]) - 4.0, float(origin[2]) - 2.55) < 0.05, anchoring[0]
+    origin = anchored_origin(record)
+    assert math.dist(origin, (4.0, 2.55)) < 0.05, origin
 
 
 def test_ubnav_run_flies_the_vehicle_and_ctrl_c_lands_it(tmp_path: Path):

@@ -85,8 +85,6 @@ pub struct MavlinkDriver {
     placed_ned: Option<Vec3>,
     /// Where it was placed in the world (`uav.start`, horizontal).
     start: [f64; 2],
-    /// How the world frame was tied to the local one without `mavlink.origin`, once it was.
-    anchoring: Option<String>,
     landed: bool,
 }
 
@@ -161,7 +159,6 @@ impl MavlinkDriver {
             airborne: false,
             placed_ned: None,
             start: [scenario.uav.start[0], scenario.uav.start[1]],
-            anchoring: None,
             landed: false,
         })
     }
@@ -313,13 +310,10 @@ impl MavlinkDriver {
         if let (None, Some(placed)) = (self.config.origin, self.placed_ned) {
             let placed = frames::ned_vector_to_world(placed);
             self.readout.origin = [self.start[0] - placed[0], self.start[1] - placed[1], self.readout.origin[2]];
-            let anchoring = format!(
-                "the vehicle stood at ({:.2}, {:.2}) m east/north of the autopilot's local origin: that place is uav.start ({:.2}, {:.2}), the local origin at ({:.2}, {:.2}) in the world; set mavlink.origin for a fixed frame",
-                placed[0], placed[1], self.start[0], self.start[1], self.readout.origin[0], self.readout.origin[1]
-            );
-            // Said as it happens too, where the autopilot's own messages go: a frame the user did not set.
-            eprintln!("ubnav: {anchoring}");
-            self.anchoring = Some(anchoring);
+            if let Some(anchoring) = self.frame_anchoring() {
+                // Said as it happens too, where the autopilot's own messages go: a frame the user did not set.
+                eprintln!("ubnav: {anchoring}");
+            }
         }
     }
 
@@ -446,8 +440,15 @@ impl VehicleDriver for MavlinkDriver {
         self.link.shared().telemetry.dropped
     }
 
+    /// Once `anchor_origin` has put the local origin (without `mavlink.origin`): where the
+    /// vehicle stood in the local frame, and where that put the origin in the world.
     fn frame_anchoring(&self) -> Option<String> {
-        self.anchoring.clone()
+        let placed = frames::ned_vector_to_world(self.placed_ned.filter(|_| self.config.origin.is_none())?);
+        let origin = self.readout.origin;
+        Some(format!(
+            "the vehicle stood at ({:.2}, {:.2}) m east/north of the autopilot's local origin: that place is uav.start ({:.2}, {:.2}), the local origin at ({:.2}, {:.2}) in the world; set mavlink.origin for a fixed frame",
+            placed[0], placed[1], self.start[0], self.start[1], origin[0], origin[1]
+        ))
     }
 
     /// The take-off's drift by the autopilot's local position (PX4 SIH's drifted 0.4-0.6 m
